@@ -1,0 +1,111 @@
+"""The one place that knows DOLFINx versions (0.5.2 of Debian 12, 0.9 of Debian 13).
+
+Everything is decided by feature tests, never by version strings. The rest of fdsusp sees only
+UFL, petsc4py and the functions here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import ufl
+from dolfinx import fem, io
+from petsc4py import PETSc
+
+__all__ = [
+    "LEGACY",
+    "cell_dofs",
+    "form",
+    "function_space",
+    "interpolate_expr",
+    "interpolation_points",
+    "petsc_vec",
+    "xdmf_file",
+]
+
+#: DOLFINx before the ``functionspace`` API (0.5.x): old element classes, symmetric-tensor
+#: interpolation bug, ``jit_params`` keywords.
+LEGACY = not hasattr(fem, "functionspace")
+
+
+def function_space(msh, family: str, degree: int, shape: tuple | None = None,
+                   symmetric: bool = False) -> fem.FunctionSpace:
+    """A scalar, vector or (symmetric) tensor finite element space on ``msh``.
+
+    Args:
+        msh: The mesh.
+        family: Element family, for example "Lagrange", "DQ", "DPC", "DG".
+        degree: Polynomial degree.
+        shape: Value shape, None for a scalar.
+        symmetric: For a square tensor shape, store only the independent components.
+    """
+    if not LEGACY:
+        if shape is None:
+            return fem.functionspace(msh, (family, degree))
+        if symmetric:
+            return fem.functionspace(msh, (family, degree, shape, True))
+        return fem.functionspace(msh, (family, degree, shape))
+    c = msh.ufl_cell()
+    if shape is None:
+        el = ufl.FiniteElement(family, c, degree)
+    elif len(shape) == 1:
+        el = ufl.VectorElement(family, c, degree, dim=shape[0])
+    elif symmetric:
+        el = ufl.TensorElement(family, c, degree, shape=shape, symmetry=True)
+    else:
+        # basix 0.5 leaves `symmetric` out of the JIT signature: a distinct variant keeps a full
+        # tensor space from reusing a compiled symmetric one (same basis for degree <= 2).
+        el = ufl.TensorElement(family, c, degree, shape=shape, variant="equispaced")
+    return fem.FunctionSpace(msh, el)
+
+
+def form(f, jit_options: dict | None = None, form_compiler_options: dict | None = None):
+    """Compile a UFL form (or nested list of forms)."""
+    if LEGACY:
+        return fem.form(f, jit_params=jit_options or {},
+                        form_compiler_params=form_compiler_options or {})
+    return fem.form(f, jit_options=jit_options or {},
+                    form_compiler_options=form_compiler_options or {})
+
+
+def petsc_vec(u: fem.Function) -> PETSc.Vec:
+    """The PETSc vector that wraps a Function's values."""
+    return u.vector if LEGACY else u.x.petsc_vec
+
+
+def cell_dofs(V) -> np.ndarray:
+    """Dof (block) numbers of every local cell as a (num_cells, dofs_per_cell) array."""
+    dl = V.dofmap.list
+    if hasattr(dl, "array"):  # AdjacencyList
+        nc = V.mesh.topology.index_map(V.mesh.topology.dim).size_local \
+            + V.mesh.topology.index_map(V.mesh.topology.dim).num_ghosts
+        return dl.array.reshape(nc, -1)
+    return np.asarray(dl)
+
+
+def interpolation_points(V) -> np.ndarray:
+    """Reference interpolation points of V's element (a method before 0.10, then a property)."""
+    p = V.element.interpolation_points
+    return p() if callable(p) else p
+
+
+def _is_symmetric(V) -> bool:
+    shape = V.ufl_element().value_shape() if callable(V.ufl_element().value_shape) \
+        else V.ufl_element().value_shape
+    return len(shape) == 2 and V.dofmap.index_map_bs == shape[0] * (shape[0] + 1) // 2
+
+
+def interpolate_expr(u: fem.Function, expr) -> None:
+    """Interpolate a UFL expression into ``u``, right for symmetric tensor spaces too.
+
+    DOLFINx 0.5 stores rows 0, 1, 2 of the evaluated 2x2 tensor for a symmetric space and so
+    loses s11; it is fed [[s00, s01], [s11, s11]] instead.
+    """
+    V = u.function_space
+    if LEGACY and _is_symmetric(V):
+        expr = ufl.as_matrix([[expr[0, 0], expr[0, 1]], [expr[1, 1], expr[1, 1]]])
+    u.interpolate(fem.Expression(expr, interpolation_points(V)))
+
+
+def xdmf_file(comm, path: str) -> io.XDMFFile:
+    """An XDMF file opened for writing (Q1 and DG0 fields write right on every version)."""
+    return io.XDMFFile(comm, path, "w")

@@ -1,0 +1,95 @@
+"""The inertialess flow problem of the cell: (28)-(30) with the constraint rows, solved as (44).
+
+Unknowns u (Q2), p (DPC1), e (Q1 symmetric, the DEVSS variable 2 eta_p D) and the multipliers.
+The block matrix K does not change in time; the rows B do, with the shift Delta.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from petsc4py import PETSc
+
+from fdsusp import compat
+from fdsusp.boundary import SideNodes
+from fdsusp.cell import Cell
+from fdsusp.constraints import Constraints, sliding_periodic
+from fdsusp.formfiles import load
+from fdsusp.numbering import block_indices
+from fdsusp.saddle import SaddleSolver
+
+__all__ = ["Flow"]
+
+
+class Flow:
+    """Velocity, pressure and DEVSS variable of the cell for a given polymer stress.
+
+    Args:
+        cell: The cell.
+        eta_s: Solvent viscosity.
+        eta_p: Polymer viscosity (the DEVSS scale).
+        tau: The polymer stress Function (DQ1 symmetric) loading the flow; the caller keeps it
+            current. None for no polymer load.
+        solver_options: Extra PETSc options of the saddle solve.
+    """
+
+    def __init__(self, cell: Cell, eta_s: float, eta_p: float, tau: fem.Function | None = None,
+                 solver_options: dict | None = None):
+        st = load("stokes")
+        msh = cell.msh
+        self.cell = cell
+        V = self.V = compat.function_space(msh, "Lagrange", 2, (2,))
+        Q = self.Q = compat.function_space(msh, "DPC", 1)
+        E = self.E = compat.function_space(msh, "Lagrange", 1, (2, 2), symmetric=True)
+        self.u_h = fem.Function(V, name="u")
+        self.p_h = fem.Function(Q, name="p")
+        self.e_h = fem.Function(E, name="e")
+        u, p, e = ufl.TrialFunction(V), ufl.TrialFunction(Q), ufl.TrialFunction(E)
+        v, q, e_s = ufl.TestFunction(V), ufl.TestFunction(Q), ufl.TestFunction(E)
+        c = lambda x: fem.Constant(msh, PETSc.ScalarType(x))  # noqa: E731
+        eta0, etap = c(eta_s + eta_p), c(eta_p)
+        a = [[st.viscous(u, v, eta0), st.pressure(p, v), st.devss_momentum(e, v)],
+             [st.continuity(u, q), None, None],
+             [st.devss_rate(u, e_s), None, st.devss_mass(e, e_s, etap)]]
+        zero = c(0.0)
+        load_u = st.polymer_load(tau, v) if tau is not None else ufl.inner(ufl.as_vector((zero, zero)), v) * ufl.dx
+        L = [load_u, zero * q * ufl.dx,
+             ufl.inner(zero * ufl.Identity(2), e_s) * ufl.dx]
+        self.a, self.L = compat.form(a), compat.form(L)
+        K = fem.petsc.assemble_matrix_block(self.a, bcs=[])
+        K.assemble()
+        self.K = K
+        self.b = fem.petsc.create_vector_block(self.L)
+        self.rows = block_indices([V, Q, E], cell.comm)
+        self.nodes = {k: SideNodes.build(V, self.rows[0], s, cell.comm)
+                      for k, s in cell.sides.items()}
+        self.sizes = [W.dofmap.index_map.size_local * W.dofmap.index_map_bs for W in (V, Q, E)]
+        self.solver = SaddleSolver(K, cell.comm, solver_options)
+        self.constraints: Constraints | None = None
+        self.lam: np.ndarray | None = None
+
+    def constraint_rows(self, shift: float, jump: float) -> Constraints:
+        """The sliding bi-periodic rows at shift Delta with velocity jump f_x."""
+        c, nd = self.cell, self.nodes
+        return sliding_periodic(nd["left"], nd["right"], nd["top"], nd["bottom"],
+                                c.vertices["top"], c.vertices["bottom"], shift, jump,
+                                c.L, c.H, self.K.getSize()[0])
+
+    def solve(self, shift: float, jump: float) -> np.ndarray:
+        """Solve (44) with the current polymer stress at shift Delta and velocity jump f_x.
+
+        Returns:
+            The multipliers (also kept in ``self.lam``, rows in ``self.constraints``).
+        """
+        with self.b.localForm() as loc:
+            loc.set(0.0)
+        fem.petsc.assemble_vector_block(self.b, self.L, self.a, bcs=[])
+        self.constraints = self.constraint_rows(shift, jump)
+        x, self.lam = self.solver.solve(self.constraints.B, self.b, self.constraints.g)
+        off = 0
+        for f, n in zip((self.u_h, self.p_h, self.e_h), self.sizes):
+            f.x.array[:n] = x[off:off + n]
+            f.x.scatter_forward()
+            off += n
+        return self.lam

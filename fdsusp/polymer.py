@@ -1,0 +1,134 @@
+"""Polymer stress by DG/AB2 (43): element-local explicit updates of the DQ1 stress.
+
+    M (tau^{n+1} - tau^n) / dt = 3/2 g(u^n, tau^n) - 1/2 g(u^{n-1}, tau^{n-1})
+
+g is the right-hand side of (31): the law's source, upwind transport inside the cell and, on
+its sides, inflow from the periodic image (Gamma4 <-> Gamma2 at the same y; Gamma3 sees
+Gamma1 shifted by Delta, Gamma1 sees Gamma3 shifted by -Delta). M is block diagonal, so
+M^{-1} is formed once, cell by cell. The first step has no g^{-1} and is forward Euler
+(g^{-1} := g^0), which keeps the scheme second order overall.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from petsc4py import PETSc
+
+from fdsusp import compat, overlap
+from fdsusp.boundary import SideTrace
+from fdsusp.cell import SIDE_TAGS, Cell
+from fdsusp.formfiles import load
+
+__all__ = ["PolymerStress"]
+
+#: Target side, source side, sign of the shift, image function ("lr" or "tb").
+_IMAGES = (("left", "right", 0.0, "lr"), ("right", "left", 0.0, "lr"),
+           ("top", "bottom", 1.0, "tb"), ("bottom", "top", -1.0, "tb"))
+
+
+def _block_inverse(S, a_mass) -> PETSc.Mat:
+    """M^{-1} of a block-diagonal (discontinuous) mass matrix, cell by cell."""
+    M = fem.petsc.assemble_matrix(a_mass)
+    M.assemble()
+    Minv = M.duplicate()
+    bs = S.dofmap.index_map_bs
+    im = S.dofmap.index_map
+    ncell = S.mesh.topology.index_map(S.mesh.topology.dim).size_local
+    blocks = compat.cell_dofs(S)[:ncell]
+    gblocks = im.local_to_global(blocks.ravel()).reshape(blocks.shape)
+    rows = (gblocks[:, :, None] * bs + np.arange(bs)).reshape(ncell, -1).astype(PETSc.IntType)
+    for r in rows:
+        Minv.setValues(r, r, np.linalg.inv(M.getValues(r, r)), addv=PETSc.InsertMode.INSERT)
+    Minv.assemble()
+    M.destroy()
+    return Minv
+
+
+class PolymerStress:
+    """The DQ1 polymer stress of a cell, advanced by DG/AB2.
+
+    Args:
+        cell: The cell.
+        u: Velocity Function (read at every step).
+        law: Constitutive module (name in forms/ or path), see ``forms/oldroyd_b.py``.
+        eta_p: Polymer viscosity.
+        lam: Relaxation time.
+    """
+
+    def __init__(self, cell: Cell, u: fem.Function, law="oldroyd_b", eta_p=0.5, lam=1.0):
+        self.cell, self.u = cell, u
+        self.law = load(law) if isinstance(law, str) else law
+        self.law.check(eta_p=eta_p, lam=lam)
+        tr = load("transport")
+        msh = cell.msh
+        S = self.S = compat.function_space(msh, "DQ", 1, (2, 2), symmetric=True)
+        self.tau = fem.Function(S, name="tau_p")
+        self.ext = {"lr": fem.Function(S), "tb": fem.Function(S)}
+        s, t = ufl.TestFunction(S), ufl.TrialFunction(S)
+        n = ufl.FacetNormal(msh)
+        ds = ufl.Measure("ds", domain=msh, subdomain_data=cell.facet_tags)
+        c = {"eta_p": fem.Constant(msh, PETSc.ScalarType(eta_p)),
+             "lam": fem.Constant(msh, PETSc.ScalarType(lam))}
+        tau = self.tau
+        g = (self.law.rate(tau, u, s, **c) + tr.advection(tau, u, s)
+             + tr.upwind_interior(tau, u, s, n)
+             + tr.upwind_inflow(tau, self.ext["lr"], u, s, n,
+                                ds((SIDE_TAGS["left"], SIDE_TAGS["right"])))
+             + tr.upwind_inflow(tau, self.ext["tb"], u, s, n,
+                                ds((SIDE_TAGS["top"], SIDE_TAGS["bottom"]))))
+        self.g_form = compat.form(g)
+        self.Minv = _block_inverse(S, compat.form(ufl.inner(t, s) * ufl.dx))
+        self.g = fem.petsc.create_vector(self.g_form)
+        self.rate_vec = self.Minv.createVecLeft()
+        self.traces = {k: SideTrace(S, side, cell.vertices[k], cell.comm)
+                       for k, side in cell.sides.items()}
+        self.previous: np.ndarray | None = None
+
+    def update_images(self, shift: float) -> None:
+        """Set the exterior stress on every side from its periodic image.
+
+        The image trace is L2-projected onto the linear trace of each target edge, integrated
+        exactly over the overlap pieces (for Gamma2/Gamma4 this is a copy).
+        """
+        c = self.cell
+        traces = {k: tr.gather(self.tau.x.array) for k, tr in self.traces.items()}
+        for target, source, sign, key in _IMAGES:
+            tv, sv = c.vertices[target], c.vertices[source]
+            period = c.sides[target].period
+            seg = overlap.segments(tv, sv, sign * shift, period)
+            st, ss, w = seg.local(tv, sv, sign * shift, period)
+            src = traces[source][seg.source]                        # (nseg, 2, bs)
+            val = np.einsum("asq,sab->sqb", overlap.p1_basis(ss), src)
+            rhs = np.zeros((len(tv) - 1, 2, src.shape[2]))
+            np.add.at(rhs, seg.target, np.einsum("asq,sq,sqb->sab", overlap.p1_basis(st), w, val))
+            h = np.diff(tv)[:, None, None]
+            proj = np.empty_like(rhs)
+            proj[:, 0] = (2 / h[:, 0]) * (2 * rhs[:, 0] - rhs[:, 1])
+            proj[:, 1] = (2 / h[:, 0]) * (2 * rhs[:, 1] - rhs[:, 0])
+            tt = self.traces[target]
+            arr = self.ext[key].x.array.reshape(-1, tt.bs)
+            arr[tt.lo] = proj[tt.edge, 0]
+            arr[tt.hi] = proj[tt.edge, 1]
+        for f in self.ext.values():
+            f.x.scatter_forward()
+
+    def rate(self, shift: float) -> np.ndarray:
+        """d tau/dt = M^{-1} g(u, tau) as this rank's owned array."""
+        self.update_images(shift)
+        with self.g.localForm() as loc:
+            loc.set(0.0)
+        fem.petsc.assemble_vector(self.g, self.g_form)
+        self.g.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        self.Minv.mult(self.g, self.rate_vec)
+        return self.rate_vec.getArray(readonly=True).copy()
+
+    def step(self, dt: float, shift: float) -> None:
+        """One AB2 step from (u^n, tau^n) at shift Delta^n (forward Euler the first time)."""
+        r = self.rate(shift)
+        prev = r if self.previous is None else self.previous
+        nown = len(r)
+        self.tau.x.array[:nown] += dt * (1.5 * r - 0.5 * prev)
+        self.tau.x.scatter_forward()
+        self.previous = r

@@ -1,0 +1,92 @@
+"""The saddle-point system (44): assembled blocks bordered by constraint rows, solved by MUMPS.
+
+    [ K  B^T ] [x     ]   [b]
+    [ B  0   ] [lambda] = [g]
+
+K is the assembled (u, p, e) block matrix, B the constraint rows in monolithic numbering. All
+multiplier rows live on the last rank, so the numbering of K is kept when the nest is converted
+to one AIJ matrix (which goes rank by rank).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from petsc4py import PETSc
+
+__all__ = ["SaddleSolver"]
+
+
+class SaddleSolver:
+    """Direct solves of K bordered by changing constraint rows.
+
+    Args:
+        K: Assembled block matrix (square, monolithic numbering).
+        comm: Its communicator.
+        options: Extra PETSc options for the solver (prefix ``fdsusp_saddle_``).
+    """
+
+    def __init__(self, K: PETSc.Mat, comm, options: dict | None = None):
+        self.K, self.comm = K, comm
+        self.n_loc, self.N = K.getLocalSize()[0], K.getSize()[0]
+        self.last = comm.rank == comm.size - 1
+        self.ksp = PETSc.KSP().create(comm)
+        self.ksp.setOptionsPrefix("fdsusp_saddle_")
+        opts = PETSc.Options()
+        defaults = {"ksp_type": "preonly", "pc_type": "lu",
+                    "pc_factor_mat_solver_type": "mumps", "ksp_error_if_not_converged": True}
+        for k, v in {**defaults, **(options or {})}.items():
+            opts["fdsusp_saddle_" + k] = v
+        self.ksp.setFromOptions()
+        self.A: PETSc.Mat | None = None
+
+    def _border(self, B: sp.csr_matrix) -> PETSc.Mat:
+        m = B.shape[0]
+        m_loc = m if self.last else 0
+        Bp = PETSc.Mat().createAIJ(((m_loc, m), (self.n_loc, self.N)), comm=self.comm)
+        if self.last:
+            B = B.tocsr()
+            B.sort_indices()
+            Bp.setPreallocationCSR((B.indptr.astype(PETSc.IntType),
+                                    B.indices.astype(PETSc.IntType), B.data))
+        else:
+            Bp.setPreallocationNNZ((0, 0))
+        Bp.assemble()
+        Bt = Bp.transpose(PETSc.Mat())
+        nest = PETSc.Mat().createNest([[self.K, Bt], [Bp, None]], comm=self.comm)
+        A = nest.convert("aij", PETSc.Mat())  # out= keeps it from converting in place
+        for M in (Bp, Bt, nest):
+            M.destroy()
+        return A
+
+    def solve(self, B: sp.csr_matrix, b: PETSc.Vec, g: np.ndarray):
+        """Solve with constraint rows B (given on the last rank; ignored elsewhere).
+
+        Args:
+            B: (m, N) constraint rows; every rank passes the same shape.
+            b: Right-hand side of the K rows (owned values are read).
+            g: (m,) right-hand side of the constraint rows.
+
+        Returns:
+            (x, lam): this rank's owned solution of the K rows, and all multipliers (every rank).
+        """
+        if self.A is not None:
+            self.A.destroy()
+        self.A = self._border(B)
+        self.ksp.setOperators(self.A)
+        rhs, sol = self.A.createVecLeft(), self.A.createVecRight()
+        m = B.shape[0]
+        arr = rhs.getArray()
+        arr[:self.n_loc] = b.getArray(readonly=True)[:self.n_loc]
+        if self.last:
+            arr[self.n_loc:] = g
+        rhs.setArray(arr)
+        self.ksp.solve(rhs, sol)
+        x = sol.getArray(readonly=True)
+        lam = self.comm.bcast(x[self.n_loc:].copy() if self.last else None,
+                              root=self.comm.size - 1)
+        assert lam.shape == (m,)
+        out = x[:self.n_loc].copy()
+        rhs.destroy()
+        sol.destroy()
+        return out, lam
