@@ -17,9 +17,10 @@ if [ ! -e "$root/.fdsusp-ready" ]; then
   touch "$root/.fdsusp-ready"
 fi
 
-cleanup() { for m in dev/shm dev/pts dev proc; do umount -l "$root/$m" 2>/dev/null || true; done; }
+cleanup() { for m in dev/shm dev/pts dev sys proc; do umount -l "$root/$m" 2>/dev/null || true; done; }
 trap cleanup EXIT
 mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
+mountpoint -q "$root/sys" || mount -t sysfs sysfs "$root/sys"
 mountpoint -q "$root/dev" || mount --bind /dev "$root/dev"
 mountpoint -q "$root/dev/pts" || mount --bind /dev/pts "$root/dev/pts"
 mountpoint -q "$root/dev/shm" || mount -t tmpfs tmpfs "$root/dev/shm"

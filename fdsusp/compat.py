@@ -6,6 +6,7 @@ UFL, petsc4py and the functions here.
 
 from __future__ import annotations
 
+import dolfinx.fem.petsc  # noqa: F401  (0.9 does not import it with dolfinx.fem)
 import numpy as np
 import ufl
 from dolfinx import fem, io

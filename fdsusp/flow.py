@@ -1,7 +1,8 @@
 """The inertialess flow problem of the cell: (28)-(30) with the constraint rows, solved as (44).
 
 Unknowns u (Q2), p (DPC1), e (Q1 symmetric, the DEVSS variable 2 eta_p D) and the multipliers.
-The block matrix K does not change in time; the rows B do, with the shift Delta.
+The block matrix K does not change in time; the rows B do, with the shift Delta. K is
+symmetric (the continuity row carries -q), so the bordered matrix is factored as LDL^T.
 """
 
 from __future__ import annotations

@@ -21,11 +21,16 @@ from fdsusp.boundary import SideTrace
 from fdsusp.cell import SIDE_TAGS, Cell
 from fdsusp.formfiles import load
 
-__all__ = ["PolymerStress"]
+__all__ = ["PolymerStress", "stress_space"]
 
 #: Target side, source side, sign of the shift, image function ("lr" or "tb").
 _IMAGES = (("left", "right", 0.0, "lr"), ("right", "left", 0.0, "lr"),
            ("top", "bottom", 1.0, "tb"), ("bottom", "top", -1.0, "tb"))
+
+
+def stress_space(msh):
+    """The space of the polymer stress: discontinuous Q1, symmetric 2x2 tensors."""
+    return compat.function_space(msh, "DQ", 1, (2, 2), symmetric=True)
 
 
 def _block_inverse(S, a_mass) -> PETSc.Mat:
@@ -52,19 +57,20 @@ class PolymerStress:
     Args:
         cell: The cell.
         u: Velocity Function (read at every step).
+        tau: The stress Function, in :func:`stress_space` (advanced in place).
         law: Constitutive module (name in forms/ or path), see ``forms/oldroyd_b.py``.
         eta_p: Polymer viscosity.
         lam: Relaxation time.
     """
 
-    def __init__(self, cell: Cell, u: fem.Function, law="oldroyd_b", eta_p=0.5, lam=1.0):
-        self.cell, self.u = cell, u
+    def __init__(self, cell: Cell, u: fem.Function, tau: fem.Function, law="oldroyd_b",
+                 eta_p=0.5, lam=1.0):
+        self.cell, self.u, self.tau = cell, u, tau
         self.law = load(law) if isinstance(law, str) else law
         self.law.check(eta_p=eta_p, lam=lam)
         tr = load("transport")
         msh = cell.msh
-        S = self.S = compat.function_space(msh, "DQ", 1, (2, 2), symmetric=True)
-        self.tau = fem.Function(S, name="tau_p")
+        S = self.S = tau.function_space
         self.ext = {"lr": fem.Function(S), "tb": fem.Function(S)}
         s, t = ufl.TestFunction(S), ufl.TrialFunction(S)
         n = ufl.FacetNormal(msh)

@@ -33,7 +33,7 @@ class SaddleSolver:
         self.ksp = PETSc.KSP().create(comm)
         self.ksp.setOptionsPrefix("fdsusp_saddle_")
         opts = PETSc.Options()
-        defaults = {"ksp_type": "preonly", "pc_type": "lu",
+        defaults = {"ksp_type": "preonly", "pc_type": "cholesky",
                     "pc_factor_mat_solver_type": "mumps", "ksp_error_if_not_converged": True}
         for k, v in {**defaults, **(options or {})}.items():
             opts["fdsusp_saddle_" + k] = v
@@ -44,17 +44,16 @@ class SaddleSolver:
         m = B.shape[0]
         m_loc = m if self.last else 0
         Bp = PETSc.Mat().createAIJ(((m_loc, m), (self.n_loc, self.N)), comm=self.comm)
-        if self.last:
-            B = B.tocsr()
-            B.sort_indices()
-            Bp.setPreallocationCSR((B.indptr.astype(PETSc.IntType),
-                                    B.indices.astype(PETSc.IntType), B.data))
-        else:
-            Bp.setPreallocationNNZ((0, 0))
+        B = B.tocsr() if self.last else sp.csr_matrix((0, self.N))
+        B.sort_indices()
+        # collective: every rank calls it, with no rows but on the last one
+        Bp.setPreallocationCSR((B.indptr.astype(PETSc.IntType),
+                                B.indices.astype(PETSc.IntType), B.data))
         Bp.assemble()
         Bt = Bp.transpose(PETSc.Mat())
         nest = PETSc.Mat().createNest([[self.K, Bt], [Bp, None]], comm=self.comm)
         A = nest.convert("aij", PETSc.Mat())  # out= keeps it from converting in place
+        A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         for M in (Bp, Bt, nest):
             M.destroy()
         return A

@@ -1,0 +1,55 @@
+# fdsusp: set-up and the two commands of the README.
+#   make demo   start-up shear demo (demos/startup_shear.py)
+#   make test   the test suite, serial and under mpirun -n 2
+# Both first make sure of the Debian packages (apt) and of the venv in .venv (made from
+# /usr/bin/python3 --system-site-packages, fdsusp installed editable); when all is there this
+# costs a second. Run as root or through sudo.
+
+PYTHON   := /usr/bin/python3
+VENV     := .venv
+VPY      := $(VENV)/bin/python
+NP       ?= 2
+APT_PKGS := python3-dolfinx-real python3-dolfinx python3-pytest python3-matplotlib python3-tqdm \
+            python3-scipy python3-venv python3-pip python3-setuptools openmpi-bin gcc python3-dev
+MPIRUN   := mpirun -n $(NP) --oversubscribe
+export OMPI_ALLOW_RUN_AS_ROOT := 1
+export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
+export OMPI_MCA_rmaps_base_oversubscribe := 1
+export PYTHONUNBUFFERED := 1
+
+.PHONY: demo test test-serial test-mpi setup apt lint benchmark clean
+
+demo: setup
+	$(VPY) demos/startup_shear.py $(ARGS)
+
+test: setup
+	$(VPY) -m pytest -q tests $(ARGS)
+	$(MPIRUN) $(VPY) -m pytest -q -m "not serial" tests $(ARGS)
+
+setup: apt $(VENV)/.ready
+
+apt:
+	@missing=$$(for p in $(APT_PKGS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null \
+	    | grep -q "install ok installed" || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:" $$missing; \
+	  SUDO=; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
+	fi
+
+$(VENV)/.ready: pyproject.toml
+	test -x $(VPY) || $(PYTHON) -m venv --system-site-packages $(VENV)
+	$(VPY) -m pip install -q --no-deps --no-build-isolation -e .
+	touch $@
+
+lint: setup
+	$(VPY) -m pip install -q ruff mypy
+	$(VPY) -m ruff check fdsusp forms demos tests benchmarks
+	$(VPY) -m mypy
+
+benchmark: setup
+	$(VPY) benchmarks/steps.py $(ARGS)
+
+clean:
+	rm -rf $(VENV) results *.egg-info

@@ -1,0 +1,92 @@
+"""What a run writes into its folder.
+
+- ``parameters.json``: the parameters (enough to repeat the run) and facts of the machine;
+- ``timeseries.csv``: one row per step, flushed as it is written, so a stopped run stays valid;
+- ``fields.xdmf`` (+ ``.h5``): u, p, tau_p and tr A over time, for ParaView's XDMF reader.
+  XDMF holds only vertex (Q1) and cell (DG0) values on every DOLFINx version, so u is written
+  at the vertices (exact there) and p, tau_p, tr A as cell means (exact for P1 and Q1 on
+  rectangles); tensors as 3x3, the shape ParaView reads.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import ufl
+from dolfinx import fem
+
+from fdsusp import compat
+
+__all__ = ["COLUMNS", "RunOutput"]
+
+COLUMNS = ["time", "strain", "shift", "sigma11", "sigma22", "sigma12", "sigma12_h", "N1",
+           "eta_r", "psi1_r"]
+
+
+class RunOutput:
+    """The files of one run, opened on creation.
+
+    Args:
+        folder: Output folder (created).
+        comm: Communicator; rank 0 writes the text files.
+        columns: Time-series columns.
+    """
+
+    def __init__(self, folder, comm, columns=COLUMNS):
+        self.folder, self.comm, self.columns = Path(folder), comm, list(columns)
+        if comm.rank == 0:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        comm.barrier()
+        self._csv = None
+        if comm.rank == 0:
+            self._file = open(self.folder / "timeseries.csv", "w", newline="")
+            self._csv = csv.writer(self._file)
+            self._csv.writerow(self.columns)
+            self._file.flush()
+        self._xdmf = None
+
+    def row(self, values: dict) -> None:
+        """Append one row of the time series."""
+        if self._csv is not None:
+            self._csv.writerow([f"{values[c]:.17g}" for c in self.columns])
+            self._file.flush()
+
+    def open_fields(self, msh, u, p, tau, lam_over_eta_p: float | None) -> None:
+        """Prepare the field output of u (vector), p, tau (symmetric 2x2) and tr A."""
+        self._xdmf = compat.xdmf_file(self.comm, str(self.folder / "fields.xdmf"))
+        self._xdmf.write_mesh(msh)
+        self._src = []
+        W1 = compat.function_space(msh, "Lagrange", 1, (msh.geometry.dim,))
+        D0 = compat.function_space(msh, "DG", 0)
+        T0 = compat.function_space(msh, "DG", 0, (3, 3))
+        self._u = fem.Function(W1, name="u")
+        self._fields = [(self._u, None, u)]
+        if p is not None:
+            f = fem.Function(D0, name="p")
+            self._fields.append((f, p, None))
+        if tau is not None:
+            t = tau
+            f = fem.Function(T0, name="tau_p")
+            self._fields.append((f, ufl.as_matrix([[t[0, 0], t[0, 1], 0], [t[1, 0], t[1, 1], 0],
+                                                   [0, 0, 0]]), None))
+            if lam_over_eta_p is not None:
+                f = fem.Function(D0, name="trA")
+                self._fields.append((f, 2 + lam_over_eta_p * ufl.tr(t), None))
+
+    def fields(self, t: float) -> None:
+        """Write the fields at time t."""
+        for f, expr, src in self._fields:
+            if src is not None:
+                f.interpolate(src)
+            else:
+                compat.interpolate_expr(f, expr)
+            self._xdmf.write_function(f, t)
+
+    def close(self) -> None:
+        if self._csv is not None:
+            self._file.close()
+            self._csv = None
+        if self._xdmf is not None:
+            self._xdmf.close()
+            self._xdmf = None

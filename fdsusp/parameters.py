@@ -1,0 +1,116 @@
+"""Run parameters: defaults, the checks that refuse bad input, and the record of a run."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+from fdsusp.formfiles import load
+
+__all__ = ["COURANT_MAX", "Parameters"]
+
+#: Largest Courant number |u|max dt / h of the explicit DG/AB2 stress update. The measured
+#: AB2 limit of the upwind DQ1 operator (benchmarks/dg_stability.py) is 0.179 in the shear
+#: flow, 0.167 in a uniform flow along x or y and 0.118 in a diagonal one; 0.125 admits the
+#: paper's settings (dt = 0.01 at h = 1/25, 0.005 at 1/50).
+COURANT_MAX = 0.125
+#: Largest dt / lam of the AB2 relaxation (its stability limit is 1).
+DT_LAM_MAX = 0.5
+
+
+@dataclass
+class Parameters:
+    """Parameters of a particle-free cell run (units: L = H = 1, shear rate 1 by default).
+
+    Attributes:
+        n: Cells per side.
+        we: Weissenberg number lam * shear_rate.
+        dt: Time step.
+        strain: Final strain shear_rate * t.
+        eta_s: Solvent viscosity.
+        eta_p: Polymer viscosity.
+        shear_rate: Imposed shear rate.
+        L: Cell width.
+        H: Cell height.
+        law: Constitutive form module: a name in forms/ or a path to a .py file.
+        output: Output folder.
+        write_every: Write the fields every this many steps (the time series every step).
+        allow_large_dt: Skip the explicit-stability checks on dt.
+    """
+
+    n: int = 16
+    we: float = 0.5
+    dt: float = 0.0125
+    strain: float = 3.0
+    eta_s: float = 0.5
+    eta_p: float = 0.5
+    shear_rate: float = 1.0
+    L: float = 1.0
+    H: float = 1.0
+    law: str = "oldroyd_b"
+    output: str = "results/startup_shear"
+    write_every: int = 10
+    allow_large_dt: bool = False
+
+    @property
+    def lam(self) -> float:
+        """Relaxation time We / shear rate."""
+        return self.we / self.shear_rate
+
+    @property
+    def eta0(self) -> float:
+        return self.eta_s + self.eta_p
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.strain / (self.shear_rate * self.dt)))
+
+    @property
+    def courant(self) -> float:
+        """|u|max dt / h, with |u|max = shear_rate H / 2 of the particle-free cell."""
+        return abs(self.shear_rate) * self.H / 2 * self.dt / (min(self.L, self.H) / self.n)
+
+    def check(self) -> None:
+        """Raise ValueError, naming the parameter and its allowed range, for bad input."""
+        def need(ok, msg):
+            if not ok:
+                raise ValueError(msg)
+
+        need(isinstance(self.n, int) and self.n >= 2, f"n = {self.n}: cells per side must be "
+             "an integer >= 2")
+        for name in ("L", "H", "shear_rate", "dt", "strain"):
+            v = getattr(self, name)
+            need(v > 0, f"{name} = {v} must be > 0")
+        for name in ("eta_s", "eta_p"):
+            v = getattr(self, name)
+            need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
+        need(self.eta0 > 0, "eta_s + eta_p must be > 0")
+        need(self.we > 0, f"we = {self.we}: the Weissenberg number must be > 0")
+        need(isinstance(self.write_every, int) and self.write_every >= 1,
+             f"write_every = {self.write_every} must be an integer >= 1")
+        load(self.law).check(eta_p=self.eta_p, lam=self.lam)
+        if not self.allow_large_dt:
+            h = min(self.L, self.H) / self.n
+            need(self.courant <= COURANT_MAX,
+                 f"dt = {self.dt} gives Courant number {self.courant:.3g} > {COURANT_MAX} "
+                 f"(|u|max = {self.shear_rate * self.H / 2:g}, h = {h:g}); allowed: dt <= "
+                 f"{COURANT_MAX * h / (self.shear_rate * self.H / 2):.4g}, or pass "
+                 "allow_large_dt (--allow-large-dt)")
+            need(self.dt <= DT_LAM_MAX * self.lam,
+                 f"dt = {self.dt} > {DT_LAM_MAX} lam = {DT_LAM_MAX * self.lam:g}: the explicit "
+                 "stress update needs dt <= lam/2; or pass allow_large_dt (--allow-large-dt)")
+
+    def save(self, path: Path, **extra) -> None:
+        """Write the parameters (and extra facts of the run) as JSON."""
+        Path(path).write_text(json.dumps({"parameters": asdict(self), **extra}, indent=2) + "\n")
+
+    @classmethod
+    def from_file(cls, path) -> Parameters:
+        """The parameters of a recorded run (``parameters.json``)."""
+        data = json.loads(Path(path).read_text())["parameters"]
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"{path}: unknown parameters {sorted(unknown)}")
+        return cls(**data)
