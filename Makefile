@@ -24,7 +24,7 @@ demo: setup
 
 test: setup
 	$(VPY) -m pytest -q tests $(ARGS)
-	$(MPIRUN) $(VPY) -m pytest -q -m "not serial" tests $(ARGS)
+	$(MPIRUN) $(VPY) -m pytest -q --color=no -m "not serial" tests $(ARGS)
 
 setup: apt $(VENV)/.ready
 

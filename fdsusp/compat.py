@@ -102,6 +102,9 @@ def interpolate_expr(u: fem.Function, expr) -> None:
     loses s11; it is fed [[s00, s01], [s11, s11]] instead.
     """
     V = u.function_space
+    # a zero on the mesh gives constant expressions the domain that Expression needs
+    shape = tuple(ufl.shape(expr))
+    expr = expr + fem.Constant(V.mesh, np.zeros(shape, dtype=PETSc.ScalarType))
     if LEGACY and _is_symmetric(V):
         expr = ufl.as_matrix([[expr[0, 0], expr[0, 1]], [expr[1, 1], expr[1, 1]]])
     u.interpolate(fem.Expression(expr, interpolation_points(V)))

@@ -32,8 +32,8 @@ class Constraints:
     Attributes:
         B: (m, N) sparse rows in monolithic numbering.
         g: (m,) right-hand side.
-        h_node, h_comp: Left node number and component of each lambda_h row.
-        v_comp: (num_top_vertices, 2) row of each lambda_v nodal value (x, y).
+        h_rows: The lambda_h rows; h_node, h_comp: their left node and component.
+        v_rows: (num_top_vertices, 2) row of each lambda_v nodal value (x, y).
         ref: The two rows of the reference velocity.
     """
 
@@ -57,7 +57,8 @@ def _coo(rows, cols, vals, shape):
 
 def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: SideNodes,
                      top_vertices: np.ndarray, bottom_vertices: np.ndarray, shift: float,
-                     jump: float, L: float, H: float, N: int) -> Constraints:
+                     jump: float, L: float, H: float, N: int,
+                     pressure_level: bool = True) -> Constraints:
     """Build all rows of the particle-free cell.
 
     Args:
@@ -67,6 +68,8 @@ def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: 
         jump: f_x = shear rate * H, the velocity jump from bottom to top.
         L, H: Cell size.
         N: Number of monolithic unknowns (the columns).
+        pressure_level: Drop the redundant lambda_h x row (False keeps it, and the saddle
+            matrix is then singular: a check of the redundancy).
     """
     if not np.allclose(left.coord, right.coord, atol=1e-9 * H):
         raise ValueError("the nodes of Gamma2 and Gamma4 do not face each other")
@@ -78,7 +81,7 @@ def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: 
     h_node, h_comp = [], []
     for k in range(nl):
         for c in range(2):
-            if c == 0 and k == 1:
+            if pressure_level and c == 0 and k == 1:
                 continue
             rows.append([r, r])
             cols.append([left.rows[k, c], right.rows[k, c]])

@@ -70,12 +70,12 @@ class Flow:
         self.constraints: Constraints | None = None
         self.lam: np.ndarray | None = None
 
-    def constraint_rows(self, shift: float, jump: float) -> Constraints:
+    def constraint_rows(self, shift: float, jump: float, **kw) -> Constraints:
         """The sliding bi-periodic rows at shift Delta with velocity jump f_x."""
         c, nd = self.cell, self.nodes
         return sliding_periodic(nd["left"], nd["right"], nd["top"], nd["bottom"],
                                 c.vertices["top"], c.vertices["bottom"], shift, jump,
-                                c.L, c.H, self.K.getSize()[0])
+                                c.L, c.H, self.K.getSize()[0], **kw)
 
     def solve(self, shift: float, jump: float) -> np.ndarray:
         """Solve (44) with the current polymer stress at shift Delta and velocity jump f_x.

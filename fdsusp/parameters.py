@@ -86,7 +86,7 @@ class Parameters:
             v = getattr(self, name)
             need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
         need(self.eta0 > 0, "eta_s + eta_p must be > 0")
-        need(self.we > 0, f"we = {self.we}: the Weissenberg number must be > 0")
+        need(self.we > 0, f"we = {self.we}: the Weissenberg number lam * shear_rate must be > 0")
         need(isinstance(self.write_every, int) and self.write_every >= 1,
              f"write_every = {self.write_every} must be an integer >= 1")
         load(self.law).check(eta_p=self.eta_p, lam=self.lam)

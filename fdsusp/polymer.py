@@ -11,6 +11,8 @@ M^{-1} is formed once, cell by cell. The first step has no g^{-1} and is forward
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import ufl
 from dolfinx import fem
@@ -66,7 +68,7 @@ class PolymerStress:
     def __init__(self, cell: Cell, u: fem.Function, tau: fem.Function, law="oldroyd_b",
                  eta_p=0.5, lam=1.0):
         self.cell, self.u, self.tau = cell, u, tau
-        self.law = load(law) if isinstance(law, str) else law
+        self.law = load(law) if isinstance(law, (str, Path)) else law
         self.law.check(eta_p=eta_p, lam=lam)
         tr = load("transport")
         msh = cell.msh

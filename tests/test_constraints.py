@@ -1,0 +1,110 @@
+"""The sliding bi-periodic rows: mortar patch test, exactness of the overlap integrals, and the
+rank of the constraint set (no redundant rows; the dropped row is the only redundant one)."""
+
+import numpy as np
+import pytest
+import scipy.integrate
+import ufl
+from dolfinx import fem
+
+from fdsusp import compat
+from fdsusp.cell import Cell
+from fdsusp.flow import Flow
+from fdsusp.overlap import wrap
+from fdsusp.polymer import stress_space
+
+GD, ETA_S, ETA_P = 1.0, 0.5, 0.5
+SHIFTS = [0.0, 0.03, 0.3141, 0.5, 0.77, 0.999]
+
+
+def make(comm, n, load=False):
+    cell = Cell(comm, n)
+    tau = fem.Function(stress_space(cell.msh)) if load else None
+    return cell, Flow(cell, ETA_S, ETA_P, tau)
+
+
+def global_vector(flow, f, k):
+    """The monolithic vector with Function f in block k (others zero), on every rank."""
+    comm = flow.cell.comm
+    own = flow.sizes[k]
+    idx = comm.allgather(flow.rows[k][:own])
+    val = comm.allgather(f.x.array[:own])
+    x = np.zeros(flow.K.getSize()[0])
+    x[np.concatenate(idx)] = np.concatenate(val)
+    return x
+
+
+def shear(flow):
+    u = fem.Function(flow.V)
+    u.interpolate(lambda x: np.vstack([GD * (x[1] - 0.5), 0 * x[0]]))
+    return u
+
+
+@pytest.mark.parametrize("n", [4, 5])
+def test_patch_rows(n, comm):
+    """The exact shear satisfies every row, for shifts across [0, L)."""
+    cell, flow = make(comm, n)
+    x = global_vector(flow, shear(flow), 0)
+    rng = np.random.default_rng(1)
+    for shift in SHIFTS + list(rng.uniform(0, 1, 5)):
+        c = flow.constraint_rows(shift, GD * cell.H)
+        assert np.abs(c.B @ x - c.g).max() < 1e-12
+
+
+@pytest.mark.parametrize("n", [4, 5])
+def test_patch_solve(n, comm):
+    """With tau = 0 the saddle solve returns the exact shear, a constant p and e = 2 eta_p D."""
+    cell, flow = make(comm, n)
+    exact = shear(flow)
+    rng = np.random.default_rng(2)
+    for shift in rng.uniform(0, 1, 4):
+        flow.solve(shift, GD * cell.H)
+        assert np.abs(flow.u_h.x.array - exact.x.array).max() < 1e-10
+        p = flow.p_h.x.array
+        pmin, pmax = comm.allreduce(p.min(), min), comm.allreduce(p.max(), max)
+        assert pmax - pmin < 1e-10
+        e = flow.e_h.x.array.reshape(-1, 3)
+        assert np.abs(e - [0.0, ETA_P * GD, 0.0]).max() < 1e-10
+
+
+def test_mortar_integrals_exact(comm):
+    """Rows applied to u = (x^2, x) equal int mu_j (u(x, H) - u((x - Delta)*, 0)) dx, computed
+    by adaptive quadrature split at the wrap-around point."""
+    cell, flow = make(comm, 5)
+    u = fem.Function(flow.V)
+    u.interpolate(lambda x: np.vstack([x[0] ** 2, x[0]]))
+    x = global_vector(flow, u, 0)
+    xv = cell.vertices["top"]
+    for shift in (0.0, 0.137, 0.6, 0.93):
+        c = flow.constraint_rows(shift, 0.0)
+        got = (c.B @ x)[c.v_rows]
+        for j in range(len(xv)):
+            hat = lambda s, j=j: np.interp(s, xv, np.eye(len(xv))[j])  # noqa: E731
+            for comp, f in ((0, lambda s: s**2), (1, lambda s: s)):
+                def integrand(s, f=f, hat=hat):
+                    return hat(s) * (f(s) - f(wrap(s - shift, 1.0)))
+                ref = scipy.integrate.quad(integrand, 0, 1, points=[shift, *xv], limit=200)[0]
+                assert got[j, comp] == pytest.approx(ref, abs=1e-13)
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("shift", [0.0, 0.21, 0.5])
+def test_constraint_rank(shift, comm):
+    """[B; continuity] has full row rank, and so does the saddle matrix; keeping the dropped
+    lambda_h x row makes exactly one row redundant (the pressure level)."""
+    cell, flow = make(comm, 3)
+    q, u = ufl.TestFunction(flow.Q), ufl.TrialFunction(flow.V)
+    C = fem.petsc.assemble_matrix(compat.form(-q * ufl.div(u) * ufl.dx))
+    C.assemble()
+    C = C.convert("dense").getDenseArray()
+    nu, npr = flow.sizes[0], flow.sizes[1]
+    for keep in (False, True):
+        c = flow.constraint_rows(shift, 1.0, pressure_level=not keep)
+        B = c.B.toarray()[:, :nu]
+        stack = np.vstack([B, C])
+        rank = np.linalg.matrix_rank(stack)
+        assert rank == stack.shape[0] - (1 if keep else 0)
+        A = flow.solver._border(c.B).convert("dense").getDenseArray()
+        sv = np.linalg.svd(A, compute_uv=False)
+        assert (sv[-1] / sv[0] < 1e-13) == keep
+    assert npr == C.shape[0]

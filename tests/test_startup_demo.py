@@ -1,0 +1,102 @@
+"""demos/startup_shear.py as a user runs it: files, repeatability, MPI, refused input."""
+
+import csv
+import os
+import shutil
+import subprocess
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fdsusp.parameters import Parameters
+
+ROOT = Path(__file__).resolve().parent.parent
+DEMO = ROOT / "demos" / "startup_shear.py"
+SMALL = ["--n", "4", "--dt", "0.02", "--strain", "0.2", "--write-every", "5", "--no-progress"]
+REQUIRED = ["time", "strain", "shift", "sigma11", "sigma22", "sigma12", "N1", "eta_r", "psi1_r"]
+
+pytestmark = pytest.mark.serial
+
+
+def run(python, *args, mpi=0):
+    cmd = [python, str(DEMO), *args]
+    if mpi:
+        cmd = ["mpirun", "-n", str(mpi), "--oversubscribe", *cmd]
+    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
+
+
+def table(folder):
+    with open(Path(folder) / "timeseries.csv") as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_outputs(python, tmp_path):
+    out = tmp_path / "run"
+    r = run(python, *SMALL, "--output", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "eta_r" in r.stdout and "analytic" in r.stdout
+    head, data = table(out)
+    assert set(REQUIRED) <= set(head)
+    assert data.shape[0] == 11                      # t = 0 and 10 steps
+    assert np.allclose(data[:, head.index("time")], 0.02 * np.arange(11))
+    # XDMF: the mesh and u, p, tau_p, trA at t = 0, 0.1, 0.2
+    tree = ET.parse(out / "fields.xdmf")
+    for name in ("u", "p", "tau_p", "trA"):
+        grids = tree.findall(f".//Grid[@Name='{name}']/Grid")
+        assert len(grids) == 3, name
+        times = [float(g.find("Time").get("Value")) for g in grids]
+        assert np.allclose(times, [0.0, 0.1, 0.2])
+    att = tree.find(".//Attribute[@Name='tau_p']")
+    assert att.get("AttributeType") == "Tensor"
+    assert (out / "fields.h5").stat().st_size > 0
+    # the record repeats the run
+    again = tmp_path / "again"
+    r = run(python, "--config", str(out / "parameters.json"), "--output", str(again),
+            "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert np.array_equal(table(again)[1], data)
+    assert Parameters.from_file(out / "parameters.json").n == 4
+
+
+@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
+def test_mpi_equals_serial(python, tmp_path):
+    args = ["--n", "6", "--dt", "0.02", "--strain", "0.4", "--no-progress"]
+    assert run(python, *args, "--output", str(tmp_path / "s")).returncode == 0
+    r = run(python, *args, "--output", str(tmp_path / "p"), mpi=2)
+    assert r.returncode == 0, r.stderr
+    (h, s), (_, p) = table(tmp_path / "s"), table(tmp_path / "p")
+    cols = [h.index(c) for c in ("sigma12", "N1", "eta_r", "psi1_r", "sigma22")]
+    scale = np.maximum(1.0, np.abs(s[:, cols]))
+    assert np.abs(s[:, cols] - p[:, cols]).max() / scale.min() < 1e-8
+    assert np.abs((s[:, cols] - p[:, cols]) / scale).max() < 1e-8
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--we", "-0.5"], ["we = -0.5", "lam", "> 0"]),
+    (["--we", "0"], ["we", "> 0"]),
+    (["--eta-s", "-1"], ["eta_s", ">= 0"]),
+    (["--eta-p", "-0.1"], ["eta_p", ">= 0"]),
+    (["--n", "1"], ["n = 1", ">= 2"]),
+    (["--dt", "0.5"], ["Courant", "dt <="]),
+    (["--we", "0.05", "--n", "2", "--dt", "0.1"], ["lam", "dt"]),
+    (["--law", "no_such_law"], ["no_such_law", "oldroyd_b"]),
+    (["--frobnicate", "1"], ["unrecognized", "--frobnicate"]),
+])
+def test_bad_input_refused(python, tmp_path, args, words):
+    out = tmp_path / "never"
+    r = run(python, *args, "--output", str(out), "--no-progress")
+    assert r.returncode == 2
+    for w in words:
+        assert w in r.stderr, r.stderr
+    assert not out.exists()
+
+
+def test_large_dt_override():
+    P = Parameters(n=4, dt=0.5)
+    with pytest.raises(ValueError, match="Courant"):
+        P.check()
+    Parameters(n=4, dt=0.5, allow_large_dt=True).check()
