@@ -77,20 +77,30 @@ class Flow:
                                 c.vertices["top"], c.vertices["bottom"], shift, jump,
                                 c.L, c.H, self.K.getSize()[0], **kw)
 
-    def solve(self, shift: float, jump: float) -> np.ndarray:
-        """Solve (44) with the current polymer stress at shift Delta and velocity jump f_x.
-
-        Returns:
-            The multipliers (also kept in ``self.lam``, rows in ``self.constraints``).
-        """
+    def assemble(self, shift: float, jump: float) -> None:
+        """Assemble the load of the current polymer stress and the rows at shift Delta with
+        velocity jump f_x, and border K with them."""
         with self.b.localForm() as loc:
             loc.set(0.0)
         fem.petsc.assemble_vector_block(self.b, self.L, self.a, bcs=[])
         self.constraints = self.constraint_rows(shift, jump)
-        x, self.lam = self.solver.solve(self.constraints.B, self.b, self.constraints.g)
+        self.solver.set_rows(self.constraints.B)
+
+    def solve_assembled(self) -> np.ndarray:
+        """Solve the assembled system (44); set u_h, p_h, e_h and return the multipliers."""
+        x, self.lam = self.solver.solve(self.b, self.constraints.g)
         off = 0
         for f, n in zip((self.u_h, self.p_h, self.e_h), self.sizes):
             f.x.array[:n] = x[off:off + n]
             f.x.scatter_forward()
             off += n
         return self.lam
+
+    def solve(self, shift: float, jump: float) -> np.ndarray:
+        """Solve (44) with the current polymer stress at shift Delta and velocity jump f_x.
+
+        Returns:
+            The multipliers (also kept in ``self.lam``, rows in ``self.constraints``).
+        """
+        self.assemble(shift, jump)
+        return self.solve_assembled()

@@ -58,23 +58,26 @@ class SaddleSolver:
             M.destroy()
         return A
 
-    def solve(self, B: sp.csr_matrix, b: PETSc.Vec, g: np.ndarray):
-        """Solve with constraint rows B (given on the last rank; ignored elsewhere).
+    def set_rows(self, B: sp.csr_matrix) -> None:
+        """Border K with new constraint rows B (given on the last rank; elsewhere only its
+        shape is read)."""
+        if self.A is not None:
+            self.A.destroy()
+        self.A = self._border(B)
+        self.m = B.shape[0]
+        self.ksp.setOperators(self.A)
+
+    def solve(self, b: PETSc.Vec, g: np.ndarray):
+        """Factor the bordered matrix and solve.
 
         Args:
-            B: (m, N) constraint rows; every rank passes the same shape.
             b: Right-hand side of the K rows (owned values are read).
-            g: (m,) right-hand side of the constraint rows.
+            g: (m,) right-hand side of the constraint rows (read on the last rank).
 
         Returns:
             (x, lam): this rank's owned solution of the K rows, and all multipliers (every rank).
         """
-        if self.A is not None:
-            self.A.destroy()
-        self.A = self._border(B)
-        self.ksp.setOperators(self.A)
         rhs, sol = self.A.createVecLeft(), self.A.createVecRight()
-        m = B.shape[0]
         arr = rhs.getArray()
         arr[:self.n_loc] = b.getArray(readonly=True)[:self.n_loc]
         if self.last:
@@ -84,7 +87,7 @@ class SaddleSolver:
         x = sol.getArray(readonly=True)
         lam = self.comm.bcast(x[self.n_loc:].copy() if self.last else None,
                               root=self.comm.size - 1)
-        assert lam.shape == (m,)
+        assert lam.shape == (self.m,)
         out = x[:self.n_loc].copy()
         rhs.destroy()
         sol.destroy()

@@ -6,6 +6,7 @@ import pytest
 import scipy.integrate
 import ufl
 from dolfinx import fem
+from petsc4py import PETSc
 
 from fdsusp import compat
 from fdsusp.cell import Cell
@@ -32,6 +33,14 @@ def global_vector(flow, f, k):
     x = np.zeros(flow.K.getSize()[0])
     x[np.concatenate(idx)] = np.concatenate(val)
     return x
+
+
+def dense(M):
+    """A serial PETSc matrix as a numpy array (copied while the dense Mat is alive)."""
+    D = M.convert("dense", PETSc.Mat())
+    out = D.getDenseArray().copy()
+    D.destroy()
+    return out
 
 
 def shear(flow):
@@ -96,7 +105,7 @@ def test_constraint_rank(shift, comm):
     q, u = ufl.TestFunction(flow.Q), ufl.TrialFunction(flow.V)
     C = fem.petsc.assemble_matrix(compat.form(-q * ufl.div(u) * ufl.dx))
     C.assemble()
-    C = C.convert("dense").getDenseArray()
+    C = dense(C)
     nu, npr = flow.sizes[0], flow.sizes[1]
     for keep in (False, True):
         c = flow.constraint_rows(shift, 1.0, pressure_level=not keep)
@@ -104,7 +113,8 @@ def test_constraint_rank(shift, comm):
         stack = np.vstack([B, C])
         rank = np.linalg.matrix_rank(stack)
         assert rank == stack.shape[0] - (1 if keep else 0)
-        A = flow.solver._border(c.B).convert("dense").getDenseArray()
+        flow.solver.set_rows(c.B)
+        A = dense(flow.solver.A)
         sv = np.linalg.svd(A, compute_uv=False)
         assert (sv[-1] / sv[0] < 1e-13) == keep
     assert npr == C.shape[0]

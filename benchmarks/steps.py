@@ -1,0 +1,71 @@
+"""Time the set-up and, per step, the DG stress update, the assembly and the solve.
+
+Runs the particle-free start-up (We = 0.5, Courant 0.1) at each n in one process, so the
+figures are side by side; prints seconds and the ratios between the parts and between meshes.
+
+    python3 benchmarks/steps.py [--n 25 50 100] [--steps 5]
+    mpirun -n 2 python3 benchmarks/steps.py
+"""
+
+import argparse
+import time
+
+from mpi4py import MPI
+
+from fdsusp.parameters import Parameters
+from fdsusp.simulation import Simulation
+
+
+def measure(n: int, steps: int, comm) -> dict[str, float]:
+    dt = 0.1 / n / 0.5                          # Courant 0.1
+    P = Parameters(n=n, dt=dt, strain=steps * dt, output="/dev/null")
+    comm.barrier()
+    t0 = time.perf_counter()
+    sim = Simulation(P, comm)
+    sim.solve()
+    comm.barrier()
+    out = {"setup": time.perf_counter() - t0, "dg": 0.0, "assembly": 0.0, "solve": 0.0}
+    for _ in range(steps):
+        t = time.perf_counter()
+        sim.polymer.step(P.dt, sim.shift)
+        sim.step += 1
+        comm.barrier()
+        t1 = time.perf_counter()
+        sim.flow.assemble(sim.shift, P.shear_rate * P.H)
+        comm.barrier()
+        t2 = time.perf_counter()
+        sim.flow.solve_assembled()
+        comm.barrier()
+        t3 = time.perf_counter()
+        out["dg"] += (t1 - t) / steps
+        out["assembly"] += (t2 - t1) / steps
+        out["solve"] += (t3 - t2) / steps
+    out["unknowns"] = sim.flow.solver.A.getSize()[0]
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, nargs="+", default=[25, 50, 100])
+    ap.add_argument("--steps", type=int, default=5)
+    a = ap.parse_args()
+    comm = MPI.COMM_WORLD
+    measure(4, 2, comm)                          # JIT compilation out of the way
+    res = {n: measure(n, a.steps, comm) for n in a.n}
+    if comm.rank == 0:
+        print(f"ranks {comm.size}; seconds (set-up once, the rest per step)")
+        print(f"{'n':>5} {'unknowns':>9} {'set-up':>8} {'DG':>8} {'assembly':>9} {'solve':>8} "
+              f"{'step':>8} {'solve/step':>10}")
+        for n, r in res.items():
+            step = r["dg"] + r["assembly"] + r["solve"]
+            print(f"{n:5d} {r['unknowns']:9d} {r['setup']:8.3f} {r['dg']:8.4f} "
+                  f"{r['assembly']:9.4f} {r['solve']:8.3f} {step:8.3f} {r['solve'] / step:10.2f}")
+        ns = list(res)
+        for a_, b_ in zip(ns[:-1], ns[1:]):
+            ra, rb = res[a_], res[b_]
+            print(f"n {b_} / n {a_}: " + ", ".join(
+                f"{k} x{rb[k] / ra[k]:.2f}" for k in ("setup", "dg", "assembly", "solve")))
+
+
+if __name__ == "__main__":
+    main()
