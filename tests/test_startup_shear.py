@@ -52,11 +52,11 @@ def test_ab2_recurrence(we, comm, tmp_path):
     assert np.abs(np.array([r["sigma12_h"] - r["sigma12"] for r in rows])).max() < 1e-9
 
 
-@pytest.mark.parametrize("we", [0.5, 2.0])
-def test_second_order_in_time(we, comm, tmp_path):
+@pytest.mark.parametrize("we, strain", [(0.5, 1.0), (2.0, 2.0)])
+def test_second_order_in_time(we, strain, comm, tmp_path):
     errors = []
     for dt in (0.05, 0.025, 0.0125):
-        P = Parameters(n=3, we=we, dt=dt, strain=1.0, output=str(tmp_path))
+        P = Parameters(n=3, we=we, dt=dt, strain=strain, output=str(tmp_path))
         rows, _ = run(P, comm)
         t, lam = rows[-1]["time"], P.lam
         eta = 1 - P.eta_p / P.eta0 * np.exp(-t / lam)
