@@ -25,7 +25,10 @@ def _integral_to(xv, f, b):
 
 def bulk_stress(lam: np.ndarray, rows: Constraints, top_vertices: np.ndarray, shift: float,
                 L: float, H: float) -> dict[str, float]:
-    """<sigma> of the particle-free cell from the multipliers, (39a-c).
+    """<sigma> of the cell from the multipliers, (39a-c), with the correction (40) for disks
+    whose collocation points were relocated: sigma_ij += 1/A sum_k lambda_k,i (x_k - x'_k)_j.
+    (This index order is the one for which <sigma> equals 1/A (int sigma_h + sum_k
+    lambda_k x_k^T), the discrete form of the bulk stress with the rigid rings; tested.)
 
     Returns:
         sigma11, sigma22, sigma12 (= -1/L int lambda_v_x) and sigma12_h, the other expression
@@ -38,10 +41,18 @@ def bulk_stress(lam: np.ndarray, rows: Constraints, top_vertices: np.ndarray, sh
     # int ((x - Delta)* - x) lambda dx = L int_0^Delta lambda - Delta int_0^L lambda
     moment = [L * _integral_to(top_vertices, lv[:, c], shift) - shift * whole[c]
               for c in range(2)]
-    return {"sigma11": moment[0] / A + lh[0] / H,
-            "sigma22": -whole[1] / L,
-            "sigma12": -whole[0] / L,
-            "sigma12_h": moment[1] / A + lh[1] / H}
+    out = {"sigma11": moment[0] / A + lh[0] / H,
+           "sigma22": -whole[1] / L,
+           "sigma12": -whole[0] / L,
+           "sigma12_h": moment[1] / A + lh[1] / H}
+    # (40): the points of crossing disks count at their original place x, not at x'
+    for rows, moved in zip(rows.p_rows, rows.p_moved):
+        lp = lam[rows]                                 # (M, 2) collocated multipliers
+        out["sigma11"] += lp[:, 0] @ moved[:, 0] / A
+        out["sigma22"] += lp[:, 1] @ moved[:, 1] / A
+        out["sigma12"] += lp[:, 0] @ moved[:, 1] / A
+        out["sigma12_h"] += lp[:, 1] @ moved[:, 0] / A
+    return out
 
 
 def rheology(sigma: dict[str, float], eta0: float, eta_p: float, lam: float,

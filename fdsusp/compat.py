@@ -15,6 +15,7 @@ from petsc4py import PETSc
 __all__ = [
     "LEGACY",
     "cell_dofs",
+    "cell_geometry",
     "form",
     "function_space",
     "interpolate_expr",
@@ -81,6 +82,14 @@ def cell_dofs(V) -> np.ndarray:
             + V.mesh.topology.index_map(V.mesh.topology.dim).num_ghosts
         return dl.array.reshape(nc, -1)
     return np.asarray(dl)
+
+
+def cell_geometry(msh, cells) -> np.ndarray:
+    """(len(cells), nodes, gdim) coordinates of the geometry nodes of local cells."""
+    dm = msh.geometry.dofmap
+    nodes = np.asarray(dm.array).reshape(-1, dm.offsets[1] - dm.offsets[0]) if hasattr(dm, "links") \
+        else np.asarray(dm)
+    return msh.geometry.x[nodes[np.asarray(cells)], :msh.geometry.dim]
 
 
 def interpolation_points(V) -> np.ndarray:

@@ -14,7 +14,7 @@ Rows act on the monolithic velocity unknowns and are added to the assembled bloc
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from fdsusp import overlap
 from fdsusp.boundary import SideNodes
 
-__all__ = ["Constraints", "sliding_periodic"]
+__all__ = ["Constraints", "rigid_rings", "sliding_periodic"]
 
 
 @dataclass
@@ -35,6 +35,10 @@ class Constraints:
         h_rows: The lambda_h rows; h_node, h_comp: their left node and component.
         v_rows: (num_top_vertices, 2) row of each lambda_v nodal value (x, y).
         ref: The two rows of the reference velocity.
+        D: Coupling among the multiplier-block unknowns (the particle velocities), if any.
+        p_rows: Per disk, (M, 2) rows of its collocation multipliers (x, y).
+        p_unknowns: (N, 3) positions of U_x, U_y, omega of each disk in the multiplier block.
+        p_moved: Per disk, (M, 2) x - x' of its collocation points (zero unless relocated).
     """
 
     B: sp.csr_matrix
@@ -44,6 +48,10 @@ class Constraints:
     h_comp: np.ndarray
     v_rows: np.ndarray
     ref: np.ndarray
+    D: sp.csr_matrix | None = None
+    p_rows: list = field(default_factory=list)
+    p_unknowns: np.ndarray | None = None
+    p_moved: list = field(default_factory=list)
 
     @property
     def m(self) -> int:
@@ -129,3 +137,61 @@ def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: 
     B = _coo(rows, cols, vals, (r, N))
     return Constraints(B, np.asarray(g), h_rows, np.asarray(h_node), np.asarray(h_comp),
                        v_rows, ref)
+
+
+def rigid_rings(cons: Constraints, disks, points, shift: float, jump: float, L: float,
+                H: float) -> Constraints:
+    """Add the rigid-ring rows (41), (36) of every disk, and its unknowns U_i, omega_i.
+
+    At each collocation point x_k of disk i, relocated to x'_k by (25):
+    u(x'_k) - U_i - omega_i k x (x_k - X_i) = f'_k, with f' = (-zone * jump, 0). The force-
+    and torque-free rows are the transposed U, omega columns, so the matrix stays symmetric.
+
+    Args:
+        cons: The rows of the cell.
+        disks: The disks (:class:`fdsusp.particles.Disks`).
+        points: A :class:`fdsusp.collocation.PointRows` of the velocity space.
+        shift, jump, L, H: As in :func:`sliding_periodic`.
+    """
+    from fdsusp.particles import relocate
+
+    m0, N = cons.B.shape
+    npts = int(np.sum(disks.points))
+    mp = 2 * npts
+    unknowns = m0 + mp + np.arange(3 * len(disks)).reshape(-1, 3)
+    rows, cols, vals = [], [], []
+    drows, dcols, dvals = [], [], []
+    g = np.zeros(mp + 3 * len(disks))
+    p_rows, p_moved = [], []
+    r = m0
+    for i in range(len(disks)):
+        x = disks.ring(i)
+        xr, zone = relocate(x, shift, L, H)
+        c, v = points.evaluate(xr)                       # (M, nb, 2), (M, nb)
+        M = len(x)
+        rr = r + np.arange(2 * M).reshape(M, 2)
+        for comp in range(2):
+            rows.append(np.repeat(rr[:, comp], c.shape[1]))
+            cols.append(c[:, :, comp].ravel())
+            vals.append(v.ravel())
+        d = x - disks.centers[i]
+        Ux, Uy, om = unknowns[i]
+        # -U - omega k x d, with k x d = (-d_y, d_x)
+        for rowc, col, val in ((rr[:, 0], Ux, -1.0), (rr[:, 1], Uy, -1.0),
+                               (rr[:, 0], om, d[:, 1]), (rr[:, 1], om, -d[:, 0])):
+            val = np.broadcast_to(val, rowc.shape)
+            drows += [rowc, np.full_like(rowc, col)]
+            dcols += [np.full_like(rowc, col), rowc]
+            dvals += [val, val]
+        g[rr[:, 0] - m0] = -zone * jump
+        p_rows.append(rr)
+        p_moved.append(x - xr)
+        r += 2 * M
+    m = m0 + mp + 3 * len(disks)
+    Bp = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(m, N)).tocsr()
+    B = sp.vstack([cons.B, Bp[m0:]]).tocsr()
+    D = sp.coo_matrix((np.concatenate(dvals), (np.concatenate(drows), np.concatenate(dcols))),
+                      shape=(m, m)).tocsr()
+    return replace(cons, B=B, g=np.concatenate([cons.g, g]), D=D, p_rows=p_rows,
+                   p_unknowns=unknowns, p_moved=p_moved)

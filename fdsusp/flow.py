@@ -15,9 +15,11 @@ from petsc4py import PETSc
 from fdsusp import compat
 from fdsusp.boundary import SideNodes
 from fdsusp.cell import Cell
-from fdsusp.constraints import Constraints, sliding_periodic
+from fdsusp.collocation import PointRows
+from fdsusp.constraints import Constraints, rigid_rings, sliding_periodic
 from fdsusp.formfiles import load
 from fdsusp.numbering import block_indices
+from fdsusp.particles import Disks
 from fdsusp.saddle import SaddleSolver
 
 __all__ = ["Flow"]
@@ -32,42 +34,54 @@ class Flow:
         eta_p: Polymer viscosity (the DEVSS scale).
         tau: The polymer stress Function (DQ1 symmetric) loading the flow; the caller keeps it
             current. None for no polymer load.
+        devss: With the DEVSS variable e; False gives the Stokes problem with viscosity
+            eta_s + eta_p (a Newtonian fluid).
         solver_options: Extra PETSc options of the saddle solve.
     """
 
     def __init__(self, cell: Cell, eta_s: float, eta_p: float, tau: fem.Function | None = None,
-                 solver_options: dict | None = None):
+                 devss: bool = True, solver_options: dict | None = None):
         st = load("stokes")
         msh = cell.msh
         self.cell = cell
         V = self.V = compat.function_space(msh, "Lagrange", 2, (2,))
         Q = self.Q = compat.function_space(msh, "DPC", 1)
-        E = self.E = compat.function_space(msh, "Lagrange", 1, (2, 2), symmetric=True)
         self.u_h = fem.Function(V, name="u")
         self.p_h = fem.Function(Q, name="p")
-        self.e_h = fem.Function(E, name="e")
-        u, p, e = ufl.TrialFunction(V), ufl.TrialFunction(Q), ufl.TrialFunction(E)
-        v, q, e_s = ufl.TestFunction(V), ufl.TestFunction(Q), ufl.TestFunction(E)
+        u, p, v, q = (ufl.TrialFunction(V), ufl.TrialFunction(Q), ufl.TestFunction(V),
+                      ufl.TestFunction(Q))
         c = lambda x: fem.Constant(msh, PETSc.ScalarType(x))  # noqa: E731
-        eta0, etap = c(eta_s + eta_p), c(eta_p)
-        a = [[st.viscous(u, v, eta0), st.pressure(p, v), st.devss_momentum(e, v)],
-             [st.continuity(u, q), None, None],
-             [st.devss_rate(u, e_s), None, st.devss_mass(e, e_s, etap)]]
         zero = c(0.0)
-        load_u = st.polymer_load(tau, v) if tau is not None else ufl.inner(ufl.as_vector((zero, zero)), v) * ufl.dx
-        L = [load_u, zero * q * ufl.dx,
-             ufl.inner(zero * ufl.Identity(2), e_s) * ufl.dx]
+        load_u = st.polymer_load(tau, v) if tau is not None else \
+            ufl.inner(ufl.as_vector((zero, zero)), v) * ufl.dx
+        a = [[st.viscous(u, v, c(eta_s + eta_p)), st.pressure(p, v)],
+             [st.continuity(u, q), None]]
+        L = [load_u, zero * q * ufl.dx]
+        spaces, self.fields = [V, Q], [self.u_h, self.p_h]
+        self.e_h = None
+        if devss:
+            E = self.E = compat.function_space(msh, "Lagrange", 1, (2, 2), symmetric=True)
+            self.e_h = fem.Function(E, name="e")
+            e, e_s = ufl.TrialFunction(E), ufl.TestFunction(E)
+            a[0].append(st.devss_momentum(e, v))
+            a[1].append(None)
+            a.append([st.devss_rate(u, e_s), None, st.devss_mass(e, e_s, c(eta_p))])
+            L.append(ufl.inner(zero * ufl.Identity(2), e_s) * ufl.dx)
+            spaces.append(E)
+            self.fields.append(self.e_h)
         self.a, self.L = compat.form(a), compat.form(L)
         K = fem.petsc.assemble_matrix_block(self.a, bcs=[])
         K.assemble()
         self.K = K
         self.b = fem.petsc.create_vector_block(self.L)
-        self.rows = block_indices([V, Q, E], cell.comm)
+        self.rows = block_indices(spaces, cell.comm)
         self.nodes = {k: SideNodes.build(V, self.rows[0], s, cell.comm)
                       for k, s in cell.sides.items()}
-        self.sizes = [W.dofmap.index_map.size_local * W.dofmap.index_map_bs for W in (V, Q, E)]
+        self.sizes = [W.dofmap.index_map.size_local * W.dofmap.index_map_bs for W in spaces]
+        self.points = PointRows(cell, V, self.rows[0])
         self.solver = SaddleSolver(K, cell.comm, solver_options)
         self.constraints: Constraints | None = None
+        self.disks: Disks | None = None
         self.lam: np.ndarray | None = None
 
     def constraint_rows(self, shift: float, jump: float, **kw) -> Constraints:
@@ -77,30 +91,40 @@ class Flow:
                                 c.vertices["top"], c.vertices["bottom"], shift, jump,
                                 c.L, c.H, self.K.getSize()[0], **kw)
 
-    def assemble(self, shift: float, jump: float) -> None:
+    def assemble(self, shift: float, jump: float, disks: Disks | None = None) -> None:
         """Assemble the load of the current polymer stress and the rows at shift Delta with
-        velocity jump f_x, and border K with them."""
+        velocity jump f_x (and those of the disks), and border K with them."""
         with self.b.localForm() as loc:
             loc.set(0.0)
         fem.petsc.assemble_vector_block(self.b, self.L, self.a, bcs=[])
         self.constraints = self.constraint_rows(shift, jump)
-        self.solver.set_rows(self.constraints.B)
+        if disks is not None and len(disks):
+            c = self.cell
+            self.constraints = rigid_rings(self.constraints, disks, self.points, shift, jump,
+                                           c.L, c.H)
+        self.solver.set_rows(self.constraints.B, self.constraints.D)
+        self.disks = disks
 
     def solve_assembled(self) -> np.ndarray:
         """Solve the assembled system (44); set u_h, p_h, e_h and return the multipliers."""
         x, self.lam = self.solver.solve(self.b, self.constraints.g)
+        if self.disks is not None and len(self.disks):
+            pu = self.constraints.p_unknowns
+            self.disks.U, self.disks.omega = self.lam[pu[:, :2]], self.lam[pu[:, 2]]
         off = 0
-        for f, n in zip((self.u_h, self.p_h, self.e_h), self.sizes):
+        for f, n in zip(self.fields, self.sizes):
             f.x.array[:n] = x[off:off + n]
             f.x.scatter_forward()
             off += n
         return self.lam
 
-    def solve(self, shift: float, jump: float) -> np.ndarray:
-        """Solve (44) with the current polymer stress at shift Delta and velocity jump f_x.
+    def solve(self, shift: float, jump: float, disks: Disks | None = None) -> np.ndarray:
+        """Solve (44) with the current polymer stress at shift Delta and velocity jump f_x;
+        with disks, set their U and omega too.
 
         Returns:
-            The multipliers (also kept in ``self.lam``, rows in ``self.constraints``).
+            The multipliers and particle velocities (also in ``self.lam``; where each sits is
+            in ``self.constraints``).
         """
-        self.assemble(shift, jump)
+        self.assemble(shift, jump, disks)
         return self.solve_assembled()

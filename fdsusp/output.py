@@ -2,7 +2,8 @@
 
 - ``parameters.json``: the parameters (enough to repeat the run) and facts of the machine;
 - ``timeseries.csv``: one row per step, flushed as it is written, so a stopped run stays valid;
-- ``fields.xdmf`` (+ ``.h5``): u, p, tau_p and tr A over time, for ParaView's XDMF reader.
+- ``fields.xdmf`` (+ ``.h5``): u, p, tau_p, tr A and the disks (1 in cells whose centre lies
+  in a disk) over time, for ParaView's XDMF reader.
   XDMF holds only vertex (Q1) and cell (DG0) values on every DOLFINx version, so u is written
   at the vertices (exact there) and p, tau_p, tr A as cell means (exact for P1 and Q1 on
   rectangles); tensors as 3x3, the shape ParaView reads.
@@ -52,8 +53,9 @@ class RunOutput:
             self._csv.writerow([f"{values[c]:.17g}" for c in self.columns])
             self._file.flush()
 
-    def open_fields(self, msh, u, p, tau, lam_over_eta_p: float | None) -> None:
-        """Prepare the field output of u (vector), p, tau (symmetric 2x2) and tr A."""
+    def open_fields(self, msh, u, p, tau, lam_over_eta_p: float | None, inside=None) -> None:
+        """Prepare the field output of u (vector), p, tau (symmetric 2x2), tr A, and with
+        ``inside`` (a mask function of points) the cells whose centres lie in a disk."""
         self._xdmf = compat.xdmf_file(self.comm, str(self.folder / "fields.xdmf"))
         self._xdmf.write_mesh(msh)
         self._src = []
@@ -73,6 +75,10 @@ class RunOutput:
             if lam_over_eta_p is not None:
                 f = fem.Function(D0, name="trA")
                 self._fields.append((f, 2 + lam_over_eta_p * ufl.tr(t), None))
+        self._inside = None
+        if inside is not None:
+            self._inside = (fem.Function(D0, name="disks"), inside,
+                            D0.tabulate_dof_coordinates()[:, :2])
 
     def fields(self, t: float) -> None:
         """Write the fields at time t."""
@@ -81,6 +87,10 @@ class RunOutput:
                 f.interpolate(src)
             else:
                 compat.interpolate_expr(f, expr)
+            self._xdmf.write_function(f, t)
+        if self._inside is not None:
+            f, inside, x = self._inside
+            f.x.array[:] = inside(x).astype(float)
             self._xdmf.write_function(f, t)
 
     def close(self) -> None:

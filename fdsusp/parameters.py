@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
+import numpy as np
+
 from fdsusp.formfiles import load
+from fdsusp.particles import Disks, default_points
 
 __all__ = ["COURANT_MAX", "Parameters"]
 
@@ -21,7 +24,7 @@ DT_LAM_MAX = 0.5
 
 @dataclass
 class Parameters:
-    """Parameters of a particle-free cell run (units: L = H = 1, shear rate 1 by default).
+    """Parameters of a run (units: L = H = 1, shear rate 1 by default).
 
     Attributes:
         n: Cells per side.
@@ -34,6 +37,10 @@ class Parameters:
         L: Cell width.
         H: Cell height.
         law: Constitutive form module: a name in forms/ or a path to a .py file.
+        newtonian: A Newtonian fluid of viscosity eta_s + eta_p (no polymer stress).
+        disks: Disks as [x, y, radius] each.
+        points: Collocation points per disk (one number for all, a list, or None for about
+            one per element along the ring).
         output: Output folder.
         write_every: Write the fields every this many steps (the time series every step).
         allow_large_dt: Skip the explicit-stability checks on dt.
@@ -49,6 +56,9 @@ class Parameters:
     L: float = 1.0
     H: float = 1.0
     law: str = "oldroyd_b"
+    newtonian: bool = False
+    disks: list = field(default_factory=list)
+    points: int | list | None = None
     output: str = "results/startup_shear"
     write_every: int = 10
     allow_large_dt: bool = False
@@ -86,9 +96,12 @@ class Parameters:
             v = getattr(self, name)
             need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
         need(self.eta0 > 0, "eta_s + eta_p must be > 0")
-        need(self.we > 0, f"we = {self.we}: the Weissenberg number lam * shear_rate must be > 0")
         need(isinstance(self.write_every, int) and self.write_every >= 1,
              f"write_every = {self.write_every} must be an integer >= 1")
+        self._check_disks()
+        if self.newtonian:
+            return
+        need(self.we > 0, f"we = {self.we}: the Weissenberg number lam * shear_rate must be > 0")
         load(self.law).check(eta_p=self.eta_p, lam=self.lam)
         if not self.allow_large_dt:
             h = min(self.L, self.H) / self.n
@@ -100,6 +113,46 @@ class Parameters:
             need(self.dt <= DT_LAM_MAX * self.lam,
                  f"dt = {self.dt} > {DT_LAM_MAX} lam = {DT_LAM_MAX * self.lam:g}: the explicit "
                  "stress update needs dt <= lam/2; or pass allow_large_dt (--allow-large-dt)")
+
+    def make_disks(self) -> Disks:
+        """The disks of the run, with their collocation point counts."""
+        d = np.array(self.disks, dtype=float).reshape(-1, 3)
+        h = min(self.L, self.H) / self.n
+        if self.points is None:
+            pts = [default_points(r, h) for r in d[:, 2]]
+        elif np.ndim(self.points) == 0:
+            pts = [int(self.points)] * len(d)
+        else:
+            pts = [int(p) for p in self.points]
+        return Disks(d[:, :2], d[:, 2], pts)
+
+    def _check_disks(self) -> None:
+        d = np.array(self.disks, dtype=float)
+        if d.size == 0:
+            return
+        if d.ndim != 2 or d.shape[1] != 3:
+            raise ValueError(f"disks = {self.disks}: each disk is [x, y, radius]")
+        rmax = min(self.L, self.H) / 2
+        for i, (x, y, r) in enumerate(d):
+            if not 0 < r < rmax:
+                raise ValueError(f"disk {i}: radius = {r:g} must be in (0, {rmax:g}) "
+                                 "(0 < r < min(L, H)/2)")
+            if not (0 <= x < self.L and 0 <= y < self.H):
+                raise ValueError(f"disk {i}: centre ({x:g}, {y:g}) must lie in [0, L) x [0, H) "
+                                 f"= [0, {self.L:g}) x [0, {self.H:g})")
+        if self.points is not None and np.ndim(self.points) == 1 \
+                and len(self.points) != len(d):
+            raise ValueError(f"points = {self.points}: give one count, or one per disk "
+                             f"({len(d)})")
+        disks = self.make_disks()
+        if (disks.points < 8).any():
+            raise ValueError(f"points = {disks.points.tolist()}: each disk needs >= 8 "
+                             "collocation points")
+        gaps = disks.gaps(0.0, self.L, self.H)
+        i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+        if gaps[i, j] <= 0:
+            raise ValueError(f"disks {min(i, j)} and {max(i, j)} overlap at the start (gap "
+                             f"{gaps[i, j]:.3g}, periodic and Lees-Edwards images included)")
 
     def save(self, path: Path, **extra) -> None:
         """Write the parameters (and extra facts of the run) as JSON."""

@@ -1,10 +1,11 @@
 """The saddle-point system (44): assembled blocks bordered by constraint rows, solved by MUMPS.
 
     [ K  B^T ] [x     ]   [b]
-    [ B  0   ] [lambda] = [g]
+    [ B  D   ] [lambda] = [g]
 
-K is the assembled (u, p, e) block matrix, B the constraint rows in monolithic numbering. All
-multiplier rows live on the last rank, so the numbering of K is kept when the nest is converted
+K is the assembled (u, p, e) block matrix, B the constraint rows in monolithic numbering, D
+(zero but for particles) couples the multiplier block to the particle velocities, which are
+unknowns of that block too. All multiplier rows live on the last rank, so the numbering of K is kept when the nest is converted
 to one AIJ matrix (which goes rank by rank).
 """
 
@@ -40,30 +41,38 @@ class SaddleSolver:
         self.ksp.setFromOptions()
         self.A: PETSc.Mat | None = None
 
-    def _border(self, B: sp.csr_matrix) -> PETSc.Mat:
+    def _serial_block(self, M: sp.csr_matrix, shape) -> PETSc.Mat:
+        """A PETSc matrix with all rows on the last rank (M read there only)."""
+        (m_loc, m), (n_loc, n) = shape
+        P = PETSc.Mat().createAIJ(shape, comm=self.comm)
+        M = M.tocsr() if self.last else sp.csr_matrix((0, n))
+        M.sort_indices()
+        # collective: every rank calls it, with no rows but on the last one
+        P.setPreallocationCSR((M.indptr.astype(PETSc.IntType), M.indices.astype(PETSc.IntType),
+                               M.data))
+        P.assemble()
+        return P
+
+    def _border(self, B: sp.csr_matrix, D: sp.csr_matrix | None = None) -> PETSc.Mat:
         m = B.shape[0]
         m_loc = m if self.last else 0
-        Bp = PETSc.Mat().createAIJ(((m_loc, m), (self.n_loc, self.N)), comm=self.comm)
-        B = B.tocsr() if self.last else sp.csr_matrix((0, self.N))
-        B.sort_indices()
-        # collective: every rank calls it, with no rows but on the last one
-        Bp.setPreallocationCSR((B.indptr.astype(PETSc.IntType),
-                                B.indices.astype(PETSc.IntType), B.data))
-        Bp.assemble()
+        Bp = self._serial_block(B, ((m_loc, m), (self.n_loc, self.N)))
         Bt = Bp.transpose(PETSc.Mat())
-        nest = PETSc.Mat().createNest([[self.K, Bt], [Bp, None]], comm=self.comm)
+        Dp = None if D is None else self._serial_block(D, ((m_loc, m), (m_loc, m)))
+        nest = PETSc.Mat().createNest([[self.K, Bt], [Bp, Dp]], comm=self.comm)
         A = nest.convert("aij", PETSc.Mat())  # out= keeps it from converting in place
         A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
-        for M in (Bp, Bt, nest):
-            M.destroy()
+        for M in (Bp, Bt, Dp, nest):
+            if M is not None:
+                M.destroy()
         return A
 
-    def set_rows(self, B: sp.csr_matrix) -> None:
-        """Border K with new constraint rows B (given on the last rank; elsewhere only its
-        shape is read)."""
+    def set_rows(self, B: sp.csr_matrix, D: sp.csr_matrix | None = None) -> None:
+        """Border K with new constraint rows B, and D in the multiplier block (both given on
+        the last rank; elsewhere only their shapes are read)."""
         if self.A is not None:
             self.A.destroy()
-        self.A = self._border(B)
+        self.A = self._border(B, D)
         self.m = B.shape[0]
         self.ksp.setOperators(self.A)
 

@@ -1,31 +1,35 @@
-"""The particle-free sliding bi-periodic cell in time (section 3.3.2).
+"""A run of the cell in time (section 3.3.2), with or without disks.
 
-t = 0: tau_p = 0, solve (44) for u. Then every step: tau_p by DG/AB2 (43) from (u^n, tau^n) at
-Delta^n, then (44) with tau^{n+1} at Delta^{n+1} = shear_rate H t^{n+1}.
+t = 0: tau_p = 0, solve (44) for u, U, omega. Then every step: the centres by AB2 (42) with
+relocation (45), tau_p by DG/AB2 (43) from (u^n, tau^n) at Delta^n, then (44) with X^{n+1},
+tau^{n+1} at Delta^{n+1} = shear_rate H t^{n+1}.
 """
 
 from __future__ import annotations
 
+import math
 import platform
 import signal
 import sys
 
 import dolfinx
+import numpy as np
 from dolfinx import fem
 
 from fdsusp.bulk import bulk_stress, rheology
 from fdsusp.cell import Cell
 from fdsusp.flow import Flow
-from fdsusp.output import RunOutput
+from fdsusp.output import COLUMNS, RunOutput
 from fdsusp.overlap import wrap
 from fdsusp.parameters import Parameters
+from fdsusp.particles import OverlapError
 from fdsusp.polymer import PolymerStress, stress_space
 
 __all__ = ["Simulation"]
 
 
 class Simulation:
-    """A run of the particle-free cell.
+    """A run of the cell.
 
     Args:
         params: The parameters; checked before anything is built or written.
@@ -37,49 +41,93 @@ class Simulation:
         self.params, self.comm = params, comm
         P = params
         self.cell = Cell(comm, P.n, P.L, P.H)
-        self.tau = fem.Function(stress_space(self.cell.msh), name="tau_p")
-        self.flow = Flow(self.cell, P.eta_s, P.eta_p, self.tau)
-        self.polymer = PolymerStress(self.cell, self.flow.u_h, self.tau, P.law, P.eta_p, P.lam)
+        self.disks = P.make_disks() if len(P.disks) else None
+        self.tau, self.polymer = None, None
+        if P.newtonian:
+            self.flow = Flow(self.cell, P.eta_s, P.eta_p, None, devss=False)
+        else:
+            self.tau = fem.Function(stress_space(self.cell.msh), name="tau_p")
+            self.flow = Flow(self.cell, P.eta_s, P.eta_p, self.tau)
+            self.polymer = PolymerStress(self.cell, self.flow.u_h, self.tau, P.law, P.eta_p,
+                                         P.lam)
         self.step = 0
+
+    @property
+    def columns(self) -> list[str]:
+        """Time-series columns: the bulk rheology, then x, y, u, v, omega of each disk."""
+        n = len(self.disks) if self.disks is not None else 0
+        return COLUMNS + [f"{c}_{i}" for i in range(n) for c in ("x", "y", "u", "v", "omega")]
 
     @property
     def time(self) -> float:
         return self.step * self.params.dt
 
+    def shift_at(self, step: int) -> float:
+        """Delta* = (shear_rate H t) mod L at a step."""
+        P = self.params
+        return float(wrap(P.shear_rate * P.H * step * P.dt, P.L))
+
     @property
     def shift(self) -> float:
-        """Delta* = (shear_rate H t) mod L."""
-        P = self.params
-        return float(wrap(P.shear_rate * P.H * self.time, P.L))
+        return self.shift_at(self.step)
 
     def solve(self) -> dict[str, float]:
-        """Solve the flow at the current step; return the bulk stress and rheology."""
+        """Solve the flow at the current step; return the bulk stress, rheology and disks."""
         P = self.params
-        self.flow.solve(self.shift, P.shear_rate * P.H)
+        self.flow.solve(self.shift, P.shear_rate * P.H, self.disks)
         s = bulk_stress(self.flow.lam, self.flow.constraints, self.cell.vertices["top"],
                         self.shift, P.L, P.H)
-        return {"time": self.time, "strain": P.shear_rate * self.time, "shift": self.shift,
-                **s, **rheology(s, P.eta0, P.eta_p, P.lam, P.shear_rate)}
+        r = rheology(s, P.eta0, P.eta_p, P.lam, P.shear_rate)
+        if P.newtonian:
+            r["psi1_r"] = math.nan
+        row = {"time": self.time, "strain": P.shear_rate * self.time, "shift": self.shift,
+               **s, **r}
+        if self.disks is not None:
+            d = self.disks
+            for i in range(len(d)):
+                row.update({f"x_{i}": d.centers[i, 0], f"y_{i}": d.centers[i, 1],
+                            f"u_{i}": d.U[i, 0], f"v_{i}": d.U[i, 1], f"omega_{i}": d.omega[i]})
+        return row
 
     def advance(self) -> dict[str, float]:
-        """One time step: the stress, then the flow."""
-        self.polymer.step(self.params.dt, self.shift)
+        """One time step: the centres, the stress, then the flow.
+
+        Raises:
+            OverlapError: two disks (or images) overlap after the move.
+        """
+        P = self.params
+        if self.disks is not None:
+            self.disks.advance(P.dt, self.shift_at(self.step + 1), P.shear_rate, P.L, P.H)
+        if self.polymer is not None:
+            self.polymer.step(P.dt, self.shift)
         self.step += 1
+        if self.disks is not None and len(self.disks) > 1:
+            gaps = self.disks.gaps(self.shift, P.L, P.H)
+            i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+            if gaps[i, j] <= 0:
+                raise OverlapError(f"disks {min(i, j)} and {max(i, j)} overlap at strain "
+                                   f"{P.shear_rate * self.time:.4g} (step {self.step}, gap "
+                                   f"{gaps[i, j]:.3g}); the run stops here")
         return self.solve()
 
     def run(self, progress: bool = True) -> dict[str, float]:
         """Run to the final strain, writing into the output folder; return the last row.
 
-        Ctrl-C (or SIGTERM) stops after the step under way; the files written stay valid.
+        Ctrl-C (or SIGTERM) stops after the step under way, and an overlap of disks stops the
+        run with OverlapError; either way the files written stay valid.
         """
         P, comm = self.params, self.comm
-        out = RunOutput(P.output, comm)
+        out = RunOutput(P.output, comm, self.columns)
         if comm.rank == 0:
             P.save(out.folder / "parameters.json", command=sys.argv, ranks=comm.size,
                    dolfinx=dolfinx.__version__, python=platform.python_version())
+        inside = None
+        if self.disks is not None:
+            def inside(x):
+                return self.disks.inside(x, self.shift, P.L, P.H)
         out.open_fields(self.cell.msh, self.flow.u_h, self.flow.p_h, self.tau,
-                        P.lam / P.eta_p if P.eta_p > 0 else None)
-        stop = []
+                        None if P.newtonian else P.lam / P.eta_p, inside)
+        stop: list[int] = []
         old = signal.signal(signal.SIGTERM, lambda *a: stop.append(1))
         bar = None
         if progress and comm.rank == 0:
