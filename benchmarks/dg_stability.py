@@ -11,9 +11,10 @@ fdsusp.parameters.COURANT_MAX comes from.
 import argparse
 from pathlib import Path
 
+from mpi4py import MPI
+
 import numpy as np
 from dolfinx import fem
-from mpi4py import MPI
 
 from fdsusp import compat
 from fdsusp.cell import Cell

@@ -25,58 +25,27 @@ Run:  python3 demos/startup_shear.py [--n 16] [--we 0.5] [--dt 0.0125] [--strain
       python3 demos/startup_shear.py --config results/startup_shear/parameters.json  (repeat)
 """
 
-import argparse
 import math
 import sys
-from dataclasses import replace
 
 from mpi4py import MPI
 
+from fdsusp import cli
 from fdsusp.parameters import Parameters
-from fdsusp.simulation import Simulation
 
 # Defaults (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 DEFAULTS = Parameters(n=16, we=0.5, dt=0.0125, strain=3.0, output="results/startup_shear")
 
 
-def arguments(argv=None) -> tuple[Parameters, bool]:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--config", help="repeat a run from its parameters.json (other options "
-                    "given override it)")
-    ap.add_argument("--n", type=int, help=f"cells per side, >= 2 (default {DEFAULTS.n})")
-    ap.add_argument("--we", type=float, help=f"Weissenberg number lam * shear rate, > 0 "
-                    f"(default {DEFAULTS.we})")
-    ap.add_argument("--dt", type=float, help=f"time step (default {DEFAULTS.dt})")
-    ap.add_argument("--strain", type=float, help=f"final strain shear_rate * t "
-                    f"(default {DEFAULTS.strain})")
-    ap.add_argument("--eta-s", type=float, dest="eta_s", help="solvent viscosity (0.5)")
-    ap.add_argument("--eta-p", type=float, dest="eta_p", help="polymer viscosity (0.5)")
-    ap.add_argument("--law", help="constitutive form module: name in forms/ or path to a copy "
-                    "(oldroyd_b)")
-    ap.add_argument("--write-every", type=int, dest="write_every",
-                    help="write fields every this many steps (10)")
-    ap.add_argument("--allow-large-dt", action="store_true", default=None,
-                    dest="allow_large_dt", help="skip the explicit-stability checks on dt")
-    ap.add_argument("--output", help=f"output folder (default {DEFAULTS.output})")
-    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
-    a = ap.parse_args(argv)
-    base = Parameters.from_file(a.config) if a.config else DEFAULTS
-    given = {k: v for k, v in vars(a).items()
-             if v is not None and k not in ("config", "no_progress")}
-    return replace(base, **given), not a.no_progress
-
-
 def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
-    P, progress = arguments(argv)
-    try:
-        sim = Simulation(P, comm)
-    except ValueError as err:
-        if comm.rank == 0:
-            print(f"startup_shear.py: error: {err}", file=sys.stderr)
-        return 2
-    row = sim.run(progress=progress)
-    if comm.rank == 0:
+    a = cli.parser(__doc__, DEFAULTS, fluid=False).parse_args(argv)
+    P = cli.parameters(a, DEFAULTS)
+    code, row = cli.run("startup_shear.py", P, not a.no_progress, comm)
+    if code == 0 and comm.rank == 0 and P.shear != "steady":
+        print(f"strain {row['strain']:.4g}: eta_r = {row['eta_r']:.8f}, "
+              f"Psi1_r = {row['psi1_r']:.8f} (normalised with the rate amplitude)")
+    elif code == 0 and comm.rank == 0:
         t, lam = row["time"], P.lam
         eta = 1 - P.eta_p / P.eta0 * math.exp(-t / lam)
         psi = 1 - (1 + t / lam) * math.exp(-t / lam)
@@ -84,7 +53,7 @@ def main(argv=None) -> int:
         print(f"  eta_r  = {row['eta_r']:.8f}   analytic {eta:.8f}")
         print(f"  Psi1_r = {row['psi1_r']:.8f}   analytic {psi:.8f}")
         print(f"output in {P.output}")
-    return 0
+    return code
 
 
 if __name__ == "__main__":

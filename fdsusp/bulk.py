@@ -46,8 +46,8 @@ def bulk_stress(lam: np.ndarray, rows: Constraints, top_vertices: np.ndarray, sh
            "sigma12": -whole[0] / L,
            "sigma12_h": moment[1] / A + lh[1] / H}
     # (40): the points of crossing disks count at their original place x, not at x'
-    for rows, moved in zip(rows.p_rows, rows.p_moved):
-        lp = lam[rows]                                 # (M, 2) collocated multipliers
+    for p_rows, moved in zip(rows.p_rows, rows.p_moved):
+        lp = lam[p_rows]                                 # (M, 2) collocated multipliers
         out["sigma11"] += lp[:, 0] @ moved[:, 0] / A
         out["sigma22"] += lp[:, 1] @ moved[:, 1] / A
         out["sigma12"] += lp[:, 0] @ moved[:, 1] / A

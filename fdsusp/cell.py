@@ -39,7 +39,7 @@ class Cell:
                 self.msh, tdim - 1, lambda x, s=s: s.on(x.T, 1e-9 * s.period))
             idx.append(f)
             val.append(np.full(len(f), SIDE_TAGS[name], dtype=np.int32))
-        idx, val = np.concatenate(idx), np.concatenate(val)
-        order = np.argsort(idx)
-        self.facet_tags = mesh.meshtags(self.msh, tdim - 1, idx[order].astype(np.int32),
-                                        val[order])
+        facets, tags = np.concatenate(idx), np.concatenate(val)
+        order = np.argsort(facets)
+        self.facet_tags = mesh.meshtags(self.msh, tdim - 1, facets[order].astype(np.int32),
+                                        tags[order])

@@ -6,11 +6,12 @@ UFL, petsc4py and the functions here.
 
 from __future__ import annotations
 
+from petsc4py import PETSc
+
 import dolfinx.fem.petsc  # noqa: F401  (0.9 does not import it with dolfinx.fem)
 import numpy as np
 import ufl
 from dolfinx import fem, io
-from petsc4py import PETSc
 
 __all__ = [
     "LEGACY",
@@ -87,8 +88,10 @@ def cell_dofs(V) -> np.ndarray:
 def cell_geometry(msh, cells) -> np.ndarray:
     """(len(cells), nodes, gdim) coordinates of the geometry nodes of local cells."""
     dm = msh.geometry.dofmap
-    nodes = np.asarray(dm.array).reshape(-1, dm.offsets[1] - dm.offsets[0]) if hasattr(dm, "links") \
-        else np.asarray(dm)
+    if hasattr(dm, "links"):                     # 0.5: an AdjacencyList
+        nodes = np.asarray(dm.array).reshape(-1, dm.offsets[1] - dm.offsets[0])
+    else:
+        nodes = np.asarray(dm)
     return msh.geometry.x[nodes[np.asarray(cells)], :msh.geometry.dim]
 
 

@@ -7,10 +7,11 @@ symmetric (the continuity row carries -q), so the bordered matrix is factored as
 
 from __future__ import annotations
 
+from petsc4py import PETSc
+
 import numpy as np
 import ufl
 from dolfinx import fem
-from petsc4py import PETSc
 
 from fdsusp import compat
 from fdsusp.boundary import SideNodes

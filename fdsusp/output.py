@@ -3,7 +3,10 @@
 - ``parameters.json``: the parameters (enough to repeat the run) and facts of the machine;
 - ``timeseries.csv``: one row per step, flushed as it is written, so a stopped run stays valid;
 - ``fields.xdmf`` (+ ``.h5``): u, p, tau_p, tr A and the disks (1 in cells whose centre lies
-  in a disk) over time, for ParaView's XDMF reader.
+  in a disk) over time, for ParaView's XDMF reader;
+- ``rings.xdmf`` (with disks): the collocation points where the solver puts them (relocated
+  into the cell), with the disk number, at the same times; plain XML, rewritten whole at each
+  write so that it stays valid.
   XDMF holds only vertex (Q1) and cell (DG0) values on every DOLFINx version, so u is written
   at the vertices (exact there) and p, tau_p, tr A as cell means (exact for P1 and Q1 on
   rectangles); tensors as 3x3, the shape ParaView reads.
@@ -12,8 +15,10 @@
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
 
+import numpy as np
 import ufl
 from dolfinx import fem
 
@@ -21,8 +26,8 @@ from fdsusp import compat
 
 __all__ = ["COLUMNS", "RunOutput"]
 
-COLUMNS = ["time", "strain", "shift", "sigma11", "sigma22", "sigma12", "sigma12_h", "N1",
-           "eta_r", "psi1_r"]
+COLUMNS = ["time", "strain", "shift", "shear_rate", "sigma11", "sigma22", "sigma12", "sigma12_h",
+           "N1", "eta_r", "psi1_r"]
 
 
 class RunOutput:
@@ -53,12 +58,14 @@ class RunOutput:
             self._csv.writerow([f"{values[c]:.17g}" for c in self.columns])
             self._file.flush()
 
-    def open_fields(self, msh, u, p, tau, lam_over_eta_p: float | None, inside=None) -> None:
+    def open_fields(self, msh, u, p, tau, lam_over_eta_p: float | None, inside=None,
+                    rings=None) -> None:
         """Prepare the field output of u (vector), p, tau (symmetric 2x2), tr A, and with
-        ``inside`` (a mask function of points) the cells whose centres lie in a disk."""
+        ``inside`` (a mask function of points) the cells whose centres lie in a disk, with
+        ``rings`` (a function giving the collocation points and their disk numbers) the
+        points."""
         self._xdmf = compat.xdmf_file(self.comm, str(self.folder / "fields.xdmf"))
         self._xdmf.write_mesh(msh)
-        self._src = []
         W1 = compat.function_space(msh, "Lagrange", 1, (msh.geometry.dim,))
         D0 = compat.function_space(msh, "DG", 0)
         T0 = compat.function_space(msh, "DG", 0, (3, 3))
@@ -79,6 +86,8 @@ class RunOutput:
         if inside is not None:
             self._inside = (fem.Function(D0, name="disks"), inside,
                             D0.tabulate_dof_coordinates()[:, :2])
+        self._rings = rings
+        self._frames: list[str] = []
 
     def fields(self, t: float) -> None:
         """Write the fields at time t."""
@@ -92,6 +101,9 @@ class RunOutput:
             f, inside, x = self._inside
             f.x.array[:] = inside(x).astype(float)
             self._xdmf.write_function(f, t)
+        if self._rings is not None and self.comm.rank == 0:
+            self._frames.append(_points_grid(t, *self._rings()))
+            _write_xdmf(self.folder / "rings.xdmf", "rings", self._frames)
 
     def close(self) -> None:
         if self._csv is not None:
@@ -100,3 +112,25 @@ class RunOutput:
         if self._xdmf is not None:
             self._xdmf.close()
             self._xdmf = None
+
+
+def _points_grid(t: float, x: np.ndarray, disk: np.ndarray) -> str:
+    """One time of the points x (rows) as an XDMF polyvertex grid with their disk numbers."""
+    n = len(x)
+    xyz = " ".join(f"{a:.17g} {b:.17g} 0" for a, b in x[:, :2])
+    ids = " ".join(str(int(i)) for i in disk)
+    return (f'<Grid Name="points" GridType="Uniform"><Time Value="{t:.17g}"/>'
+            f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1"/>'
+            f'<Geometry GeometryType="XYZ"><DataItem Dimensions="{n} 3" Format="XML">{xyz}'
+            '</DataItem></Geometry><Attribute Name="disk" AttributeType="Scalar" '
+            f'Center="Node"><DataItem Dimensions="{n}" NumberType="Int" Format="XML">{ids}'
+            "</DataItem></Attribute></Grid>")
+
+
+def _write_xdmf(path: Path, name: str, grids: list[str]) -> None:
+    """Write a temporal collection of grids, replacing the file atomically."""
+    tmp = path.with_suffix(".xdmf.tmp")
+    tmp.write_text('<?xml version="1.0"?>\n<Xdmf Version="3.0"><Domain>'
+                   f'<Grid Name="{name}" GridType="Collection" CollectionType="Temporal">\n'
+                   + "\n".join(grids) + "\n</Grid></Domain></Xdmf>\n")
+    os.replace(tmp, path)

@@ -10,6 +10,7 @@ import numpy as np
 
 from fdsusp.formfiles import load
 from fdsusp.particles import Disks, default_points
+from fdsusp.shear import PROTOCOLS, Shear
 
 __all__ = ["COURANT_MAX", "Parameters"]
 
@@ -30,10 +31,15 @@ class Parameters:
         n: Cells per side.
         we: Weissenberg number lam * shear_rate.
         dt: Time step.
-        strain: Final strain shear_rate * t.
+        strain: Final nominal strain shear_rate * t.
         eta_s: Solvent viscosity.
         eta_p: Polymer viscosity.
-        shear_rate: Imposed shear rate.
+        shear_rate: Imposed shear rate (the amplitude of a time-dependent one); eta_r and
+            Psi1r are normalised with it.
+        shear: Shear protocol: steady (start-up), reversal or oscillatory (:mod:`fdsusp.shear`).
+        reverse_at: Nominal strain shear_rate * t at which a reversal happens (None: half the
+            final strain).
+        frequency: Angular frequency of oscillatory shear, shear_rate * cos(frequency t).
         L: Cell width.
         H: Cell height.
         law: Constitutive form module: a name in forms/ or a path to a .py file.
@@ -53,6 +59,9 @@ class Parameters:
     eta_s: float = 0.5
     eta_p: float = 0.5
     shear_rate: float = 1.0
+    shear: str = "steady"
+    reverse_at: float | None = None
+    frequency: float = 1.0
     L: float = 1.0
     H: float = 1.0
     law: str = "oldroyd_b"
@@ -67,6 +76,12 @@ class Parameters:
     def lam(self) -> float:
         """Relaxation time We / shear rate."""
         return self.we / self.shear_rate
+
+    @property
+    def history(self) -> Shear:
+        """The imposed shear history."""
+        at = self.strain / 2 if self.reverse_at is None else self.reverse_at
+        return Shear(self.shear_rate, self.shear, at / self.shear_rate, self.frequency)
 
     @property
     def eta0(self) -> float:
@@ -96,6 +111,11 @@ class Parameters:
             v = getattr(self, name)
             need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
         need(self.eta0 > 0, "eta_s + eta_p must be > 0")
+        need(self.shear in PROTOCOLS, f"shear = {self.shear!r}: one of {', '.join(PROTOCOLS)}")
+        need(self.frequency > 0, f"frequency = {self.frequency} must be > 0")
+        if self.shear == "reversal" and self.reverse_at is not None:
+            need(0 < self.reverse_at < self.strain, f"reverse_at = {self.reverse_at} must be in "
+                 f"(0, strain) = (0, {self.strain:g})")
         need(isinstance(self.write_every, int) and self.write_every >= 1,
              f"write_every = {self.write_every} must be an integer >= 1")
         self._check_disks()
@@ -119,11 +139,9 @@ class Parameters:
         d = np.array(self.disks, dtype=float).reshape(-1, 3)
         h = min(self.L, self.H) / self.n
         if self.points is None:
-            pts = [default_points(r, h) for r in d[:, 2]]
-        elif np.ndim(self.points) == 0:
-            pts = [int(self.points)] * len(d)
+            pts = np.array([default_points(r, h) for r in d[:, 2]], dtype=int)
         else:
-            pts = [int(p) for p in self.points]
+            pts = np.broadcast_to(np.asarray(self.points, dtype=int), (len(d),)).copy()
         return Disks(d[:, :2], d[:, 2], pts)
 
     def _check_disks(self) -> None:
@@ -140,8 +158,7 @@ class Parameters:
             if not (0 <= x < self.L and 0 <= y < self.H):
                 raise ValueError(f"disk {i}: centre ({x:g}, {y:g}) must lie in [0, L) x [0, H) "
                                  f"= [0, {self.L:g}) x [0, {self.H:g})")
-        if self.points is not None and np.ndim(self.points) == 1 \
-                and len(self.points) != len(d):
+        if self.points is not None and np.size(self.points) not in (1, len(d)):
             raise ValueError(f"points = {self.points}: give one count, or one per disk "
                              f"({len(d)})")
         disks = self.make_disks()
@@ -149,7 +166,7 @@ class Parameters:
             raise ValueError(f"points = {disks.points.tolist()}: each disk needs >= 8 "
                              "collocation points")
         gaps = disks.gaps(0.0, self.L, self.H)
-        i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+        i, j = (int(k) for k in np.unravel_index(np.argmin(gaps), gaps.shape))
         if gaps[i, j] <= 0:
             raise ValueError(f"disks {min(i, j)} and {max(i, j)} overlap at the start (gap "
                              f"{gaps[i, j]:.3g}, periodic and Lees-Edwards images included)")

@@ -9,7 +9,7 @@ Relocation (25), (26) by the zone of the original point x = (x, y):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,9 +23,9 @@ class OverlapError(RuntimeError):
 
 
 def default_points(radius: float, h: float) -> int:
-    """About one collocation point per element along the ring, a multiple of 4
+    """About one collocation point per element along the ring, a multiple of 4 and at least 8
     (32, 64, 128 for r = 0.2 on h = 1/25, 1/50, 1/100)."""
-    return int(4 * np.ceil(2 * np.pi * radius / (4 * h)))
+    return max(8, int(4 * np.ceil(2 * np.pi * radius / (4 * h))))
 
 
 def relocate(x: np.ndarray, shift: float, L: float, H: float):
@@ -58,8 +58,8 @@ class Disks:
     centers: np.ndarray
     radii: np.ndarray
     points: np.ndarray
-    U: np.ndarray = field(default=None)  # type: ignore[assignment]
-    omega: np.ndarray = field(default=None)  # type: ignore[assignment]
+    U: np.ndarray = None
+    omega: np.ndarray = None
     U_prev: np.ndarray | None = None
 
     def __post_init__(self):
@@ -82,6 +82,11 @@ class Disks:
         angle 0."""
         th = 2 * np.pi * np.arange(self.points[i]) / self.points[i]
         return self.centers[i] + self.radii[i] * np.column_stack([np.cos(th), np.sin(th)])
+
+    def points_in_cell(self, shift: float, L: float, H: float):
+        """All collocation points relocated into the cell by (25), and their disk numbers."""
+        x = np.concatenate([self.ring(i) for i in range(len(self))])
+        return relocate(x, shift, L, H)[0], np.repeat(np.arange(len(self)), self.points)
 
     def gaps(self, shift: float, L: float, H: float) -> np.ndarray:
         """Smallest surface gap of every pair over its periodic and Lees-Edwards images,

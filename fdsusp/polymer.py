@@ -13,10 +13,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from petsc4py import PETSc
+
 import numpy as np
 import ufl
 from dolfinx import fem
-from petsc4py import PETSc
 
 from fdsusp import compat, overlap
 from fdsusp.boundary import SideTrace

@@ -5,15 +5,18 @@
 
 K is the assembled (u, p, e) block matrix, B the constraint rows in monolithic numbering, D
 (zero but for particles) couples the multiplier block to the particle velocities, which are
-unknowns of that block too. All multiplier rows live on the last rank, so the numbering of K is kept when the nest is converted
-to one AIJ matrix (which goes rank by rank).
+unknowns of that block too. All multiplier rows live on the last rank, so the numbering of K
+is kept when the nest is converted to one AIJ matrix (which goes rank by rank).
 """
 
 from __future__ import annotations
 
+import warnings
+
+from petsc4py import PETSc
+
 import numpy as np
 import scipy.sparse as sp
-from petsc4py import PETSc
 
 __all__ = ["SaddleSolver"]
 
@@ -35,7 +38,9 @@ class SaddleSolver:
         self.ksp.setOptionsPrefix("fdsusp_saddle_")
         opts = PETSc.Options()
         defaults = {"ksp_type": "preonly", "pc_type": "cholesky",
-                    "pc_factor_mat_solver_type": "mumps", "ksp_error_if_not_converged": True}
+                    "pc_factor_mat_solver_type": "mumps", "ksp_error_if_not_converged": True,
+                    # room for the delayed pivots of the zero multiplier block
+                    "mat_mumps_icntl_14": 100}
         for k, v in {**defaults, **(options or {})}.items():
             opts["fdsusp_saddle_" + k] = v
         self.ksp.setFromOptions()
@@ -92,7 +97,22 @@ class SaddleSolver:
         if self.last:
             arr[self.n_loc:] = g
         rhs.setArray(arr)
-        self.ksp.solve(rhs, sol)
+        try:
+            self.ksp.solve(rhs, sol)
+        except PETSc.Error:
+            pc = self.ksp.getPC()
+            if pc.getType() != "cholesky":
+                raise
+            # MUMPS' distributed LDL^T can miss the 2x2 pivots of the zero multiplier block
+            # (INFOG(1) = -10 under MPI with disks, though the matrix is regular): go on by LU
+            if self.comm.rank == 0:
+                warnings.warn("MUMPS Cholesky failed; switching the saddle solve to LU",
+                              RuntimeWarning, stacklevel=2)
+            self.ksp.reset()
+            self.ksp.getPC().setType("lu")
+            self.ksp.getPC().setFactorSolverType("mumps")
+            self.ksp.setOperators(self.A)
+            self.ksp.solve(rhs, sol)
         x = sol.getArray(readonly=True)
         lam = self.comm.bcast(x[self.n_loc:].copy() if self.last else None,
                               root=self.comm.size - 1)

@@ -2,7 +2,7 @@
 
 t = 0: tau_p = 0, solve (44) for u, U, omega. Then every step: the centres by AB2 (42) with
 relocation (45), tau_p by DG/AB2 (43) from (u^n, tau^n) at Delta^n, then (44) with X^{n+1},
-tau^{n+1} at Delta^{n+1} = shear_rate H t^{n+1}.
+tau^{n+1} at Delta^{n+1} = H int_0^t^{n+1} shear_rate (fdsusp.shear).
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ class Simulation:
             self.flow = Flow(self.cell, P.eta_s, P.eta_p, self.tau)
             self.polymer = PolymerStress(self.cell, self.flow.u_h, self.tau, P.law, P.eta_p,
                                          P.lam)
+        self.shear = P.history
         self.step = 0
 
     @property
@@ -63,9 +64,9 @@ class Simulation:
         return self.step * self.params.dt
 
     def shift_at(self, step: int) -> float:
-        """Delta* = (shear_rate H t) mod L at a step."""
+        """Delta* = (H int_0^t shear_rate) mod L at a step."""
         P = self.params
-        return float(wrap(P.shear_rate * P.H * step * P.dt, P.L))
+        return float(wrap(P.H * self.shear.strain(step * P.dt), P.L))
 
     @property
     def shift(self) -> float:
@@ -74,14 +75,15 @@ class Simulation:
     def solve(self) -> dict[str, float]:
         """Solve the flow at the current step; return the bulk stress, rheology and disks."""
         P = self.params
-        self.flow.solve(self.shift, P.shear_rate * P.H, self.disks)
+        rate = self.shear.rate(self.time)
+        self.flow.solve(self.shift, rate * P.H, self.disks)
         s = bulk_stress(self.flow.lam, self.flow.constraints, self.cell.vertices["top"],
                         self.shift, P.L, P.H)
         r = rheology(s, P.eta0, P.eta_p, P.lam, P.shear_rate)
         if P.newtonian:
             r["psi1_r"] = math.nan
         row = {"time": self.time, "strain": P.shear_rate * self.time, "shift": self.shift,
-               **s, **r}
+               "shear_rate": rate, **s, **r}
         if self.disks is not None:
             d = self.disks
             for i in range(len(d)):
@@ -96,8 +98,15 @@ class Simulation:
             OverlapError: two disks (or images) overlap after the move.
         """
         P = self.params
+        if self.shear.jumps(self.time - P.dt, self.time):
+            # u^n and u^(n-1) lie on either side of a jump of the rate: restart AB2
+            if self.disks is not None:
+                self.disks.U_prev = None
+            if self.polymer is not None:
+                self.polymer.previous = None
         if self.disks is not None:
-            self.disks.advance(P.dt, self.shift_at(self.step + 1), P.shear_rate, P.L, P.H)
+            self.disks.advance(P.dt, self.shift_at(self.step + 1), self.shear.rate(self.time),
+                               P.L, P.H)
         if self.polymer is not None:
             self.polymer.step(P.dt, self.shift)
         self.step += 1
@@ -110,6 +119,12 @@ class Simulation:
                                    f"{gaps[i, j]:.3g}); the run stops here")
         return self.solve()
 
+    def rows(self):
+        """Yield the time-series rows from the current step to the end, writing no files."""
+        yield self.solve()
+        while self.step < self.params.steps:
+            yield self.advance()
+
     def run(self, progress: bool = True) -> dict[str, float]:
         """Run to the final strain, writing into the output folder; return the last row.
 
@@ -121,12 +136,15 @@ class Simulation:
         if comm.rank == 0:
             P.save(out.folder / "parameters.json", command=sys.argv, ranks=comm.size,
                    dolfinx=dolfinx.__version__, python=platform.python_version())
-        inside = None
+        inside = rings = None
         if self.disks is not None:
             def inside(x):
                 return self.disks.inside(x, self.shift, P.L, P.H)
+
+            def rings():
+                return self.disks.points_in_cell(self.shift, P.L, P.H)
         out.open_fields(self.cell.msh, self.flow.u_h, self.flow.p_h, self.tau,
-                        None if P.newtonian else P.lam / P.eta_p, inside)
+                        None if P.newtonian else P.lam / P.eta_p, inside, rings)
         stop: list[int] = []
         old = signal.signal(signal.SIGTERM, lambda *a: stop.append(1))
         bar = None

@@ -20,7 +20,10 @@ def upper_convected_stretch(tau, u, s):
 
 
 def relaxation(tau, u, s, eta_p, lam):
-    r"""Relaxation towards the viscous stress, .. math:: -\frac{1}{\lambda}(\tau - 2\eta_p D[u], s)."""
+    r"""Relaxation towards the viscous stress.
+
+    .. math:: -\frac{1}{\lambda}(\tau - 2\eta_p D[u], s)
+    """
     return -ufl.inner(tau - 2 * eta_p * ufl.sym(ufl.grad(u)), s) / lam * ufl.dx
 
 

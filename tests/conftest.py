@@ -2,8 +2,9 @@ import gc
 import sys
 from pathlib import Path
 
-import pytest
 from mpi4py import MPI
+
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 LAWS = Path(__file__).resolve().parent / "laws"
@@ -33,3 +34,9 @@ def _collect():
 @pytest.fixture
 def python():
     return sys.executable
+
+
+@pytest.fixture
+def shared_tmp(tmp_path, comm):
+    """A temporary folder that is the same on every rank (rank 0's tmp_path)."""
+    return Path(comm.bcast(str(tmp_path), root=0))

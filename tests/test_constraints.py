@@ -1,12 +1,13 @@
 """The sliding bi-periodic rows: mortar patch test, exactness of the overlap integrals, and the
 rank of the constraint set (no redundant rows; the dropped row is the only redundant one)."""
 
+from petsc4py import PETSc
+
 import numpy as np
 import pytest
 import scipy.integrate
 import ufl
 from dolfinx import fem
-from petsc4py import PETSc
 
 from fdsusp import compat
 from fdsusp.cell import Cell
@@ -90,7 +91,7 @@ def test_mortar_integrals_exact(comm):
         for j in range(len(xv)):
             hat = lambda s, j=j: np.interp(s, xv, np.eye(len(xv))[j])  # noqa: E731
             for comp, f in ((0, lambda s: s**2), (1, lambda s: s)):
-                def integrand(s, f=f, hat=hat):
+                def integrand(s, f=f, hat=hat, shift=shift):
                     return hat(s) * (f(s) - f(wrap(s - shift, 1.0)))
                 ref = scipy.integrate.quad(integrand, 0, 1, points=[shift, *xv], limit=200)[0]
                 assert got[j, comp] == pytest.approx(ref, abs=1e-13)

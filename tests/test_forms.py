@@ -1,10 +1,11 @@
 """Every term of forms/ on a 2x2 mesh of the unit square, against integrals done by hand."""
 
+from mpi4py import MPI
+
 import numpy as np
 import pytest
 import ufl
 from dolfinx import fem, mesh
-from mpi4py import MPI
 
 from fdsusp import compat
 from fdsusp.formfiles import load

@@ -20,8 +20,8 @@ REQUIRED = ["time", "strain", "shift", "sigma11", "sigma22", "sigma12", "N1", "e
 pytestmark = pytest.mark.serial
 
 
-def run(python, *args, mpi=0):
-    cmd = [python, str(DEMO), *args]
+def run(python, *args, mpi=0, demo=DEMO):
+    cmd = [python, str(demo), *args]
     if mpi:
         cmd = ["mpirun", "-n", str(mpi), "--oversubscribe", *cmd]
     env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}

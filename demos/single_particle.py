@@ -1,0 +1,107 @@
+"""One freely suspended disk in simple shear of an Oldroyd-B fluid (paper, section 4.1).
+
+A rigid ring of radius r, centre (0.5, 0.5) by default, torque- and force-free, in the sliding
+bi-periodic cell L = H = 1 with shear rate 1 and eta_s = eta_p = 0.5. The flow is (28)-(35):
+Q2/DPC1/Q1 flow with DEVSS, DQ1 stress by DG/AB2, the sliding constraints and the rigid-ring
+collocation rows (41) as multiplier rows. The centred disk does not translate; it spins at a
+fluctuating omega(t), and every response has period 1 in shear_rate t once the stress has
+developed (Newtonian: from the start).
+
+Output (``--output``, default results/single_particle): timeseries.csv (with x_0, y_0, u_0,
+v_0, omega_0), parameters.json, fields.xdmf (u, p, tau_p, trA and the disks as cells) and
+rings.xdmf (the collocation points and rings), and the PNG plots omega.png
+(omega / (-shear rate)), eta_r.png and psi1_r.png against shear_rate t (the panels of Fig. 4-6).
+
+``--paper`` runs the convergence study of Fig. 4: n = 25, 50, 100 with 32, 64, 128 points and
+dt = 0.01, 0.005, 0.0025 (r = 0.2, We = 0.5), into subfolders h25, h50, h100, and plots the three
+together.
+
+Run:  python3 demos/single_particle.py [--radius 0.2] [--center 0.5 0.5] [--we 0.5] [--newtonian]
+      python3 demos/single_particle.py --paper [--strain 5]
+      mpirun -n 2 python3 demos/single_particle.py
+"""
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from mpi4py import MPI
+
+from fdsusp import cli
+from fdsusp.parameters import Parameters
+from fdsusp.plots import plot_series
+
+# Defaults: n = 25, r = 0.2, We = 0.5, strain 2 (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
+RADIUS, CENTER = 0.2, (0.5, 0.5)
+DEFAULTS = Parameters(n=25, we=0.5, dt=0.01, strain=2.0, disks=[[*CENTER, RADIUS]],
+                      output="results/single_particle")
+# Fig. 4: (n, points, dt)
+PAPER = [(25, 32, 0.01), (50, 64, 0.005), (100, 128, 0.0025)]
+PAPER_STRAIN = 5.0
+PANELS = [("omega_0", r"$\omega / (-\dot\gamma)$", "omega.png"),
+          ("eta_r", r"$\eta_r$", "eta_r.png"),
+          ("psi1_r", r"$\Psi_{1r}$", "psi1_r.png")]
+
+
+def arguments(argv=None):
+    ap = cli.parser(__doc__, DEFAULTS)
+    ap.add_argument("--radius", type=float, help=f"disk radius, 0 < r < 1/2 (default {RADIUS})")
+    ap.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"),
+                    help=f"disk centre in [0, 1) x [0, 1) (default {CENTER[0]} {CENTER[1]})")
+    ap.add_argument("--paper", action="store_true", help="the convergence study of Fig. 4")
+    a = ap.parse_args(argv)
+    P = cli.parameters(a, DEFAULTS, radius=None, center=None, paper=None)
+    if a.radius is not None or a.center is not None:
+        x, y, r = P.disks[0]
+        cx, cy = a.center if a.center is not None else (x, y)
+        P = replace(P, disks=[[cx, cy, a.radius if a.radius is not None else r]])
+    return P, a
+
+
+def plots(runs: dict, P: Parameters, folder: Path) -> None:
+    for column, label, png in PANELS:
+        if column == "psi1_r" and P.newtonian:
+            continue
+        scale = -1.0 / P.shear_rate if column == "omega_0" else 1.0
+        plot_series(runs, column, label, folder / png, scale)
+
+
+def main(argv=None) -> int:
+    comm = MPI.COMM_WORLD
+    P, a = arguments(argv)
+    progress = not a.no_progress
+    if not a.paper:
+        code, row = cli.run("single_particle.py", P, progress, comm)
+        if code == 0 and comm.rank == 0:
+            plots({"": Path(P.output)}, P, Path(P.output))
+            spin = -row["omega_0"] / P.shear_rate
+            print(f"strain {row['strain']:.4g}: omega/(-rate) = {spin:.6f}, "
+                  f"eta_r = {row['eta_r']:.6f}, Psi1_r = {row['psi1_r']:.6f}")
+            print(f"output and plots in {P.output}")
+        return code
+    study = [replace(P, n=n, points=points, dt=dt, disks=[[*CENTER, RADIUS]], we=0.5,
+                     strain=a.strain or PAPER_STRAIN, output=str(Path(P.output) / f"h{n}"))
+             for n, points, dt in PAPER]
+    try:                                   # refuse before the first run writes anything
+        for Pn in study:
+            Pn.check()
+    except ValueError as err:
+        if comm.rank == 0:
+            print(f"single_particle.py: error: {err}", file=sys.stderr)
+        return 2
+    runs = {}
+    for Pn, (n, points, dt) in zip(study, PAPER):
+        if comm.rank == 0:
+            print(f"h = 1/{n}, {points} points, dt = {dt}", flush=True)
+        code, _ = cli.run("single_particle.py", Pn, progress, comm)
+        if code:
+            return code
+        runs[f"h = 1/{n}"] = Path(Pn.output)
+    if comm.rank == 0:
+        plots(runs, P, Path(P.output))
+        print(f"plots in {P.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,91 @@
+"""The command line the demos share: options onto Parameters, and a run with clear exits.
+
+Exit codes: 0 done (or stopped by Ctrl-C/SIGTERM, output valid), 2 bad input (nothing
+written), 3 two disks came to overlap (output up to there valid).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+
+from fdsusp.parameters import Parameters
+from fdsusp.particles import OverlapError
+from fdsusp.shear import PROTOCOLS
+from fdsusp.simulation import Simulation
+
+__all__ = ["parser", "parameters", "run"]
+
+
+def parser(doc: str, defaults: Parameters, fluid: bool = True) -> argparse.ArgumentParser:
+    """An argument parser with the options every demo has (defaults shown from ``defaults``).
+
+    Args:
+        doc: The demo's docstring (its first line is the description).
+        defaults: The demo's default parameters.
+        fluid: Add ``--newtonian`` and ``--points`` (the particle demos).
+    """
+    D = defaults
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap.add_argument("--config", help="repeat a run from its parameters.json (options given "
+                    "override it)")
+    ap.add_argument("--n", type=int, help=f"cells per side, >= 2 (default {D.n})")
+    ap.add_argument("--we", type=float, help=f"Weissenberg number lam * shear rate, > 0 "
+                    f"(default {D.we})")
+    ap.add_argument("--dt", type=float, help=f"time step (default {D.dt})")
+    ap.add_argument("--strain", type=float, help=f"final strain shear_rate * t "
+                    f"(default {D.strain})")
+    ap.add_argument("--shear", choices=PROTOCOLS, help="shear history: steady (start-up), "
+                    f"reversal or oscillatory ({D.shear})")
+    ap.add_argument("--reverse-at", type=float, dest="reverse_at", metavar="STRAIN",
+                    help="strain shear_rate * t of the reversal (default: half of --strain)")
+    ap.add_argument("--frequency", type=float, help="angular frequency omega of oscillatory "
+                    f"shear shear_rate cos(omega t) ({D.frequency})")
+    ap.add_argument("--eta-s", type=float, dest="eta_s", help=f"solvent viscosity ({D.eta_s})")
+    ap.add_argument("--eta-p", type=float, dest="eta_p", help=f"polymer viscosity ({D.eta_p})")
+    ap.add_argument("--law", help="constitutive form module: name in forms/ or path to a copy "
+                    f"({D.law})")
+    if fluid:
+        ap.add_argument("--newtonian", action="store_true", default=None,
+                        help="Newtonian fluid of viscosity eta_s + eta_p (no polymer stress)")
+        ap.add_argument("--points", type=int, help="collocation points per disk, >= 8 "
+                        "(default: about one per element along the ring)")
+    ap.add_argument("--write-every", type=int, dest="write_every",
+                    help=f"write fields every this many steps ({D.write_every})")
+    ap.add_argument("--allow-large-dt", action="store_true", default=None,
+                    dest="allow_large_dt", help="skip the explicit-stability checks on dt")
+    ap.add_argument("--output", help=f"output folder (default {D.output})")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return ap
+
+
+def parameters(args: argparse.Namespace, defaults: Parameters, **extra) -> Parameters:
+    """Parameters from parsed options: the record of ``--config`` or the defaults, overridden
+    by the options given and by ``extra`` (demo-specific fields, None for not given)."""
+    base = Parameters.from_file(args.config) if args.config else defaults
+    skip = {"config", "no_progress"} | set(extra)
+    given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
+    given.update({k: v for k, v in extra.items() if v is not None})
+    return replace(base, **given)
+
+
+def run(name: str, P: Parameters, progress: bool, comm) -> tuple[int, dict | None]:
+    """Check P, run it, and report refusals and overlaps on stderr.
+
+    Returns:
+        (exit code, last time-series row or None).
+    """
+    try:
+        sim = Simulation(P, comm)
+    except ValueError as err:
+        if comm.rank == 0:
+            print(f"{name}: error: {err}", file=sys.stderr)
+        return 2, None
+    try:
+        return 0, sim.run(progress=progress)
+    except OverlapError as err:
+        if comm.rank == 0:
+            print(f"{name}: stopped: {err}; the output in {P.output} is valid up to there",
+                  file=sys.stderr)
+        return 3, None
