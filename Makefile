@@ -9,8 +9,14 @@ PYTHON   := /usr/bin/python3
 VENV     := .venv
 VPY      := $(VENV)/bin/python
 NP       ?= 2
+# libegl1 + libgl1-mesa-dri: headless (EGL, Mesa software) rendering for pyvista/VTK
 APT_PKGS := python3-dolfinx-real python3-dolfinx python3-pytest python3-matplotlib python3-tqdm \
-            python3-scipy python3-venv python3-pip python3-setuptools openmpi-bin gcc python3-dev
+            python3-scipy python3-venv python3-pip python3-setuptools openmpi-bin gcc python3-dev \
+            libegl1 libgl1-mesa-dri
+# from PyPI into the venv (pyvista pulls vtk), as in pyproject.toml; a constraint file keeps
+# Debian's numpy, scipy, matplotlib and pillow (what dolfinx and petsc4py are built against)
+PIP_PKGS := "pyvista>=0.43"
+DEB_PINS := numpy scipy matplotlib pillow
 MPIRUN   := mpirun -n $(NP) --oversubscribe
 export OMPI_ALLOW_RUN_AS_ROOT := 1
 export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
@@ -40,6 +46,10 @@ apt:
 
 $(VENV)/.ready: pyproject.toml
 	test -x $(VPY) || $(PYTHON) -m venv --system-site-packages $(VENV)
+	$(PYTHON) -c 'import sys, importlib.metadata as m; \
+	  print(*(f"{d}=={m.version(d)}" for d in sys.argv[1:]), sep="\n")' $(DEB_PINS) \
+	  > $(VENV)/debian-pins.txt
+	$(VPY) -m pip install -q -c $(VENV)/debian-pins.txt $(PIP_PKGS)
 	$(VPY) -m pip install -q --no-deps --no-build-isolation -e .
 	touch $@
 

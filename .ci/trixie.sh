@@ -5,7 +5,8 @@ set -euo pipefail
 root=${FDSUSP_TRIXIE:-/var/tmp/fdsusp-trixie}
 repo=$(cd "$(dirname "$0")/.." && pwd)
 pkgs="python3-dolfinx-real python3-dolfinx python3-pytest python3-matplotlib python3-tqdm \
-python3-scipy python3-venv python3-pip python3-setuptools gcc python3-dev openmpi-bin make git ca-certificates"
+python3-scipy python3-venv python3-pip python3-setuptools gcc python3-dev openmpi-bin make git ca-certificates \
+libegl1 libgl1-mesa-dri"
 
 if [ ! -e "$root/.fdsusp-ready" ]; then
   command -v debootstrap >/dev/null || { apt-get update -qq; apt-get install -y -qq debootstrap; }
@@ -25,6 +26,9 @@ mountpoint -q "$root/dev" || mount --bind /dev "$root/dev"
 mountpoint -q "$root/dev/pts" || mount --bind /dev/pts "$root/dev/pts"
 mountpoint -q "$root/dev/shm" || mount -t tmpfs tmpfs "$root/dev/shm"
 cp /etc/resolv.conf "$root/etc/resolv.conf"
+# pip in the chroot (the Makefile installs pyvista from PyPI) trusts the CAs this machine trusts
+cp /etc/ssl/certs/ca-certificates.crt "$root/etc/ssl/certs/host-ca-certificates.crt" 2>/dev/null ||
+  cp "$root/etc/ssl/certs/ca-certificates.crt" "$root/etc/ssl/certs/host-ca-certificates.crt"
 
 rm -rf "$root/opt/fdsusp"
 mkdir -p "$root/opt/fdsusp"
@@ -33,4 +37,4 @@ tar -C "$repo" --exclude=./.venv --exclude=./results --exclude=.pytest_cache --e
   -cf - . | tar -C "$root/opt/fdsusp" -xf -
 [ $# -gt 0 ] || set -- make test
 chroot "$root" env -i HOME=/root PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 CI="${CI:-}" \
-  bash -c 'cd /opt/fdsusp && "$@"' bash "$@"
+  PIP_CERT=/etc/ssl/certs/host-ca-certificates.crt bash -c 'cd /opt/fdsusp && "$@"' bash "$@"

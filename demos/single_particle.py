@@ -29,7 +29,7 @@ from mpi4py import MPI
 
 from fdsusp import cli
 from fdsusp.parameters import Parameters
-from fdsusp.plots import plot_series
+from fdsusp.plots import plot_rheology
 
 # Defaults: n = 25, r = 0.2, We = 0.5, strain 2 (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 RADIUS, CENTER = 0.2, (0.5, 0.5)
@@ -38,9 +38,6 @@ DEFAULTS = Parameters(n=25, we=0.5, dt=0.01, strain=2.0, disks=[[*CENTER, RADIUS
 # Fig. 4: (n, points, dt)
 PAPER = [(25, 32, 0.01), (50, 64, 0.005), (100, 128, 0.0025)]
 PAPER_STRAIN = 5.0
-PANELS = [("omega_0", r"$\omega / (-\dot\gamma)$", "omega.png"),
-          ("eta_r", r"$\eta_r$", "eta_r.png"),
-          ("psi1_r", r"$\Psi_{1r}$", "psi1_r.png")]
 
 
 def arguments(argv=None):
@@ -58,14 +55,6 @@ def arguments(argv=None):
     return P, a
 
 
-def plots(runs: dict, P: Parameters, folder: Path) -> None:
-    for column, label, png in PANELS:
-        if column == "psi1_r" and P.newtonian:
-            continue
-        scale = -1.0 / P.shear_rate if column == "omega_0" else 1.0
-        plot_series(runs, column, label, folder / png, scale)
-
-
 def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
     P, a = arguments(argv)
@@ -73,7 +62,7 @@ def main(argv=None) -> int:
     if not a.paper:
         code, row = cli.run("single_particle.py", P, progress, comm)
         if code == 0 and comm.rank == 0:
-            plots({"": Path(P.output)}, P, Path(P.output))
+            plot_rheology({"": Path(P.output)}, Path(P.output), P.newtonian, P.shear_rate)
             spin = -row["omega_0"] / P.shear_rate
             print(f"strain {row['strain']:.4g}: omega/(-rate) = {spin:.6f}, "
                   f"eta_r = {row['eta_r']:.6f}, Psi1_r = {row['psi1_r']:.6f}")
@@ -98,7 +87,7 @@ def main(argv=None) -> int:
             return code
         runs[f"h = 1/{n}"] = Path(Pn.output)
     if comm.rank == 0:
-        plots(runs, P, Path(P.output))
+        plot_rheology(runs, Path(P.output), P.newtonian, P.shear_rate)
         print(f"plots in {P.output}")
     return 0
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from dataclasses import replace
 
 from fdsusp.parameters import Parameters
@@ -51,6 +52,12 @@ def parser(doc: str, defaults: Parameters, fluid: bool = True) -> argparse.Argum
                         help="Newtonian fluid of viscosity eta_s + eta_p (no polymer stress)")
         ap.add_argument("--points", type=int, help="collocation points per disk, >= 8 "
                         "(default: about one per element along the ring)")
+        ap.add_argument("--snapshots", type=float, nargs="+", metavar="STRAIN",
+                        help="write PNG pictures of tr A with the disks at these strains")
+        ap.add_argument("--repulsion", type=float, metavar="F0", help="strength of the "
+                        "short-range repulsion between disks (default 0: off, as in the paper)")
+        ap.add_argument("--repulsion-range", type=float, dest="repulsion_range",
+                        help="gap below which the repulsion acts")
     ap.add_argument("--write-every", type=int, dest="write_every",
                     help=f"write fields every this many steps ({D.write_every})")
     ap.add_argument("--allow-large-dt", action="store_true", default=None,
@@ -82,10 +89,23 @@ def run(name: str, P: Parameters, progress: bool, comm) -> tuple[int, dict | Non
         if comm.rank == 0:
             print(f"{name}: error: {err}", file=sys.stderr)
         return 2, None
+    if comm.rank == 0:
+        fluid = "Newtonian" if P.newtonian else f"{P.law}, We = {P.we:g}"
+        disks = f", {len(P.disks)} disks (phi = {sim.disks.area_fraction:.4g})" \
+            if sim.disks is not None else ""
+        print(f"{name}: n = {P.n}, dt = {P.dt:g}, strain {P.strain:g} ({P.steps} steps), "
+              f"{P.shear} shear, {fluid}{disks}, {comm.size} rank(s) -> {P.output}", flush=True)
+    t0 = time.perf_counter()
     try:
-        return 0, sim.run(progress=progress)
+        row = sim.run(progress=progress)
     except OverlapError as err:
         if comm.rank == 0:
             print(f"{name}: stopped: {err}; the output in {P.output} is valid up to there",
                   file=sys.stderr)
         return 3, None
+    if comm.rank == 0:
+        wall = time.perf_counter() - t0
+        print(f"{name}: {sim.step} steps in {wall:.1f} s ({wall / max(sim.step, 1):.3g} s per "
+              f"step); at strain {row['strain']:.4g}: eta_r = {row['eta_r']:.6g}, "
+              f"Psi1_r = {row['psi1_r']:.6g}", flush=True)
+    return 0, row

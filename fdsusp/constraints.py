@@ -145,7 +145,8 @@ def rigid_rings(cons: Constraints, disks, points, shift: float, jump: float, L: 
 
     At each collocation point x_k of disk i, relocated to x'_k by (25):
     u(x'_k) - U_i - omega_i k x (x_k - X_i) = f'_k, with f' = (-zone * jump, 0). The force-
-    and torque-free rows are the transposed U, omega columns, so the matrix stays symmetric.
+    and torque-free rows are the transposed U, omega columns, so the matrix stays symmetric;
+    an external force on a disk (``disks.forces``) is the right-hand side of its force rows.
 
     Args:
         cons: The rows of the cell.
@@ -184,6 +185,8 @@ def rigid_rings(cons: Constraints, disks, points, shift: float, jump: float, L: 
             dcols += [np.full_like(rowc, col), rowc]
             dvals += [val, val]
         g[rr[:, 0] - m0] = -zone * jump
+        # the force row -sum_k lambda_k = F: the fluid balances the external force F on disk i
+        g[unknowns[i, :2] - m0] = disks.forces[i]
         p_rows.append(rr)
         p_moved.append(x - xr)
         r += 2 * M

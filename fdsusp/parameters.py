@@ -47,8 +47,14 @@ class Parameters:
         disks: Disks as [x, y, radius] each.
         points: Collocation points per disk (one number for all, a list, or None for about
             one per element along the ring).
+        repulsion: Strength F0 of the optional short-range repulsion between disks (0: off,
+            as in the paper): F_i = sum_j F0 (1 - gap_ij / repulsion_range)^2 e_ij over the
+            pairs closer than repulsion_range, e_ij the unit vector between the centres.
+        repulsion_range: Gap below which the repulsion acts.
         output: Output folder.
         write_every: Write the fields every this many steps (the time series every step).
+        snapshots: Nominal strains shear_rate * t at which to write a PNG of tr A with the
+            disks (``trA_<strain>.png``, at the first step at or after each).
         allow_large_dt: Skip the explicit-stability checks on dt.
     """
 
@@ -68,8 +74,11 @@ class Parameters:
     newtonian: bool = False
     disks: list = field(default_factory=list)
     points: int | list | None = None
+    repulsion: float = 0.0
+    repulsion_range: float = 0.0
     output: str = "results/startup_shear"
     write_every: int = 10
+    snapshots: list = field(default_factory=list)
     allow_large_dt: bool = False
 
     @property
@@ -107,6 +116,11 @@ class Parameters:
         for name in ("L", "H", "shear_rate", "dt", "strain"):
             v = getattr(self, name)
             need(v > 0, f"{name} = {v} must be > 0")
+        for name in ("repulsion", "repulsion_range"):
+            v = getattr(self, name)
+            need(v >= 0, f"{name} = {v} must be >= 0")
+        need((self.repulsion > 0) == (self.repulsion_range > 0), "repulsion and "
+             "repulsion_range: give both > 0 to switch the repulsion on, or neither")
         for name in ("eta_s", "eta_p"):
             v = getattr(self, name)
             need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
@@ -120,7 +134,11 @@ class Parameters:
              f"write_every = {self.write_every} must be an integer >= 1")
         self._check_disks()
         if self.newtonian:
+            need(not self.snapshots, "snapshots (pictures of tr A) need a polymer stress: not "
+                 "with newtonian")
             return
+        need(all(0 <= s <= self.strain for s in self.snapshots),
+             f"snapshots = {self.snapshots}: strains must be in [0, strain] = [0, {self.strain:g}]")
         need(self.we > 0, f"we = {self.we}: the Weissenberg number lam * shear_rate must be > 0")
         load(self.law).check(eta_p=self.eta_p, lam=self.lam)
         if not self.allow_large_dt:

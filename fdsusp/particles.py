@@ -53,6 +53,7 @@ class Disks:
         points: (N,) collocation points per disk.
         U: (N, 2) translational velocities; omega: (N,) spins (last solve).
         U_prev: (N, 2) velocities of the step before, in the frame of the current centre.
+        forces: (N, 2) external forces on the disks (zero: force-free, as in the paper).
     """
 
     centers: np.ndarray
@@ -61,6 +62,7 @@ class Disks:
     U: np.ndarray = None
     omega: np.ndarray = None
     U_prev: np.ndarray | None = None
+    forces: np.ndarray = None
 
     def __post_init__(self):
         self.centers = np.array(self.centers, dtype=float).reshape(-1, 2)
@@ -69,6 +71,7 @@ class Disks:
         n = len(self.radii)
         self.U = np.zeros((n, 2)) if self.U is None else np.asarray(self.U, dtype=float)
         self.omega = np.zeros(n) if self.omega is None else np.asarray(self.omega, dtype=float)
+        self.forces = np.zeros((n, 2)) if self.forces is None else np.asarray(self.forces, float)
 
     def __len__(self) -> int:
         return len(self.radii)
@@ -88,21 +91,46 @@ class Disks:
         x = np.concatenate([self.ring(i) for i in range(len(self))])
         return relocate(x, shift, L, H)[0], np.repeat(np.arange(len(self)), self.points)
 
+    def separations(self, shift: float, L: float, H: float) -> np.ndarray:
+        """(N, N, 2) vectors X_i - X_j' to the nearest periodic or Lees-Edwards image j' of
+        every other disk (zero on the diagonal)."""
+        n = len(self)
+        sep = np.zeros((n, n, 2))
+        for i in range(n):
+            for j in range(n):
+                if i == j:
+                    continue
+                best = None
+                for m in (-1, 0, 1):          # row of images: shifted by m Delta
+                    dx = self.centers[i] - self.centers[j] - [m * shift, m * H]
+                    dx[0] -= L * np.round(dx[0] / L)
+                    if best is None or np.hypot(*dx) < np.hypot(*best):
+                        best = dx
+                sep[i, j] = best
+        return sep
+
     def gaps(self, shift: float, L: float, H: float) -> np.ndarray:
         """Smallest surface gap of every pair over its periodic and Lees-Edwards images,
         as an (N, N) array (inf on the diagonal)."""
-        n = len(self)
-        g = np.full((n, n), np.inf)
-        for i in range(n):
-            for j in range(i + 1, n):
-                d = np.inf
-                for m in (-1, 0, 1):          # row of images: shifted by m Delta
-                    for k in (-1, 0, 1):
-                        img = self.centers[j] + [k * L + m * shift, m * H]
-                        dx = self.centers[i] - img
-                        d = min(d, np.hypot(dx[0] - L * np.round(dx[0] / L), dx[1]))
-                g[i, j] = g[j, i] = d - self.radii[i] - self.radii[j]
+        g = np.hypot(*np.moveaxis(self.separations(shift, L, H), -1, 0))
+        g -= self.radii[:, None] + self.radii[None, :]
+        np.fill_diagonal(g, np.inf)
         return g
+
+    def repulsion(self, shift: float, L: float, H: float, strength: float,
+                  reach: float) -> np.ndarray:
+        """(N, 2) short-range repulsive forces F_i = sum_j strength (1 - gap_ij/reach)^2 e_ij
+        over the pairs (nearest images) closer than ``reach``, e_ij the unit vector from j to
+        i; zero when strength or reach is zero."""
+        F = np.zeros((len(self), 2))
+        if strength == 0 or reach == 0 or len(self) < 2:
+            return F
+        sep = self.separations(shift, L, H)
+        dist = np.hypot(sep[..., 0], sep[..., 1])
+        gap = dist - self.radii[:, None] - self.radii[None, :]
+        near = (gap < reach) & ~np.eye(len(self), dtype=bool)
+        mag = np.where(near, strength * (1 - np.clip(gap, 0, None) / reach) ** 2, 0.0)
+        return np.einsum("ij,ijc->ic", mag / np.where(dist > 0, dist, 1.0), sep)
 
     def inside(self, x: np.ndarray, shift: float, L: float, H: float) -> np.ndarray:
         """Mask of the points x (rows) inside a disk or one of its images."""

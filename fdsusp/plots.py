@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_series", "plot_series"]
+__all__ = ["plot_orbit", "plot_rheology", "plot_series", "read_series"]
 
 
 def read_series(folder) -> dict[str, np.ndarray]:
@@ -29,19 +29,58 @@ def plot_series(runs: dict[str, Path], column: str, ylabel: str, png: Path,
         png: File written.
         scale: Factor on the column (-1 for omega / (-shear rate) at unit rate).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+    fig, ax = _axes()
     for label, folder in runs.items():
         s = read_series(folder)
         ax.plot(s["strain"], scale * s[column], label=label)
     ax.set_xlabel(r"$\dot\gamma t$")
     ax.set_ylabel(ylabel)
+    _save(fig, ax, png, len(runs) > 1)
+
+
+def plot_rheology(runs: dict[str, Path], folder: Path, newtonian: bool,
+                  shear_rate: float | None = None) -> None:
+    """eta_r.png, psi1_r.png (not for a Newtonian fluid) and, given the shear rate,
+    omega.png (omega_0 / (-shear rate)) in ``folder``, a line per run."""
+    if shear_rate is not None:
+        plot_series(runs, "omega_0", r"$\omega / (-\dot\gamma)$", folder / "omega.png",
+                    -1.0 / shear_rate)
+    plot_series(runs, "eta_r", r"$\eta_r$", folder / "eta_r.png")
+    if not newtonian:
+        plot_series(runs, "psi1_r", r"$\Psi_{1r}$", folder / "psi1_r.png")
+
+
+def plot_orbit(runs: dict[str, Path], disk: int, png: Path) -> None:
+    """The path of a disk's centre in the cell (x_i, y_i), a line per run; the path is broken
+    where the relocation rule moves the centre across a side."""
+    fig, ax = _axes()
+    for label, folder in runs.items():
+        s = read_series(folder)
+        x, y = s[f"x_{disk}"].copy(), s[f"y_{disk}"].copy()
+        jump = np.flatnonzero((np.abs(np.diff(x)) > 0.5) | (np.abs(np.diff(y)) > 0.5)) + 1
+        x, y = np.insert(x, jump, np.nan), np.insert(y, jump, np.nan)
+        ax.plot(x, y, label=label)
+        ax.plot(x[:1], y[:1], "o", color=ax.lines[-1].get_color())
+    ax.set_xlabel(f"$x_{disk}$")
+    ax.set_ylabel(f"$y_{disk}$")
+    ax.set_aspect("equal", adjustable="datalim")
+    _save(fig, ax, png, len(runs) > 1)
+
+
+def _axes():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(figsize=(5, 3.6), dpi=120)
+
+
+def _save(fig, ax, png, legend: bool) -> None:
+    import matplotlib.pyplot as plt
+
     ax.grid(alpha=0.3)
-    if len(runs) > 1:
+    if legend:
         ax.legend()
     fig.tight_layout()
     fig.savefig(png)

@@ -14,8 +14,10 @@ import sys
 
 import dolfinx
 import numpy as np
+import ufl
 from dolfinx import fem
 
+from fdsusp import compat
 from fdsusp.bulk import bulk_stress, rheology
 from fdsusp.cell import Cell
 from fdsusp.flow import Flow
@@ -52,6 +54,7 @@ class Simulation:
                                          P.lam)
         self.shear = P.history
         self.step = 0
+        self._trA: fem.Function | None = None
 
     @property
     def columns(self) -> list[str]:
@@ -76,6 +79,9 @@ class Simulation:
         """Solve the flow at the current step; return the bulk stress, rheology and disks."""
         P = self.params
         rate = self.shear.rate(self.time)
+        if self.disks is not None and P.repulsion > 0:
+            self.disks.forces = self.disks.repulsion(self.shift, P.L, P.H, P.repulsion,
+                                                     P.repulsion_range)
         self.flow.solve(self.shift, rate * P.H, self.disks)
         s = bulk_stress(self.flow.lam, self.flow.constraints, self.cell.vertices["top"],
                         self.shift, P.L, P.H)
@@ -119,6 +125,28 @@ class Simulation:
                                    f"{gaps[i, j]:.3g}); the run stops here")
         return self.solve()
 
+    def snapshot(self, png) -> None:
+        """Write a PNG of tr A (cell means) with the disks (:func:`fdsusp.pictures.snapshot`)."""
+        P, comm = self.params, self.comm
+        if self._trA is None:
+            D0 = compat.function_space(self.cell.msh, "DG", 0)
+            self._trA = fem.Function(D0)
+            x = D0.tabulate_dof_coordinates()[:D0.dofmap.index_map.size_local, :2]
+            self._trA_cells = np.floor(x / self.cell.h).astype(int)
+        compat.interpolate_expr(self._trA, 2 + P.lam / P.eta_p * ufl.tr(self.tau))
+        own = len(self._trA_cells)
+        parts = comm.gather((self._trA_cells, self._trA.x.array[:own].copy()), root=0)
+        if comm.rank == 0:
+            values = np.zeros((P.n, P.n))
+            for ij, v in parts:
+                values[ij[:, 1], ij[:, 0]] = v
+            from fdsusp.pictures import snapshot
+
+            d = self.disks
+            snapshot(values, P.L, P.H, d.centers if d is not None else np.zeros((0, 2)),
+                     d.radii if d is not None else np.zeros(0), self.shift, png,
+                     title=f"strain {P.shear_rate * self.time:.4g}, We {P.we:g}")
+
     def rows(self):
         """Yield the time-series rows from the current step to the end, writing no files."""
         yield self.solve()
@@ -151,17 +179,26 @@ class Simulation:
         if progress and comm.rank == 0:
             from tqdm import tqdm
             bar = tqdm(total=P.steps, unit="step", file=sys.stderr, dynamic_ncols=True)
+        shots = sorted(P.snapshots)
+
+        def pictures(row):
+            while shots and shots[0] <= row["strain"] + 1e-9 * P.dt:
+                self.snapshot(out.folder / f"trA_{shots.pop(0):g}.png")
+
         try:
             row = self.solve()
             out.row(row)
             out.fields(self.time)
+            pictures(row)
             while self.step < P.steps:
                 row = self.advance()
                 out.row(row)
                 if self.step % P.write_every == 0 or self.step == P.steps:
                     out.fields(self.time)
+                pictures(row)
                 if bar is not None:
-                    bar.set_postfix_str(f"strain {row['strain']:.3f}", refresh=False)
+                    bar.set_postfix_str(f"strain {row['strain']:.3f}, rate "
+                                        f"{row['shear_rate']:.3g}", refresh=False)
                     bar.update()
                 if comm.allreduce(len(stop)):
                     break

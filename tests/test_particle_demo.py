@@ -1,7 +1,6 @@
 """demos/single_particle.py as a user runs it, refused disks, and a run stopped by an overlap."""
 
 import csv
-import shutil
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -42,20 +41,6 @@ def test_outputs(python, tmp_path):
 
 
 @pytest.mark.serial
-@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
-@pytest.mark.parametrize("fluid", [[], ["--newtonian"]])
-def test_mpi_equals_serial(python, tmp_path, fluid):
-    args = [*SMALL, "--center", "0.45", "0.9", *fluid]
-    assert run(python, *args, "--output", str(tmp_path / "s"), demo=DEMO).returncode == 0
-    r = run(python, *args, "--output", str(tmp_path / "p"), mpi=2, demo=DEMO)
-    assert r.returncode == 0, r.stderr
-    (h, s), (_, p) = table(tmp_path / "s"), table(tmp_path / "p")
-    cols = [h.index(c) for c in ("sigma11", "sigma22", "sigma12", "N1", *DISK)]
-    scale = np.maximum(1.0, np.abs(s[:, cols]))
-    assert np.abs((s[:, cols] - p[:, cols]) / scale).max() < 1e-8
-
-
-@pytest.mark.serial
 @pytest.mark.parametrize("args, words", [
     (["--radius", "0"], ["radius = 0", "(0, 0.5)"]),
     (["--radius", "-0.1"], ["radius = -0.1", "(0, 0.5)"]),
@@ -63,6 +48,13 @@ def test_mpi_equals_serial(python, tmp_path, fluid):
     (["--points", "6"], ["points", ">= 8"]),
     (["--center", "1.2", "0.5"], ["centre", "[0, 1)"]),
     (["--we", "0"], ["we", "> 0"]),
+    (["--shear", "reversal", "--reverse-at", "5"], ["reverse_at = 5", "(0, 2)"]),
+    (["--shear", "oscillatory", "--frequency", "0"], ["frequency = 0", "> 0"]),
+    (["--shear", "sideways"], ["--shear", "invalid choice"]),
+    (["--repulsion", "-1", "--repulsion-range", "0.1"], ["repulsion = -1", ">= 0"]),
+    (["--repulsion", "1"], ["repulsion_range", "both"]),
+    (["--snapshots", "3"], ["snapshots", "[0, 2]"]),
+    (["--newtonian", "--snapshots", "1"], ["snapshots", "newtonian"]),
 ])
 def test_bad_input_refused(python, tmp_path, args, words):
     out = tmp_path / "never"

@@ -221,3 +221,27 @@ def test_mesh_convergence(comm):
     print(f"omega, eta_r at n = 20, 40, 80: {v.tolist()}; differences {diff.tolist()}; "
           f"rates {rate}")
     assert (diff[1] < diff[0]).all() and (rate > 1.0).all()
+
+
+def test_external_force(comm):
+    """A force on a disk enters its force row: U moves along it, linearly in it (Stokes), and
+    a force-free disk has U_y = 0 at the centre; the repulsion pushes a close pair apart along
+    the line of centres, equally and oppositely."""
+    cell = Cell(comm, 10)
+    flow = Flow(cell, 0.5, 0.5, None, devss=False)
+    U = []
+    for fy in (0.0, 1.0, 2.0):
+        d = Disks([(0.5, 0.5)], [0.15], [24], forces=[[0.0, fy]])
+        flow.solve(0.3, GD, d)
+        U.append(d.U[0].copy())
+    U = np.array(U)
+    assert U[1, 1] > 0.01 and abs(U[0, 1]) < 1e-8
+    assert np.abs(U[2] - 2 * U[1] + U[0]).max() < 1e-10
+    d = Disks([(0.3, 0.52), (0.55, 0.47)], [0.1, 0.1], [16, 16])
+    F = d.repulsion(0.0, 1.0, 1.0, 2.0, 0.1)
+    e = d.centers[0] - d.centers[1]
+    assert np.allclose(F[0], -F[1]) and abs(F[0, 0] * e[1] - F[0, 1] * e[0]) < 1e-14
+    assert F[0] @ e > 0
+    gap = np.hypot(*e) - 0.2
+    assert np.hypot(*F[0]) == pytest.approx(2.0 * (1 - gap / 0.1) ** 2, rel=1e-14)
+    assert np.allclose(d.repulsion(0.0, 1.0, 1.0, 2.0, 0.01), 0)       # out of reach

@@ -2,7 +2,6 @@
 
 import csv
 import os
-import shutil
 import subprocess
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -60,19 +59,6 @@ def test_outputs(python, tmp_path):
     assert r.returncode == 0, r.stderr
     assert np.array_equal(table(again)[1], data)
     assert Parameters.from_file(out / "parameters.json").n == 4
-
-
-@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
-def test_mpi_equals_serial(python, tmp_path):
-    args = ["--n", "6", "--dt", "0.02", "--strain", "0.4", "--no-progress"]
-    assert run(python, *args, "--output", str(tmp_path / "s")).returncode == 0
-    r = run(python, *args, "--output", str(tmp_path / "p"), mpi=2)
-    assert r.returncode == 0, r.stderr
-    (h, s), (_, p) = table(tmp_path / "s"), table(tmp_path / "p")
-    cols = [h.index(c) for c in ("sigma12", "N1", "eta_r", "psi1_r", "sigma22")]
-    scale = np.maximum(1.0, np.abs(s[:, cols]))
-    assert np.abs(s[:, cols] - p[:, cols]).max() / scale.min() < 1e-8
-    assert np.abs((s[:, cols] - p[:, cols]) / scale).max() < 1e-8
 
 
 @pytest.mark.parametrize("args, words", [

@@ -1,0 +1,81 @@
+"""Six disks at area fraction 0.296 (paper, section 4.3).
+
+Six freely suspended disks in simple shear of an Oldroyd-B fluid in the sliding bi-periodic
+cell L = H = 1, shear rate 1, eta_s = eta_p = 0.5, in one of two configurations of the same
+area fraction phi = 0.296 (as Fig. 20): ``--radii equal`` (r = 0.1253) or ``--radii unequal``
+(radii in the ratios 1.3 : 1.15 : 1 : 1 : 0.85 : 0.7). Both are written out below, so runs are
+reproducible; they were made by
+
+    fdsusp.configurations.random_disks(6, 0.296, ratios, min_gap=0.03, seed=2004)
+
+and ``--seed S`` makes a new one the same way (printed, and recorded in parameters.json).
+The paper's own configurations are not tabulated in it.
+
+Output (``--output``, default results/six_particles_<radii>): the usual files, eta_r.png and
+psi1_r.png against the strain (Fig. 23) and trA_<strain>.png pictures at ``--snapshots``
+(as Fig. 21, 22). The paper's runs use n = 50 (``--n 50 --dt 0.005``) and We = 0.5 and 1.
+
+Run:  python3 demos/six_particles.py [--radii unequal] [--we 1] [--snapshots 6]
+      mpirun -n 2 python3 demos/six_particles.py --n 50 --dt 0.005 --strain 10
+"""
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from mpi4py import MPI
+
+from fdsusp import cli
+from fdsusp.configurations import random_disks
+from fdsusp.parameters import Parameters
+from fdsusp.plots import plot_rheology
+
+# Parameters (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
+PHI, MIN_GAP, RATIOS = 0.296, 0.03, [1.3, 1.15, 1.0, 1.0, 0.85, 0.7]
+CONFIGURATIONS = {
+    "equal": [
+        [0.64020301650983, 0.2909062789972692, 0.12531275959933347],
+        [0.9162728739344316, 0.6627875405741911, 0.12531275959933347],
+        [0.18573211345174745, 0.45684378199051934, 0.12531275959933347],
+        [0.6193520785468459, 0.704843647477887, 0.12531275959933347],
+        [0.37723155257979457, 0.16712451509988968, 0.12531275959933347],
+        [0.2956905358346986, 0.8731966679229647, 0.12531275959933347],
+    ],
+    "unequal": [
+        [0.64020301650983, 0.2909062789972692, 0.1599353973315825],
+        [0.9162728739344316, 0.6627875405741911, 0.14148131302409217],
+        [0.18573211345174745, 0.45684378199051934, 0.1230272287166019],
+        [0.6193520785468459, 0.704843647477887, 0.1230272287166019],
+        [0.2956905358346986, 0.8731966679229647, 0.10457314440911161],
+        [0.5557135410100141, 0.941327519200639, 0.08611906010162133],
+    ],
+}
+DEFAULTS = Parameters(n=25, we=0.5, dt=0.01, strain=2.0)
+
+
+def main(argv=None) -> int:
+    comm = MPI.COMM_WORLD
+    ap = cli.parser(__doc__, DEFAULTS)
+    ap.add_argument("--radii", choices=list(CONFIGURATIONS), default="equal",
+                    help="the configuration: equal or unequal radii (default equal)")
+    ap.add_argument("--seed", type=int, help="a new configuration from this seed instead")
+    a = ap.parse_args(argv)
+    disks = CONFIGURATIONS[a.radii]
+    if a.seed is not None:
+        disks = random_disks(6, PHI, None if a.radii == "equal" else RATIOS, MIN_GAP, a.seed)
+    base = replace(DEFAULTS, disks=disks, output=f"results/six_particles_{a.radii}")
+    P = cli.parameters(a, base, radii=None, seed=None)
+    if comm.rank == 0:
+        print(f"configuration {a.radii}" + (f", seed {a.seed}" if a.seed is not None else "")
+              + ": [x, y, r] =\n  " + "\n  ".join(f"[{x:.6f}, {y:.6f}, {r:.6f}]"
+                                                  for x, y, r in P.disks), flush=True)
+    code, _ = cli.run("six_particles.py", P, not a.no_progress, comm)
+    if code != 2 and comm.rank == 0:
+        out = Path(P.output)
+        plot_rheology({"": out}, out, P.newtonian)
+        print(f"plots in {out}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""Two disks placed point-symmetrically about the cell centre (paper, section 4.2).
+
+Two disks of radius 0.12 at (0.5 - a, 0.5 + D) and (0.5 + a, 0.5 - D) (Fig. 12; D = 0.025
+and a = 0.25 by default: the paper gives D, not a) in simple shear of an Oldroyd-B fluid (or
+a Newtonian one) in the sliding bi-periodic cell L = H = 1, shear rate 1, eta_s = eta_p = 0.5.
+The upper-left disk drifts right, the lower-right one left; they meet, and in the Oldroyd-B
+fluid keep orbiting each other (kissing-tumbling-tumbling), while in a Newtonian fluid they
+separate again. The motion stays point-symmetric about (0.5, 0.5).
+
+Output (``--output``, default results/two_particles): the usual files (timeseries.csv with
+x_i, y_i, u_i, v_i, omega_i of both disks, parameters.json, fields.xdmf, rings.xdmf) and the
+PNG plots orbit.png (the upper-left disk, Fig. 13, 15, 19), eta_r.png and psi1_r.png (Fig. 17),
+and trA_<strain>.png pictures at the strains of ``--snapshots`` (as Fig. 14).
+
+``--paper`` runs the settings of Fig. 18: n = 50, 48 points, dt = 0.005, strain 25.
+
+Run:  python3 demos/two_particles.py [--distance 0.025] [--we 0.5] [--newtonian]
+      python3 demos/two_particles.py --snapshots 5.75 8.125 --strain 10
+      python3 demos/two_particles.py --shear reversal     (forward, then back)
+      mpirun -n 2 python3 demos/two_particles.py --paper
+"""
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from mpi4py import MPI
+
+from fdsusp import cli
+from fdsusp.parameters import Parameters
+from fdsusp.plots import plot_orbit, plot_rheology
+
+# Parameters (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
+RADIUS, DISTANCE, X_OFFSET = 0.12, 0.025, 0.25
+DEFAULTS = Parameters(n=25, we=0.5, dt=0.01, strain=8.0, points=24,
+                      output="results/two_particles")
+PAPER = dict(n=50, points=48, dt=0.005, strain=25.0)     # Fig. 18
+
+
+def disks(D: float, a: float = X_OFFSET) -> list[list[float]]:
+    """The pair of Fig. 12: upper-left and lower-right, point-symmetric about (0.5, 0.5)."""
+    return [[0.5 - a, 0.5 + D, RADIUS], [0.5 + a, 0.5 - D, RADIUS]]
+
+
+def main(argv=None) -> int:
+    comm = MPI.COMM_WORLD
+    ap = cli.parser(__doc__, DEFAULTS)
+    ap.add_argument("--distance", type=float, help="distance D of each centre from the "
+                    f"horizontal centre line, 0 <= D < 0.5 (default {DISTANCE})")
+    ap.add_argument("--x-offset", type=float, dest="x_offset", help="horizontal distance a of "
+                    f"each centre from x = 0.5, 0 <= a < 0.5 (default {X_OFFSET})")
+    ap.add_argument("--paper", action="store_true", help="the settings of Fig. 18")
+    a = ap.parse_args(argv)
+    P = cli.parameters(a, replace(DEFAULTS, disks=disks(DISTANCE)), distance=None,
+                       x_offset=None, paper=None)
+    if a.paper:
+        P = replace(P, **{k: v for k, v in PAPER.items() if getattr(a, k) is None})
+    if a.distance is not None or a.x_offset is not None:
+        D = DISTANCE if a.distance is None else a.distance
+        off = X_OFFSET if a.x_offset is None else a.x_offset
+        for name, v in (("distance", D), ("x_offset", off)):
+            if not 0 <= v < 0.5:
+                if comm.rank == 0:
+                    print(f"two_particles.py: error: {name} = {v} must be in [0, 0.5)",
+                          file=sys.stderr)
+                return 2
+        P = replace(P, disks=disks(D, off))
+    code, _ = cli.run("two_particles.py", P, not a.no_progress, comm)
+    if code != 2 and comm.rank == 0:
+        out = Path(P.output)
+        plot_orbit({"": out}, 0, out / "orbit.png")
+        plot_rheology({"": out}, out, P.newtonian)
+        print(f"plots in {out}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
