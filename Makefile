@@ -54,7 +54,8 @@ $(VENV)/.ready: pyproject.toml
 	touch $@
 
 lint: setup
-	$(VPY) -m pip install -q ruff mypy
+	$(VPY) -m ruff --version >/dev/null 2>&1 && $(VPY) -m mypy --version >/dev/null 2>&1 \
+	  || $(VPY) -m pip install -q ruff mypy
 	$(VPY) -m ruff check fdsusp forms demos tests benchmarks
 	$(VPY) -m mypy
 

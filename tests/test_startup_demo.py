@@ -2,7 +2,9 @@
 
 import csv
 import os
+import signal
 import subprocess
+import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -86,3 +88,28 @@ def test_large_dt_override():
     with pytest.raises(ValueError, match="Courant"):
         P.check()
     Parameters(n=4, dt=0.5, allow_large_dt=True).check()
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_interrupt_leaves_valid_output(python, tmp_path, sig):
+    """Ctrl-C (SIGINT) or SIGTERM in a long run: exit 0 after the step under way, every row
+    whole, the fields readable up to there."""
+    out = tmp_path / "run"
+    cmd = [python, str(DEMO), "--n", "8", "--dt", "0.01", "--strain", "100", "--write-every",
+           "3", "--no-progress", "--output", str(out)]
+    p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    csv_file = out / "timeseries.csv"
+    for _ in range(600):
+        if csv_file.exists() and len(csv_file.read_text().splitlines()) > 10:
+            break
+        time.sleep(0.1)
+    p.send_signal(getattr(signal, sig))
+    stdout, stderr = p.communicate(timeout=120)
+    assert p.returncode == 0, stderr
+    head, data = table(out)
+    steps = data.shape[0] - 1
+    assert 9 <= steps < 10000 and np.allclose(data[:, 0], 0.01 * np.arange(steps + 1))
+    grids = ET.parse(out / "fields.xdmf").findall(".//Grid[@Name='u']/Grid")
+    assert len(grids) == len(range(0, steps + 1, 3))
+    assert f"strain {steps * 0.01:.4g}" in stdout
