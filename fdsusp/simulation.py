@@ -132,7 +132,7 @@ class Simulation:
             D0 = compat.function_space(self.cell.msh, "DG", 0)
             self._trA = fem.Function(D0)
             x = D0.tabulate_dof_coordinates()[:D0.dofmap.index_map.size_local, :2]
-            self._trA_cells = np.floor(x / self.cell.h).astype(int)
+            self._trA_cells = np.floor(x / [P.L / P.n, P.H / P.n]).astype(int)
         compat.interpolate_expr(self._trA, 2 + P.lam / P.eta_p * ufl.tr(self.tau))
         own = len(self._trA_cells)
         parts = comm.gather((self._trA_cells, self._trA.x.array[:own].copy()), root=0)
