@@ -96,3 +96,14 @@ def test_overlap_during_run_stops(comm, shared_tmp):
     nf = len(range(0, step, 5))
     assert len(ET.parse(out / "fields.xdmf").findall(".//Grid[@Name='u']/Grid")) == nf
     assert len(ET.parse(out / "rings.xdmf").findall(".//Grid[@Name='points']")) == nf
+
+
+def test_repulsion_lets_the_run_go_on(comm):
+    """The pair that overlaps at step 16 above runs to the end with the repulsion on
+    (F0 = 1, range 0.01), and its gap stays positive."""
+    P = Parameters(n=8, dt=0.1, strain=5.0, newtonian=True, repulsion=1.0,
+                   repulsion_range=0.01, disks=[[0.3, 0.52, 0.1], [0.5, 0.48, 0.1]])
+    sim = Simulation(P, comm)
+    gaps = [sim.disks.gaps(sim.shift, 1.0, 1.0)[0, 1] for _ in sim.rows()]
+    assert len(gaps) == P.steps + 1 and min(gaps) > 0
+    assert min(gaps) < 0.004                   # they did come close
