@@ -24,7 +24,7 @@ from dolfinx import fem
 
 from fdsusp import compat
 
-__all__ = ["COLUMNS", "RunOutput"]
+__all__ = ["COLUMNS", "RunOutput", "trace_A"]
 
 COLUMNS = ["time", "strain", "shift", "shear_rate", "sigma11", "sigma22", "sigma12", "sigma12_h",
            "N1", "eta_r", "psi1_r"]
@@ -81,7 +81,7 @@ class RunOutput:
                                                    [0, 0, 0]]), None))
             if lam_over_eta_p is not None:
                 f = fem.Function(D0, name="trA")
-                self._fields.append((f, 2 + lam_over_eta_p * ufl.tr(t), None))
+                self._fields.append((f, trace_A(t, lam_over_eta_p), None))
         self._inside = None
         if inside is not None:
             self._inside = (fem.Function(D0, name="disks"), inside,
@@ -112,6 +112,11 @@ class RunOutput:
         if self._xdmf is not None:
             self._xdmf.close()
             self._xdmf = None
+
+
+def trace_A(tau, lam_over_eta_p: float):
+    """tr A = tr(I + lam/eta_p tau_p) of the 2-D conformation, as a UFL expression."""
+    return 2 + lam_over_eta_p * ufl.tr(tau)
 
 
 def _points_grid(t: float, x: np.ndarray, disk: np.ndarray) -> str:

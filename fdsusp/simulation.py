@@ -14,14 +14,13 @@ import sys
 
 import dolfinx
 import numpy as np
-import ufl
 from dolfinx import fem
 
 from fdsusp import compat
 from fdsusp.bulk import bulk_stress, rheology
 from fdsusp.cell import Cell
 from fdsusp.flow import Flow
-from fdsusp.output import COLUMNS, RunOutput
+from fdsusp.output import COLUMNS, RunOutput, trace_A
 from fdsusp.overlap import wrap
 from fdsusp.parameters import Parameters
 from fdsusp.particles import OverlapError
@@ -133,7 +132,7 @@ class Simulation:
             self._trA = fem.Function(D0)
             x = D0.tabulate_dof_coordinates()[:D0.dofmap.index_map.size_local, :2]
             self._trA_cells = np.floor(x / [P.L / P.n, P.H / P.n]).astype(int)
-        compat.interpolate_expr(self._trA, 2 + P.lam / P.eta_p * ufl.tr(self.tau))
+        compat.interpolate_expr(self._trA, trace_A(self.tau, P.lam / P.eta_p))
         own = len(self._trA_cells)
         parts = comm.gather((self._trA_cells, self._trA.x.array[:own].copy()), root=0)
         if comm.rank == 0:
@@ -186,17 +185,12 @@ class Simulation:
                 self.snapshot(out.folder / f"trA_{shots.pop(0):g}.png")
 
         try:
-            row = self.solve()
-            out.row(row)
-            out.fields(self.time)
-            pictures(row)
-            while self.step < P.steps:
-                row = self.advance()
+            for row in self.rows():
                 out.row(row)
                 if self.step % P.write_every == 0 or self.step == P.steps:
                     out.fields(self.time)
                 pictures(row)
-                if bar is not None:
+                if bar is not None and self.step > 0:
                     bar.set_postfix_str(f"strain {row['strain']:.3f}, rate "
                                         f"{row['shear_rate']:.3g}", refresh=False)
                     bar.update()
