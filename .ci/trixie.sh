@@ -6,7 +6,7 @@ root=${FDSUSP_TRIXIE:-/var/tmp/fdsusp-trixie}
 repo=$(cd "$(dirname "$0")/.." && pwd)
 pkgs="python3-dolfinx-real python3-dolfinx python3-pytest python3-matplotlib python3-tqdm \
 python3-scipy python3-venv python3-pip python3-setuptools gcc python3-dev openmpi-bin make git ca-certificates \
-libegl1 libgl1-mesa-dri"
+libegl1 libgl1-mesa-dri libopenblas0"
 
 if [ ! -e "$root/.fdsusp-ready" ]; then
   command -v debootstrap >/dev/null || { apt-get update -qq; apt-get install -y -qq debootstrap; }

@@ -1,82 +1,124 @@
-"""Time the set-up and, per step, the DG stress update, the assembly and the solve.
+"""The factor-once Schur solver against the direct solve, side by side in one process.
 
-Runs the particle-free start-up (We = 0.5, Courant 0.1) at each n, and with one disk (r = 0.2,
-centred, about one collocation point per element) at each n of --disk-n, in one process, so the
-figures are side by side; prints seconds and the ratios between the parts, between meshes and
-between the runs with and without the disk.
+Each case is a run of the real step loop (``Simulation.rows``) with the phases of a step
+timed where they are called: the DG stress update, the load vector and constraint rows, the
+Schur complement of the moving rows (``set_rows``, with the blocks of K0^-1 it computes),
+the solves, and the rest (disks, bulk stress). Cases: the particle-free cell and one and two
+disks (the Fig. 4 and Fig. 18 settings) at n = 25, 50, 100, and 1, 2, 6, 12, 24 disks at
+phi = 0.3 and n = 50. Amortised step = (set-up + all steps) / steps, and the same projected
+to a paper-length run (``--paper-steps``, 10,000 by default: strain 25 at dt = 0.0025).
 
-    python3 benchmarks/steps.py [--n 25 50 100] [--disk-n 25 50] [--steps 5]
+    python3 benchmarks/steps.py [--n 25 50 100] [--steps 20] [--direct-steps 3] [--quick]
     mpirun -n 2 python3 benchmarks/steps.py
 """
 
 import argparse
+import functools
 import time
+from dataclasses import replace
 
 from mpi4py import MPI
 
+from fdsusp.configurations import random_disks
 from fdsusp.parameters import Parameters
 from fdsusp.simulation import Simulation
 
+PARTS = ("dg", "load+rows", "schur", "solve", "other")
+DT = {25: 0.01, 50: 0.005, 100: 0.0025}
 
-def measure(n: int, steps: int, comm, disk: bool = False) -> dict[str, float]:
-    dt = 0.1 / n / 0.5                          # Courant 0.1
-    P = Parameters(n=n, dt=dt, strain=steps * dt, output="/dev/null",
-                   disks=[[0.5, 0.5, 0.2]] if disk else [])
+
+def timed(obj, name: str, clock: dict, key: str) -> None:
+    """Replace the method ``name`` of ``obj`` by one that adds its seconds to clock[key]."""
+    f = getattr(obj, name)
+
+    @functools.wraps(f)
+    def wrapper(*a, **k):
+        t = time.perf_counter()
+        try:
+            return f(*a, **k)
+        finally:
+            clock[key] += time.perf_counter() - t
+
+    setattr(obj, name, wrapper)
+
+
+def measure(P: Parameters, steps: int, comm) -> dict:
+    """Set-up, first solve and per-step parts (seconds) of ``steps`` steps of P."""
+    P = replace(P, strain=steps * P.dt * P.shear_rate, output="/dev/null")
     comm.barrier()
     t0 = time.perf_counter()
     sim = Simulation(P, comm)
-    sim.solve()
+    clock = dict.fromkeys(("dg", "assemble", "schur", "solve"), 0.0)
+    if sim.polymer is not None:
+        timed(sim.polymer, "step", clock, "dg")
+    timed(sim.flow, "assemble", clock, "assemble")
+    timed(sim.flow.solver, "set_rows", clock, "schur")
+    timed(sim.flow.solver, "solve", clock, "solve")
+    rows = sim.rows()
+    next(rows)                                      # t = 0: the first solve
     comm.barrier()
-    out = {"setup": time.perf_counter() - t0, "dg": 0.0, "assembly": 0.0, "solve": 0.0}
-    for _ in range(steps):
-        t = time.perf_counter()
-        sim.polymer.step(P.dt, sim.shift)
-        sim.step += 1
-        comm.barrier()
-        t1 = time.perf_counter()
-        if sim.disks is not None:
-            sim.disks.advance(P.dt, sim.shift, P.shear_rate, P.L, P.H)
-        sim.flow.assemble(sim.shift, P.shear_rate * P.H, sim.disks)
-        comm.barrier()
-        t2 = time.perf_counter()
-        sim.flow.solve_assembled()
-        comm.barrier()
-        t3 = time.perf_counter()
-        out["dg"] += (t1 - t) / steps
-        out["assembly"] += (t2 - t1) / steps
-        out["solve"] += (t3 - t2) / steps
-    out["unknowns"] = sim.flow.solver.A.getSize()[0]
+    setup = time.perf_counter() - t0
+    clock.update(dict.fromkeys(clock, 0.0))
+    t1 = time.perf_counter()
+    for _ in rows:
+        pass
+    comm.barrier()
+    wall = (time.perf_counter() - t1) / steps
+    out = {k: v / steps for k, v in clock.items()}
+    if P.solver == "direct":                        # its set_rows is the nest conversion
+        out["load+rows"], out["schur"] = out.pop("assemble"), 0.0
+    else:
+        out["load+rows"] = out.pop("assemble") - out["schur"]
+    out["other"] = wall - sum(out[k] for k in PARTS[:-1])
+    out.update(setup=setup, step=wall, unknowns=sim.flow.K.getSize()[0],
+               disks=0 if sim.disks is None else len(sim.disks))
+    out["columns"] = getattr(sim.flow.solver, "stats", {}).get("columns", 0)
     return out
+
+
+def cases(ns, many):
+    two = [[0.25, 0.525, 0.12], [0.75, 0.475, 0.12]]          # Fig. 12, D = 0.025
+    for n in ns:
+        base = Parameters(n=n, dt=DT.get(n, 0.25 / n))
+        yield f"n {n}, no disk", base
+        yield f"n {n}, 1 disk", replace(base, disks=[[0.5, 0.5, 0.2]], points=int(1.28 * n))
+        yield f"n {n}, 2 disks", replace(base, disks=two, points=int(0.96 * n))
+    for k in many:
+        d = random_disks(k, 0.3, min_gap=0.02, seed=1)
+        yield f"n 50, {k} disks", Parameters(n=50, dt=0.005, disks=[list(x) for x in d])
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, nargs="+", default=[25, 50, 100])
-    ap.add_argument("--disk-n", type=int, nargs="*", default=[25, 50])
-    ap.add_argument("--steps", type=int, default=5)
+    ap.add_argument("--disks", type=int, nargs="*", default=[1, 2, 6, 12, 24],
+                    help="disk counts at phi = 0.3, n = 50")
+    ap.add_argument("--steps", type=int, default=20, help="steps per Schur case")
+    ap.add_argument("--direct-steps", type=int, default=3, help="steps per direct case")
+    ap.add_argument("--paper-steps", type=int, default=10000)
+    ap.add_argument("--quick", action="store_true", help="n = 16, 32 and 1, 6 disks")
     a = ap.parse_args()
+    if a.quick:
+        a.n, a.disks, a.steps, a.direct_steps = [16, 32], [1, 6], 10, 2
     comm = MPI.COMM_WORLD
-    measure(4, 2, comm)                          # JIT compilation out of the way
-    res = {n: measure(n, a.steps, comm) for n in a.n}
-    disk = {n: measure(n, a.steps, comm, disk=True) for n in a.disk_n}
-    if comm.rank == 0:
-        print(f"ranks {comm.size}; seconds (set-up once, the rest per step)")
-        print(f"{'n':>5} {'unknowns':>9} {'set-up':>8} {'DG':>8} {'assembly':>9} {'solve':>8} "
-              f"{'step':>8} {'solve/step':>10}")
-        rows = [(str(n), r) for n, r in res.items()] + [(f"{n}+d", r) for n, r in disk.items()]
-        for name, r in rows:
-            step = r["dg"] + r["assembly"] + r["solve"]
-            print(f"{name:>5} {r['unknowns']:9d} {r['setup']:8.3f} {r['dg']:8.4f} "
-                  f"{r['assembly']:9.4f} {r['solve']:8.3f} {step:8.3f} {r['solve'] / step:10.2f}")
-        parts = ("setup", "dg", "assembly", "solve")
-        ns = list(res)
-        for a_, b_ in zip(ns[:-1], ns[1:]):
-            ra, rb = res[a_], res[b_]
-            print(f"n {b_} / n {a_}: " + ", ".join(f"{k} x{rb[k] / ra[k]:.2f}" for k in parts))
-        for n in disk:
-            if n in res:
-                print(f"n {n}, disk / no disk: " + ", ".join(
-                    f"{k} x{disk[n][k] / res[n][k]:.2f}" for k in parts))
+    measure(Parameters(n=4, dt=0.05, disks=[[0.5, 0.5, 0.2]]), 2, comm)   # JIT compilation
+    say = print if comm.rank == 0 else (lambda *x, **k: None)
+    say(f"ranks {comm.size}; seconds per step but set-up (factorisations, first columns, "
+        "first solve); amortised = (set-up + steps)/steps, paper = the same over "
+        f"{a.paper_steps} steps")
+    head = (f"{'case':>16} {'solver':>6} {'unknowns':>8} {'set-up':>7} " + " ".join(
+        f"{p:>9}" for p in PARTS) + f" {'step':>7} {'amort.':>7} {'paper':>7} {'direct/':>8}")
+    say(head)
+    for name, P in cases(a.n, a.disks):
+        res = {}
+        for solver, steps in (("direct", a.direct_steps), ("schur", a.steps)):
+            r = res[solver] = measure(replace(P, solver=solver), steps, comm)
+            r["amortised"] = r["step"] + r["setup"] / steps
+            r["paper"] = r["step"] + r["setup"] / a.paper_steps
+            ratio = res["direct"]["paper"] / r["paper"]
+            say(f"{name:>16} {solver:>6} {r['unknowns']:8d} {r['setup']:7.2f} " + " ".join(
+                f"{r[p]:9.4f}" for p in PARTS) + f" {r['step']:7.4f} {r['amortised']:7.3f} "
+                f"{r['paper']:7.4f} {ratio:7.1f}x", flush=True)
 
 
 if __name__ == "__main__":

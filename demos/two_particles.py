@@ -12,7 +12,9 @@ x_i, y_i, u_i, v_i, omega_i of both disks, parameters.json, fields.xdmf, rings.x
 PNG plots orbit.png (the upper-left disk, Fig. 13, 15, 19), eta_r.png and psi1_r.png (Fig. 17),
 and trA_<strain>.png pictures at the strains of ``--snapshots`` (as Fig. 14).
 
-``--paper`` runs the settings of Fig. 18: n = 50, 48 points, dt = 0.005, strain 25.
+``--paper`` runs the mesh study of Fig. 18-19: n = 25, 50, 100 with 24, 48, 96 points and
+dt = 0.01, 0.005, 0.0025 to strain 25, into subfolders h25, h50, h100, and plots the three
+together (orbit.png, eta_r.png, psi1_r.png).
 
 Run:  python3 demos/two_particles.py [--distance 0.025] [--we 0.5] [--newtonian]
       python3 demos/two_particles.py --snapshots 5.75 8.125 --strain 10
@@ -34,7 +36,9 @@ from fdsusp.plots import plot_orbit, plot_rheology
 RADIUS, DISTANCE, X_OFFSET = 0.12, 0.025, 0.25
 DEFAULTS = Parameters(n=25, we=0.5, dt=0.01, strain=8.0, points=24,
                       output="results/two_particles")
-PAPER = dict(n=50, points=48, dt=0.005, strain=25.0)     # Fig. 18
+# Fig. 18-19: (n, points, dt), to strain 25
+PAPER = [(25, 24, 0.01), (50, 48, 0.005), (100, 96, 0.0025)]
+PAPER_STRAIN = 25.0
 
 
 def disks(D: float, a: float = X_OFFSET) -> list[list[float]]:
@@ -49,12 +53,10 @@ def main(argv=None) -> int:
                     f"horizontal centre line, 0 <= D < 0.5 (default {DISTANCE})")
     ap.add_argument("--x-offset", type=float, dest="x_offset", help="horizontal distance a of "
                     f"each centre from x = 0.5, 0 <= a < 0.5 (default {X_OFFSET})")
-    ap.add_argument("--paper", action="store_true", help="the settings of Fig. 18")
+    ap.add_argument("--paper", action="store_true", help="the mesh study of Fig. 18-19")
     a = ap.parse_args(argv)
     P = cli.parameters(a, replace(DEFAULTS, disks=disks(DISTANCE)), distance=None,
                        x_offset=None, paper=None)
-    if a.paper:
-        P = replace(P, **{k: v for k, v in PAPER.items() if getattr(a, k) is None})
     if a.distance is not None or a.x_offset is not None:
         D = DISTANCE if a.distance is None else a.distance
         off = X_OFFSET if a.x_offset is None else a.x_offset
@@ -65,13 +67,37 @@ def main(argv=None) -> int:
                           file=sys.stderr)
                 return 2
         P = replace(P, disks=disks(D, off))
-    code, _ = cli.run("two_particles.py", P, not a.no_progress, comm)
-    if code != 2 and comm.rank == 0:
+    if not a.paper:
+        code, _ = cli.run("two_particles.py", P, not a.no_progress, comm)
+        if code != 2 and comm.rank == 0:
+            out = Path(P.output)
+            plot_orbit({"": out}, 0, out / "orbit.png")
+            plot_rheology({"": out}, out, P.newtonian)
+            print(f"plots in {out}")
+        return code
+    study = [replace(P, n=n, points=points, dt=dt, strain=a.strain or PAPER_STRAIN,
+                     output=str(Path(P.output) / f"h{n}")) for n, points, dt in PAPER]
+    try:                                   # refuse before the first run writes anything
+        for Pn in study:
+            Pn.check()
+    except ValueError as err:
+        if comm.rank == 0:
+            print(f"two_particles.py: error: {err}", file=sys.stderr)
+        return 2
+    runs = {}
+    for Pn, (n, points, dt) in zip(study, PAPER):
+        if comm.rank == 0:
+            print(f"h = 1/{n}, {points} points, dt = {dt}", flush=True)
+        code, _ = cli.run("two_particles.py", Pn, not a.no_progress, comm)
+        if code == 2:
+            return code
+        runs[f"h = 1/{n}"] = Path(Pn.output)
+    if comm.rank == 0:
         out = Path(P.output)
-        plot_orbit({"": out}, 0, out / "orbit.png")
-        plot_rheology({"": out}, out, P.newtonian)
+        plot_orbit(runs, 0, out / "orbit.png")
+        plot_rheology(runs, out, P.newtonian)
         print(f"plots in {out}")
-    return code
+    return 0
 
 
 if __name__ == "__main__":

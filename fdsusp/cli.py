@@ -11,6 +11,7 @@ import sys
 import time
 from dataclasses import replace
 
+from fdsusp.flow import SOLVERS
 from fdsusp.parameters import Parameters
 from fdsusp.particles import OverlapError
 from fdsusp.shear import PROTOCOLS
@@ -62,6 +63,9 @@ def parser(doc: str, defaults: Parameters, fluid: bool = True) -> argparse.Argum
                     help=f"write fields every this many steps ({D.write_every})")
     ap.add_argument("--allow-large-dt", action="store_true", default=None,
                     dest="allow_large_dt", help="skip the explicit-stability checks on dt")
+    ap.add_argument("--solver", choices=SOLVERS, help="saddle solver: schur (factor once, "
+                    "fast) or direct (factor every step, the reference) "
+                    f"(default {D.solver})")
     ap.add_argument("--output", help=f"output folder (default {D.output})")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     return ap
@@ -108,4 +112,8 @@ def run(name: str, P: Parameters, progress: bool, comm) -> tuple[int, dict | Non
         print(f"{name}: {sim.step} steps in {wall:.1f} s ({wall / max(sim.step, 1):.3g} s per "
               f"step); at strain {row['strain']:.4g}: eta_r = {row['eta_r']:.6g}, "
               f"Psi1_r = {row['psi1_r']:.6g}", flush=True)
+        st = getattr(sim.flow.solver, "stats", None)
+        if st is not None:
+            print(f"{name}: schur solver: {st['columns']} columns of K0^-1 in {st['refills']} "
+                  f"blocks, {st['seconds']:.1f} s", flush=True)
     return 0, row

@@ -57,6 +57,12 @@ class Constraints:
     def m(self) -> int:
         return self.B.shape[0]
 
+    @property
+    def fixed(self) -> np.ndarray:
+        """Positions of the rows that do not change in time: lambda_h and the reference
+        velocity. The others (the mortar at the shift, the rings, the disk unknowns) move."""
+        return np.concatenate([self.h_rows, self.ref])
+
 
 def _coo(rows, cols, vals, shape):
     return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),

@@ -20,10 +20,15 @@ from fdsusp.collocation import PointRows
 from fdsusp.constraints import Constraints, rigid_rings, sliding_periodic
 from fdsusp.formfiles import load
 from fdsusp.numbering import block_indices
-from fdsusp.particles import Disks
+from fdsusp.particles import Disks, relocate
 from fdsusp.saddle import SaddleSolver
+from fdsusp.schur import SchurSolver
 
-__all__ = ["Flow"]
+__all__ = ["SOLVERS", "Flow"]
+
+#: The saddle solvers: factor once and solve through the Schur complement of the moving rows,
+#: or factor the whole system at every step (the reference).
+SOLVERS = ("schur", "direct")
 
 
 class Flow:
@@ -38,10 +43,15 @@ class Flow:
         devss: With the DEVSS variable e; False gives the Stokes problem with viscosity
             eta_s + eta_p (a Newtonian fluid).
         solver_options: Extra PETSc options of the saddle solve.
+        solver: "schur" (factor the fixed part once, :mod:`fdsusp.schur`) or "direct"
+            (factor the whole bordered matrix at every solve, :mod:`fdsusp.saddle`).
     """
 
     def __init__(self, cell: Cell, eta_s: float, eta_p: float, tau: fem.Function | None = None,
-                 devss: bool = True, solver_options: dict | None = None):
+                 devss: bool = True, solver_options: dict | None = None,
+                 solver: str = "schur"):
+        if solver not in SOLVERS:
+            raise ValueError(f"solver = {solver!r}: one of {', '.join(SOLVERS)}")
         st = load("stokes")
         msh = cell.msh
         self.cell = cell
@@ -80,7 +90,12 @@ class Flow:
                       for k, s in cell.sides.items()}
         self.sizes = [W.dofmap.index_map.size_local * W.dofmap.index_map_bs for W in spaces]
         self.points = PointRows(cell, V, self.rows[0])
-        self.solver = SaddleSolver(K, cell.comm, solver_options)
+        self.solver: SaddleSolver | SchurSolver
+        if solver == "direct":
+            self.solver = SaddleSolver(K, cell.comm, solver_options)
+        else:
+            c0 = self.constraint_rows(0.0, 0.0)
+            self.solver = SchurSolver(K, cell.comm, c0.B[c0.fixed], solver_options)
         self.constraints: Constraints | None = None
         self.disks: Disks | None = None
         self.lam: np.ndarray | None = None
@@ -98,13 +113,28 @@ class Flow:
         with self.b.localForm() as loc:
             loc.set(0.0)
         fem.petsc.assemble_vector_block(self.b, self.L, self.a, bcs=[])
-        self.constraints = self.constraint_rows(shift, jump)
+        cons = self.constraint_rows(shift, jump)
         if disks is not None and len(disks):
-            c = self.cell
-            self.constraints = rigid_rings(self.constraints, disks, self.points, shift, jump,
-                                           c.L, c.H)
-        self.solver.set_rows(self.constraints.B, self.constraints.D)
-        self.disks = disks
+            cons = rigid_rings(cons, disks, self.points, shift, jump, self.cell.L, self.cell.H)
+            self.solver.set_rows(cons.B, cons.D, cons.fixed, lambda: self.band(disks, shift))
+        else:
+            self.solver.set_rows(cons.B, cons.D, cons.fixed)
+        self.constraints, self.disks = cons, disks
+
+    def band(self, disks: Disks, shift: float, width: float = 2.0) -> np.ndarray:
+        """Velocity unknowns of the cells within ``width`` cells of a ring, images included:
+        what the ring rows touch until a disk has moved about that far."""
+        c = self.cell
+        h = max(c.L, c.H) / c.n
+        pts = []
+        for X, r in zip(disks.centers, disks.radii):
+            for rho in np.linspace(max(r - width * h, 0.0), r + width * h, 4 * int(width) + 1):
+                k = max(8, int(np.ceil(4 * np.pi * rho / h)))
+                th = 2 * np.pi * np.arange(k) / k
+                pts.append(X + rho * np.column_stack([np.cos(th), np.sin(th)]))
+        x, _ = relocate(np.vstack(pts), shift, c.L, c.H)
+        cols, _ = self.points.evaluate(x)
+        return np.unique(cols)
 
     def solve_assembled(self) -> np.ndarray:
         """Solve the assembled system (44); set u_h, p_h, e_h and return the multipliers."""

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fdsusp.flow import SOLVERS
 from fdsusp.formfiles import load
 from fdsusp.particles import Disks, default_points
 from fdsusp.shear import PROTOCOLS, Shear
@@ -56,6 +57,9 @@ class Parameters:
         snapshots: Nominal strains shear_rate * t at which to write a PNG of tr A with the
             disks (``trA_<strain>.png``, at the first step at or after each).
         allow_large_dt: Skip the explicit-stability checks on dt.
+        solver: Saddle solver: "schur" factors the fixed part of (44) once and solves each
+            step through the Schur complement of the moving rows (:mod:`fdsusp.schur`);
+            "direct" factors the whole system at every step (the reference, slow).
     """
 
     n: int = 16
@@ -80,6 +84,7 @@ class Parameters:
     write_every: int = 10
     snapshots: list = field(default_factory=list)
     allow_large_dt: bool = False
+    solver: str = "schur"
 
     @property
     def lam(self) -> float:
@@ -125,6 +130,7 @@ class Parameters:
             v = getattr(self, name)
             need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
         need(self.eta0 > 0, "eta_s + eta_p must be > 0")
+        need(self.solver in SOLVERS, f"solver = {self.solver!r}: one of {', '.join(SOLVERS)}")
         need(self.shear in PROTOCOLS, f"shear = {self.shear!r}: one of {', '.join(PROTOCOLS)}")
         need(self.frequency > 0, f"frequency = {self.frequency} must be > 0")
         if self.shear == "reversal" and self.reverse_at is not None:

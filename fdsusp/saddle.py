@@ -40,7 +40,10 @@ class SaddleSolver:
         defaults = {"ksp_type": "preonly", "pc_type": "cholesky",
                     "pc_factor_mat_solver_type": "mumps", "ksp_error_if_not_converged": True,
                     # room for the delayed pivots of the zero multiplier block
-                    "mat_mumps_icntl_14": 100}
+                    "mat_mumps_icntl_14": 100,
+                    # symmetric ordering on the plain graph: the compressed one costs more
+                    # analysis time than the factorisation itself here (and the same result)
+                    "mat_mumps_icntl_12": 1}
         for k, v in {**defaults, **(options or {})}.items():
             opts["fdsusp_saddle_" + k] = v
         self.ksp.setFromOptions()
@@ -72,14 +75,47 @@ class SaddleSolver:
                 M.destroy()
         return A
 
-    def set_rows(self, B: sp.csr_matrix, D: sp.csr_matrix | None = None) -> None:
+    def set_rows(self, B: sp.csr_matrix, D: sp.csr_matrix | None = None, fixed=None,
+                 band=None) -> None:
         """Border K with new constraint rows B, and D in the multiplier block (both given on
-        the last rank; elsewhere only their shapes are read)."""
+        the last rank; elsewhere only their shapes are read). ``fixed`` and ``band`` are
+        those of :meth:`fdsusp.schur.SchurSolver.set_rows`, not needed here."""
         if self.A is not None:
             self.A.destroy()
         self.A = self._border(B, D)
         self.m = B.shape[0]
         self.ksp.setOperators(self.A)
+
+    def _fall_back_to_lu(self) -> None:
+        # MUMPS' distributed LDL^T can miss the 2x2 pivots of the zero multiplier block
+        # (INFOG(1) = -10 under MPI with disks, though the matrix is regular): go on by LU
+        if self.comm.rank == 0:
+            warnings.warn("MUMPS Cholesky failed; switching the saddle solve to LU",
+                          RuntimeWarning, stacklevel=3)
+        self.ksp.reset()
+        self.ksp.getPC().setType("lu")
+        self.ksp.getPC().setFactorSolverType("mumps")
+        self.ksp.setOperators(self.A)
+
+    def factor(self) -> None:
+        """Factor the bordered matrix now (by LU if Cholesky fails)."""
+        pc = self.ksp.getPC()
+        try:
+            self.ksp.setUp()
+            ok = pc.getFactorMatrix().getMumpsInfog(1) >= 0
+        except PETSc.Error:
+            ok = False
+        if not ok:
+            if pc.getType() != "cholesky":
+                raise RuntimeError("MUMPS could not factor the saddle matrix (INFOG(1) = "
+                                   f"{pc.getFactorMatrix().getMumpsInfog(1)})")
+            self._fall_back_to_lu()
+            self.ksp.setUp()
+
+    def factor_matrix(self) -> PETSc.Mat:
+        """The factored matrix (for multi-RHS solves); factors first if needed."""
+        self.factor()
+        return self.ksp.getPC().getFactorMatrix()
 
     def solve(self, b: PETSc.Vec, g: np.ndarray):
         """Factor the bordered matrix and solve.
@@ -97,22 +133,8 @@ class SaddleSolver:
         if self.last:
             arr[self.n_loc:] = g
         rhs.setArray(arr)
-        try:
-            self.ksp.solve(rhs, sol)
-        except PETSc.Error:
-            pc = self.ksp.getPC()
-            if pc.getType() != "cholesky":
-                raise
-            # MUMPS' distributed LDL^T can miss the 2x2 pivots of the zero multiplier block
-            # (INFOG(1) = -10 under MPI with disks, though the matrix is regular): go on by LU
-            if self.comm.rank == 0:
-                warnings.warn("MUMPS Cholesky failed; switching the saddle solve to LU",
-                              RuntimeWarning, stacklevel=2)
-            self.ksp.reset()
-            self.ksp.getPC().setType("lu")
-            self.ksp.getPC().setFactorSolverType("mumps")
-            self.ksp.setOperators(self.A)
-            self.ksp.solve(rhs, sol)
+        self.factor()
+        self.ksp.solve(rhs, sol)
         x = sol.getArray(readonly=True)
         lam = self.comm.bcast(x[self.n_loc:].copy() if self.last else None,
                               root=self.comm.size - 1)

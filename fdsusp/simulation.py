@@ -45,10 +45,10 @@ class Simulation:
         self.disks = P.make_disks() if len(P.disks) else None
         self.tau, self.polymer = None, None
         if P.newtonian:
-            self.flow = Flow(self.cell, P.eta_s, P.eta_p, None, devss=False)
+            self.flow = Flow(self.cell, P.eta_s, P.eta_p, None, devss=False, solver=P.solver)
         else:
             self.tau = fem.Function(stress_space(self.cell.msh), name="tau_p")
-            self.flow = Flow(self.cell, P.eta_s, P.eta_p, self.tau)
+            self.flow = Flow(self.cell, P.eta_s, P.eta_p, self.tau, solver=P.solver)
             self.polymer = PolymerStress(self.cell, self.flow.u_h, self.tau, P.law, P.eta_p,
                                          P.lam)
         self.shear = P.history

@@ -6,6 +6,8 @@ from mpi4py import MPI
 
 import pytest
 
+import fdsusp  # noqa: F401  (one OpenBLAS thread, set before numpy loads)
+
 ROOT = Path(__file__).resolve().parent.parent
 LAWS = Path(__file__).resolve().parent / "laws"
 

@@ -22,7 +22,7 @@ SHIFTS = [0.0, 0.03, 0.3141, 0.5, 0.77, 0.999]
 def make(comm, n, load=False):
     cell = Cell(comm, n)
     tau = fem.Function(stress_space(cell.msh)) if load else None
-    return cell, Flow(cell, ETA_S, ETA_P, tau)
+    return cell, Flow(cell, ETA_S, ETA_P, tau, solver="direct")
 
 
 def global_vector(flow, f, k):

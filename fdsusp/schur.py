@@ -1,0 +1,242 @@
+"""The saddle-point system (44) with one factorisation per run: the Schur complement of the
+moving constraint rows on the fixed part K0.
+
+    K0 = [ K   Bf^T ]      fixed rows Bf: lambda_h and the reference velocity
+         [ Bf  0    ]      (they do not change in time);
+
+    [ K0  Bm^T ] [y ]   [b0]     moving rows Bm: the mortar at the shift, the rigid rings
+    [ Bm  Dm   ] [mu] = [gm]     and the disk unknowns coupled to them by Dm.
+
+K0 is regular and is factored once. Each step:
+
+    z  = K0^-1 b0,    S = Dm - Bm G Bm^T,    S mu = gm - Bm z,    y = K0^-1 (b0 - Bm^T mu),
+
+with G = (K0^-1)[C, C] on the velocity unknowns C that the moving rows touch. G is kept from
+step to step: the mortar touches the top and bottom nodes whatever the shift, and a ring only
+the nodes of the cells it crosses. Columns of G are computed in blocks of K0 solves when rows
+first touch an unknown, together with a band of unknowns around each ring (``band``), so a
+disk has to move about a cell before its next block; unknowns no longer near any row are
+dropped then. K0 is symmetric, so a column of K0^-1 is also its row. A step costs two solves
+with the factors and dense algebra of the size of the moving rows.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from mpi4py import MPI
+from petsc4py import PETSc
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from fdsusp.saddle import SaddleSolver
+
+__all__ = ["SchurSolver", "Slots"]
+
+
+class Slots:
+    """A symmetric matrix M over a changing set of unknowns, each held in a slot (a row and
+    column of M), so that unknowns come and go without moving the others.
+
+    Args:
+        N: Number of unknowns (keys are 0 <= key < N).
+    """
+
+    def __init__(self, N: int):
+        self.slot = np.full(N, -1, dtype=np.int64)     # slot of each unknown, -1: not held
+        self.key = np.zeros(0, dtype=np.int64)         # unknown in each slot, -1: free
+        self.M = np.zeros((0, 0))
+
+    @property
+    def size(self) -> int:
+        return int(np.count_nonzero(self.key >= 0))
+
+    def has(self, keys: np.ndarray) -> np.ndarray:
+        return self.slot[keys] >= 0
+
+    def keep(self, keys: np.ndarray) -> None:
+        """Free the slots of the unknowns not in ``keys``."""
+        held = self.key >= 0
+        out = held & ~np.isin(self.key, keys)
+        self.slot[self.key[out]] = -1
+        self.key[out] = -1
+
+    def add(self, keys: np.ndarray, entries: Callable, block: int | None = None) -> int:
+        """Hold the unknowns ``keys`` (those not held yet get slots and their entries).
+
+        Args:
+            keys: Unknowns.
+            entries: entries(rows, cols) -> M at the unknowns rows x cols, for cols among
+                the new unknowns and rows all those held (new ones included).
+            block: New unknowns per call of ``entries`` (None: all at once).
+
+        Returns:
+            The number of new unknowns.
+        """
+        new = keys[self.slot[keys] < 0]
+        if not len(new):
+            return 0
+        free = np.flatnonzero(self.key < 0)
+        if len(free) < len(new):                       # grow, with a quarter to spare
+            held = np.flatnonzero(self.key >= 0)
+            cap = int(1.25 * max(len(held) + len(new), len(self.key)))
+            M = np.zeros((cap, cap))
+            M[:len(held), :len(held)] = self.M[np.ix_(held, held)]
+            self.M, key = M, np.full(cap, -1, dtype=np.int64)
+            key[:len(held)] = self.key[held]
+            self.key = key
+            self.slot[key[:len(held)]] = np.arange(len(held))
+            free = np.arange(len(held), cap)
+        slots = free[:len(new)]
+        self.key[slots], self.slot[new] = new, slots
+        held = np.flatnonzero(self.key >= 0)
+        step = block or len(new)
+        for k in range(0, len(new), step):
+            part = entries(self.key[held], new[k:k + step])
+            self.M[held[:, None], slots[k:k + step]] = part
+            self.M[slots[k:k + step, None], held] = part.T
+        return len(new)
+
+
+class SchurSolver:
+    """Solves of K bordered by fixed and moving constraint rows, K0 factored once.
+
+    Args:
+        K: Assembled block matrix (square, monolithic numbering).
+        comm: Its communicator.
+        B_fixed: The fixed rows (every rank holds them).
+        options: Extra PETSc options of the factorisation of K0 (prefix ``fdsusp_saddle_``).
+        block: Columns of K0^-1 computed per multi-RHS solve.
+    """
+
+    def __init__(self, K: PETSc.Mat, comm, B_fixed: sp.csr_matrix, options: dict | None = None,
+                 block: int = 256):
+        self.comm, self.block = comm, block
+        self.K0 = SaddleSolver(K, comm, options)
+        self.K0.set_rows(B_fixed)
+        self.K0.factor()
+        self.N = K.getSize()[0]
+        self.lo, self.hi = self.K0.A.getOwnershipRange()
+        self.G = Slots(self.N)         # (K0^-1)[C, C] on the cached unknowns C
+        self.Gu = Slots(self.N)        # its copy on the unknowns the moving rows touch now
+        #: columns of K0^-1 computed, the blocks of them, the seconds they took, and the
+        #: columns dropped from the cache
+        self.stats = {"columns": 0, "refills": 0, "seconds": 0.0, "dropped": 0}
+
+    def set_rows(self, B: sp.csr_matrix, D: sp.csr_matrix | None, fixed: np.ndarray,
+                 band: Callable[[], np.ndarray] | None = None) -> None:
+        """Take the rows of this step.
+
+        Args:
+            B: (m, N) all constraint rows (every rank), the fixed ones at ``fixed`` equal to
+                ``B_fixed``.
+            D: (m, m) coupling among the multiplier-block unknowns, or None.
+            fixed: Positions of the fixed rows in B.
+            band: Unknowns worth caching besides those B touches now (called only when B
+                touches unknowns not yet cached).
+        """
+        m = B.shape[0]
+        self.m, self.fixed = m, np.asarray(fixed)
+        self.moving = np.setdiff1d(np.arange(m), self.fixed)
+        Bm = B[self.moving].tocsr()
+        used = np.unique(Bm.indices)                    # touched unknowns
+        if not self.G.has(used).all():
+            self._refill(used if band is None else np.union1d(used, band()))
+        # the touched unknowns change only when a ring point enters another cell
+        self.Gu.keep(used)
+        G = self.G
+        self.Gu.add(used, lambda rows, cols: G.M[np.ix_(G.slot[rows], G.slot[cols])])
+        self.used = used
+        # Bm with its columns at the slots of Gu
+        self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
+                                shape=(len(self.moving), len(self.Gu.M)))
+        BG = self.Bc @ self.Gu.M                        # (mm, slots)
+        S = -(self.Bc @ BG.T).T
+        if D is not None:
+            S += D[self.moving][:, self.moving].toarray()
+        self.lu = sla.lu_factor(S)
+
+    def _refill(self, want: np.ndarray) -> None:
+        """Cache the unknowns ``want``, dropping the others."""
+        t0 = time.perf_counter()
+        n0 = self.G.size
+        self.G.keep(want)
+        self.stats["dropped"] += n0 - self.G.size
+        self.stats["columns"] += self.G.add(want, lambda rows, cols: self.inverse_columns(cols, rows),
+                                            self.block)
+        self.stats["refills"] += 1
+        self.stats["seconds"] += time.perf_counter() - t0
+
+    def inverse_columns(self, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """(K0^-1)[rows, cols] by one multi-RHS solve (every rank gets all of it).
+
+        Serially the unit right-hand sides go to MUMPS as a sparse matrix (ICNTL(20) = 1),
+        which prunes the forward solve (2.4 times faster at n = 50); MUMPS refuses that
+        under MPI here, where they go dense.
+        """
+        k, comm = len(cols), self.comm
+        X = PETSc.Mat().createDense(((self.hi - self.lo, PETSc.DECIDE), (PETSc.DECIDE, k)),
+                                    comm=comm)
+        X.setUp()
+        if comm.size == 1:
+            Et = PETSc.Mat().createAIJ((k, self.hi), nnz=1, comm=comm)
+            Et.setValuesCSR(np.arange(k + 1, dtype=PETSc.IntType), cols.astype(PETSc.IntType),
+                            np.ones(k))
+            Et.assemble()
+            E = PETSc.Mat().createTranspose(Et)
+        else:
+            Et = None
+            E = X.duplicate()
+            arr = E.getDenseArray()
+            arr[:] = 0.0
+            mine = np.flatnonzero((cols >= self.lo) & (cols < self.hi))
+            arr[cols[mine] - self.lo, mine] = 1.0
+            E.assemble()
+        self.K0.factor_matrix().matSolve(E, X)
+        x = X.getDenseArray()
+        own = (rows >= self.lo) & (rows < self.hi)
+        out = np.zeros((len(rows), k))
+        out[own] = x[rows[own] - self.lo]
+        for M in (E, X, Et):
+            if M is not None:
+                M.destroy()
+        return comm.allreduce(out, op=MPI.SUM) if comm.size > 1 else out
+
+    def _gather_x(self, y: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Values of the distributed K-part y (owned array) at global indices idx."""
+        own = (idx >= self.lo) & (idx < self.hi)
+        out = np.zeros(len(idx))
+        out[own] = y[idx[own] - self.lo]
+        return self.comm.allreduce(out, op=MPI.SUM) if self.comm.size > 1 else out
+
+    def solve(self, b: PETSc.Vec, g: np.ndarray):
+        """Solve with the rows of :meth:`set_rows`.
+
+        Args:
+            b: Right-hand side of the K rows (owned values are read).
+            g: (m,) right-hand side of all constraint rows (every rank).
+
+        Returns:
+            (x, lam): this rank's owned solution of the K rows, and all multipliers (every rank),
+            as :meth:`fdsusp.saddle.SaddleSolver.solve` returns them.
+        """
+        gf, gm = g[self.fixed], g[self.moving]
+        z, _ = self.K0.solve(b, gf)
+        zu = np.zeros(len(self.Gu.M))
+        zu[self.Gu.slot[self.used]] = self._gather_x(z, self.used)
+        mu = sla.lu_solve(self.lu, gm - self.Bc @ zu)
+        if self.comm.size > 1:                          # the same on every rank
+            mu = self.comm.bcast(mu, root=0)
+        r = b.copy()
+        own = (self.used >= self.lo) & (self.used < min(self.hi, self.N))
+        arr = r.getArray()
+        arr[self.used[own] - self.lo] -= (self.Bc.T @ mu)[self.Gu.slot[self.used[own]]]
+        r.setArray(arr)
+        x, lf = self.K0.solve(r, gf)
+        r.destroy()
+        lam = np.empty(self.m)
+        lam[self.fixed], lam[self.moving] = lf, mu
+        return x, lam
