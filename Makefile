@@ -59,8 +59,10 @@ lint: setup
 	$(VPY) -m ruff check fdsusp forms demos tests benchmarks
 	$(VPY) -m mypy
 
+# the factor-once solver against the direct one, serial and then under mpirun -n $(NP)
 benchmark: setup
 	$(VPY) benchmarks/steps.py $(ARGS)
+	$(MPIRUN) $(VPY) benchmarks/steps.py $(ARGS)
 
 clean:
 	rm -rf $(VENV) results *.egg-info

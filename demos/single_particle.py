@@ -13,8 +13,9 @@ rings.xdmf (the collocation points and rings), and the PNG plots omega.png
 (omega / (-shear rate)), eta_r.png and psi1_r.png against shear_rate t (the panels of Fig. 4-6).
 
 ``--paper`` runs the convergence study of Fig. 4: n = 25, 50, 100 with 32, 64, 128 points and
-dt = 0.01, 0.005, 0.0025 (r = 0.2, We = 0.5), into subfolders h25, h50, h100, and plots the three
-together.
+dt = 0.01, 0.005, 0.0025 (r = 0.2, We = 0.5), into subfolders h25, h50, h100, plots the three
+together and prints (and writes to mesh_differences.txt) the values and their differences
+between meshes at five strains.
 
 Run:  python3 demos/single_particle.py [--radius 0.2] [--center 0.5 0.5] [--we 0.5] [--newtonian]
       python3 demos/single_particle.py --paper [--strain 5]
@@ -29,7 +30,7 @@ from mpi4py import MPI
 
 from fdsusp import cli
 from fdsusp.parameters import Parameters
-from fdsusp.plots import plot_rheology
+from fdsusp.plots import mesh_differences, plot_rheology
 
 # Defaults: n = 25, r = 0.2, We = 0.5, strain 2 (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 RADIUS, CENTER = 0.2, (0.5, 0.5)
@@ -88,7 +89,12 @@ def main(argv=None) -> int:
         runs[f"h = 1/{n}"] = Path(Pn.output)
     if comm.rank == 0:
         plot_rheology(runs, Path(P.output), P.newtonian, P.shear_rate)
-        print(f"plots in {P.output}")
+        final = study[0].strain
+        table = mesh_differences(runs, ["omega_0", "eta_r", "psi1_r"],
+                                 [final * k / 5 for k in range(1, 6)])
+        (Path(P.output) / "mesh_differences.txt").write_text(table + "\n")
+        print(table)
+        print(f"plots and mesh_differences.txt in {P.output}")
     return 0
 
 

@@ -14,7 +14,8 @@ and trA_<strain>.png pictures at the strains of ``--snapshots`` (as Fig. 14).
 
 ``--paper`` runs the mesh study of Fig. 18-19: n = 25, 50, 100 with 24, 48, 96 points and
 dt = 0.01, 0.005, 0.0025 to strain 25, into subfolders h25, h50, h100, and plots the three
-together (orbit.png, eta_r.png, psi1_r.png).
+together (orbit.png, eta_r.png, psi1_r.png); it prints (and writes to mesh_differences.txt)
+eta_r, Psi1r and the upper-left centre and their differences between meshes at five strains.
 
 Run:  python3 demos/two_particles.py [--distance 0.025] [--we 0.5] [--newtonian]
       python3 demos/two_particles.py --snapshots 5.75 8.125 --strain 10
@@ -30,7 +31,7 @@ from mpi4py import MPI
 
 from fdsusp import cli
 from fdsusp.parameters import Parameters
-from fdsusp.plots import plot_orbit, plot_rheology
+from fdsusp.plots import mesh_differences, plot_orbit, plot_rheology
 
 # Parameters (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 RADIUS, DISTANCE, X_OFFSET = 0.12, 0.025, 0.25
@@ -96,7 +97,12 @@ def main(argv=None) -> int:
         out = Path(P.output)
         plot_orbit(runs, 0, out / "orbit.png")
         plot_rheology(runs, out, P.newtonian)
-        print(f"plots in {out}")
+        final = study[0].strain
+        table = mesh_differences(runs, ["eta_r", "psi1_r", "x_0", "y_0"],
+                                 [final * k / 5 for k in range(1, 6)])
+        (out / "mesh_differences.txt").write_text(table + "\n")
+        print(table)
+        print(f"plots and mesh_differences.txt in {out}")
     return 0
 
 

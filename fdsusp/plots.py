@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_orbit", "plot_rheology", "plot_series", "read_series"]
+__all__ = ["mesh_differences", "plot_orbit", "plot_rheology", "plot_series", "read_series"]
 
 
 def read_series(folder) -> dict[str, np.ndarray]:
@@ -65,6 +65,31 @@ def plot_orbit(runs: dict[str, Path], disk: int, png: Path) -> None:
     ax.set_ylabel(f"$y_{disk}$")
     ax.set_aspect("equal", adjustable="datalim")
     _save(fig, ax, png, len(runs) > 1)
+
+
+def mesh_differences(runs: dict[str, Path], columns: list[str], strains) -> str:
+    """A table of the columns of runs on successive meshes at the given strains, and the
+    differences between neighbouring runs (each series read at the step nearest the strain).
+
+    Args:
+        runs: Label -> run folder, coarse to fine.
+        columns: Time-series columns (``omega_0`` is shown as omega/(-shear rate)).
+        strains: Strains shear_rate * t to read them at.
+    """
+    series = {k: read_series(f) for k, f in runs.items()}
+    labels = list(series)
+    lines = ["strain  column   " + "  ".join(f"{k:>10}" for k in labels) + "  " + "  ".join(
+        f"{f'{b} - {a}':>20}" for a, b in zip(labels, labels[1:]))]
+    for g in strains:
+        for c in columns:
+            v = []
+            for s in series.values():
+                i = int(np.argmin(np.abs(s["strain"] - g)))
+                v.append(-s[c][i] / s["shear_rate"][i] if c == "omega_0" else s[c][i])
+            name = "omega/-rate" if c == "omega_0" else c
+            lines.append(f"{g:6g}  {name:<8} " + "  ".join(f"{x:10.6f}" for x in v) + "  "
+                         + "  ".join(f"{b - a:20.2e}" for a, b in zip(v, v[1:])))
+    return "\n".join(lines)
 
 
 def _axes():

@@ -27,7 +27,8 @@ class SaddleSolver:
     Args:
         K: Assembled block matrix (square, monolithic numbering).
         comm: Its communicator.
-        options: Extra PETSc options for the solver (prefix ``fdsusp_saddle_``).
+        options: Extra PETSc options for the solver (prefix ``fdsusp_saddle_``); options set
+            in PETSc's database beforehand also replace the defaults.
     """
 
     def __init__(self, K: PETSc.Mat, comm, options: dict | None = None):
@@ -44,6 +45,8 @@ class SaddleSolver:
                     # symmetric ordering on the plain graph: the compressed one costs more
                     # analysis time than the factorisation itself here (and the same result)
                     "mat_mumps_icntl_12": 1}
+        # options already in PETSc's database (-fdsusp_saddle_...) win over the defaults
+        defaults = {k: v for k, v in defaults.items() if not opts.hasName("fdsusp_saddle_" + k)}
         for k, v in {**defaults, **(options or {})}.items():
             opts["fdsusp_saddle_" + k] = v
         self.ksp.setFromOptions()

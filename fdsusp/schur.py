@@ -16,8 +16,10 @@ step to step: the mortar touches the top and bottom nodes whatever the shift, an
 the nodes of the cells it crosses. Columns of G are computed in blocks of K0 solves when rows
 first touch an unknown, together with a band of unknowns around each ring (``band``), so a
 disk has to move about a cell before its next block; unknowns no longer near any row are
-dropped then. K0 is symmetric, so a column of K0^-1 is also its row. A step costs two solves
-with the factors and dense algebra of the size of the moving rows.
+dropped then. K0 is symmetric, so a column of K0^-1 is also its row. G, and its part Gu on
+the unknowns the rows touch at this step, are held in :class:`Slots`, so that unknowns come and
+go without copying the rest. A step costs two solves with the factors and dense algebra of the
+size of the moving rows.
 """
 
 from __future__ import annotations
@@ -165,8 +167,10 @@ class SchurSolver:
         n0 = self.G.size
         self.G.keep(want)
         self.stats["dropped"] += n0 - self.G.size
-        self.stats["columns"] += self.G.add(want, lambda rows, cols: self.inverse_columns(cols, rows),
-                                            self.block)
+        def entries(rows, cols):
+            return self.inverse_columns(cols, rows)
+
+        self.stats["columns"] += self.G.add(want, entries, self.block)
         self.stats["refills"] += 1
         self.stats["seconds"] += time.perf_counter() - t0
 

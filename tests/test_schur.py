@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from fdsusp.parameters import Parameters
+from fdsusp.schur import Slots
 from fdsusp.simulation import Simulation
 
 # Two disks whose rings cross the sliding top/bottom and the left/right sides during the run,
@@ -70,3 +71,19 @@ def test_inverse_columns_are_the_inverse():
         if lo <= c < hi:
             e[c - lo] = 1.0
         assert np.abs(y.getArray() - e).max() < 1e-10
+
+
+def test_slots_hold_the_entries():
+    """Slots over random sets of unknowns coming and going (with growth) hold exactly the
+    entries of a fixed symmetric matrix at the unknowns held."""
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((60, 60))
+    A += A.T
+    s = Slots(60)
+    for _ in range(30):
+        keys = np.sort(rng.choice(60, rng.integers(1, 40), replace=False))
+        s.keep(keys)
+        s.add(keys, lambda rows, cols: A[np.ix_(rows, cols)], block=7)
+        assert s.size == len(keys) and s.has(keys).all()
+        pos = s.slot[keys]
+        assert np.array_equal(s.M[np.ix_(pos, pos)], A[np.ix_(keys, keys)])
