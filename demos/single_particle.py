@@ -30,7 +30,7 @@ from mpi4py import MPI
 
 from fdsusp import cli
 from fdsusp.parameters import Parameters
-from fdsusp.plots import mesh_differences, plot_rheology
+from fdsusp.plots import mesh_report, plot_rheology
 
 # Defaults: n = 25, r = 0.2, We = 0.5, strain 2 (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 RADIUS, CENTER = 0.2, (0.5, 0.5)
@@ -72,30 +72,14 @@ def main(argv=None) -> int:
     study = [replace(P, n=n, points=points, dt=dt, disks=[[*CENTER, RADIUS]], we=0.5,
                      strain=a.strain or PAPER_STRAIN, output=str(Path(P.output) / f"h{n}"))
              for n, points, dt in PAPER]
-    try:                                   # refuse before the first run writes anything
-        for Pn in study:
-            Pn.check()
-    except ValueError as err:
-        if comm.rank == 0:
-            print(f"single_particle.py: error: {err}", file=sys.stderr)
-        return 2
-    runs = {}
-    for Pn, (n, points, dt) in zip(study, PAPER):
-        if comm.rank == 0:
-            print(f"h = 1/{n}, {points} points, dt = {dt}", flush=True)
-        code, _ = cli.run("single_particle.py", Pn, progress, comm)
-        if code:
-            return code
-        runs[f"h = 1/{n}"] = Path(Pn.output)
+    code, runs = cli.mesh_study("single_particle.py", study, progress, comm)
+    if code == 2:
+        return code
     if comm.rank == 0:
         plot_rheology(runs, Path(P.output), P.newtonian, P.shear_rate)
-        final = study[0].strain
-        table = mesh_differences(runs, ["omega_0", "eta_r", "psi1_r"],
-                                 [final * k / 5 for k in range(1, 6)])
-        (Path(P.output) / "mesh_differences.txt").write_text(table + "\n")
-        print(table)
+        mesh_report(runs, ["omega_0", "eta_r", "psi1_r"], study[0].strain, Path(P.output))
         print(f"plots and mesh_differences.txt in {P.output}")
-    return 0
+    return code
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ from mpi4py import MPI
 
 from fdsusp import cli
 from fdsusp.parameters import Parameters
-from fdsusp.plots import mesh_differences, plot_orbit, plot_rheology
+from fdsusp.plots import mesh_report, plot_orbit, plot_rheology
 
 # Parameters (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 RADIUS, DISTANCE, X_OFFSET = 0.12, 0.025, 0.25
@@ -78,32 +78,16 @@ def main(argv=None) -> int:
         return code
     study = [replace(P, n=n, points=points, dt=dt, strain=a.strain or PAPER_STRAIN,
                      output=str(Path(P.output) / f"h{n}")) for n, points, dt in PAPER]
-    try:                                   # refuse before the first run writes anything
-        for Pn in study:
-            Pn.check()
-    except ValueError as err:
-        if comm.rank == 0:
-            print(f"two_particles.py: error: {err}", file=sys.stderr)
-        return 2
-    runs = {}
-    for Pn, (n, points, dt) in zip(study, PAPER):
-        if comm.rank == 0:
-            print(f"h = 1/{n}, {points} points, dt = {dt}", flush=True)
-        code, _ = cli.run("two_particles.py", Pn, not a.no_progress, comm)
-        if code == 2:
-            return code
-        runs[f"h = 1/{n}"] = Path(Pn.output)
+    code, runs = cli.mesh_study("two_particles.py", study, not a.no_progress, comm)
+    if code == 2:
+        return code
     if comm.rank == 0:
         out = Path(P.output)
         plot_orbit(runs, 0, out / "orbit.png")
         plot_rheology(runs, out, P.newtonian)
-        final = study[0].strain
-        table = mesh_differences(runs, ["eta_r", "psi1_r", "x_0", "y_0"],
-                                 [final * k / 5 for k in range(1, 6)])
-        (out / "mesh_differences.txt").write_text(table + "\n")
-        print(table)
+        mesh_report(runs, ["eta_r", "psi1_r", "x_0", "y_0"], study[0].strain, out)
         print(f"plots and mesh_differences.txt in {out}")
-    return 0
+    return code
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ import argparse
 import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 
 from fdsusp.flow import SOLVERS
 from fdsusp.parameters import Parameters
@@ -17,7 +18,7 @@ from fdsusp.particles import OverlapError
 from fdsusp.shear import PROTOCOLS
 from fdsusp.simulation import Simulation
 
-__all__ = ["parser", "parameters", "run"]
+__all__ = ["mesh_study", "parser", "parameters", "run"]
 
 
 def parser(doc: str, defaults: Parameters, fluid: bool = True) -> argparse.ArgumentParser:
@@ -117,3 +118,28 @@ def run(name: str, P: Parameters, progress: bool, comm) -> tuple[int, dict | Non
             print(f"{name}: schur solver: {st['columns']} columns of K0^-1 in {st['refills']} "
                   f"blocks, {st['seconds']:.1f} s", flush=True)
     return 0, row
+
+
+def mesh_study(name: str, study: list[Parameters], progress: bool,
+               comm) -> tuple[int, dict[str, Path]]:
+    """Run the parameters of a mesh study one after the other, all checked before the first
+    writes anything; a run stopped by an overlap does not stop the others.
+
+    Returns:
+        (exit code, label "h = 1/n" -> run folder of the runs made).
+    """
+    try:
+        for P in study:
+            P.check()
+    except ValueError as err:
+        if comm.rank == 0:
+            print(f"{name}: error: {err}", file=sys.stderr)
+        return 2, {}
+    runs, worst = {}, 0
+    for P in study:
+        if comm.rank == 0:
+            print(f"h = 1/{P.n}, {P.points} points, dt = {P.dt}", flush=True)
+        code, _ = run(name, P, progress, comm)
+        worst = max(worst, code)
+        runs[f"h = 1/{P.n}"] = Path(P.output)
+    return worst, runs

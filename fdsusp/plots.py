@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["mesh_differences", "plot_orbit", "plot_rheology", "plot_series", "read_series"]
+__all__ = ["mesh_differences", "mesh_report", "plot_orbit", "plot_rheology", "plot_series",
+           "read_series"]
 
 
 def read_series(folder) -> dict[str, np.ndarray]:
@@ -90,6 +91,15 @@ def mesh_differences(runs: dict[str, Path], columns: list[str], strains) -> str:
             lines.append(f"{g:6g}  {name:<8} " + "  ".join(f"{x:10.6f}" for x in v) + "  "
                          + "  ".join(f"{b - a:20.2e}" for a, b in zip(v, v[1:])))
     return "\n".join(lines)
+
+
+def mesh_report(runs: dict[str, Path], columns: list[str], final_strain: float,
+                folder: Path) -> None:
+    """Print :func:`mesh_differences` at five strains up to the final one and write it to
+    ``folder/mesh_differences.txt``."""
+    table = mesh_differences(runs, columns, [final_strain * k / 5 for k in range(1, 6)])
+    (Path(folder) / "mesh_differences.txt").write_text(table + "\n")
+    print(table)
 
 
 def _axes():

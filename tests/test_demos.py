@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 from test_startup_demo import ROOT, run, table
 
+from fdsusp.plots import mesh_differences
+
 pytestmark = pytest.mark.serial
 
 SMALL = ["--n", "8", "--dt", "0.02", "--strain", "0.1", "--no-progress"]
@@ -37,3 +39,33 @@ def test_demo_serial_and_mpi(python, tmp_path, name):
     keep = [i for i, c in enumerate(head) if c != "psi1_r" or np.isfinite(s[:, i]).all()]
     scale = np.maximum(1.0, np.abs(s[:, keep]))
     assert np.abs((s[:, keep] - p[:, keep]) / scale).max() < 1e-8
+
+
+@pytest.mark.parametrize("name", ["single_particle", "two_particles"])
+def test_paper_study_refused_whole(python, tmp_path, name):
+    """A bad option of a --paper mesh study is refused before any of its runs writes."""
+    out = tmp_path / "study"
+    r = run(python, "--paper", "--strain", "-1", "--output", str(out),
+            demo=ROOT / "demos" / f"{name}.py")
+    assert r.returncode == 2 and "strain" in r.stderr and "Traceback" not in r.stderr
+    assert not out.exists()
+
+
+def test_mesh_differences(tmp_path):
+    """Values read at the step nearest each strain, and differences between neighbouring runs,
+    on series made up for the test (run k holds 1 + strain + k/10, one step in 100)."""
+    runs = {}
+    for k, dt in enumerate((0.01, 0.005)):
+        folder = tmp_path / f"run{k}"
+        folder.mkdir()
+        t = np.arange(0, 1 + dt / 2, dt)
+        rows = ["strain,shear_rate,eta_r,omega_0"] + [
+            f"{s!r},2.0,{1 + s + k / 10!r},{-2 * s!r}" for s in t]
+        (folder / "timeseries.csv").write_text("\n".join(rows) + "\n")
+        runs[f"run {k}"] = folder
+    lines = mesh_differences(runs, ["eta_r", "omega_0"], [0.5, 1.0]).splitlines()
+    assert len(lines) == 5
+    g, name, a, b, d = lines[1].split()
+    assert (float(g), name, float(a), float(b), float(d)) == (0.5, "eta_r", 1.5, 1.6, 0.1)
+    g, name, a, b, d = lines[4].split()
+    assert (name, float(a), float(b), float(d)) == ("omega/-rate", 1.0, 1.0, 0.0)
