@@ -1,6 +1,6 @@
 """Start-up of simple shear of an Oldroyd-B fluid in the sliding bi-periodic cell.
 
-Strong form (MODEL.md): in Omega = [0, L] x [0, H], with no particles,
+Strong form (docs/model.md): in Omega = [0, L] x [0, H], with no particles,
 
     div sigma = 0,  div u = 0,  sigma = -p I + 2 eta_s D + tau_p,
     lam tau_p^nabla + tau_p - 2 eta_p D = 0,  tau_p(t = 0) = 0,

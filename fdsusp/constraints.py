@@ -5,7 +5,7 @@ Rows act on the monolithic velocity unknowns and are added to the assembled bloc
 
 - lambda_h, nodal collocation between Gamma4 and Gamma2: u(0, y_k) - u(L, y_k) = 0 at every
   velocity node y_k, except the x row at one node, which is redundant with incompressibility and
-  so fixes the pressure level (MODEL.md, Frame);
+  so fixes the pressure level (docs/model.md, Frame);
 - lambda_v, continuous piecewise linear on Gamma3, the mortar (33)
   int mu (u(x, H) - u((x - shift)*, 0)) dx = int mu f dx, integrated exactly over the pieces
   where top edges overlap shifted bottom edges (wrap-around at x = L included);
