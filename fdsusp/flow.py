@@ -7,6 +7,8 @@ symmetric (the continuity row carries -q), so the bordered matrix is factored as
 
 from __future__ import annotations
 
+import warnings
+
 from petsc4py import PETSc
 
 import numpy as np
@@ -22,7 +24,7 @@ from fdsusp.formfiles import load
 from fdsusp.numbering import block_indices
 from fdsusp.particles import Disks, relocate
 from fdsusp.saddle import SaddleSolver
-from fdsusp.schur import SchurSolver
+from fdsusp.schur import CacheFull, SchurSolver
 
 __all__ = ["SOLVERS", "Flow"]
 
@@ -91,6 +93,7 @@ class Flow:
         self.sizes = [W.dofmap.index_map.size_local * W.dofmap.index_map_bs for W in spaces]
         self.points = PointRows(cell, V, self.rows[0])
         self.solver: SaddleSolver | SchurSolver
+        self.solver_options = solver_options
         if solver == "direct":
             self.solver = SaddleSolver(K, cell.comm, solver_options)
         else:
@@ -114,11 +117,18 @@ class Flow:
             loc.set(0.0)
         fem.petsc.assemble_vector_block(self.b, self.L, self.a, bcs=[])
         cons = self.constraint_rows(shift, jump)
+        band = None
         if disks is not None and len(disks):
             cons = rigid_rings(cons, disks, self.points, shift, jump, self.cell.L, self.cell.H)
-            self.solver.set_rows(cons.B, cons.D, cons.fixed, lambda: self.band(disks, shift))
-        else:
-            self.solver.set_rows(cons.B, cons.D, cons.fixed)
+            band = lambda: self.band(disks, shift)  # noqa: E731
+        try:
+            self.solver.set_rows(cons.B, cons.D, cons.fixed, band)
+        except CacheFull as err:
+            if self.cell.comm.rank == 0:
+                warnings.warn(f"{err}; going on with the direct solver", RuntimeWarning,
+                              stacklevel=2)
+            self.solver = SaddleSolver(self.K, self.cell.comm, self.solver_options)
+            self.solver.set_rows(cons.B, cons.D)
         self.constraints, self.disks = cons, disks
 
     def band(self, disks: Disks, shift: float, width: float = 2.0) -> np.ndarray:

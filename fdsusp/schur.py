@@ -24,6 +24,7 @@ size of the moving rows.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 
@@ -36,7 +37,21 @@ import scipy.sparse as sp
 
 from fdsusp.saddle import SaddleSolver
 
-__all__ = ["SchurSolver", "Slots"]
+__all__ = ["CacheFull", "SchurSolver", "Slots", "cache_budget"]
+
+
+class CacheFull(MemoryError):
+    """The cache of K0^-1 would outgrow its memory budget (:func:`cache_budget`)."""
+
+
+def cache_budget(comm) -> float:
+    """Bytes the cache of K0^-1 may take on each rank: ``FDSUSP_SCHUR_GB`` (GB per rank) if
+    set, else a quarter of the machine's memory shared by the ranks."""
+    gb = os.environ.get("FDSUSP_SCHUR_GB")
+    if gb is not None:
+        return float(gb) * 1e9
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    return total / 4 / comm.size
 
 
 class Slots:
@@ -47,7 +62,8 @@ class Slots:
         N: Number of unknowns (keys are 0 <= key < N).
     """
 
-    def __init__(self, N: int):
+    def __init__(self, N: int, budget: float = np.inf):
+        self.budget = budget                           # bytes M may take
         self.slot = np.full(N, -1, dtype=np.int64)     # slot of each unknown, -1: not held
         self.key = np.zeros(0, dtype=np.int64)         # unknown in each slot, -1: free
         self.M = np.zeros((0, 0))
@@ -77,6 +93,9 @@ class Slots:
 
         Returns:
             The number of new unknowns.
+
+        Raises:
+            CacheFull: M would outgrow the budget (nothing is changed then).
         """
         new = keys[self.slot[keys] < 0]
         if not len(new):
@@ -85,6 +104,10 @@ class Slots:
         if len(free) < len(new):                       # grow, with a quarter to spare
             held = np.flatnonzero(self.key >= 0)
             cap = int(1.25 * max(len(held) + len(new), len(self.key)))
+            if 8.0 * (cap**2 + len(self.key)**2) > self.budget:   # new and old at once
+                cap = len(held) + len(new)
+                if 8.0 * (cap**2 + len(self.key)**2) > self.budget:
+                    raise CacheFull(f"{cap} cached unknowns need {8e-9 * cap**2:.1f} GB")
             M = np.zeros((cap, cap))
             M[:len(held), :len(held)] = self.M[np.ix_(held, held)]
             self.M, key = M, np.full(cap, -1, dtype=np.int64)
@@ -122,7 +145,7 @@ class SchurSolver:
         self.K0.factor()
         self.N = K.getSize()[0]
         self.lo, self.hi = self.K0.A.getOwnershipRange()
-        self.G = Slots(self.N)         # (K0^-1)[C, C] on the cached unknowns C
+        self.G = Slots(self.N, cache_budget(comm))   # (K0^-1)[C, C] on the cached unknowns C
         self.Gu = Slots(self.N)        # its copy on the unknowns the moving rows touch now
         #: columns of K0^-1 computed, the blocks of them, the seconds they took, and the
         #: columns dropped from the cache
@@ -146,7 +169,7 @@ class SchurSolver:
         Bm = B[self.moving].tocsr()
         used = np.unique(Bm.indices)                    # touched unknowns
         if not self.G.has(used).all():
-            self._refill(used if band is None else np.union1d(used, band()))
+            self._refill(used if band is None else np.union1d(used, band()), used)
         # the touched unknowns change only when a ring point enters another cell
         self.Gu.keep(used)
         G = self.G
@@ -161,10 +184,28 @@ class SchurSolver:
             S += D[self.moving][:, self.moving].toarray()
         self.lu = sla.lu_factor(S)
 
-    def _refill(self, want: np.ndarray) -> None:
-        """Cache the unknowns ``want``, dropping the others."""
+    def _fits(self, want: np.ndarray, used: np.ndarray) -> bool:
+        """Whether caching ``want`` keeps G (during its growth, old and new) and Gu within
+        the budget."""
+        cap = len(self.G.key)
+        g = cap**2 if len(want) <= cap else (1.25 * len(want))**2 + cap**2
+        return 8.0 * (g + 1.25**2 * len(used)**2) <= self.G.budget
+
+    def _refill(self, want: np.ndarray, used: np.ndarray) -> None:
+        """Cache the unknowns ``want`` (falling back to ``used`` alone when the band does not
+        fit the budget), dropping the others.
+
+        Raises:
+            CacheFull: not even ``used`` fits.
+        """
         t0 = time.perf_counter()
         n0 = self.G.size
+        if want is not used and not self._fits(want, used):
+            want = used                                 # no band then
+        if not self._fits(want, used):
+            raise CacheFull(f"the moving rows touch {len(want)} unknowns: their block of "
+                            f"K0^-1 needs {8e-9 * len(want)**2:.1f} GB per rank, over the "
+                            f"budget of {1e-9 * self.G.budget:.1f} GB (FDSUSP_SCHUR_GB)")
         self.G.keep(want)
         self.stats["dropped"] += n0 - self.G.size
         def entries(rows, cols):

@@ -87,3 +87,22 @@ def test_slots_hold_the_entries():
         assert s.size == len(keys) and s.has(keys).all()
         pos = s.slot[keys]
         assert np.array_equal(s.M[np.ix_(pos, pos)], A[np.ix_(keys, keys)])
+
+
+def test_over_budget_goes_on_direct(monkeypatch):
+    """A cache budget too small for the touched unknowns: the run goes on with the direct
+    solver, with a warning, and gives the direct time series; a budget that holds them but
+    not the band gives it too."""
+    P = replace(CROSSING, strain=0.25)
+    ref, _ = series(P, "direct")
+    for gb, kind in (("1e-4", "SaddleSolver"), ("0.02", "SchurSolver")):
+        monkeypatch.setenv("FDSUSP_SCHUR_GB", gb)
+        if kind == "SaddleSolver":
+            with pytest.warns(RuntimeWarning, match="direct solver"):
+                got, sim = series(P, "schur")
+        else:
+            got, sim = series(P, "schur")
+        assert type(sim.flow.solver).__name__ == kind
+        if kind == "SchurSolver":                    # refilled at every new unknown
+            assert sim.flow.solver.stats["refills"] > 5
+        assert np.abs(got - ref).max() < 1e-8 * max(1.0, np.abs(ref).max())
