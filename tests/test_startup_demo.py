@@ -97,8 +97,11 @@ def test_interrupt_leaves_valid_output(python, tmp_path, sig):
     out = tmp_path / "run"
     cmd = [python, str(DEMO), "--n", "8", "--dt", "0.01", "--strain", "100", "--write-every",
            "3", "--no-progress", "--output", str(out)]
+    # SIGINT as at a terminal, even when the test itself runs where it is ignored (a
+    # background job of a non-interactive shell)
     p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
+                         text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     csv_file = out / "timeseries.csv"
     for _ in range(600):
         if csv_file.exists() and len(csv_file.read_text().splitlines()) > 10:
