@@ -97,7 +97,7 @@ def test_over_budget_goes_on_direct(monkeypatch):
     ref, _ = series(P, "direct")
     for gb, kind in (("1e-4", "SaddleSolver"), ("0.02", "SchurSolver")):
         monkeypatch.setenv("FDSUSP_SCHUR_GB", gb)
-        if kind == "SaddleSolver":
+        if kind == "SaddleSolver" and MPI.COMM_WORLD.rank == 0:   # rank 0 warns
             with pytest.warns(RuntimeWarning, match="direct solver"):
                 got, sim = series(P, "schur")
         else:
