@@ -60,7 +60,7 @@ def test_mesh_differences(tmp_path):
         folder.mkdir()
         t = np.arange(0, 1 + dt / 2, dt)
         rows = ["strain,shear_rate,eta_r,omega_0"] + [
-            f"{s!r},2.0,{1 + s + k / 10!r},{-2 * s!r}" for s in t]
+            f"{s:.17g},2.0,{1 + s + k / 10:.17g},{-2 * s:.17g}" for s in t]
         (folder / "timeseries.csv").write_text("\n".join(rows) + "\n")
         runs[f"run {k}"] = folder
     lines = mesh_differences(runs, ["eta_r", "omega_0"], [0.5, 1.0]).splitlines()
