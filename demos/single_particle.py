@@ -42,15 +42,17 @@ PAPER_STRAIN = 5.0
 
 
 def arguments(argv=None):
+    """(Parameters, options) of the command line; bad options and --config exit with code 2."""
     ap = cli.parser(__doc__, DEFAULTS)
     ap.add_argument("--radius", type=float, help=f"disk radius, 0 < r < 1/2 (default {RADIUS})")
     ap.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"),
                     help=f"disk centre in [0, 1) x [0, 1) (default {CENTER[0]} {CENTER[1]})")
     ap.add_argument("--paper", action="store_true", help="the convergence study of Fig. 4")
     a = ap.parse_args(argv)
-    P = cli.parameters(a, DEFAULTS, radius=None, center=None, paper=None)
+    P = cli.parameters(a, DEFAULTS, demo="single_particle.py", radius=None, center=None,
+                       paper=None)
     if a.radius is not None or a.center is not None:
-        x, y, r = P.disks[0]
+        x, y, r = P.disks[0] if len(P.disks) == 1 else [*CENTER, RADIUS]
         cx, cy = a.center if a.center is not None else (x, y)
         P = replace(P, disks=[[cx, cy, a.radius if a.radius is not None else r]])
     return P, a
@@ -59,11 +61,11 @@ def arguments(argv=None):
 def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
     P, a = arguments(argv)
-    progress = not a.no_progress
     if not a.paper:
-        code, row = cli.run("single_particle.py", P, progress, comm)
-        if code == 0 and comm.rank == 0:
+        code, row = cli.run("single_particle.py", P, a, comm)
+        if cli.wrote(P) and comm.rank == 0:
             plot_rheology({"": Path(P.output)}, Path(P.output), P.newtonian, P.shear_rate)
+        if row is not None and comm.rank == 0:
             spin = -row["omega_0"] / P.shear_rate
             print(f"strain {row['strain']:.4g}: omega/(-rate) = {spin:.6f}, "
                   f"eta_r = {row['eta_r']:.6f}, Psi1_r = {row['psi1_r']:.6f}")
@@ -72,7 +74,7 @@ def main(argv=None) -> int:
     study = [replace(P, n=n, points=points, dt=dt, disks=[[*CENTER, RADIUS]], we=0.5,
                      strain=a.strain or PAPER_STRAIN, output=str(Path(P.output) / f"h{n}"))
              for n, points, dt in PAPER]
-    code, runs = cli.mesh_study("single_particle.py", study, progress, comm)
+    code, runs = cli.mesh_study("single_particle.py", study, a, comm)
     if code == 2:
         return code
     if comm.rank == 0:
@@ -83,4 +85,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.guard(main))

@@ -53,24 +53,43 @@ CONFIGURATIONS = {
 DEFAULTS = Parameters(n=25, we=0.5, dt=0.01, strain=2.0)
 
 
+def arguments(argv=None):
+    """(Parameters, options) of the command line; bad options and --config exit with code 2.
+
+    ``--radii`` or ``--seed`` given with ``--config`` replace the recorded disks.
+    """
+    ap = cli.parser(__doc__, DEFAULTS)
+    ap.add_argument("--radii", choices=list(CONFIGURATIONS),
+                    help="the configuration: equal or unequal radii (default equal)")
+    ap.add_argument("--seed", type=int, help="a new configuration from this seed (>= 0) "
+                    "instead")
+    a = ap.parse_args(argv)
+    chosen = a.radii is not None or a.seed is not None
+    radii = a.radii or "equal"
+    disks = CONFIGURATIONS[radii]
+    if a.seed is not None:
+        if a.seed < 0:
+            ap.error(f"argument --seed: {a.seed}: a seed must be an integer >= 0")
+        try:
+            disks = random_disks(6, PHI, None if radii == "equal" else RATIOS, MIN_GAP, a.seed)
+        except ValueError as err:
+            ap.error(f"argument --seed: {err}")
+    base = replace(DEFAULTS, disks=disks, output=f"results/six_particles_{radii}")
+    P = cli.parameters(a, base, demo="six_particles.py", radii=None, seed=None,
+                       disks=disks if chosen else None)
+    a.radii = radii
+    return P, a
+
+
 def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
-    ap = cli.parser(__doc__, DEFAULTS)
-    ap.add_argument("--radii", choices=list(CONFIGURATIONS), default="equal",
-                    help="the configuration: equal or unequal radii (default equal)")
-    ap.add_argument("--seed", type=int, help="a new configuration from this seed instead")
-    a = ap.parse_args(argv)
-    disks = CONFIGURATIONS[a.radii]
-    if a.seed is not None:
-        disks = random_disks(6, PHI, None if a.radii == "equal" else RATIOS, MIN_GAP, a.seed)
-    base = replace(DEFAULTS, disks=disks, output=f"results/six_particles_{a.radii}")
-    P = cli.parameters(a, base, radii=None, seed=None)
+    P, a = arguments(argv)
     if comm.rank == 0:
         print(f"configuration {a.radii}" + (f", seed {a.seed}" if a.seed is not None else "")
               + ": [x, y, r] =\n  " + "\n  ".join(f"[{x:.6f}, {y:.6f}, {r:.6f}]"
                                                   for x, y, r in P.disks), flush=True)
-    code, _ = cli.run("six_particles.py", P, not a.no_progress, comm)
-    if code != 2 and comm.rank == 0:
+    code, _ = cli.run("six_particles.py", P, a, comm)
+    if cli.wrote(P) and comm.rank == 0:
         out = Path(P.output)
         plot_rheology({"": out}, out, P.newtonian)
         print(f"plots in {out}")
@@ -78,4 +97,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.guard(main))

@@ -37,11 +37,16 @@ from fdsusp.parameters import Parameters
 DEFAULTS = Parameters(n=16, we=0.5, dt=0.0125, strain=3.0, output="results/startup_shear")
 
 
+def arguments(argv=None):
+    """(Parameters, options) of the command line; bad options and --config exit with code 2."""
+    a = cli.parser(__doc__, DEFAULTS, fluid=False).parse_args(argv)
+    return cli.parameters(a, DEFAULTS, demo="startup_shear.py"), a
+
+
 def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
-    a = cli.parser(__doc__, DEFAULTS, fluid=False).parse_args(argv)
-    P = cli.parameters(a, DEFAULTS)
-    code, row = cli.run("startup_shear.py", P, not a.no_progress, comm)
+    P, a = arguments(argv)
+    code, row = cli.run("startup_shear.py", P, a, comm)
     if code == 0 and comm.rank == 0 and P.shear != "steady":
         print(f"strain {row['strain']:.4g}: eta_r = {row['eta_r']:.8f}, "
               f"Psi1_r = {row['psi1_r']:.8f} (normalised with the rate amplitude)")
@@ -57,4 +62,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.guard(main))

@@ -47,8 +47,8 @@ def disks(D: float, a: float = X_OFFSET) -> list[list[float]]:
     return [[0.5 - a, 0.5 + D, RADIUS], [0.5 + a, 0.5 - D, RADIUS]]
 
 
-def main(argv=None) -> int:
-    comm = MPI.COMM_WORLD
+def arguments(argv=None):
+    """(Parameters, options) of the command line; bad options and --config exit with code 2."""
     ap = cli.parser(__doc__, DEFAULTS)
     ap.add_argument("--distance", type=float, help="distance D of each centre from the "
                     f"horizontal centre line, 0 <= D < 0.5 (default {DISTANCE})")
@@ -56,21 +56,27 @@ def main(argv=None) -> int:
                     f"each centre from x = 0.5, 0 <= a < 0.5 (default {X_OFFSET})")
     ap.add_argument("--paper", action="store_true", help="the mesh study of Fig. 18-19")
     a = ap.parse_args(argv)
-    P = cli.parameters(a, replace(DEFAULTS, disks=disks(DISTANCE)), distance=None,
-                       x_offset=None, paper=None)
+    P = cli.parameters(a, replace(DEFAULTS, disks=disks(DISTANCE)), demo="two_particles.py",
+                       distance=None, x_offset=None, paper=None)
     if a.distance is not None or a.x_offset is not None:
         D = DISTANCE if a.distance is None else a.distance
         off = X_OFFSET if a.x_offset is None else a.x_offset
         for name, v in (("distance", D), ("x_offset", off)):
             if not 0 <= v < 0.5:
-                if comm.rank == 0:
+                if MPI.COMM_WORLD.rank == 0:
                     print(f"two_particles.py: error: {name} = {v} must be in [0, 0.5)",
                           file=sys.stderr)
-                return 2
+                raise SystemExit(2)
         P = replace(P, disks=disks(D, off))
+    return P, a
+
+
+def main(argv=None) -> int:
+    comm = MPI.COMM_WORLD
+    P, a = arguments(argv)
     if not a.paper:
-        code, _ = cli.run("two_particles.py", P, not a.no_progress, comm)
-        if code != 2 and comm.rank == 0:
+        code, _ = cli.run("two_particles.py", P, a, comm)
+        if cli.wrote(P) and comm.rank == 0:
             out = Path(P.output)
             plot_orbit({"": out}, 0, out / "orbit.png")
             plot_rheology({"": out}, out, P.newtonian)
@@ -78,7 +84,7 @@ def main(argv=None) -> int:
         return code
     study = [replace(P, n=n, points=points, dt=dt, strain=a.strain or PAPER_STRAIN,
                      output=str(Path(P.output) / f"h{n}")) for n, points, dt in PAPER]
-    code, runs = cli.mesh_study("two_particles.py", study, not a.no_progress, comm)
+    code, runs = cli.mesh_study("two_particles.py", study, a, comm)
     if code == 2:
         return code
     if comm.rank == 0:
@@ -91,4 +97,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.guard(main))

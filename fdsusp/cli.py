@@ -1,24 +1,34 @@
 """The command line the demos share: options onto Parameters, and a run with clear exits.
 
-Exit codes: 0 done (or stopped by Ctrl-C/SIGTERM, output valid), 2 bad input (nothing
-written), 3 two disks came to overlap (output up to there valid).
+Exit codes (:data:`EXIT`): 0 done; 1 an internal error (a traceback; under MPI all ranks
+end); 2 bad input (nothing written); 3 two disks came to overlap, 4 the solution blew up,
+5 stopped by SIGINT (Ctrl-C) or SIGTERM: in these three the output is valid up to the last
+step written, and a stopped run continues with ``--resume FOLDER``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import signal
 import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
+from fdsusp import formfiles
 from fdsusp.flow import SOLVERS
+from fdsusp.output import claim
 from fdsusp.parameters import Parameters
 from fdsusp.particles import OverlapError
 from fdsusp.shear import PROTOCOLS
-from fdsusp.simulation import Simulation
+from fdsusp.simulation import BlowUpError, Simulation, abort
 
-__all__ = ["mesh_study", "parser", "parameters", "run"]
+__all__ = ["EXIT", "Stop", "guard", "mesh_study", "parser", "parameters", "run"]
+
+#: The exit codes of the demos.
+EXIT = {"done": 0, "error": 1, "bad input": 2, "overlap": 3, "blow-up": 4, "stopped": 5}
 
 
 def parser(doc: str, defaults: Parameters, fluid: bool = True) -> argparse.ArgumentParser:
@@ -69,77 +79,261 @@ def parser(doc: str, defaults: Parameters, fluid: bool = True) -> argparse.Argum
                     f"(default {D.solver})")
     ap.add_argument("--output", help=f"output folder (default {D.output})")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument("--overwrite", action="store_true",
+                    help="replace the run already in --output (refused otherwise)")
+    ap.add_argument("--checkpoint-every", type=int, dest="checkpoint_every", metavar="STEPS",
+                    help="write a checkpoint every this many steps, 0 for none (default: "
+                    "about every five minutes of work, and at the end)")
+    ap.add_argument("--resume", metavar="FOLDER", help="continue the run in FOLDER from its "
+                    "last checkpoint (its parameters; --strain may extend it)")
     return ap
 
 
-def parameters(args: argparse.Namespace, defaults: Parameters, **extra) -> Parameters:
+def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None = None,
+               **extra) -> Parameters:
     """Parameters from parsed options: the record of ``--config`` or the defaults, overridden
-    by the options given and by ``extra`` (demo-specific fields, None for not given)."""
-    base = Parameters.from_file(args.config) if args.config else defaults
-    skip = {"config", "no_progress"} | set(extra)
+    by the options given and by ``extra`` (demo-specific fields, None for not given).
+
+    Args:
+        args: The parsed options (:func:`parser`).
+        defaults: The demo's default parameters.
+        demo: The demo's file name ("single_particle.py"): recorded as ``Parameters.demo``
+            (so in parameters.json), and a ``--config`` or ``--resume`` record of another demo
+            is refused.
+        **extra: Demo-specific fields (None: not given).
+
+    A ``--config`` record is refused (exit 2, the file and key named) when it cannot be read,
+    is no record of a run, has an unknown key or a value of the wrong type, comes from another
+    demo, or names a law outside forms/ that ``--law`` does not replace: a record never makes
+    fdsusp import a file that the command line does not name.
+
+    Raises:
+        SystemExit: Code 2 (as argparse for a bad option), after ``demo: error: ...`` on
+            stderr on rank 0, for a refused ``--config`` or ``--resume``.
+    """
+    try:
+        if getattr(args, "resume", None) is not None:
+            P = _resumed(args, extra)
+            if demo is not None and P.demo not in (None, demo):
+                raise ValueError(f"--resume {args.resume}: a run of {P.demo}, not of {demo}; "
+                                 f"continue it with demos/{P.demo}")
+            return P
+        base = defaults
+        if args.config is not None:
+            try:
+                base = Parameters.from_file(args.config, demo=demo)
+            except ValueError as err:
+                raise ValueError(f"--config {err}") from None
+            if args.law is None and not formfiles.is_shipped(base.law):
+                raise ValueError(f"--config {args.config}: law = {base.law!r} is not a law of "
+                                 "forms/; fdsusp imports a law file only when the command line "
+                                 f"names it: add --law {base.law}")
+    except ValueError as err:
+        from mpi4py import MPI
+
+        if MPI.COMM_WORLD.rank == 0:
+            print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
+        raise SystemExit(EXIT["bad input"]) from None
+    skip = {"config", "no_progress", "overwrite", "resume"} | set(extra)
     given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
     given.update({k: v for k, v in extra.items() if v is not None})
+    if demo is not None:
+        given["demo"] = demo
     return replace(base, **given)
 
 
-def run(name: str, P: Parameters, progress: bool, comm) -> tuple[int, dict | None]:
-    """Check P, run it, and report refusals and overlaps on stderr.
+#: What may change when a run is resumed.
+RESUME_OPTIONS = ("strain", "checkpoint_every", "write_every")
+
+
+def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
+    """The recorded parameters of the run in ``--resume``, with the options that may change."""
+    folder = Path(args.resume)
+    if not (folder / "checkpoint" / "checkpoint.json").is_file():
+        raise ValueError(f"--resume {folder}: no checkpoint there (a run writes one every "
+                         "--checkpoint-every steps, when it is stopped, and at its end)")
+    P = Parameters.from_file(folder / "parameters.json")
+    law = getattr(args, "law", None)
+    if not formfiles.is_shipped(P.law) and (law is None or not _same_file(law, P.law)):
+        raise ValueError(f"--resume {folder}: law = {P.law!r} is not a law of forms/; fdsusp "
+                         f"imports a law file only when the command line names it: add --law "
+                         f"{P.law}")
+    skip = {"config", "no_progress", "resume", "overwrite", "law", *RESUME_OPTIONS}
+    given = sorted(k for k, v in [*vars(args).items(), *extra.items()]
+                   if v not in (None, False) and k not in skip)
+    if law is not None and not _same_file(law, P.law):
+        given.append("law")
+    if given:
+        raise ValueError(f"--resume {folder} continues the recorded run; only "
+                         f"{', '.join('--' + o.replace('_', '-') for o in RESUME_OPTIONS)} may "
+                         f"change (given: {', '.join('--' + g.replace('_', '-') for g in given)})")
+    if P.shear == "reversal" and P.reverse_at is None:
+        P = replace(P, reverse_at=P.strain / 2)          # where it was, whatever --strain
+    new = {k: getattr(args, k) for k in RESUME_OPTIONS if getattr(args, k, None) is not None}
+    P = replace(P, output=str(folder), **new)
+    step = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["step"]
+    if P.steps < step:
+        raise ValueError(f"--strain {P.strain:g}: the checkpoint in {folder} is at strain "
+                         f"{step * P.dt * P.shear_rate:.6g}; give a larger one")
+    return P
+
+
+def _same_file(a: str, b: str) -> bool:
+    return Path(a).resolve() == Path(b).resolve() or a == b
+
+
+class Stop(list):
+    """SIGINT and SIGTERM handlers for the time of a run (a context manager): the first
+    signal asks the run to stop after the step under way (it is appended here), a second
+    SIGINT stops at once (KeyboardInterrupt)."""
+
+    def __enter__(self):
+        def handler(signum, frame):
+            if signum == signal.SIGINT and self:
+                raise KeyboardInterrupt
+            self.append(signal.Signals(signum).name)
+
+        self._old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+def _say(comm, msg: str, err: bool = False) -> None:
+    if comm.rank == 0:
+        print(msg, file=sys.stderr if err else sys.stdout, flush=True)
+
+
+def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, dict | None]:
+    """Check P, run it, and report refusals, stops and their causes (exit codes: module
+    docstring).
+
+    Args:
+        name: The demo, for messages.
+        P: The parameters.
+        args: The demo's options (``no_progress``, ``resume``, ``overwrite``).
+        comm: Communicator.
 
     Returns:
-        (exit code, last time-series row or None).
+        (exit code, last time-series row, None if none was written).
     """
+    resume = getattr(args, "resume", None) is not None
+    with Stop() as stop:
+        try:
+            P.check()
+            if P.n**2 < comm.size:
+                raise ValueError(f"n = {P.n} gives {P.n**2} cells for {comm.size} ranks: "
+                                 f"every rank needs a cell, n >= {math.isqrt(comm.size - 1) + 1}")
+            lock = claim(P.output, comm, getattr(args, "overwrite", False), resume)
+        except ValueError as err:
+            _say(comm, f"{name}: error: {err}", err=True)
+            return EXIT["bad input"], None
+        try:
+            return _run(name, P, args, comm, resume, stop)
+        finally:
+            lock.release(tidy=True)
+
+
+def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
+    fluid = "Newtonian" if P.newtonian else f"{P.law}, We = {P.we:g}"
+    disks = f", {len(P.disks)} disks" if P.disks else ""
+    _say(comm, f"{name}: n = {P.n}, dt = {P.dt:g}, strain {P.strain:g} ({P.steps} steps), "
+         f"{P.shear} shear, {fluid}{disks}, {comm.size} rank(s) -> {P.output}"
+         + (" (resumed)" if resume else ""))
+    t0 = time.perf_counter()
     try:
         sim = Simulation(P, comm)
     except ValueError as err:
-        if comm.rank == 0:
-            print(f"{name}: error: {err}", file=sys.stderr)
-        return 2, None
-    if comm.rank == 0:
-        fluid = "Newtonian" if P.newtonian else f"{P.law}, We = {P.we:g}"
-        disks = f", {len(P.disks)} disks (phi = {sim.disks.area_fraction:.4g})" \
-            if sim.disks is not None else ""
-        print(f"{name}: n = {P.n}, dt = {P.dt:g}, strain {P.strain:g} ({P.steps} steps), "
-              f"{P.shear} shear, {fluid}{disks}, {comm.size} rank(s) -> {P.output}", flush=True)
-    t0 = time.perf_counter()
+        _say(comm, f"{name}: error: {err}", err=True)
+        return EXIT["bad input"], None
+    if comm.allreduce(len(stop)):
+        _say(comm, f"{name}: stopped by {stop[0] if stop else 'a signal'} during the set-up, "
+             f"before the first step; nothing written to {P.output}", err=True)
+        return EXIT["stopped"], None
+    row, code = None, EXIT["done"]
     try:
-        row = sim.run(progress=progress)
-    except OverlapError as err:
-        if comm.rank == 0:
-            print(f"{name}: stopped: {err}; the output in {P.output} is valid up to there",
-                  file=sys.stderr)
-        return 3, None
-    if comm.rank == 0:
-        wall = time.perf_counter() - t0
-        print(f"{name}: {sim.step} steps in {wall:.1f} s ({wall / max(sim.step, 1):.3g} s per "
-              f"step); at strain {row['strain']:.4g}: eta_r = {row['eta_r']:.6g}, "
-              f"Psi1_r = {row['psi1_r']:.6g}", flush=True)
-        st = getattr(sim.flow.solver, "stats", None)
-        if st is not None:
-            print(f"{name}: schur solver: {st['columns']} columns of K0^-1 in {st['refills']} "
-                  f"blocks, {st['seconds']:.1f} s", flush=True)
-    return 0, row
+        row = sim.run(progress=not getattr(args, "no_progress", False), resume=resume,
+                      stop=stop)
+    except ValueError as err:                           # a checkpoint that does not fit
+        _say(comm, f"{name}: error: {err}", err=True)
+        return EXIT["bad input"], None
+    except (OverlapError, BlowUpError) as err:
+        code = EXIT["overlap" if isinstance(err, OverlapError) else "blow-up"]
+        _say(comm, f"{name}: stopped: {err}; the output in {P.output} is valid up to the "
+             "step before", err=True)
+    except KeyboardInterrupt:
+        code = EXIT["stopped"]
+        stop.append("SIGINT")
+    if comm.allreduce(len(stop)) and code == EXIT["done"]:
+        code = EXIT["stopped"]
+    steps, wall = sim.step - sim.start, time.perf_counter() - t0
+    if code == EXIT["stopped"]:
+        _say(comm, f"{name}: stopped by {stop[0] if stop else 'a signal'} at strain "
+             f"{P.shear_rate * sim.time:.4g} of {P.strain:g} (step {sim.step} of {P.steps}); "
+             f"the output in {P.output} is valid up to there; continue with --resume "
+             f"{P.output}", err=True)
+    if code in (EXIT["overlap"], EXIT["blow-up"]) or row is None:
+        return code, row
+    st = getattr(sim.flow.solver, "stats", None)
+    _say(comm, f"{name}: {steps} steps in {wall:.1f} s ({wall / max(steps, 1):.3g} s per "
+         f"step); at strain {row['strain']:.4g} of {P.strain:g}: eta_r = {row['eta_r']:.6g}, "
+         f"Psi1_r = {row['psi1_r']:.6g}")
+    if st is not None:
+        _say(comm, f"{name}: schur solver: {st['columns']} columns of K0^-1 in "
+             f"{st['refills']} blocks, {st['seconds']:.1f} s")
+    return code, row
 
 
-def mesh_study(name: str, study: list[Parameters], progress: bool,
+def mesh_study(name: str, study: list[Parameters], args: argparse.Namespace,
                comm) -> tuple[int, dict[str, Path]]:
     """Run the parameters of a mesh study one after the other, all checked before the first
-    writes anything; a run stopped by an overlap does not stop the others.
+    writes anything; a run stopped by an overlap or a blow-up does not stop the others, a
+    signal does.
 
     Returns:
         (exit code, label "h = 1/n" -> run folder of the runs made).
     """
     try:
+        if getattr(args, "resume", None) is not None:
+            raise ValueError("--resume continues one run: give the folder of one of the "
+                             "study's runs (without --paper)")
         for P in study:
             P.check()
     except ValueError as err:
-        if comm.rank == 0:
-            print(f"{name}: error: {err}", file=sys.stderr)
-        return 2, {}
-    runs, worst = {}, 0
+        _say(comm, f"{name}: error: {err}", err=True)
+        return EXIT["bad input"], {}
+    runs: dict[str, Path] = {}
+    worst = EXIT["done"]
     for P in study:
-        if comm.rank == 0:
-            print(f"h = 1/{P.n}, {P.points} points, dt = {P.dt}", flush=True)
-        code, _ = run(name, P, progress, comm)
+        _say(comm, f"h = 1/{P.n}, {P.points} points, dt = {P.dt}")
+        code, _ = run(name, P, args, comm)
+        if code == EXIT["bad input"]:
+            return code, runs
         worst = max(worst, code)
-        runs[f"h = 1/{P.n}"] = Path(P.output)
+        if wrote(P):
+            runs[f"h = 1/{P.n}"] = Path(P.output)
+        if code == EXIT["stopped"]:
+            break
     return worst, runs
+
+
+def wrote(P: Parameters) -> bool:
+    """Whether the run of P wrote a time series (to plot)."""
+    return (Path(P.output) / "timeseries.csv").is_file()
+
+
+def guard(main, argv=None) -> int:
+    """main(argv), and under MPI an error on one rank ends all ranks (MPI_Abort) after
+    printing it, instead of leaving the others waiting."""
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    try:
+        return main(argv)
+    except (SystemExit, KeyboardInterrupt):
+        raise
+    except BaseException:
+        abort(comm)
+        raise

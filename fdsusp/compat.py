@@ -6,6 +6,9 @@ UFL, petsc4py and the functions here.
 
 from __future__ import annotations
 
+import logging
+import sys
+
 from petsc4py import PETSc
 
 import dolfinx.fem.petsc  # noqa: F401  (0.9 does not import it with dolfinx.fem)
@@ -24,6 +27,24 @@ __all__ = [
     "petsc_vec",
     "xdmf_file",
 ]
+
+class _CompilerLog(logging.Filter):
+    """Replaces the C compiler's log of the form compiler (setuptools' lines on the root
+    logger: ``running build_ext``, the gcc commands) by one line, the first time."""
+
+    said = False
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno > logging.INFO or "distutils" not in record.pathname:
+            return True
+        if not _CompilerLog.said:
+            _CompilerLog.said = True
+            print("fdsusp: compiling the forms (the first run of these forms on this machine; "
+                  "cached for the next)", file=sys.stderr, flush=True)
+        return False
+
+
+logging.getLogger().addFilter(_CompilerLog())
 
 #: DOLFINx before the ``functionspace`` API (0.5.x): old element classes, symmetric-tensor
 #: interpolation bug, ``jit_params`` keywords.

@@ -2,20 +2,28 @@
 
 - ``parameters.json``: the parameters (enough to repeat the run) and facts of the machine;
 - ``timeseries.csv``: one row per step, flushed as it is written, so a stopped run stays valid;
-- ``fields.xdmf`` (+ ``.h5``): u, p, tau_p, tr A and the disks (1 in cells whose centre lies
-  in a disk) over time, for ParaView's XDMF reader;
+- ``fields.xdmf``: u, p, tau_p, tr A and the disks (1 in cells whose centre lies in a disk)
+  over time, for ParaView's XDMF readers and pyvista. The data lie in ``fields/part_*.h5``,
+  one part per stretch between checkpoints: a part is closed at each checkpoint and only
+  then entered into ``fields.xdmf`` (rewritten whole, atomically), so a kill at any moment
+  leaves every field time up to the last checkpoint readable;
 - ``rings.xdmf`` (with disks): the collocation points where the solver puts them (relocated
   into the cell), with the disk number, at the same times; plain XML, rewritten whole at each
-  write so that it stays valid.
-  XDMF holds only vertex (Q1) and cell (DG0) values on every DOLFINx version, so u is written
-  at the vertices (exact there) and p, tau_p, tr A as cell means (exact for P1 and Q1 on
-  rectangles); tensors as 3x3, the shape ParaView reads.
+  write so that it stays valid;
+- ``checkpoint/``: the last checkpoint (:mod:`fdsusp.checkpoint`).
+
+XDMF holds only vertex (Q1) and cell (DG0) values on every DOLFINx version, so u is written
+at the vertices (exact there) and p, tau_p, tr A as cell means (exact for P1 and Q1 on
+rectangles); tensors as 3x3, the shape ParaView reads.
 """
 
 from __future__ import annotations
 
 import csv
+import fcntl
 import os
+import shutil
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -24,10 +32,78 @@ from dolfinx import fem
 
 from fdsusp import compat
 
-__all__ = ["COLUMNS", "RunOutput", "trace_A"]
+__all__ = ["COLUMNS", "RUN_FILES", "RunOutput", "claim", "trace_A"]
 
 COLUMNS = ["time", "strain", "shift", "shear_rate", "sigma11", "sigma22", "sigma12", "sigma12_h",
            "N1", "eta_r", "psi1_r"]
+#: What a run writes into its folder besides the plots and pictures of the demos.
+RUN_FILES = ("parameters.json", "timeseries.csv", "fields.xdmf", "fields", "rings.xdmf",
+             "checkpoint")
+_XI = "http://www.w3.org/2001/XInclude"
+ET.register_namespace("xi", _XI)
+
+
+def claim(folder, comm, overwrite: bool = False, resume: bool = False):
+    """Take a run folder for this run: refuse one that holds another run (unless
+    ``overwrite``, which deletes its files, or ``resume``), and lock it against other runs
+    for as long as the returned lock is held (:class:`Lock`).
+
+    Raises:
+        ValueError: (every rank) the folder holds a run, or another run is using it; nothing
+            is written then.
+    """
+    folder, err, lock = Path(folder), None, None
+    created = not folder.exists()
+    if comm.rank == 0:
+        held = [f for f in RUN_FILES if (folder / f).exists()]
+        if resume and not (folder / "checkpoint" / "checkpoint.json").is_file():
+            err = (f"--resume {folder}: no checkpoint there (a run writes one every "
+                   "--checkpoint-every steps and when it stops)")
+        elif held and not (overwrite or resume):
+            err = (f"--output {folder} already holds a run ({', '.join(held)}): pass "
+                   "--overwrite to replace it, --resume to continue it, or another --output")
+        else:
+            folder.mkdir(parents=True, exist_ok=True)
+            lock = open(folder / ".lock", "a+")
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                lock.seek(0)
+                pid = lock.read().strip()
+                lock.close()
+                lock = None
+                err = f"--output {folder} is in use by another run (pid {pid or '?'})"
+            else:
+                lock.seek(0)
+                lock.truncate()
+                lock.write(str(os.getpid()))
+                lock.flush()
+                if overwrite and not resume:
+                    for f in held + [f.name for f in folder.glob("trA_*.png")]:
+                        p = folder / f
+                        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    err = comm.bcast(err, root=0)
+    if err is not None:
+        raise ValueError(err)
+    return Lock(folder, lock, created)
+
+
+class Lock:
+    """The lock of a run folder (rank 0 holds the file, the other ranks None)."""
+
+    def __init__(self, folder: Path, file, created: bool):
+        self.folder, self.file, self.created = folder, file, created
+
+    def release(self, tidy: bool = False) -> None:
+        """Unlock; with ``tidy``, remove the folder if this run made it and wrote nothing."""
+        if self.file is None:
+            return
+        self.file.close()
+        self.file = None
+        lock = self.folder / ".lock"
+        if tidy and self.created and [f.name for f in self.folder.iterdir()] == [lock.name]:
+            lock.unlink()
+            self.folder.rmdir()
 
 
 class RunOutput:
@@ -37,20 +113,34 @@ class RunOutput:
         folder: Output folder (created).
         comm: Communicator; rank 0 writes the text files.
         columns: Time-series columns.
+        keep_rows: Continue the time series of the folder after its first ``keep_rows`` rows
+            (a resumed run) instead of starting a new one.
     """
 
-    def __init__(self, folder, comm, columns=COLUMNS):
+    def __init__(self, folder, comm, columns=COLUMNS, keep_rows: int | None = None):
         self.folder, self.comm, self.columns = Path(folder), comm, list(columns)
         if comm.rank == 0:
             self.folder.mkdir(parents=True, exist_ok=True)
         comm.barrier()
         self._csv = None
         if comm.rank == 0:
-            self._file = open(self.folder / "timeseries.csv", "w", newline="")
-            self._csv = csv.writer(self._file)
-            self._csv.writerow(self.columns)
+            path = self.folder / "timeseries.csv"
+            if keep_rows is None:
+                self._file = open(path, "w", newline="")
+                self._csv = csv.writer(self._file)
+                self._csv.writerow(self.columns)
+            else:
+                lines = path.read_text().splitlines(keepends=True)[:keep_rows + 1]
+                if len(lines) != keep_rows + 1 or lines[0].strip() != ",".join(self.columns):
+                    raise ValueError(f"--resume: {path} does not hold the {keep_rows} rows of "
+                                     "the checkpoint")
+                tmp = path.with_suffix(".csv.tmp")
+                tmp.write_text("".join(lines))
+                os.replace(tmp, path)
+                self._file = open(path, "a", newline="")
+                self._csv = csv.writer(self._file)
             self._file.flush()
-        self._xdmf = None
+        self._parts: FieldParts | None = None
 
     def row(self, values: dict) -> None:
         """Append one row of the time series."""
@@ -58,14 +148,27 @@ class RunOutput:
             self._csv.writerow([f"{values[c]:.17g}" for c in self.columns])
             self._file.flush()
 
+    def last_row(self) -> dict:
+        """The last row of the time series (every rank)."""
+        row = None
+        if self.comm.rank == 0:
+            with open(self.folder / "timeseries.csv") as f:
+                *_, last = csv.reader(f)
+            row = dict(zip(self.columns, map(float, last)))
+        return self.comm.bcast(row, root=0)
+
     def open_fields(self, msh, u, p, tau, lam_over_eta_p: float | None, inside=None,
-                    rings=None) -> None:
+                    rings=None, parts: list[str] | None = None, until: float = 0.0) -> None:
         """Prepare the field output of u (vector), p, tau (symmetric 2x2), tr A, and with
         ``inside`` (a mask function of points) the cells whose centres lie in a disk, with
         ``rings`` (a function giving the collocation points and their disk numbers) the
-        points."""
-        self._xdmf = compat.xdmf_file(self.comm, str(self.folder / "fields.xdmf"))
-        self._xdmf.write_mesh(msh)
+        points.
+
+        Args:
+            parts: Continue after these closed parts (a resumed run; the others are deleted,
+                and the rings after time ``until`` dropped), None for a new output.
+        """
+        self._msh = msh
         W1 = compat.function_space(msh, "Lagrange", 1, (msh.geometry.dim,))
         D0 = compat.function_space(msh, "DG", 0)
         T0 = compat.function_space(msh, "DG", 0, (3, 3))
@@ -88,30 +191,122 @@ class RunOutput:
                             D0.tabulate_dof_coordinates()[:, :2])
         self._rings = rings
         self._frames: list[str] = []
+        self._parts = FieldParts(self.folder, self.comm, parts)
+        if rings is not None and parts is not None and self.comm.rank == 0:
+            path = self.folder / "rings.xdmf"
+            if path.is_file():
+                self._frames = [ET.tostring(g, encoding="unicode").strip()
+                                for g in ET.parse(path).iter("Grid")
+                                if g.get("Name") == "points"
+                                and float(g.find("Time").get("Value")) <= until]
 
     def fields(self, t: float) -> None:
         """Write the fields at time t."""
+        xdmf = self._parts.file(self._msh)
         for f, expr, src in self._fields:
             if src is not None:
                 f.interpolate(src)
             else:
                 compat.interpolate_expr(f, expr)
-            self._xdmf.write_function(f, t)
+            xdmf.write_function(f, t)
         if self._inside is not None:
             f, inside, x = self._inside
             f.x.array[:] = inside(x).astype(float)
-            self._xdmf.write_function(f, t)
+            xdmf.write_function(f, t)
         if self._rings is not None and self.comm.rank == 0:
             self._frames.append(_points_grid(t, *self._rings()))
             _write_xdmf(self.folder / "rings.xdmf", "rings", self._frames)
+
+    def checkpoint(self) -> list[str]:
+        """Close the field part under way (entering it into ``fields.xdmf``); return the
+        closed parts."""
+        return self._parts.close()
 
     def close(self) -> None:
         if self._csv is not None:
             self._file.close()
             self._csv = None
-        if self._xdmf is not None:
-            self._xdmf.close()
-            self._xdmf = None
+        if self._parts is not None:
+            self._parts.close()
+            self._parts = None
+
+
+class FieldParts:
+    """The field output as parts ``fields/part_NNNNNN.xdmf`` (+ ``.h5``) written by DOLFINx,
+    and ``fields.xdmf``, which gathers the closed ones.
+
+    Args:
+        folder: The run folder.
+        comm: Communicator.
+        parts: Closed parts to continue after (the others are deleted), or None to start
+            anew.
+    """
+
+    def __init__(self, folder: Path, comm, parts: list[str] | None = None):
+        self.folder, self.comm = folder, comm
+        self.dir = folder / "fields"
+        self.closed = list(parts or [])
+        self.xdmf = None
+        if comm.rank == 0:
+            if parts is None and self.dir.exists():
+                shutil.rmtree(self.dir)
+            self.dir.mkdir(exist_ok=True)
+            keep = {f"{n}.{e}" for n in self.closed for e in ("xdmf", "h5")}
+            for f in self.dir.iterdir():
+                if f.name not in keep:
+                    f.unlink()
+            self._write_index()
+        comm.barrier()
+        self.next = 1 + max((int(n.split("_")[1]) for n in self.closed), default=-1)
+
+    def file(self, msh):
+        """The part under way (opened, with the mesh, on first use)."""
+        if self.xdmf is None:
+            self.name = f"part_{self.next:06d}"
+            self.xdmf = compat.xdmf_file(self.comm, str(self.dir / f"{self.name}.xdmf"))
+            self.xdmf.write_mesh(msh)
+            self.next += 1
+        return self.xdmf
+
+    def close(self) -> list[str]:
+        """Close the part under way, if any, and enter it into ``fields.xdmf``."""
+        if self.xdmf is not None:
+            self.xdmf.close()
+            self.xdmf = None
+            self.closed.append(self.name)
+            if self.comm.rank == 0:
+                self._write_index()
+            self.comm.barrier()
+        return list(self.closed)
+
+    def _write_index(self) -> None:
+        """Write ``fields.xdmf``: the mesh of the first part, and each function's times from
+        all closed parts, their data referred to in the parts' HDF5 files."""
+        mesh: ET.Element | None = None
+        series: dict[str, list[ET.Element]] = {}
+        for name in self.closed:
+            domain = ET.parse(self.dir / f"{name}.xdmf").getroot().find("Domain")
+            for item in domain.iter("DataItem"):
+                if item.get("Format") == "HDF":
+                    item.text = f"fields/{item.text.strip()}"
+            for g in domain.findall("Grid"):
+                if g.get("GridType") == "Uniform":
+                    mesh = mesh if mesh is not None else g
+                else:
+                    series.setdefault(g.get("Name"), []).extend(g.findall("Grid"))
+        root = ET.Element("Xdmf", Version="3.0")
+        domain = ET.SubElement(root, "Domain")
+        if mesh is not None:
+            domain.append(mesh)
+        for name, grids in series.items():
+            c = ET.SubElement(domain, "Grid", Name=name, GridType="Collection",
+                              CollectionType="Temporal")
+            c.extend(grids)
+        ET.indent(root)
+        path = self.folder / "fields.xdmf"
+        tmp = path.with_suffix(".xdmf.tmp")
+        ET.ElementTree(root).write(tmp, encoding="unicode", xml_declaration=True)
+        os.replace(tmp, path)
 
 
 def trace_A(tau, lam_over_eta_p: float):

@@ -3,17 +3,22 @@
 from __future__ import annotations
 
 import json
+import math
+import numbers
+import os
+import types
+import typing
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
 from fdsusp.flow import SOLVERS
-from fdsusp.formfiles import load
+from fdsusp.formfiles import law as load_law
 from fdsusp.particles import Disks, default_points
 from fdsusp.shear import PROTOCOLS, Shear
 
-__all__ = ["COURANT_MAX", "Parameters"]
+__all__ = ["COURANT_MAX", "Parameters", "check_output", "check_types"]
 
 #: Largest Courant number |u|max dt / h of the explicit DG/AB2 stress update. The measured
 #: AB2 limit of the upwind DQ1 operator (benchmarks/dg_stability.py) is 0.179 in the shear
@@ -22,6 +27,107 @@ __all__ = ["COURANT_MAX", "Parameters"]
 COURANT_MAX = 0.125
 #: Largest dt / lam of the AB2 relaxation (its stability limit is 1).
 DT_LAM_MAX = 0.5
+#: Fewest steps per period 2 pi / frequency of oscillatory shear.
+STEPS_PER_PERIOD_MIN = 20
+#: Most collocation points per disk, as a multiple of the default (about one per element).
+POINTS_MAX_FACTOR = 4
+#: Smallest eta_p / (eta_s + eta_p) of a polymer (0 is no polymer): below it lam / eta_p, which
+#: scales tr A, loses all precision or overflows.
+ETA_P_MIN = 1e-10
+#: Places no run writes into.
+SYSTEM_DIRS = ("/proc", "/sys")
+
+
+def check_output(path) -> None:
+    """Refuse an output folder that cannot be made or written, writing nothing.
+
+    Refused, naming --output: an empty path, an existing file, a path under a file, a path
+    under /proc or /sys, and a folder whose nearest existing parent is not writable (a
+    read-only place, or no permission). ``os.devnull`` is accepted: a run that only steps
+    (:meth:`fdsusp.simulation.Simulation.rows`) writes nothing.
+
+    Raises:
+        ValueError: For a bad folder.
+    """
+    def refuse(what):
+        raise ValueError(f"output = {str(path)!r} (--output): {what}")
+
+    if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
+        refuse("give a folder")
+    if str(path) == os.devnull:
+        return
+    p = Path(os.path.realpath(path))
+    for system in SYSTEM_DIRS:
+        if p == Path(system) or Path(system) in p.parents:
+            refuse(f"lies under {system}, which holds no files of runs")
+    if p.exists() and not p.is_dir():
+        refuse("is an existing file, not a folder")
+    parent = p
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        refuse(f"lies under the file {parent}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        refuse(f"cannot write in {parent} (read-only, or no permission)")
+
+
+def _what(hint, plural: bool = False) -> str:
+    """A type annotation in words: "a number", "a list of integers", ..."""
+    if hint is type(None):
+        return "null"
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        names = [_what(h, plural) for h in typing.get_args(hint)]
+        return ", ".join(names[:-1]) + " or " + names[-1]
+    if typing.get_origin(hint) is list:
+        (item,) = typing.get_args(hint) or (object,)
+        return ("lists" if plural else "a list") + " of " + _what(item, plural=True)
+    if hint is bool:
+        return "true or false"
+    word = {int: "integer", float: "number", str: "string"}.get(hint, "value")
+    if plural:
+        return word + "s"
+    return ("an " if word[0] in "aeiou" else "a ") + word
+
+
+def _fits(value, hint) -> bool:
+    """Whether a value fits a type annotation of a Parameters field (ints for floats too)."""
+    if hint is type(None):
+        return value is None
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        return any(_fits(value, h) for h in typing.get_args(hint))
+    if typing.get_origin(hint) is list or hint is list:
+        (item,) = typing.get_args(hint) or (object,)
+        return isinstance(value, (list, tuple, np.ndarray)) and all(_fits(v, item)
+                                                                   for v in value)
+    if hint is bool:
+        return isinstance(value, (bool, np.bool_))
+    if isinstance(value, (bool, np.bool_)):
+        return hint is object
+    if hint is int:
+        return isinstance(value, numbers.Integral)
+    if hint is float:
+        return isinstance(value, numbers.Real)
+    return hint is object or isinstance(value, hint)
+
+
+def check_types(values: dict) -> None:
+    """Refuse values of the wrong type for the Parameters fields they name (by the field
+    annotations: a number for a float, also an integer; true or false for a bool; ...).
+
+    Raises:
+        ValueError: ``name = value: must be ...`` for the first value that does not fit.
+    """
+    hints = typing.get_type_hints(Parameters)
+    for name, value in values.items():
+        if name in hints and not _fits(value, hints[name]):
+            raise ValueError(f"{name} = {value!r}: must be {_what(hints[name])}")
+
+
+def _not_finite(value) -> bool:
+    """Whether a number, or any number in nested lists, is inf or nan."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return any(_not_finite(v) for v in value)
+    return isinstance(value, numbers.Real) and not math.isfinite(value)
 
 
 @dataclass
@@ -60,6 +166,11 @@ class Parameters:
         solver: Saddle solver: "schur" factors the fixed part of (44) once and solves each
             step through the Schur complement of the moving rows (:mod:`fdsusp.schur`);
             "direct" factors the whole system at every step (the reference, slow).
+        checkpoint_every: Write a checkpoint every this many steps (0: never; None: about
+            every five minutes of work), and at the end (:mod:`fdsusp.checkpoint`).
+        demo: The demo that makes the run ("single_particle.py"; None outside the demos),
+            recorded with the parameters so that ``--config`` refuses the record of another
+            demo (:meth:`from_file`).
     """
 
     n: int = 16
@@ -76,15 +187,17 @@ class Parameters:
     H: float = 1.0
     law: str = "oldroyd_b"
     newtonian: bool = False
-    disks: list = field(default_factory=list)
-    points: int | list | None = None
+    disks: list[list[float]] = field(default_factory=list)
+    points: int | list[int] | None = None
     repulsion: float = 0.0
     repulsion_range: float = 0.0
     output: str = "results/startup_shear"
     write_every: int = 10
-    snapshots: list = field(default_factory=list)
+    snapshots: list[float] = field(default_factory=list)
     allow_large_dt: bool = False
     solver: str = "schur"
+    checkpoint_every: int | None = None
+    demo: str | None = None
 
     @property
     def lam(self) -> float:
@@ -111,14 +224,21 @@ class Parameters:
         return abs(self.shear_rate) * self.H / 2 * self.dt / (min(self.L, self.H) / self.n)
 
     def check(self) -> None:
-        """Raise ValueError, naming the parameter and its allowed range, for bad input."""
+        """Raise ValueError, naming the parameter and its allowed range, for bad input.
+
+        Nothing is written (the output folder is only looked at, :func:`check_output`), and the
+        constitutive law is loaded and its interface checked (:func:`fdsusp.formfiles.law`).
+        """
         def need(ok, msg):
             if not ok:
                 raise ValueError(msg)
 
-        need(isinstance(self.n, int) and self.n >= 2, f"n = {self.n}: cells per side must be "
-             "an integer >= 2")
-        for name in ("L", "H", "shear_rate", "dt", "strain"):
+        check_types({f.name: getattr(self, f.name) for f in fields(self)})
+        for f in fields(self):
+            v = getattr(self, f.name)
+            need(not _not_finite(v), f"{f.name} = {v}: must be finite (no inf or nan)")
+        need(self.n >= 2, f"n = {self.n}: cells per side must be an integer >= 2")
+        for name in ("L", "H", "shear_rate", "dt", "strain", "frequency"):
             v = getattr(self, name)
             need(v > 0, f"{name} = {v} must be > 0")
         for name in ("repulsion", "repulsion_range"):
@@ -130,15 +250,57 @@ class Parameters:
             v = getattr(self, name)
             need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
         need(self.eta0 > 0, "eta_s + eta_p must be > 0")
+        polymer = not self.newtonian
+        if polymer:
+            need(self.eta_p == 0 or self.eta_p >= ETA_P_MIN * self.eta0,
+                 f"eta_p = {self.eta_p}: a polymer viscosity must be 0 or >= {ETA_P_MIN:g} "
+                 f"(eta_s + eta_p) = {ETA_P_MIN * self.eta0:.3g} (lam / eta_p scales tr A)")
+        with np.errstate(all="ignore"):            # quantities the run divides by, as floats
+            x = {k: np.float64(getattr(self, k)) for k in ("L", "H", "n", "shear_rate", "dt",
+                                                           "strain", "we", "eta_s", "eta_p",
+                                                           "frequency")}
+            derived = {"min(L, H) / n": min(x["L"], x["H"]) / x["n"],
+                       "shear_rate * H": x["shear_rate"] * x["H"],
+                       "shear_rate * dt": x["shear_rate"] * x["dt"],
+                       "strain / (shear_rate * dt)": x["strain"] / (x["shear_rate"] * x["dt"]),
+                       "frequency * dt": x["frequency"] * x["dt"],
+                       "eta_s + eta_p": x["eta_s"] + x["eta_p"]}
+            if polymer:
+                derived["lam = we / shear_rate"] = x["we"] / x["shear_rate"]
+                if self.eta_p > 0:
+                    derived["lam / eta_p"] = x["we"] / x["shear_rate"] / x["eta_p"]
+        for name, v in derived.items():
+            need(np.isfinite(v) and (v > 0 or name.startswith("lam")),
+                 f"{name} = {v:g}: must be a finite number > 0 (the parameters are out of "
+                 "floating-point range)")
         need(self.solver in SOLVERS, f"solver = {self.solver!r}: one of {', '.join(SOLVERS)}")
         need(self.shear in PROTOCOLS, f"shear = {self.shear!r}: one of {', '.join(PROTOCOLS)}")
-        need(self.frequency > 0, f"frequency = {self.frequency} must be > 0")
         if self.shear == "reversal" and self.reverse_at is not None:
             need(0 < self.reverse_at < self.strain, f"reverse_at = {self.reverse_at} must be in "
                  f"(0, strain) = (0, {self.strain:g})")
-        need(isinstance(self.write_every, int) and self.write_every >= 1,
-             f"write_every = {self.write_every} must be an integer >= 1")
+        step = self.shear_rate * self.dt
+        steps = self.strain / step
+        need(round(steps) >= 1, f"strain = {self.strain} with dt = {self.dt} (--strain, --dt) "
+             f"gives no step: strain must be >= shear_rate * dt = {step:g}")
+        need(abs(steps - round(steps)) <= 1e-9 * steps,
+             f"strain = {self.strain} with dt = {self.dt} (--strain, --dt) is {steps:.6g} steps: "
+             f"it must be a whole number of steps; the nearest allowed strain is "
+             f"{round(steps) * step:.10g}")
+        if self.shear == "oscillatory" and not self.allow_large_dt:
+            per_period = 2 * math.pi / derived["frequency * dt"]
+            need(per_period >= STEPS_PER_PERIOD_MIN,
+                 f"frequency = {self.frequency} with dt = {self.dt} (--frequency, --dt) gives "
+                 f"{per_period:.3g} steps per period 2 pi / frequency, fewer than "
+                 f"{STEPS_PER_PERIOD_MIN}; allowed: dt <= "
+                 f"{2 * math.pi / (STEPS_PER_PERIOD_MIN * self.frequency):.4g} or frequency "
+                 f"<= {2 * math.pi / (STEPS_PER_PERIOD_MIN * self.dt):.4g}, or pass "
+                 "allow_large_dt (--allow-large-dt)")
+        need(self.write_every >= 1, f"write_every = {self.write_every} must be an integer >= 1")
+        need(self.checkpoint_every is None or self.checkpoint_every >= 0,
+             f"checkpoint_every = {self.checkpoint_every} must be an integer >= 0 (0: none)")
+        check_output(self.output)
         self._check_disks()
+        law = load_law(self.law)
         if self.newtonian:
             need(not self.snapshots, "snapshots (pictures of tr A) need a polymer stress: not "
                  "with newtonian")
@@ -146,7 +308,13 @@ class Parameters:
         need(all(0 <= s <= self.strain for s in self.snapshots),
              f"snapshots = {self.snapshots}: strains must be in [0, strain] = [0, {self.strain:g}]")
         need(self.we > 0, f"we = {self.we}: the Weissenberg number lam * shear_rate must be > 0")
-        load(self.law).check(eta_p=self.eta_p, lam=self.lam)
+        try:
+            law.check(eta_p=self.eta_p, lam=self.lam)
+        except ValueError:
+            raise
+        except Exception as err:   # a user's law: any other error there is bad input too
+            raise ValueError(f"law = {self.law!r}: check(eta_p={self.eta_p}, lam={self.lam}) "
+                             f"fails: {type(err).__name__}: {err}") from None
         if not self.allow_large_dt:
             h = min(self.L, self.H) / self.n
             need(self.courant <= COURANT_MAX,
@@ -185,10 +353,18 @@ class Parameters:
         if self.points is not None and np.size(self.points) not in (1, len(d)):
             raise ValueError(f"points = {self.points}: give one count, or one per disk "
                              f"({len(d)})")
+        h = min(self.L, self.H) / self.n
+        default = [default_points(r, h) for r in d[:, 2]]
+        counts = default if self.points is None else \
+            np.broadcast_to(np.array(self.points, dtype=object), (len(d),)).tolist()
+        if min(counts) < 8:
+            raise ValueError(f"points = {counts}: each disk needs >= 8 collocation points")
+        for i, (m, m0) in enumerate(zip(counts, default)):
+            if m > POINTS_MAX_FACTOR * m0:
+                raise ValueError(f"points = {m} for disk {i}: at most {POINTS_MAX_FACTOR * m0} "
+                                 f"({POINTS_MAX_FACTOR} x the default {m0}, about one per "
+                                 f"element along the ring at n = {self.n})")
         disks = self.make_disks()
-        if (disks.points < 8).any():
-            raise ValueError(f"points = {disks.points.tolist()}: each disk needs >= 8 "
-                             "collocation points")
         gaps = disks.gaps(0.0, self.L, self.H)
         i, j = (int(k) for k in np.unravel_index(np.argmin(gaps), gaps.shape))
         if gaps[i, j] <= 0:
@@ -200,11 +376,50 @@ class Parameters:
         Path(path).write_text(json.dumps({"parameters": asdict(self), **extra}, indent=2) + "\n")
 
     @classmethod
-    def from_file(cls, path) -> Parameters:
-        """The parameters of a recorded run (``parameters.json``)."""
-        data = json.loads(Path(path).read_text())["parameters"]
-        known = {f.name for f in fields(cls)}
-        unknown = set(data) - known
+    def from_file(cls, path, demo: str | None = None) -> Parameters:
+        """The parameters of a recorded run (``parameters.json``), with every key and the type
+        of every value checked (:func:`check_types`; integers are taken for numbers).
+
+        Args:
+            path: The file.
+            demo: The demo that reads it: a record of another demo is refused. A record
+                without ``demo`` (an older one, or made outside the demos) is taken.
+
+        Raises:
+            ValueError: ``path: ...`` naming what is wrong: no such file, not JSON, no
+                "parameters" object, an unknown key, a value of the wrong type, another demo.
+        """
+        def refuse(what):
+            raise ValueError(f"{path}: {what}")
+
+        try:
+            text = Path(path).read_text()
+        except FileNotFoundError:
+            refuse("no such file")
+        except IsADirectoryError:
+            refuse("is a folder: give its parameters.json")
+        except (OSError, UnicodeDecodeError) as err:
+            refuse(f"cannot be read: {err}")
+        try:
+            record = json.loads(text)
+        except json.JSONDecodeError as err:
+            refuse(f"not JSON: {err}")
+        if not isinstance(record, dict) or not isinstance(record.get("parameters"), dict):
+            refuse('not a record of a run: no "parameters" object (a parameters.json that a '
+                   "run wrote)")
+        data = record["parameters"]
+        known = [f.name for f in fields(cls)]
+        unknown = sorted(set(data) - set(known))
         if unknown:
-            raise ValueError(f"{path}: unknown parameters {sorted(unknown)}")
+            refuse(f"unknown parameter {unknown[0]!r}; known: {', '.join(known)}")
+        try:
+            check_types(data)
+        except ValueError as err:
+            refuse(err)
+        made_by = data.get("demo")
+        if demo is not None and made_by is not None and made_by != demo:
+            refuse(f"demo = {made_by!r}: the record of a run of {made_by}, not of {demo}; "
+                   f"repeat it with demos/{made_by}")
+        hints = typing.get_type_hints(cls)
+        data = {k: float(v) if hints[k] is float else v for k, v in data.items()}
         return cls(**data)

@@ -15,6 +15,9 @@ from typing import Any
 import numpy as np
 import pyvista as pv
 
+#: The folder that holds the fdsusp package.
+_ROOT = Path(__file__).resolve().parent.parent
+
 
 def _clip_to_box(poly: np.ndarray, L: float, H: float) -> np.ndarray:
     """The convex polygon `poly` (n, 2) clipped to [0, L] x [0, H] (Sutherland-Hodgman)."""
@@ -84,10 +87,10 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
     images (x + k L, y) and (x + m shift + k L, y + m H), k, m in {-1, 0, 1}, inside the cell.
     Renders offscreen: with no DISPLAY (and no VTK_DEFAULT_OPENGL_WINDOW) it uses EGL, so it
     needs no X server. Call it on one MPI rank only, with the values gathered there. In a
-    process that has loaded DOLFINx it draws in a fresh interpreter (``python -m
-    fdsusp.pictures``): DOLFINx loads its C++ libraries with RTLD_GLOBAL, and their std::regex
-    internals (C++11 string ABI) then displace those of the VTK wheel (old ABI), which aborts
-    with std::bad_alloc when it lays out the scalar bar.
+    process that has loaded DOLFINx it draws in a fresh, isolated interpreter (``python -I``,
+    which imports nothing from the working folder): DOLFINx loads its C++ libraries with
+    RTLD_GLOBAL, and their std::regex internals (C++11 string ABI) then displace those of the
+    VTK wheel (old ABI), which aborts with std::bad_alloc when it lays out the scalar bar.
 
     Args:
         values: (ny, nx) cell values; row j holds the cells with y in [j H/ny, (j+1) H/ny],
@@ -122,9 +125,15 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
         data.update({k: v for k, v in (("clim", clim), ("title", title)) if v is not None})
         with tempfile.TemporaryDirectory() as tmp:
             np.savez(Path(tmp) / "snapshot.npz", **data)
-            run = subprocess.run([sys.executable, "-m", "fdsusp.pictures",
-                                  str(Path(tmp) / "snapshot.npz"), str(png)],
-                                 capture_output=True, text=True)
+            # isolated (-I): neither the working folder nor PYTHON* variables reach sys.path,
+            # so a pyvista.py (or fdsusp/) lying in the working folder is not imported;
+            # fdsusp is found as installed, or else beside this file. Run in the temporary
+            # folder, with the picture's path made absolute.
+            code = ("import sys; sys.path.append(sys.argv.pop(1)); "
+                    "from fdsusp.pictures import _main; _main(sys.argv[1:])")
+            run = subprocess.run([sys.executable, "-I", "-c", code, str(_ROOT),
+                                  str(Path(tmp) / "snapshot.npz"), str(Path(png).absolute())],
+                                 capture_output=True, text=True, cwd=tmp)
         if run.returncode:
             raise RuntimeError(f"the picture {png} failed:\n{run.stderr}")
         return Path(png)
@@ -164,7 +173,12 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
     return Path(png)
 
 
-if __name__ == "__main__":
-    with np.load(sys.argv[1]) as npz:
+def _main(argv: Sequence[str]) -> None:
+    """``python -m fdsusp.pictures DATA.npz OUT.png``: :func:`snapshot` of DATA.npz's arrays."""
+    with np.load(argv[0]) as npz:
         arrays = {k: npz[k].item() if npz[k].ndim == 0 else npz[k] for k in npz.files}
-    snapshot(png=sys.argv[2], **arrays)
+    snapshot(png=argv[1], **arrays)
+
+
+if __name__ == "__main__":
+    _main(sys.argv[1:])

@@ -151,6 +151,28 @@ class SchurSolver:
         #: columns dropped from the cache
         self.stats = {"columns": 0, "refills": 0, "seconds": 0.0, "dropped": 0}
 
+    def cache(self, *names: str) -> dict[str, np.ndarray]:
+        """The cached parts of K0^-1, "G" and (or) "Gu", by unknown (for a checkpoint)."""
+        out = {}
+        for name in names:
+            C = getattr(self, name)
+            held = np.flatnonzero(C.key >= 0)
+            held = held[np.argsort(C.key[held])]
+            out[f"{name}_keys"], out[name] = C.key[held], C.M[np.ix_(held, held)]
+        return out
+
+    def restore(self, cache: dict[str, np.ndarray]) -> None:
+        """Take the caches of :meth:`cache` (written by the same number of ranks). They are
+        taken as they were, not quite symmetric, so that the run goes on bitwise as if it
+        had not stopped."""
+        for name, C in (("G", self.G), ("Gu", self.Gu)):
+            if name not in cache:
+                continue
+            keys = cache[f"{name}_keys"]
+            C.slot[:] = -1
+            C.key, C.M = keys.copy(), cache[name].copy()
+            C.slot[keys] = np.arange(len(keys))
+
     def set_rows(self, B: sp.csr_matrix, D: sp.csr_matrix | None, fixed: np.ndarray,
                  band: Callable[[], np.ndarray] | None = None) -> None:
         """Take the rows of this step.

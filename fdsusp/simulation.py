@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import math
 import platform
-import signal
 import sys
+import time
+import traceback
+
+from mpi4py import MPI
 
 import dolfinx
 import numpy as np
@@ -19,14 +22,38 @@ from dolfinx import fem
 from fdsusp import compat
 from fdsusp.bulk import bulk_stress, rheology
 from fdsusp.cell import Cell
+from fdsusp.checkpoint import Checkpoints
 from fdsusp.flow import Flow
 from fdsusp.output import COLUMNS, RunOutput, trace_A
 from fdsusp.overlap import wrap
-from fdsusp.parameters import Parameters
+from fdsusp.parameters import COURANT_MAX, DT_LAM_MAX, Parameters
 from fdsusp.particles import OverlapError
 from fdsusp.polymer import PolymerStress, stress_space
+from fdsusp.saddle import SaddleSolver
+from fdsusp.schur import SchurSolver
 
-__all__ = ["Simulation"]
+__all__ = ["BlowUpError", "Simulation", "abort"]
+
+#: A stress beyond this many times eta0 * shear_rate * max(1, We), or a velocity beyond this
+#: many times shear_rate * max(L, H), counts as a blow-up.
+BLOWUP = 1e6
+#: Seconds of work between checkpoints when ``checkpoint_every`` is None.
+CHECKPOINT_SECONDS = 300.0
+
+
+class BlowUpError(FloatingPointError):
+    """The solution went non-finite or exploded."""
+
+
+def abort(comm) -> None:
+    """Under MPI, print the exception being handled and end every rank (MPI_Abort), rather
+    than leave the others waiting in a collective call; serially, do nothing."""
+    if comm.size == 1:
+        return
+    print(f"rank {comm.rank} of {comm.size}:", file=sys.stderr)
+    traceback.print_exc()
+    sys.stderr.flush()
+    comm.Abort(1)
 
 
 class Simulation:
@@ -52,7 +79,8 @@ class Simulation:
             self.polymer = PolymerStress(self.cell, self.flow.u_h, self.tau, P.law, P.eta_p,
                                          P.lam)
         self.shear = P.history
-        self.step = 0
+        self.step = self.start = 0                     # the step now, and where run() began
+        self._saved_refills = -1                       # the Schur cache's, at the last save
         self._trA: fem.Function | None = None
 
     @property
@@ -82,6 +110,7 @@ class Simulation:
             self.disks.forces = self.disks.repulsion(self.shift, P.L, P.H, P.repulsion,
                                                      P.repulsion_range)
         self.flow.solve(self.shift, rate * P.H, self.disks)
+        self._check_health()
         s = bulk_stress(self.flow.lam, self.flow.constraints, self.cell.vertices["top"],
                         self.shift, P.L, P.H)
         r = rheology(s, P.eta0, P.eta_p, P.lam, P.shear_rate)
@@ -89,12 +118,53 @@ class Simulation:
             r["psi1_r"] = math.nan
         row = {"time": self.time, "strain": P.shear_rate * self.time, "shift": self.shift,
                "shear_rate": rate, **s, **r}
+        bad = sorted(k for k, v in row.items() if not math.isfinite(v) and k != "psi1_r")
+        if self.comm.allreduce(len(bad)):
+            self._blow_up("the bulk stress (" + ", ".join(bad) + ") is not finite")
         if self.disks is not None:
             d = self.disks
             for i in range(len(d)):
                 row.update({f"x_{i}": d.centers[i, 0], f"y_{i}": d.centers[i, 1],
                             f"u_{i}": d.U[i, 0], f"v_{i}": d.U[i, 1], f"omega_{i}": d.omega[i]})
         return row
+
+    def _check_health(self) -> None:
+        """Raise BlowUpError if the stress or the velocity (or a disk's) is not finite or
+        beyond :data:`BLOWUP` times its scale."""
+        P = self.params
+        checks = [("the velocity u", self.flow.u_h.x.array, P.shear_rate * max(P.L, P.H))]
+        if self.tau is not None:
+            checks.append(("the polymer stress tau_p", self.tau.x.array,
+                           P.eta0 * P.shear_rate * max(1.0, P.we)))
+        if self.disks is not None:
+            checks.append(("the disk velocities", np.concatenate(
+                [self.disks.U.ravel(), self.disks.omega * max(P.L, P.H)]),
+                P.shear_rate * max(P.L, P.H)))
+        for what, a, scale in checks:
+            big = self.comm.allreduce(float(np.max(np.abs(a), initial=0.0)) if np.isfinite(a).all()
+                                      else math.inf, op=MPI.MAX)
+            if not big <= BLOWUP * abs(scale):
+                self._blow_up(f"{what} is {'not finite' if not math.isfinite(big) else 'exploding'}"
+                              f" (max |.| = {big:.3g}, its scale {abs(scale):.3g})")
+
+    def _blow_up(self, what: str):
+        P = self.params
+        strain = P.shear_rate * self.time
+        over = []
+        if P.courant > COURANT_MAX:
+            over.append(f"Courant number {P.courant:.3g} > {COURANT_MAX}")
+        if not P.newtonian and P.dt > DT_LAM_MAX * P.lam:
+            over.append(f"dt > {DT_LAM_MAX} lam = {DT_LAM_MAX * P.lam:g} (We = {P.we:g})")
+        if over:
+            cause = (f"dt = {P.dt:g} is beyond the explicit stability limits "
+                     f"({', '.join(over)}) that --allow-large-dt skipped: reduce dt")
+        elif not P.newtonian:
+            cause = (f"the stress grows without bound at We = {P.we:g}: try a smaller dt "
+                     f"(now {P.dt:g}), a finer mesh (n = {P.n}) or a lower We")
+        else:
+            cause = f"try a smaller dt (now {P.dt:g})"
+        raise BlowUpError(f"blow-up at step {self.step} (strain {strain:.4g}): {what}; likely "
+                          f"cause: {cause}")
 
     def advance(self) -> dict[str, float]:
         """One time step: the centres, the stress, then the flow.
@@ -146,20 +216,105 @@ class Simulation:
                      d.radii if d is not None else np.zeros(0), self.shift, png,
                      title=f"strain {P.shear_rate * self.time:.4g}, We {P.we:g}")
 
-    def rows(self):
-        """Yield the time-series rows from the current step to the end, writing no files."""
-        yield self.solve()
+    def rows(self, resume: bool = False):
+        """Yield the time-series rows from the current step to the end, writing no files
+        (with ``resume``, the current step's row is not repeated: the state is that of
+        :meth:`restore`)."""
+        if not resume:
+            yield self.solve()
         while self.step < self.params.steps:
             yield self.advance()
 
-    def run(self, progress: bool = True) -> dict[str, float]:
+    def state(self) -> tuple[dict, dict[str, np.ndarray]]:
+        """What a checkpoint holds: (facts, this rank's arrays) of the current step, after its
+        solve."""
+        msh = self.cell.msh
+        ncell = msh.topology.index_map(msh.topology.dim).size_local
+        arrays = {"cells": np.asarray(msh.topology.original_cell_index[:ncell])}
+        for f in self.flow.fields:
+            arrays[f"flow_{f.name}"] = f.x.array
+        if self.tau is not None:
+            arrays["tau"] = self.tau.x.array
+            if self.polymer.previous is not None:
+                arrays["tau_rate_prev"] = self.polymer.previous
+        if self.disks is not None:
+            d = self.disks
+            arrays.update(centers=d.centers, U=d.U, omega=d.omega)
+            if d.U_prev is not None:
+                arrays["U_prev"] = d.U_prev
+        sv = self.flow.solver
+        solver = "schur" if isinstance(sv, SchurSolver) else "direct"
+        if isinstance(sv, SchurSolver):                 # its small cache (the big one: _cache)
+            arrays.update(sv.cache("Gu"))
+        info = {"step": self.step, "time": self.time, "strain": self.params.shear_rate *
+                self.time, "shift": self.shift, "solver": solver}
+        return info, arrays
+
+    def restore(self, info: dict, arrays: dict[str, np.ndarray],
+                shared: dict[str, np.ndarray]) -> None:
+        """Take the state of a checkpoint (:meth:`state`, and the cache of the Schur solver).
+
+        Raises:
+            ValueError: the checkpoint does not fit this run's mesh and partition.
+        """
+        msh = self.cell.msh
+        ncell = msh.topology.index_map(msh.topology.dim).size_local
+        cells = np.asarray(msh.topology.original_cell_index[:ncell])
+        fits = np.array_equal(arrays["cells"], cells)
+        for f in self.flow.fields:
+            fits &= arrays.get(f"flow_{f.name}", np.zeros(0)).shape == f.x.array.shape
+        if not self.comm.allreduce(fits, op=MPI.LAND):
+            raise ValueError("--resume: the checkpoint was written on another mesh or "
+                             "partition of it; resume with the same parameters and ranks")
+        for f in self.flow.fields:
+            f.x.array[:] = arrays[f"flow_{f.name}"]
+        if self.tau is not None:
+            self.tau.x.array[:] = arrays["tau"]
+            self.polymer.previous = arrays.get("tau_rate_prev")
+        if self.disks is not None:
+            d = self.disks
+            d.centers, d.U, d.omega = arrays["centers"], arrays["U"], arrays["omega"]
+            d.U_prev = arrays.get("U_prev")
+        if info["solver"] == "direct" and isinstance(self.flow.solver, SchurSolver):
+            self.flow.solver = SaddleSolver(self.flow.K, self.comm, self.flow.solver_options)
+        elif isinstance(self.flow.solver, SchurSolver):
+            self.flow.solver.restore({**shared, **arrays})
+        self.step = int(info["step"])
+
+    def _cache(self) -> dict[str, np.ndarray] | None:
+        """The Schur solver's cache if it changed since the last call (else None)."""
+        sv = self.flow.solver
+        if not isinstance(sv, SchurSolver) or sv.stats["refills"] == self._saved_refills:
+            return None
+        self._saved_refills = int(sv.stats["refills"])
+        return sv.cache("G") if self.comm.rank == 0 else {}
+
+    def run(self, progress: bool = True, resume: bool = False, stop=None) -> dict[str, float]:
         """Run to the final strain, writing into the output folder; return the last row.
 
-        Ctrl-C (or SIGTERM) stops after the step under way, and an overlap of disks stops the
-        run with OverlapError; either way the files written stay valid.
+        Args:
+            progress: Show a progress bar.
+            resume: Continue from the folder's last checkpoint: the time series is cut back
+                to its step and the field output goes on from there.
+            stop: A list that signal handlers append to (:class:`fdsusp.cli.Stop`); the run
+                stops after the step under way once any rank's is not empty.
+
+        Raises:
+            OverlapError: two disks overlap (the files stay valid up to the step before).
+            BlowUpError: the solution went non-finite or exploded (likewise).
         """
         P, comm = self.params, self.comm
-        out = RunOutput(P.output, comm, self.columns)
+        stop = [] if stop is None else stop
+        ckpt = Checkpoints(P.output, comm)
+        fields = None
+        if resume:
+            record, arrays, shared = ckpt.read()
+            self.restore(record["info"], arrays, shared)
+            sv = self.flow.solver
+            self._saved_refills = int(sv.stats["refills"]) if isinstance(sv, SchurSolver) else -1
+            fields = record["info"]["fields"]
+        self.start = self.step
+        out = RunOutput(P.output, comm, self.columns, keep_rows=self.step + 1 if resume else None)
         if comm.rank == 0:
             P.save(out.folder / "parameters.json", command=sys.argv, ranks=comm.size,
                    dolfinx=dolfinx.__version__, python=platform.python_version())
@@ -171,21 +326,29 @@ class Simulation:
             def rings():
                 return self.disks.points_in_cell(self.shift, P.L, P.H)
         out.open_fields(self.cell.msh, self.flow.u_h, self.flow.p_h, self.tau,
-                        None if P.newtonian else P.lam / P.eta_p, inside, rings)
-        stop: list[int] = []
-        old = signal.signal(signal.SIGTERM, lambda *a: stop.append(1))
+                        None if P.newtonian else P.lam / P.eta_p, inside, rings,
+                        parts=fields, until=self.time)
         bar = None
         if progress and comm.rank == 0:
             from tqdm import tqdm
-            bar = tqdm(total=P.steps, unit="step", file=sys.stderr, dynamic_ncols=True)
-        shots = sorted(P.snapshots)
+            bar = tqdm(total=P.steps, initial=self.step, unit="step", file=sys.stderr,
+                       dynamic_ncols=True)
+        shots = [s for s in sorted(P.snapshots)
+                 if not (resume and s <= P.shear_rate * self.time + 1e-9 * P.dt)]
+        every, last = P.checkpoint_every, time.perf_counter()
 
         def pictures(row):
             while shots and shots[0] <= row["strain"] + 1e-9 * P.dt:
                 self.snapshot(out.folder / f"trA_{shots.pop(0):g}.png")
 
+        def checkpoint():
+            info, arrays = self.state()
+            info["fields"] = out.checkpoint()
+            ckpt.write(self.step, info, arrays, self._cache())
+
+        row = None
         try:
-            for row in self.rows():
+            for row in self.rows(resume):
                 out.row(row)
                 if self.step % P.write_every == 0 or self.step == P.steps:
                     out.fields(self.time)
@@ -193,16 +356,24 @@ class Simulation:
                 if bar is not None and self.step > 0:
                     bar.set_postfix_str(f"strain {row['strain']:.3f}, rate "
                                         f"{row['shear_rate']:.3g}", refresh=False)
-                    bar.update()
-                if comm.allreduce(len(stop)):
+                    bar.update(self.step - bar.n)
+                halt = comm.allreduce(len(stop))
+                due = (self.step % every == 0) if every else \
+                    comm.bcast(time.perf_counter() - last > CHECKPOINT_SECONDS, root=0)
+                if every != 0 and (due or halt or self.step == P.steps):
+                    checkpoint()
+                    last = time.perf_counter()
+                if halt:
                     break
-        except KeyboardInterrupt:
-            if comm.rank == 0:
-                print(f"\ninterrupted at step {self.step}; output up to there is in "
-                      f"{out.folder}", file=sys.stderr)
+        except (OverlapError, BlowUpError):            # alike on every rank: close the files
+            raise
+        except BaseException:                          # maybe on one rank only
+            abort(comm)
+            raise
         finally:
-            signal.signal(signal.SIGTERM, old)
             if bar is not None:
                 bar.close()
             out.close()
+        if row is None:                                 # resumed at the end
+            row = out.last_row()
         return row

@@ -53,7 +53,7 @@ def test_outputs(python, tmp_path):
         assert np.allclose(times, [0.0, 0.1, 0.2])
     att = tree.find(".//Attribute[@Name='tau_p']")
     assert att.get("AttributeType") == "Tensor"
-    assert (out / "fields.h5").stat().st_size > 0
+    assert all(f.stat().st_size > 0 for f in (out / "fields").glob("part_*.h5"))
     # the record repeats the run
     again = tmp_path / "again"
     r = run(python, "--config", str(out / "parameters.json"), "--output", str(again),
@@ -92,7 +92,7 @@ def test_large_dt_override():
 
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
 def test_interrupt_leaves_valid_output(python, tmp_path, sig):
-    """Ctrl-C (SIGINT) or SIGTERM in a long run: exit 0 after the step under way, every row
+    """Ctrl-C (SIGINT) or SIGTERM in a long run: exit 5 after the step under way, every row
     whole, the fields readable up to there."""
     out = tmp_path / "run"
     cmd = [python, str(DEMO), "--n", "8", "--dt", "0.01", "--strain", "100", "--write-every",
@@ -109,7 +109,7 @@ def test_interrupt_leaves_valid_output(python, tmp_path, sig):
         time.sleep(0.1)
     p.send_signal(getattr(signal, sig))
     stdout, stderr = p.communicate(timeout=120)
-    assert p.returncode == 0, stderr
+    assert p.returncode == 5, stderr
     head, data = table(out)
     steps = data.shape[0] - 1
     assert 9 <= steps < 10000 and np.allclose(data[:, 0], 0.01 * np.arange(steps + 1))

@@ -1,0 +1,319 @@
+"""Bad input to every demo is refused (issue 8): exit code 2, the option, parameter or config
+key named on stderr, no traceback, nothing written. A config never makes fdsusp import a law
+file that the command line does not name, and the picture helper imports nothing from the
+working folder.
+
+The demos run in this process (``main(argv)``, one rank), so each refusal costs milliseconds;
+a wrongly accepted input would run a tiny case (n = 8, 10 steps) and fail the test.
+"""
+
+import importlib.util
+import json
+import os
+import sys
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+
+from fdsusp import parameters as parameters_module
+from fdsusp.parameters import Parameters
+
+pytestmark = pytest.mark.serial  # stderr and exit codes of one process
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TRANSPORT_ONLY = os.path.join(ROOT, "tests", "laws", "transport_only.py")
+BASE = ["--n", "8", "--dt", "0.02", "--strain", "0.2", "--no-progress"]
+S, ONE, TWO, SIX = "startup_shear", "single_particle", "two_particles", "six_particles"
+
+# Law modules written for the test ({law:NAME} in the arguments below)
+GOOD_LAW = """
+import ufl
+
+def rate(tau, u, s, eta_p, lam):
+    return -ufl.inner(tau, s) / lam * ufl.dx
+
+def check(eta_p, lam):
+    pass
+"""
+LAWS = {
+    "syntax": "def rate(tau, u, s, eta_p, lam)\n    return 0\n",
+    "raises": "raise RuntimeError('this law is broken')\n",
+    "norate": "def check(eta_p, lam):\n    pass\n",
+    "nocheck": GOOD_LAW.replace("def check", "def check_it"),
+    "notcallable": GOOD_LAW + "\nrate = 3\n",
+    "notaform": GOOD_LAW.replace("-ufl.inner(tau, s) / lam * ufl.dx", "tau"),
+    "badshape": GOOD_LAW.replace("ufl.inner(tau, s)", "ufl.inner(tau, u)"),
+    "noarg": GOOD_LAW.replace("ufl.inner(tau, s)", "ufl.inner(tau, tau)"),
+    "badcheck": GOOD_LAW.replace("    pass", "    return 1 / 0"),
+    "good": GOOD_LAW,
+}
+# Records for --config ({cfg:NAME}): text, or an object written as JSON
+CONFIGS = {
+    "notjson": "{not json",
+    "list": "[1, 2]",
+    "noparams": {"command": ["x"]},
+    "paramslist": {"parameters": [1, 2]},
+    "unknown": {"parameters": {"frobnicate": 1}},
+    "newtonian_str": {"parameters": {"newtonian": "no"}},
+    "n_float": {"parameters": {"n": 8.5}},
+    "n_null": {"parameters": {"n": None}},
+    "we_str": {"parameters": {"we": "0.5"}},
+    "bool_int": {"parameters": {"allow_large_dt": 1}},
+    "points_str": {"parameters": {"points": "many"}},
+    "points_floats": {"parameters": {"points": [8.5]}},
+    "disks_str": {"parameters": {"disks": "none"}},
+    "disks_short": {"parameters": {"disks": [[0.5, 0.5]]}},
+    "disks_text": {"parameters": {"disks": [["a", 0.5, 0.1]]}},
+    "reverse_str": {"parameters": {"reverse_at": "half"}},
+    "snapshots_number": {"parameters": {"snapshots": 1}},
+    "output_number": {"parameters": {"output": 5}},
+    "solver_number": {"parameters": {"solver": 1}},
+    "demo_number": {"parameters": {"demo": 5}},
+    "we_inf": '{"parameters": {"we": Infinity}}',
+    "law_outside": {"parameters": {"law": TRANSPORT_ONLY}},
+    "single": {"parameters": {"demo": "single_particle.py", "n": 8}},
+    "startup": {"parameters": {"demo": "startup_shear.py", "n": 8}},
+}
+
+BAD = [
+    # not finite where a finite number is meant
+    (S, ["--we", "inf"], ["we = inf", "finite"]),
+    (S, ["--we", "nan"], ["we = nan", "finite"]),
+    (S, ["--dt", "inf"], ["dt = inf", "finite"]),
+    (S, ["--dt", "nan"], ["dt = nan", "finite"]),
+    (S, ["--strain", "inf"], ["strain = inf", "finite"]),
+    (S, ["--eta-s", "inf"], ["eta_s = inf", "finite"]),
+    (S, ["--eta-p", "nan"], ["eta_p = nan", "finite"]),
+    (S, ["--shear", "oscillatory", "--frequency", "inf"], ["frequency = inf", "finite"]),
+    (S, ["--shear", "reversal", "--reverse-at", "inf"], ["reverse_at = inf", "finite"]),
+    (S, ["--shear", "reversal", "--reverse-at", "nan"], ["reverse_at = nan", "finite"]),
+    (ONE, ["--radius", "inf"], ["disks", "finite"]),
+    (ONE, ["--center", "nan", "0.5"], ["disks", "finite"]),
+    (ONE, ["--repulsion", "inf", "--repulsion-range", "0.01"], ["repulsion = inf", "finite"]),
+    (ONE, ["--repulsion", "1", "--repulsion-range", "nan"], ["repulsion_range = nan"]),
+    (ONE, ["--snapshots", "inf"], ["snapshots", "finite"]),
+    (TWO, ["--snapshots", "0.1", "nan"], ["snapshots", "finite"]),
+    (TWO, ["--distance", "inf"], ["distance = inf", "[0, 0.5)"]),
+    (TWO, ["--x-offset", "nan"], ["x_offset = nan", "[0, 0.5)"]),
+    (SIX, ["--we", "inf"], ["we = inf", "finite"]),
+    (SIX, ["--strain", "nan"], ["strain = nan", "finite"]),
+    # a polymer viscosity so small that lam / eta_p overflows
+    (S, ["--eta-p", "1e-320"], ["eta_p = 1e-320", "1e-10"]),
+    (ONE, ["--eta-p", "1e-12"], ["eta_p = 1e-12", "1e-10"]),
+    (S, ["--we", "1e300", "--eta-p", "1e-9"], ["lam / eta_p", "finite"]),
+    # collocation points
+    (ONE, ["--points", "100000000"], ["points = 100000000", "at most 48"]),
+    (ONE, ["--points", "49"], ["points = 49", "at most 48"]),
+    (TWO, ["--points", "33"], ["points = 33", "at most 32"]),
+    # steps: at least one, a whole number of them
+    (S, ["--dt", "0.5", "--strain", "0.2"], ["strain = 0.2", "--strain", "no step"]),
+    (S, ["--strain", "0.21"], ["strain = 0.21", "whole number", "0.2"]),
+    (S, ["--strain", "0.2000001"], ["whole number", "nearest allowed strain is 0.2"]),
+    (TWO, ["--dt", "0.03"], ["strain = 0.2", "whole number", "0.21"]),
+    # oscillatory shear: at least 20 steps per period
+    (S, ["--shear", "oscillatory", "--frequency", "20"], ["--frequency", "--dt", "20",
+                                                          "dt <= 0.01571"]),
+    (SIX, ["--shear", "oscillatory", "--frequency", "100"], ["--frequency", "--dt"]),
+    # seeds
+    (SIX, ["--seed", "-1"], ["--seed", ">= 0"]),
+    (SIX, ["--seed", "1.5"], ["--seed", "invalid int"]),
+    # argparse
+    (S, ["--n", "8.5"], ["--n", "invalid int"]),
+    (ONE, ["--we", "abc"], ["--we", "invalid float"]),
+    # laws
+    (S, ["--law", "stokes"], ["law = 'stokes'", "rate"]),
+    (SIX, ["--law", "transport"], ["law = 'transport'", "rate"]),
+    (S, ["--law", "../tests/laws/transport_only"], ["../tests/laws/transport_only",
+                                                    "oldroyd_b"]),
+    (S, ["--law", "forms/oldroyd_b"], ["forms/oldroyd_b", ".py"]),
+    (S, ["--law", "{law:missing}"], ["missing.py", "not found"]),
+    (S, ["--law", "{law:syntax}"], ["syntax.py", "SyntaxError"]),
+    (S, ["--law", "{law:raises}"], ["raises.py", "RuntimeError", "this law is broken"]),
+    (S, ["--law", "{law:norate}"], ["norate.py", "rate"]),
+    (ONE, ["--law", "{law:nocheck}"], ["nocheck.py", "check"]),
+    (S, ["--law", "{law:notcallable}"], ["notcallable.py", "rate"]),
+    (S, ["--law", "{law:notaform}"], ["notaform.py", "form linear in"]),
+    (S, ["--law", "{law:badshape}"], ["badshape.py", "Shapes do not match"]),
+    (TWO, ["--law", "{law:noarg}"], ["noarg.py", "form linear in"]),
+    (S, ["--law", "{law:badcheck}"], ["badcheck.py", "check", "ZeroDivisionError"]),
+    # output folders
+    (S, ["--output", ""], ["--output", "give a folder"]),
+    (S, ["--output", "{tmp}/file"], ["--output", "existing file"]),
+    (ONE, ["--output", "{tmp}/file/run"], ["--output", "under the file"]),
+    (S, ["--output", "/proc/fdsusp-run"], ["--output", "/proc"]),
+    (TWO, ["--output", "/sys/fdsusp-run"], ["--output", "/sys"]),
+    # --config files
+    (S, ["--config", "{tmp}/none.json"], ["--config", "none.json", "no such file"]),
+    (S, ["--config", "{tmp}"], ["--config", "is a folder"]),
+    (S, ["--config", "{cfg:notjson}"], ["--config", "notjson.json", "not JSON"]),
+    (S, ["--config", "{cfg:list}"], ["list.json", '"parameters"']),
+    (ONE, ["--config", "{cfg:noparams}"], ["noparams.json", '"parameters"']),
+    (S, ["--config", "{cfg:paramslist}"], ["paramslist.json", '"parameters"']),
+    (S, ["--config", "{cfg:unknown}"], ["unknown.json", "'frobnicate'"]),
+    (ONE, ["--config", "{cfg:newtonian_str}"], ["newtonian_str.json", "newtonian = 'no'",
+                                                 "true or false"]),
+    (S, ["--config", "{cfg:n_float}"], ["n_float.json", "n = 8.5", "an integer"]),
+    (S, ["--config", "{cfg:n_null}"], ["n_null.json", "n = None", "an integer"]),
+    (S, ["--config", "{cfg:we_str}"], ["we_str.json", "we = '0.5'", "a number"]),
+    (S, ["--config", "{cfg:bool_int}"], ["bool_int.json", "allow_large_dt = 1"]),
+    (ONE, ["--config", "{cfg:points_str}"], ["points_str.json", "points = 'many'"]),
+    (TWO, ["--config", "{cfg:points_floats}"], ["points_floats.json", "points = [8.5]"]),
+    (ONE, ["--config", "{cfg:disks_str}"], ["disks_str.json", "disks = 'none'"]),
+    (ONE, ["--config", "{cfg:disks_short}"], ["disks", "[x, y, radius]"]),
+    (SIX, ["--config", "{cfg:disks_text}"], ["disks_text.json", "disks"]),
+    (S, ["--config", "{cfg:reverse_str}"], ["reverse_str.json", "reverse_at = 'half'"]),
+    (ONE, ["--config", "{cfg:snapshots_number}"], ["snapshots_number.json", "snapshots = 1"]),
+    (S, ["--config", "{cfg:output_number}"], ["output_number.json", "output = 5"]),
+    (S, ["--config", "{cfg:solver_number}"], ["solver_number.json", "solver = 1"]),
+    (S, ["--config", "{cfg:demo_number}"], ["demo_number.json", "demo = 5"]),
+    (S, ["--config", "{cfg:we_inf}"], ["we = inf", "finite"]),
+    # no code from data: a law outside forms/ in a record, not named by --law
+    (S, ["--config", "{cfg:law_outside}"], ["--config", "transport_only.py", "--law"]),
+    # the record of another demo
+    (TWO, ["--config", "{cfg:single}"], ["single.json", "single_particle.py",
+                                         "two_particles.py"]),
+    (SIX, ["--config", "{cfg:startup}"], ["startup.json", "startup_shear.py",
+                                          "six_particles.py"]),
+]
+
+
+def _demo(name):
+    spec = importlib.util.spec_from_file_location(f"fdsusp_demo_{name}",
+                                                  os.path.join(ROOT, "demos", f"{name}.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+DEMOS = {}
+
+
+def demo(name):
+    """The demo module (imported once from its file)."""
+    if name not in DEMOS:
+        DEMOS[name] = _demo(name)
+    return DEMOS[name]
+
+
+@pytest.fixture
+def files(tmp_path, monkeypatch):
+    """A folder with the laws and records above, and a function that fills the placeholders
+    of an argument list; no bytecode is written beside the laws."""
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)
+    (tmp_path / "file").write_text("a file, not a folder\n")
+    for name, text in LAWS.items():
+        (tmp_path / f"{name}.py").write_text(text)
+    for name, record in CONFIGS.items():
+        text = record if isinstance(record, str) else json.dumps(record)
+        (tmp_path / f"{name}.json").write_text(text)
+
+    def fill(args):
+        out = []
+        for a in args:
+            for kind, ext in (("law", ".py"), ("cfg", ".json")):
+                if a.startswith("{" + kind + ":"):
+                    a = str(tmp_path / (a[len(kind) + 2:-1] + ext))
+            out.append(a.replace("{tmp}", str(tmp_path)))
+        return out
+    return tmp_path, fill
+
+
+def listing(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+def run_demo(name, argv, capsys):
+    """(exit code, stderr) of the demo's main(argv) in this process."""
+    capsys.readouterr()
+    try:
+        code = demo(name).main(argv)
+    except SystemExit as stop:
+        code = stop.code
+    return code, capsys.readouterr().err
+
+
+def test_one_rank():
+    assert MPI.COMM_WORLD.size == 1
+
+
+@pytest.mark.parametrize("name, args, words", BAD,
+                         ids=[f"{n}:{' '.join(a)}" for n, a, _ in BAD])
+def test_refused(name, args, words, files, capsys):
+    folder, fill = files
+    before = listing(folder)
+    out = folder / "never"
+    code, err = run_demo(name, [*BASE, "--output", str(out), *fill(args)], capsys)
+    assert code == 2, err
+    for w in words:
+        assert w in err, err
+    assert "Traceback" not in err, err
+    assert not out.exists()
+    assert listing(folder) == before                 # nothing written anywhere in it
+
+
+def test_read_only_output_refused(tmp_path, capsys, monkeypatch):
+    """An output whose nearest existing folder cannot be written (a read-only place): asked
+    with os.access (root may write anywhere, so the answer is made up here)."""
+    real = os.access
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    monkeypatch.setattr(parameters_module.os, "access",
+                        lambda p, mode: False if str(p) == str(locked) else real(p, mode))
+    code, err = run_demo(S, [*BASE, "--output", str(locked / "a" / "b")], capsys)
+    assert code == 2 and "--output" in err and "cannot write in" in err, err
+    assert listing(tmp_path) == ["locked"]
+
+
+def test_accepted_records(files, capsys):
+    """What a record may hold: a law outside forms/ when --law names it too, a record without
+    "demo" (older), integers for numbers; the demo is recorded in the parameters."""
+    folder, fill = files
+    (folder / "old.json").write_text(json.dumps({"parameters": {"n": 8, "we": 1, "dt": 0.02}}))
+    P, _ = demo(ONE).arguments(["--config", str(folder / "old.json")])
+    assert (P.n, P.we, P.demo) == (8, 1.0, "single_particle.py") and isinstance(P.we, float)
+    P, _ = demo(S).arguments(fill(["--config", "{cfg:law_outside}", "--law", TRANSPORT_ONLY]))
+    assert P.law == TRANSPORT_ONLY
+    P, _ = demo(S).arguments(fill(["--config", "{cfg:law_outside}", "--law", "oldroyd_b"]))
+    assert P.law == "oldroyd_b"
+    P = Parameters(n=8, dt=0.02, strain=0.2, law=str(folder / "good.py"), output=str(folder))
+    P.check()
+    P, _ = demo(TWO).arguments([*BASE, "--output", str(folder / "run")])
+    P.check()
+    P.save(folder / "parameters.json")
+    assert json.loads((folder / "parameters.json").read_text())["parameters"]["demo"] == \
+        "two_particles.py"
+    assert Parameters.from_file(folder / "parameters.json", demo="two_particles.py") == P
+    with pytest.raises(ValueError, match="not of single_particle.py"):
+        Parameters.from_file(folder / "parameters.json", demo="single_particle.py")
+    assert os.devnull == "/dev/null"
+    Parameters(output=os.devnull).check()           # steps only, writes nothing
+
+
+def test_check_types_from_annotations():
+    """One check of every field's type, from the dataclass annotations."""
+    parameters_module.check_types({"n": np.int64(3), "we": 1, "points": [8, np.int64(9)],
+                                   "disks": [[0.5, np.float64(0.5), 0.1]], "reverse_at": None})
+    for bad in ({"n": True}, {"we": False}, {"newtonian": 0}, {"points": [8, None]},
+                {"disks": [0.5, 0.5, 0.1]}, {"law": None}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            parameters_module.check_types(bad)
+
+
+def test_pictures_ignore_the_working_folder(tmp_path, monkeypatch):
+    """The picture helper's fresh interpreter (used beside DOLFINx) does not import a
+    pyvista.py lying in the working folder."""
+    import dolfinx.cpp  # noqa: F401  (so that snapshot draws in a fresh interpreter)
+
+    from fdsusp.pictures import snapshot
+
+    marker = tmp_path / "imported"
+    (tmp_path / "pyvista.py").write_text(f"open({str(marker)!r}, 'w').write('x')\n"
+                                         "raise SystemExit('the wrong pyvista')\n")
+    monkeypatch.chdir(tmp_path)
+    png = snapshot(np.ones((4, 4)), 1.0, 1.0, [[0.5, 0.5]], [0.2], 0.0, "picture.png",
+                   size=(64, 64))
+    assert (tmp_path / "picture.png").read_bytes()[:4] == b"\x89PNG" and png.name == \
+        "picture.png"
+    assert not marker.exists()

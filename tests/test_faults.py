@@ -1,0 +1,268 @@
+"""Runs that survive faults: checkpoint and resume, a kill, a blow-up, signals at any moment,
+two runs into one folder, an error on one MPI rank."""
+
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from test_startup_demo import ROOT, table
+
+from fdsusp.parameters import Parameters
+from fdsusp.simulation import Simulation
+
+DEMOS = ROOT / "demos"
+# two disks that cross the sliding top/bottom and the left/right sides within 40 steps
+TWO = Parameters(n=8, dt=0.02, strain=0.8, disks=[[0.9, 0.93, 0.12], [0.35, 0.3, 0.15]],
+                 write_every=3, checkpoint_every=7)
+CASES = {
+    "two disks, schur": TWO,
+    # serial only: under MPI two identical direct runs differ by up to 5e-12 already (MUMPS's
+    # parallel factorisation, measured), the Schur solver's by 1e-13
+    "two disks, direct": pytest.param(replace(TWO, solver="direct"), marks=pytest.mark.serial),
+    "reversal, no disk": replace(TWO, disks=[], shear="reversal", reverse_at=0.5),
+    "oscillatory, Newtonian disk": replace(TWO, disks=[[0.5, 0.5, 0.2]], newtonian=True,
+                                           shear="oscillatory", frequency=2.0),
+}
+
+
+def _series(folder):
+    return table(folder)[1]
+
+
+@pytest.mark.parametrize("P", CASES.values(), ids=CASES)
+def test_resume_equals_uninterrupted(P, shared_tmp, comm):
+    """A run stopped half-way (at its checkpoint) and resumed gives the time series of the run
+    that went through: bitwise serially, to 1e-12 under MPI; the fields are readable."""
+    P = replace(P, output=str(shared_tmp / "whole"))
+    Simulation(P, comm).run(progress=False)
+    half = replace(P, output=str(shared_tmp / "half"), strain=P.strain / 2)
+    if half.shear == "reversal":
+        half = replace(half, strain=0.6)                # stop after the reversal at 0.5
+    Simulation(half, comm).run(progress=False)
+    rest = replace(half, strain=P.strain)
+    sim = Simulation(rest, comm)
+    sim.run(progress=False, resume=True)
+    assert sim.start == half.steps and sim.step == P.steps
+    a, b = _series(shared_tmp / "whole"), _series(shared_tmp / "half")
+    assert a.shape == b.shape == (P.steps + 1, a.shape[1])          # no row doubled
+    if comm.size == 1:
+        assert np.array_equal(a, b, equal_nan=True)
+    else:
+        assert np.nanmax(np.abs(a - b)) <= 1e-12 * np.nanmax(np.abs(a))
+    if comm.rank == 0:
+        times = _field_times(shared_tmp / "half")
+        assert times == pytest.approx(sorted({*np.arange(0, P.steps + 1, 3) * P.dt,
+                                              half.strain, P.strain}))
+
+
+def _field_times(folder):
+    """The times of fields.xdmf as pyvista (VTK's XDMF reader) reads them, each one read."""
+    import pyvista as pv
+
+    r = pv.get_reader(str(folder / "fields.xdmf"))
+    for t in r.time_values:
+        r.set_active_time_value(t)
+        blocks = r.read()
+        names = {k for b in blocks if b is not None for k in b.cell_data.keys()}
+        assert {"p", "tau_p", "trA"} <= names or "p" in names
+    return list(r.time_values)
+
+
+def _demo(name, *args, env=None, **kw):
+    return subprocess.Popen([sys.executable, str(DEMOS / name), *args], cwd=ROOT, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env={**os.environ, **(env or {})}, **kw)
+
+
+def _wait_for(test, timeout=120):
+    t0 = time.time()
+    while not test():
+        assert time.time() - t0 < timeout, "timed out"
+        time.sleep(0.05)
+
+
+def _checkpoint_step(folder):
+    try:
+        return json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["step"]
+    except (OSError, ValueError):
+        return -1
+
+
+SMALL = ["--n", "8", "--dt", "0.02", "--write-every", "2", "--no-progress"]
+
+
+@pytest.mark.serial
+def test_kill_then_resume(tmp_path):
+    """SIGKILL in the middle of a run: the fields up to the checkpoint stay readable, and
+    --resume gives the uninterrupted run's time series bitwise."""
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    args = [*SMALL, "--center", "0.9", "0.95"]
+    p = _demo("single_particle.py", *args, "--strain", "1000", "--checkpoint-every", "10",
+              "--output", str(cut))
+    _wait_for(lambda: _checkpoint_step(cut) >= 30)
+    p.kill()
+    p.communicate()
+    step = _checkpoint_step(cut)
+    times = _field_times(cut)
+    assert times[-1] >= step * 0.02 - 1e-12
+    assert times == pytest.approx(0.04 * np.arange(len(times)))
+    end = f"{(step + 20) * 0.02:.10g}"
+    p = _demo("single_particle.py", "--resume", str(cut), "--strain", end, "--no-progress")
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    p = _demo("single_particle.py", *args, "--strain", end, "--output", str(whole))
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert np.array_equal(_series(whole), _series(cut))
+    assert _field_times(whole) == _field_times(cut)
+
+
+@pytest.mark.serial
+def test_blow_up_stops_with_its_code(tmp_path):
+    """dt far beyond lam/2 (allowed by --allow-large-dt): exit 4 at the step where the stress
+    explodes, naming it and the cause; the files hold the finite steps before."""
+    out = tmp_path / "run"
+    p = _demo("startup_shear.py", *SMALL, "--we", "0.005", "--strain", "2",
+              "--allow-large-dt", "--output", str(out))
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 4, err
+    assert "Traceback" not in err
+    for words in ("blow-up at step", "strain", "tau_p", "dt > 0.5 lam", "--allow-large-dt"):
+        assert words in err, words
+    data = _series(out)
+    step = int(err.split("blow-up at step ")[1].split()[0])
+    assert data.shape[0] == step and np.isfinite(data).all()
+    assert _field_times(out) == pytest.approx(0.02 * np.arange(0, step, 2))
+
+
+# Each phase's function sends the signal to its own process: at the end of the set-up (the
+# flow's factorisation), in the first solve and in the 5th stress update.
+SELF_SIGNAL = """
+import os, runpy, signal, sys
+phase, sig, demo = sys.argv[1:4]
+sys.argv = [demo, *sys.argv[4:]]
+from fdsusp import flow, polymer
+target = {"setup": (flow.Flow, "__init__", 1), "first solve": (flow.Flow, "solve_assembled", 1),
+          "loop": (polymer.PolymerStress, "step", 5)}[phase]
+cls, name, at = target
+orig, calls = getattr(cls, name), []
+def patched(*a, **k):
+    out = orig(*a, **k)
+    calls.append(1)
+    if len(calls) == at:
+        os.kill(os.getpid(), getattr(signal, sig))
+    return out
+setattr(cls, name, patched)
+runpy.run_path(demo, run_name="__main__")
+"""
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("phase", ["setup", "first solve", "loop"])
+def test_signal_at_any_moment(tmp_path, sig, phase):
+    """SIGINT or SIGTERM during the set-up, the first solve or the loop: exit 5, the message
+    says where it stopped, and the time series ends there."""
+    out = tmp_path / "run"
+    p = subprocess.Popen([sys.executable, "-c", SELF_SIGNAL, phase, sig,
+                          str(DEMOS / "single_particle.py"), *SMALL, "--strain", "2",
+                          "--output", str(out)], cwd=ROOT, text=True, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 5, err
+    assert "Traceback" not in err and f"stopped by {sig}" in err
+    if phase == "setup":
+        assert "during the set-up" in err and not out.exists()
+        return
+    data = _series(out)
+    step = {"first solve": 0, "loop": 5}[phase]
+    assert data.shape[0] == step + 1
+    assert f"at strain {data[-1, 1]:.4g} of 2 (step {step} of 100)" in err
+    assert _checkpoint_step(out) == step
+
+
+@pytest.mark.serial
+def test_one_folder_one_run(tmp_path):
+    """A second run into a folder in use is refused, even with --overwrite; a finished run's
+    folder is refused without --overwrite and replaced with it."""
+    out = tmp_path / "run"
+    args = [*SMALL, "--output", str(out)]
+    first = _demo("startup_shear.py", *args, "--strain", "200")
+    _wait_for(lambda: (out / "timeseries.csv").exists())
+    for extra in ([], ["--overwrite"]):
+        p = _demo("startup_shear.py", *args, "--strain", "0.1", *extra)
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 2 and "Traceback" not in err
+        assert ("in use by another run" if extra else "already holds a run") in err
+    first.send_signal(signal.SIGTERM)
+    first.communicate(timeout=120)
+    assert first.returncode == 5
+    p = _demo("startup_shear.py", *args, "--strain", "0.1", "--overwrite")
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    assert _series(out).shape[0] == 6
+
+
+RAISE_ON_RANK_1 = """
+import runpy, sys
+from mpi4py import MPI
+demo = sys.argv[1]
+sys.argv = [demo, *sys.argv[2:]]
+from fdsusp import polymer
+orig = polymer.PolymerStress.step
+def step(self, *a, **k):
+    if MPI.COMM_WORLD.rank == 1:
+        raise RuntimeError("injected on rank 1")
+    return orig(self, *a, **k)
+polymer.PolymerStress.step = step
+runpy.run_path(demo, run_name="__main__")
+"""
+
+
+@pytest.mark.serial
+def test_error_on_one_rank_ends_all(tmp_path):
+    """An exception on one rank of mpirun -n 2 ends the whole run within seconds, with the
+    message."""
+    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
+           "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+    t0 = time.time()
+    r = subprocess.run(["mpirun", "-n", "2", sys.executable, "-c", RAISE_ON_RANK_1,
+                        str(DEMOS / "startup_shear.py"), *SMALL, "--strain", "1",
+                        "--output", str(tmp_path / "run")], cwd=ROOT, env=env, text=True,
+                       capture_output=True, timeout=120)
+    assert r.returncode != 0
+    assert "injected on rank 1" in r.stderr + r.stdout
+    assert time.time() - t0 < 60
+
+
+def test_compiler_log_is_one_line(capsys):
+    """The C compiler's log lines of the form compiler (setuptools, on the root logger) give
+    one line, once; other records pass."""
+    from fdsusp import compat
+
+    compat._CompilerLog.said = False
+    root = logging.getLogger()
+    handler = logging.StreamHandler(sys.stderr)
+    root.addHandler(handler)
+    old = root.level
+    root.setLevel(logging.INFO)
+    try:
+        for msg in ("running build_ext", "x86_64-linux-gnu-gcc -c form.c"):
+            rec = logging.LogRecord("root", logging.INFO, "/x/setuptools/_distutils/spawn.py",
+                                    1, msg, None, None)
+            root.handle(rec)
+        root.info("a line of the user's")
+    finally:
+        root.removeHandler(handler)
+        root.setLevel(old)
+    err = capsys.readouterr().err
+    assert err.count("compiling the forms") == 1 and "gcc" not in err
+    assert "a line of the user's" in err
