@@ -18,6 +18,7 @@ from dolfinx import fem
 
 from fdsusp import compat
 from fdsusp.cell import Cell
+from fdsusp.frame import LeesEdwards
 from fdsusp.polymer import PolymerStress, stress_space
 
 LAW = Path(__file__).resolve().parent.parent / "tests" / "laws" / "transport_only.py"
@@ -45,7 +46,7 @@ def limit(n: int, flow) -> float:
     for j in range(N):
         tau.x.array[:] = 0
         tau.x.array[j] = 1
-        G[:, j] = stress.rate(0.0)
+        G[:, j] = stress.rate(LeesEdwards(cell.L, cell.H))
     ev = np.linalg.eigvals(G)
     umax = max(np.hypot(a / 2 + b, c), np.hypot(b, c))
     lo, hi = 0.0, 10 * cell.h / umax

@@ -98,8 +98,8 @@ def write_time(sim: Simulation, comm, writes: int = 3) -> float:
         P, d = sim.params, sim.disks
         out.open_fields(sim.cell.msh, sim.flow.u_h, sim.flow.p_h, sim.tau,
                         None if P.newtonian else P.lam / P.eta_p,
-                        None if d is None else (lambda x: d.inside(x, sim.shift, P.L, P.H)),
-                        None if d is None else (lambda: d.points_in_cell(sim.shift, P.L, P.H)))
+                        None if d is None else (lambda x: d.inside(x, sim.frame)),
+                        None if d is None else (lambda: d.points_in_cell(sim.frame)))
         comm.barrier()
         t = time.perf_counter()
         for k in range(writes):

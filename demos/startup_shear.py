@@ -39,7 +39,7 @@ DEFAULTS = Parameters(n=16, we=0.5, dt=0.0125, strain=3.0, output="results/start
 
 def arguments(argv=None):
     """(Parameters, options) of the command line; bad options and --config exit with code 2."""
-    a = cli.parser(__doc__, DEFAULTS, fluid=False).parse_args(argv)
+    a = cli.parser(__doc__, DEFAULTS, particles=False).parse_args(argv)
     return cli.parameters(a, DEFAULTS, demo="startup_shear.py"), a
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from fdsusp.constraints import Constraints
+from fdsusp.frame import LeesEdwards
 
 __all__ = ["bulk_stress", "rheology"]
 
@@ -23,8 +24,8 @@ def _integral_to(xv, f, b):
     return cum[j] + 0.5 * (b - xv[j]) * (f[j] + fb)
 
 
-def bulk_stress(lam: np.ndarray, rows: Constraints, top_vertices: np.ndarray, shift: float,
-                L: float, H: float) -> dict[str, float]:
+def bulk_stress(multipliers: np.ndarray, rows: Constraints, top_vertices: np.ndarray,
+                frame: LeesEdwards) -> dict[str, float]:
     """<sigma> of the cell from the multipliers, (39a-c), with the correction (40) for disks
     whose collocation points were relocated: sigma_ij += 1/A sum_k lambda_k,i (x_k - x'_k)_j.
     (This index order is the one for which <sigma> equals 1/A (int sigma_h + sum_k
@@ -34,9 +35,10 @@ def bulk_stress(lam: np.ndarray, rows: Constraints, top_vertices: np.ndarray, sh
         sigma11, sigma22, sigma12 (= -1/L int lambda_v_x) and sigma12_h, the other expression
         of (39c), with lambda_h.
     """
+    L, H, shift = frame.L, frame.H, frame.shift
     A = L * H
-    lv = lam[rows.v_rows]                              # (vertices, 2)
-    lh = [lam[rows.h_rows[rows.h_comp == c]].sum() for c in range(2)]
+    lv = multipliers[rows.v_rows]                              # (vertices, 2)
+    lh = [multipliers[rows.h_rows[rows.h_comp == c]].sum() for c in range(2)]
     whole = [_integral_to(top_vertices, lv[:, c], L) for c in range(2)]
     # int ((x - Delta)* - x) lambda dx = L int_0^Delta lambda - Delta int_0^L lambda
     moment = [L * _integral_to(top_vertices, lv[:, c], shift) - shift * whole[c]
@@ -47,7 +49,7 @@ def bulk_stress(lam: np.ndarray, rows: Constraints, top_vertices: np.ndarray, sh
            "sigma12_h": moment[1] / A + lh[1] / H}
     # (40): the points of crossing disks count at their original place x, not at x'
     for p_rows, moved in zip(rows.p_rows, rows.p_moved):
-        lp = lam[p_rows]                                 # (M, 2) collocated multipliers
+        lp = multipliers[p_rows]                                 # (M, 2) collocated multipliers
         out["sigma11"] += lp[:, 0] @ moved[:, 0] / A
         out["sigma22"] += lp[:, 1] @ moved[:, 1] / A
         out["sigma12"] += lp[:, 0] @ moved[:, 1] / A

@@ -22,7 +22,7 @@ from fdsusp.flow import SOLVERS
 from fdsusp.output import claim
 from fdsusp.parameters import Parameters
 from fdsusp.particles import OverlapError
-from fdsusp.shear import PROTOCOLS
+from fdsusp.shear import PROTOCOLS, read_table
 from fdsusp.simulation import BlowUpError, Simulation, abort
 
 __all__ = ["EXIT", "Stop", "guard", "mesh_study", "parser", "parameters", "run"]
@@ -31,13 +31,14 @@ __all__ = ["EXIT", "Stop", "guard", "mesh_study", "parser", "parameters", "run"]
 EXIT = {"done": 0, "error": 1, "bad input": 2, "overlap": 3, "blow-up": 4, "stopped": 5}
 
 
-def parser(doc: str, defaults: Parameters, fluid: bool = True) -> argparse.ArgumentParser:
+def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.ArgumentParser:
     """An argument parser with the options every demo has (defaults shown from ``defaults``).
 
     Args:
         doc: The demo's docstring (its first line is the description).
         defaults: The demo's default parameters.
-        fluid: Add ``--newtonian`` and ``--points`` (the particle demos).
+        particles: Add the options of the particle demos (``--newtonian``, ``--points``,
+            ``--snapshots``, the repulsion).
     """
     D = defaults
     ap = argparse.ArgumentParser(description=doc.split("\n")[0])
@@ -49,17 +50,18 @@ def parser(doc: str, defaults: Parameters, fluid: bool = True) -> argparse.Argum
     ap.add_argument("--dt", type=float, help=f"time step (default {D.dt})")
     ap.add_argument("--strain", type=float, help=f"final strain shear_rate * t "
                     f"(default {D.strain})")
-    ap.add_argument("--shear", choices=PROTOCOLS, help="shear history: steady (start-up), "
-                    f"reversal or oscillatory ({D.shear})")
-    ap.add_argument("--reverse-at", type=float, dest="reverse_at", metavar="STRAIN",
-                    help="strain shear_rate * t of the reversal (default: half of --strain)")
-    ap.add_argument("--frequency", type=float, help="angular frequency omega of oscillatory "
-                    f"shear shear_rate cos(omega t) ({D.frequency})")
+    ap.add_argument("--shear", choices=list(PROTOCOLS), help="shear history: steady "
+                    f"(start-up), reversal, oscillatory or table ({D.shear})")
+    for opt, (default, text) in SHEAR_FLAGS.items():
+        ap.add_argument("--" + opt.replace("_", "-"), type=float, dest=opt,
+                        help=f"{text} (default {default})")
+    ap.add_argument("--table", metavar="FILE.csv", help="table shear: piecewise-constant "
+                    "rates, a CSV with the header time,shear_rate (each rate from its time on)")
     ap.add_argument("--eta-s", type=float, dest="eta_s", help=f"solvent viscosity ({D.eta_s})")
     ap.add_argument("--eta-p", type=float, dest="eta_p", help=f"polymer viscosity ({D.eta_p})")
     ap.add_argument("--law", help="constitutive form module: name in forms/ or path to a copy "
                     f"({D.law})")
-    if fluid:
+    if particles:
         ap.add_argument("--newtonian", action="store_true", default=None,
                         help="Newtonian fluid of viscosity eta_s + eta_p (no polymer stress)")
         ap.add_argument("--points", type=int, help="collocation points per disk, >= 8 "
@@ -134,12 +136,37 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
         if MPI.COMM_WORLD.rank == 0:
             print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
         raise SystemExit(EXIT["bad input"]) from None
-    skip = {"config", "no_progress", "overwrite", "resume"} | set(extra)
+    skip = {"config", "no_progress", "overwrite", "resume", "table", *SHEAR_FLAGS} | set(extra)
     given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
     given.update({k: v for k, v in extra.items() if v is not None})
+    options = _shear_options(args, demo)
+    shear = given.get("shear", base.shear)
+    if options or shear != base.shear:
+        given["shear_options"] = {**(base.shear_options if shear == base.shear else {}),
+                                  **options}
     if demo is not None:
         given["demo"] = demo
     return replace(base, **given)
+
+
+#: The options of the shear protocols given as numbers (``--reverse-at``, ``--frequency``).
+SHEAR_FLAGS = {k: v for cls in PROTOCOLS.values() for k, v in cls.OPTIONS.items()
+               if not isinstance(v[0], list)}
+
+
+def _shear_options(args: argparse.Namespace, demo: str | None) -> dict:
+    """The shear options given on the command line (``--table`` read)."""
+    opts = {k: getattr(args, k) for k in SHEAR_FLAGS if getattr(args, k, None) is not None}
+    if getattr(args, "table", None) is not None:
+        try:
+            opts.update(read_table(args.table))
+        except ValueError as err:
+            from mpi4py import MPI
+
+            if MPI.COMM_WORLD.rank == 0:
+                print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
+            raise SystemExit(EXIT["bad input"]) from None
+    return opts
 
 
 #: What may change when a run is resumed.
@@ -167,8 +194,9 @@ def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
         raise ValueError(f"--resume {folder} continues the recorded run; only "
                          f"{', '.join('--' + o.replace('_', '-') for o in RESUME_OPTIONS)} may "
                          f"change (given: {', '.join('--' + g.replace('_', '-') for g in given)})")
-    if P.shear == "reversal" and P.reverse_at is None:
-        P = replace(P, reverse_at=P.strain / 2)          # where it was, whatever --strain
+    if P.shear == "reversal" and P.shear_options.get("reverse_at") is None:
+        # where it was, whatever --strain
+        P = replace(P, shear_options={**P.shear_options, "reverse_at": P.strain / 2})
     new = {k: getattr(args, k) for k in RESUME_OPTIONS if getattr(args, k, None) is not None}
     P = replace(P, output=str(folder), **new)
     step = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["step"]

@@ -18,6 +18,9 @@ from dolfinx import fem, io
 
 __all__ = [
     "LEGACY",
+    "assemble_block_vector",
+    "block_matrix",
+    "block_vector",
     "cell_dofs",
     "cell_geometry",
     "form",
@@ -89,6 +92,27 @@ def form(f, jit_options: dict | None = None, form_compiler_options: dict | None 
                         form_compiler_params=form_compiler_options or {})
     return fem.form(f, jit_options=jit_options or {},
                     form_compiler_options=form_compiler_options or {})
+
+
+def block_matrix(a) -> PETSc.Mat:
+    """The assembled monolithic matrix of a nested list of bilinear forms, no boundary
+    conditions (numbered rank by rank, space by space: :mod:`fdsusp.numbering`). After 0.9,
+    ``assemble_matrix(a, kind="mpi")`` replaces ``assemble_matrix_block``."""
+    K = fem.petsc.assemble_matrix_block(a, bcs=[])
+    K.assemble()
+    return K
+
+
+def block_vector(L) -> PETSc.Vec:
+    """A monolithic vector for a list of linear forms (as :func:`block_matrix` numbers)."""
+    return fem.petsc.create_vector_block(L)
+
+
+def assemble_block_vector(b: PETSc.Vec, L, a) -> None:
+    """Assemble the linear forms L into b (zeroed first), no boundary conditions."""
+    with b.localForm() as loc:
+        loc.set(0.0)
+    fem.petsc.assemble_vector_block(b, L, a, bcs=[])
 
 
 def petsc_vec(u: fem.Function) -> PETSc.Vec:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fdsusp.frame import LeesEdwards
 from fdsusp.particles import Disks
 
 __all__ = ["random_disks"]
@@ -51,7 +52,7 @@ def random_disks(count: int, phi: float, ratios=None, min_gap: float = 0.0, seed
             c = rng.uniform([0.0, 0.0], [L, H])
             d = Disks(np.vstack([centers[placed], c]), np.append(radii[placed], radii[i]),
                       np.full(k + 1, 8))
-            if k == 0 or d.gaps(0.0, L, H)[-1, :-1].min() >= min_gap:
+            if k == 0 or d.gaps(LeesEdwards(L, H))[-1, :-1].min() >= min_gap:
                 centers[i] = c
                 break
         else:

@@ -21,8 +21,9 @@ import scipy.sparse as sp
 
 from fdsusp import overlap
 from fdsusp.boundary import SideNodes
+from fdsusp.frame import LeesEdwards
 
-__all__ = ["Constraints", "rigid_rings", "sliding_periodic"]
+__all__ = ["Constraints", "fixed_rows", "mortar_rows", "rigid_rings", "sliding_periodic"]
 
 
 @dataclass
@@ -59,8 +60,9 @@ class Constraints:
 
     @property
     def fixed(self) -> np.ndarray:
-        """Positions of the rows that do not change in time: lambda_h and the reference
-        velocity. The others (the mortar at the shift, the rings, the disk unknowns) move."""
+        """Positions of the rows that do not change in time, built first by
+        :func:`fixed_rows`: lambda_h and the reference velocity. The others (the mortar at
+        the shift, the rings, the disk unknowns) move."""
         return np.concatenate([self.h_rows, self.ref])
 
 
@@ -69,18 +71,13 @@ def _coo(rows, cols, vals, shape):
                          shape=shape).tocsr()
 
 
-def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: SideNodes,
-                     top_vertices: np.ndarray, bottom_vertices: np.ndarray, shift: float,
-                     jump: float, L: float, H: float, N: int,
-                     pressure_level: bool = True) -> Constraints:
-    """Build all rows of the particle-free cell.
+def fixed_rows(left: SideNodes, right: SideNodes, H: float, N: int,
+               pressure_level: bool = True) -> Constraints:
+    """The rows that do not change in time: lambda_h and the reference velocity.
 
     Args:
-        left, right, top, bottom: Velocity nodes on the four sides.
-        top_vertices, bottom_vertices: Edge ends along Gamma3 and Gamma1.
-        shift: Delta, the offset of the rows of cells above and below.
-        jump: f_x = shear rate * H, the velocity jump from bottom to top.
-        L, H: Cell size.
+        left, right: Velocity nodes on Gamma4 and Gamma2.
+        H: Cell height.
         N: Number of monolithic unknowns (the columns).
         pressure_level: Drop the redundant lambda_h x row (False keeps it, and the saddle
             matrix is then singular: a check of the redundancy).
@@ -90,7 +87,6 @@ def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: 
     nl = len(left.coord)
     rows, cols, vals, g = [], [], [], []
     r = 0
-
     # lambda_h: nodal collocation; the x row at node 1 is dropped (pressure level)
     h_node, h_comp = [], []
     for k in range(nl):
@@ -105,12 +101,36 @@ def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: 
             g.append(0.0)
             r += 1
     h_rows = np.arange(r)
+    # reference velocity u(0, H/2) = 0
+    kref = int(np.argmin(np.abs(left.coord - H / 2)))
+    ref = r + np.arange(2)
+    for c in range(2):
+        rows.append([r])
+        cols.append([left.rows[kref, c]])
+        vals.append([1.0])
+        g.append(0.0)
+        r += 1
+    return Constraints(_coo(rows, cols, vals, (r, N)), np.asarray(g), h_rows,
+                       np.asarray(h_node), np.asarray(h_comp), np.zeros((0, 2), dtype=int), ref)
 
-    # lambda_v: mortar over exact overlaps
+
+def mortar_rows(cons: Constraints, top: SideNodes, bottom: SideNodes, top_vertices: np.ndarray,
+                bottom_vertices: np.ndarray, frame: LeesEdwards) -> Constraints:
+    """Add the moving rows of the sliding sides: the mortar lambda_v (33) at the frame's
+    shift, with its velocity jump f_x = rate * H on the right-hand side.
+
+    Args:
+        cons: The rows so far (:func:`fixed_rows`).
+        top, bottom: Velocity nodes on Gamma3 and Gamma1.
+        top_vertices, bottom_vertices: Edge ends along Gamma3 and Gamma1.
+        frame: The Lees-Edwards frame.
+    """
+    r, N = cons.B.shape
+    rows, cols, vals = [], [], []
     nv = len(top_vertices)
     v_rows = r + np.arange(2 * nv).reshape(nv, 2)
-    seg = overlap.segments(top_vertices, bottom_vertices, shift, L)
-    st, sb, w = seg.local(top_vertices, bottom_vertices, shift, L)
+    seg = overlap.segments(top_vertices, bottom_vertices, frame.shift, frame.L)
+    st, sb, w = seg.local(top_vertices, bottom_vertices, frame.shift, frame.L)
     mu = overlap.p1_basis(st)                 # (2, nseg, nq)
     gv = np.zeros((nv, 2))
     for side, s, edge, sign in ((top, st, seg.target, 1.0), (bottom, sb, seg.source, -1.0)):
@@ -121,32 +141,26 @@ def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: 
         for a in range(2):
             for b in range(3):
                 for c in range(2):
-                    rows.append(v_rows[seg.target + a, c])
+                    rows.append(v_rows[seg.target + a, c] - r)
                     cols.append(side.rows[nodes[:, b], c])
                     vals.append(sign * mass[a, b])
     mu_int = np.einsum("asq,sq->as", mu, w)
     for a in range(2):
-        np.add.at(gv[:, 0], seg.target + a, mu_int[a] * jump)
-    g.extend(gv.ravel())
-    r += 2 * nv
-
-    # reference velocity u(0, H/2) = 0
-    kref = int(np.argmin(np.abs(left.coord - H / 2)))
-    ref = r + np.arange(2)
-    for c in range(2):
-        rows.append([r])
-        cols.append([left.rows[kref, c]])
-        vals.append([1.0])
-        g.append(0.0)
-        r += 1
-
-    B = _coo(rows, cols, vals, (r, N))
-    return Constraints(B, np.asarray(g), h_rows, np.asarray(h_node), np.asarray(h_comp),
-                       v_rows, ref)
+        np.add.at(gv[:, 0], seg.target + a, mu_int[a] * frame.jump)
+    Bv = _coo(rows, cols, vals, (2 * nv, N))
+    return replace(cons, B=sp.vstack([cons.B, Bv]).tocsr(), g=np.concatenate([cons.g,
+                   gv.ravel()]), v_rows=v_rows)
 
 
-def rigid_rings(cons: Constraints, disks, points, shift: float, jump: float, L: float,
-                H: float) -> Constraints:
+def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: SideNodes,
+                     top_vertices: np.ndarray, bottom_vertices: np.ndarray, frame: LeesEdwards,
+                     N: int, pressure_level: bool = True) -> Constraints:
+    """All rows of the particle-free cell: :func:`fixed_rows`, then :func:`mortar_rows`."""
+    cons = fixed_rows(left, right, frame.H, N, pressure_level)
+    return mortar_rows(cons, top, bottom, top_vertices, bottom_vertices, frame)
+
+
+def rigid_rings(cons: Constraints, disks, points, frame: LeesEdwards) -> Constraints:
     """Add the rigid-ring rows (41), (36) of every disk, and its unknowns U_i, omega_i.
 
     At each collocation point x_k of disk i, relocated to x'_k by (25):
@@ -158,10 +172,8 @@ def rigid_rings(cons: Constraints, disks, points, shift: float, jump: float, L: 
         cons: The rows of the cell.
         disks: The disks (:class:`fdsusp.particles.Disks`).
         points: A :class:`fdsusp.collocation.PointRows` of the velocity space.
-        shift, jump, L, H: As in :func:`sliding_periodic`.
+        frame: As in :func:`sliding_periodic`.
     """
-    from fdsusp.particles import relocate
-
     m0, N = cons.B.shape
     npts = int(np.sum(disks.points))
     mp = 2 * npts
@@ -173,7 +185,7 @@ def rigid_rings(cons: Constraints, disks, points, shift: float, jump: float, L: 
     r = m0
     for i in range(len(disks)):
         x = disks.ring(i)
-        xr, zone = relocate(x, shift, L, H)
+        xr, zone = frame.relocate(x)
         c, v = points.evaluate(xr)                       # (M, nb, 2), (M, nb)
         M = len(x)
         rr = r + np.arange(2 * M).reshape(M, 2)
@@ -190,7 +202,7 @@ def rigid_rings(cons: Constraints, disks, points, shift: float, jump: float, L: 
             drows += [rowc, np.full_like(rowc, col)]
             dcols += [np.full_like(rowc, col), rowc]
             dvals += [val, val]
-        g[rr[:, 0] - m0] = -zone * jump
+        g[rr[:, 0] - m0] = -zone * frame.jump
         # the force row -sum_k lambda_k = F: the fluid balances the external force F on disk i
         g[unknowns[i, :2] - m0] = disks.forces[i]
         p_rows.append(rr)

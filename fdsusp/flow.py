@@ -21,8 +21,9 @@ from fdsusp.cell import Cell
 from fdsusp.collocation import PointRows
 from fdsusp.constraints import Constraints, rigid_rings, sliding_periodic
 from fdsusp.formfiles import load
+from fdsusp.frame import LeesEdwards
 from fdsusp.numbering import block_indices
-from fdsusp.particles import Disks, relocate
+from fdsusp.particles import Disks
 from fdsusp.saddle import SaddleSolver
 from fdsusp.schur import CacheFull, SchurSolver
 
@@ -69,7 +70,7 @@ class Flow:
             ufl.inner(ufl.as_vector((zero, zero)), v) * ufl.dx
         a = [[st.viscous(u, v, c(eta_s + eta_p)), st.pressure(p, v)],
              [st.continuity(u, q), None]]
-        L = [load_u, zero * q * ufl.dx]
+        F = [load_u, zero * q * ufl.dx]
         spaces, self.fields = [V, Q], [self.u_h, self.p_h]
         self.e_h = None
         if devss:
@@ -79,48 +80,44 @@ class Flow:
             a[0].append(st.devss_momentum(e, v))
             a[1].append(None)
             a.append([st.devss_rate(u, e_s), None, st.devss_mass(e, e_s, c(eta_p))])
-            L.append(ufl.inner(zero * ufl.Identity(2), e_s) * ufl.dx)
+            F.append(ufl.inner(zero * ufl.Identity(2), e_s) * ufl.dx)
             spaces.append(E)
             self.fields.append(self.e_h)
-        self.a, self.L = compat.form(a), compat.form(L)
-        K = fem.petsc.assemble_matrix_block(self.a, bcs=[])
-        K.assemble()
-        self.K = K
-        self.b = fem.petsc.create_vector_block(self.L)
-        self.rows = block_indices(spaces, cell.comm)
-        self.nodes = {k: SideNodes.build(V, self.rows[0], s, cell.comm)
+        self.a, self.F = compat.form(a), compat.form(F)
+        K = self.K = compat.block_matrix(self.a)
+        self.b = compat.block_vector(self.F)
+        self.numbering = block_indices(spaces, cell.comm)   # monolithic row of every dof
+        self.nodes = {k: SideNodes.build(V, self.numbering[0], s, cell.comm)
                       for k, s in cell.sides.items()}
         self.sizes = [W.dofmap.index_map.size_local * W.dofmap.index_map_bs for W in spaces]
-        self.points = PointRows(cell, V, self.rows[0])
+        self.collocation = PointRows(cell, V, self.numbering[0])
         self.solver: SaddleSolver | SchurSolver
         self.solver_options = solver_options
         if solver == "direct":
             self.solver = SaddleSolver(K, cell.comm, solver_options)
         else:
-            c0 = self.constraint_rows(0.0, 0.0)
+            c0 = self.constraint_rows(LeesEdwards(cell.L, cell.H))
             self.solver = SchurSolver(K, cell.comm, c0.B[c0.fixed], solver_options)
         self.constraints: Constraints | None = None
         self.disks: Disks | None = None
-        self.lam: np.ndarray | None = None
+        self.multipliers: np.ndarray | None = None
 
-    def constraint_rows(self, shift: float, jump: float, **kw) -> Constraints:
-        """The sliding bi-periodic rows at shift Delta with velocity jump f_x."""
+    def constraint_rows(self, frame: LeesEdwards, **kw) -> Constraints:
+        """The sliding bi-periodic rows in the frame (its shift Delta and jump f_x)."""
         c, nd = self.cell, self.nodes
         return sliding_periodic(nd["left"], nd["right"], nd["top"], nd["bottom"],
-                                c.vertices["top"], c.vertices["bottom"], shift, jump,
-                                c.L, c.H, self.K.getSize()[0], **kw)
+                                c.vertices["top"], c.vertices["bottom"], frame,
+                                self.K.getSize()[0], **kw)
 
-    def assemble(self, shift: float, jump: float, disks: Disks | None = None) -> None:
-        """Assemble the load of the current polymer stress and the rows at shift Delta with
-        velocity jump f_x (and those of the disks), and border K with them."""
-        with self.b.localForm() as loc:
-            loc.set(0.0)
-        fem.petsc.assemble_vector_block(self.b, self.L, self.a, bcs=[])
-        cons = self.constraint_rows(shift, jump)
+    def assemble(self, frame: LeesEdwards, disks: Disks | None = None) -> None:
+        """Assemble the load of the current polymer stress and the rows in the frame (and
+        those of the disks), and border K with them."""
+        compat.assemble_block_vector(self.b, self.F, self.a)
+        cons = self.constraint_rows(frame)
         band = None
         if disks is not None and len(disks):
-            cons = rigid_rings(cons, disks, self.points, shift, jump, self.cell.L, self.cell.H)
-            band = lambda: self.band(disks, shift)  # noqa: E731
+            cons = rigid_rings(cons, disks, self.collocation, frame)
+            band = lambda: self.band(disks, frame)  # noqa: E731
         try:
             self.solver.set_rows(cons.B, cons.D, cons.fixed, band)
         except CacheFull as err:
@@ -131,7 +128,7 @@ class Flow:
             self.solver.set_rows(cons.B, cons.D)
         self.constraints, self.disks = cons, disks
 
-    def band(self, disks: Disks, shift: float, width: float = 2.0) -> np.ndarray:
+    def band(self, disks: Disks, frame: LeesEdwards, width: float = 2.0) -> np.ndarray:
         """Velocity unknowns of the cells within ``width`` cells of a ring, images included:
         what the ring rows touch until a disk has moved about that far."""
         c = self.cell
@@ -142,30 +139,33 @@ class Flow:
                 k = max(8, int(np.ceil(4 * np.pi * rho / h)))
                 th = 2 * np.pi * np.arange(k) / k
                 pts.append(X + rho * np.column_stack([np.cos(th), np.sin(th)]))
-        x, _ = relocate(np.vstack(pts), shift, c.L, c.H)
-        cols, _ = self.points.evaluate(x)
+        x, _ = frame.relocate(np.vstack(pts))
+        cols, _ = self.collocation.evaluate(x)
         return np.unique(cols)
 
-    def solve_assembled(self) -> np.ndarray:
-        """Solve the assembled system (44); set u_h, p_h, e_h and return the multipliers."""
-        x, self.lam = self.solver.solve(self.b, self.constraints.g)
-        if self.disks is not None and len(self.disks):
-            pu = self.constraints.p_unknowns
-            self.disks.U, self.disks.omega = self.lam[pu[:, :2]], self.lam[pu[:, 2]]
+    def solve_assembled(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Solve the assembled system (44): set u_h, p_h, e_h and the multipliers
+        ``self.multipliers`` (where each sits: ``self.constraints``).
+
+        Returns:
+            The disks' velocities U (N, 2) and spins omega (N,), or None without disks.
+        """
+        x, self.multipliers = self.solver.solve(self.b, self.constraints.g)
         off = 0
         for f, n in zip(self.fields, self.sizes):
             f.x.array[:n] = x[off:off + n]
             f.x.scatter_forward()
             off += n
-        return self.lam
+        if self.disks is None or not len(self.disks):
+            return None
+        pu = self.constraints.p_unknowns
+        return self.multipliers[pu[:, :2]], self.multipliers[pu[:, 2]]
 
-    def solve(self, shift: float, jump: float, disks: Disks | None = None) -> np.ndarray:
-        """Solve (44) with the current polymer stress at shift Delta and velocity jump f_x;
-        with disks, set their U and omega too.
+    def solve(self, frame: LeesEdwards, disks: Disks | None = None):
+        """Solve (44) with the current polymer stress in the frame (with the disks' rows).
 
         Returns:
-            The multipliers and particle velocities (also in ``self.lam``; where each sits is
-            in ``self.constraints``).
+            As :meth:`solve_assembled`: the disks' U and omega, or None.
         """
-        self.assemble(shift, jump, disks)
+        self.assemble(frame, disks)
         return self.solve_assembled()

@@ -15,8 +15,9 @@ import numpy as np
 
 from fdsusp.flow import SOLVERS
 from fdsusp.formfiles import law as load_law
+from fdsusp.frame import LeesEdwards
 from fdsusp.particles import Disks, default_points
-from fdsusp.shear import PROTOCOLS, Shear
+from fdsusp.shear import Protocol, protocol
 
 __all__ = ["COURANT_MAX", "Parameters", "check_output", "check_types"]
 
@@ -27,8 +28,6 @@ __all__ = ["COURANT_MAX", "Parameters", "check_output", "check_types"]
 COURANT_MAX = 0.125
 #: Largest dt / lam of the AB2 relaxation (its stability limit is 1).
 DT_LAM_MAX = 0.5
-#: Fewest steps per period 2 pi / frequency of oscillatory shear.
-STEPS_PER_PERIOD_MIN = 20
 #: Most collocation points per disk, as a multiple of the default (about one per element).
 POINTS_MAX_FACTOR = 4
 #: Smallest eta_p / (eta_s + eta_p) of a polymer (0 is no polymer): below it lam / eta_p, which
@@ -130,6 +129,21 @@ def _not_finite(value) -> bool:
     return isinstance(value, numbers.Real) and not math.isfinite(value)
 
 
+def _upgrade(data: dict) -> dict:
+    """A record of an older version in today's keys: ``reverse_at`` and ``frequency`` were
+    flat keys, now they are the shear protocol's options."""
+    if isinstance(data, dict) and ({"reverse_at", "frequency"} & set(data)):
+        data = dict(data)
+        old = {k: data.pop(k) for k in ("reverse_at", "frequency") if k in data}
+        for k, v in old.items():
+            if not (v is None or isinstance(v, numbers.Real) and not isinstance(v, bool)):
+                raise ValueError(f"{k} = {v!r}: must be a number")
+        own = {"reversal": "reverse_at", "oscillatory": "frequency"}.get(data.get("shear"))
+        if own in old and old[own] is not None and "shear_options" not in data:
+            data["shear_options"] = {own: old[own]}
+    return data
+
+
 @dataclass
 class Parameters:
     """Parameters of a run (units: L = H = 1, shear rate 1 by default).
@@ -143,10 +157,11 @@ class Parameters:
         eta_p: Polymer viscosity.
         shear_rate: Imposed shear rate (the amplitude of a time-dependent one); eta_r and
             Psi1r are normalised with it.
-        shear: Shear protocol: steady (start-up), reversal or oscillatory (:mod:`fdsusp.shear`).
-        reverse_at: Nominal strain shear_rate * t at which a reversal happens (None: half the
-            final strain).
-        frequency: Angular frequency of oscillatory shear, shear_rate * cos(frequency t).
+        shear: Shear protocol: steady (start-up), reversal, oscillatory or table
+            (:mod:`fdsusp.shear`).
+        shear_options: The protocol's own options (its ``OPTIONS``): ``reverse_at``, the
+            nominal strain of a reversal (None: half the final strain); ``frequency`` omega of
+            oscillatory shear shear_rate cos(omega t); ``times`` and ``rates`` of a table.
         L: Cell width.
         H: Cell height.
         law: Constitutive form module: a name in forms/ or a path to a .py file.
@@ -181,8 +196,7 @@ class Parameters:
     eta_p: float = 0.5
     shear_rate: float = 1.0
     shear: str = "steady"
-    reverse_at: float | None = None
-    frequency: float = 1.0
+    shear_options: dict = field(default_factory=dict)
     L: float = 1.0
     H: float = 1.0
     law: str = "oldroyd_b"
@@ -205,10 +219,10 @@ class Parameters:
         return self.we / self.shear_rate
 
     @property
-    def history(self) -> Shear:
+    def history(self) -> Protocol:
         """The imposed shear history."""
-        at = self.strain / 2 if self.reverse_at is None else self.reverse_at
-        return Shear(self.shear_rate, self.shear, at / self.shear_rate, self.frequency)
+        return protocol(self.shear, self.shear_rate, self.shear_options,
+                        self.strain / self.shear_rate)
 
     @property
     def eta0(self) -> float:
@@ -238,7 +252,7 @@ class Parameters:
             v = getattr(self, f.name)
             need(not _not_finite(v), f"{f.name} = {v}: must be finite (no inf or nan)")
         need(self.n >= 2, f"n = {self.n}: cells per side must be an integer >= 2")
-        for name in ("L", "H", "shear_rate", "dt", "strain", "frequency"):
+        for name in ("L", "H", "shear_rate", "dt", "strain"):
             v = getattr(self, name)
             need(v > 0, f"{name} = {v} must be > 0")
         for name in ("repulsion", "repulsion_range"):
@@ -257,13 +271,11 @@ class Parameters:
                  f"(eta_s + eta_p) = {ETA_P_MIN * self.eta0:.3g} (lam / eta_p scales tr A)")
         with np.errstate(all="ignore"):            # quantities the run divides by, as floats
             x = {k: np.float64(getattr(self, k)) for k in ("L", "H", "n", "shear_rate", "dt",
-                                                           "strain", "we", "eta_s", "eta_p",
-                                                           "frequency")}
+                                                           "strain", "we", "eta_s", "eta_p")}
             derived = {"min(L, H) / n": min(x["L"], x["H"]) / x["n"],
                        "shear_rate * H": x["shear_rate"] * x["H"],
                        "shear_rate * dt": x["shear_rate"] * x["dt"],
                        "strain / (shear_rate * dt)": x["strain"] / (x["shear_rate"] * x["dt"]),
-                       "frequency * dt": x["frequency"] * x["dt"],
                        "eta_s + eta_p": x["eta_s"] + x["eta_p"]}
             if polymer:
                 derived["lam = we / shear_rate"] = x["we"] / x["shear_rate"]
@@ -274,10 +286,7 @@ class Parameters:
                  f"{name} = {v:g}: must be a finite number > 0 (the parameters are out of "
                  "floating-point range)")
         need(self.solver in SOLVERS, f"solver = {self.solver!r}: one of {', '.join(SOLVERS)}")
-        need(self.shear in PROTOCOLS, f"shear = {self.shear!r}: one of {', '.join(PROTOCOLS)}")
-        if self.shear == "reversal" and self.reverse_at is not None:
-            need(0 < self.reverse_at < self.strain, f"reverse_at = {self.reverse_at} must be in "
-                 f"(0, strain) = (0, {self.strain:g})")
+        self.history.check(self.dt, self.strain / self.shear_rate, self.allow_large_dt)
         step = self.shear_rate * self.dt
         steps = self.strain / step
         need(round(steps) >= 1, f"strain = {self.strain} with dt = {self.dt} (--strain, --dt) "
@@ -286,15 +295,6 @@ class Parameters:
              f"strain = {self.strain} with dt = {self.dt} (--strain, --dt) is {steps:.6g} steps: "
              f"it must be a whole number of steps; the nearest allowed strain is "
              f"{round(steps) * step:.10g}")
-        if self.shear == "oscillatory" and not self.allow_large_dt:
-            per_period = 2 * math.pi / derived["frequency * dt"]
-            need(per_period >= STEPS_PER_PERIOD_MIN,
-                 f"frequency = {self.frequency} with dt = {self.dt} (--frequency, --dt) gives "
-                 f"{per_period:.3g} steps per period 2 pi / frequency, fewer than "
-                 f"{STEPS_PER_PERIOD_MIN}; allowed: dt <= "
-                 f"{2 * math.pi / (STEPS_PER_PERIOD_MIN * self.frequency):.4g} or frequency "
-                 f"<= {2 * math.pi / (STEPS_PER_PERIOD_MIN * self.dt):.4g}, or pass "
-                 "allow_large_dt (--allow-large-dt)")
         need(self.write_every >= 1, f"write_every = {self.write_every} must be an integer >= 1")
         need(self.checkpoint_every is None or self.checkpoint_every >= 0,
              f"checkpoint_every = {self.checkpoint_every} must be an integer >= 0 (0: none)")
@@ -365,7 +365,7 @@ class Parameters:
                                  f"({POINTS_MAX_FACTOR} x the default {m0}, about one per "
                                  f"element along the ring at n = {self.n})")
         disks = self.make_disks()
-        gaps = disks.gaps(0.0, self.L, self.H)
+        gaps = disks.gaps(LeesEdwards(self.L, self.H))
         i, j = (int(k) for k in np.unravel_index(np.argmin(gaps), gaps.shape))
         if gaps[i, j] <= 0:
             raise ValueError(f"disks {min(i, j)} and {max(i, j)} overlap at the start (gap "
@@ -407,7 +407,10 @@ class Parameters:
         if not isinstance(record, dict) or not isinstance(record.get("parameters"), dict):
             refuse('not a record of a run: no "parameters" object (a parameters.json that a '
                    "run wrote)")
-        data = record["parameters"]
+        try:
+            data = _upgrade(record["parameters"])
+        except ValueError as err:
+            refuse(err)
         known = [f.name for f in fields(cls)]
         unknown = sorted(set(data) - set(known))
         if unknown:

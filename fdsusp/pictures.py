@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 import pyvista as pv
 
+from fdsusp.frame import LeesEdwards
+
 #: The folder that holds the fdsusp package.
 _ROOT = Path(__file__).resolve().parent.parent
 
@@ -47,26 +49,22 @@ def _disk_pieces(centers: np.ndarray, radii: np.ndarray, shift: float, L: float,
     faces: list[int] = []
     lines: list[int] = []
     eps = 1e-9 * max(L, H)
-    for (x, y), r in zip(centers, radii):
-        for m in (-1, 0, 1):
-            sx = np.mod(m * shift, L)
-            for k in (-1, 0, 1):
-                cx, cy = x + sx + k * L, y + m * H
-                if cx + r <= 0 or cx - r >= L or cy + r <= 0 or cy - r >= H:
-                    continue
-                poly = _clip_to_box(np.array([cx, cy]) + r * ring, L, H)
-                if len(poly) < 3:
-                    continue
-                n0 = sum(len(p) for p in points)
-                points.append(poly)
-                faces += [len(poly), *range(n0, n0 + len(poly))]
-                # outline: the edges of the piece that are not on a side of the cell
-                for i in range(len(poly)):
-                    a, b = poly[i], poly[(i + 1) % len(poly)]
-                    on_side = any(abs(a[ax] - s) < eps and abs(b[ax] - s) < eps
-                                  for ax, s in ((0, 0.0), (0, L), (1, 0.0), (1, H)))
-                    if not on_side:
-                        lines += [2, n0 + i, n0 + (i + 1) % len(poly)]
+    frame = LeesEdwards(L, H, shift)
+    for c, r in zip(centers, radii):
+        for image in frame.images_near_cell(c, r):
+            poly = _clip_to_box(image + r * ring, L, H)
+            if len(poly) < 3:
+                continue
+            n0 = sum(len(p) for p in points)
+            points.append(poly)
+            faces += [len(poly), *range(n0, n0 + len(poly))]
+            # outline: the edges of the piece that are not on a side of the cell
+            for i in range(len(poly)):
+                a, b = poly[i], poly[(i + 1) % len(poly)]
+                on_side = any(abs(a[ax] - s) < eps and abs(b[ax] - s) < eps
+                              for ax, s in ((0, 0.0), (0, L), (1, 0.0), (1, H)))
+                if not on_side:
+                    lines += [2, n0 + i, n0 + (i + 1) % len(poly)]
     if not points:
         return pv.PolyData(), pv.PolyData()
     xyz = np.column_stack([np.vstack(points), np.full(sum(len(p) for p in points), z)])

@@ -20,9 +20,11 @@ import ufl
 from dolfinx import fem
 
 from fdsusp import compat, overlap
+from fdsusp.ab2 import AB2
 from fdsusp.boundary import SideTrace
 from fdsusp.cell import SIDE_TAGS, Cell
 from fdsusp.formfiles import load
+from fdsusp.frame import LeesEdwards
 
 __all__ = ["PolymerStress", "stress_space"]
 
@@ -93,15 +95,15 @@ class PolymerStress:
         self.rate_vec = self.Minv.createVecLeft()
         self.traces = {k: SideTrace(S, side, cell.vertices[k], cell.comm)
                        for k, side in cell.sides.items()}
-        self.previous: np.ndarray | None = None
+        self.history = AB2()
 
-    def update_images(self, shift: float) -> None:
+    def update_images(self, frame: LeesEdwards) -> None:
         """Set the exterior stress on every side from its periodic image.
 
         The image trace is L2-projected onto the linear trace of each target edge, integrated
         exactly over the overlap pieces (for Gamma2/Gamma4 this is a copy).
         """
-        c = self.cell
+        c, shift = self.cell, frame.shift
         traces = {k: tr.gather(self.tau.x.array) for k, tr in self.traces.items()}
         for target, source, sign, key in _IMAGES:
             tv, sv = c.vertices[target], c.vertices[source]
@@ -123,9 +125,9 @@ class PolymerStress:
         for f in self.ext.values():
             f.x.scatter_forward()
 
-    def rate(self, shift: float) -> np.ndarray:
+    def rate(self, frame: LeesEdwards) -> np.ndarray:
         """d tau/dt = M^{-1} g(u, tau) as this rank's owned array."""
-        self.update_images(shift)
+        self.update_images(frame)
         with self.g.localForm() as loc:
             loc.set(0.0)
         fem.petsc.assemble_vector(self.g, self.g_form)
@@ -133,11 +135,8 @@ class PolymerStress:
         self.Minv.mult(self.g, self.rate_vec)
         return self.rate_vec.getArray(readonly=True).copy()
 
-    def step(self, dt: float, shift: float) -> None:
-        """One AB2 step from (u^n, tau^n) at shift Delta^n (forward Euler the first time)."""
-        r = self.rate(shift)
-        prev = r if self.previous is None else self.previous
-        nown = len(r)
-        self.tau.x.array[:nown] += dt * (1.5 * r - 0.5 * prev)
+    def step(self, dt: float, frame: LeesEdwards) -> None:
+        """One AB2 step from (u^n, tau^n) in the frame at t^n (forward Euler the first time)."""
+        r = self.rate(frame)
+        self.tau.x.array[:len(r)] += self.history.increment(r, dt)
         self.tau.x.scatter_forward()
-        self.previous = r

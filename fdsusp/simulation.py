@@ -24,8 +24,8 @@ from fdsusp.bulk import bulk_stress, rheology
 from fdsusp.cell import Cell
 from fdsusp.checkpoint import Checkpoints
 from fdsusp.flow import Flow
+from fdsusp.frame import LeesEdwards
 from fdsusp.output import COLUMNS, RunOutput, trace_A
-from fdsusp.overlap import wrap
 from fdsusp.parameters import COURANT_MAX, DT_LAM_MAX, Parameters
 from fdsusp.particles import OverlapError
 from fdsusp.polymer import PolymerStress, stress_space
@@ -79,6 +79,7 @@ class Simulation:
             self.polymer = PolymerStress(self.cell, self.flow.u_h, self.tau, P.law, P.eta_p,
                                          P.lam)
         self.shear = P.history
+        self.frame0 = LeesEdwards(P.L, P.H)
         self.step = self.start = 0                     # the step now, and where run() began
         self._saved_refills = -1                       # the Schur cache's, at the last save
         self._trA: fem.Function | None = None
@@ -93,31 +94,36 @@ class Simulation:
     def time(self) -> float:
         return self.step * self.params.dt
 
-    def shift_at(self, step: int) -> float:
-        """Delta* = (H int_0^t shear_rate) mod L at a step."""
-        P = self.params
-        return float(wrap(P.H * self.shear.strain(step * P.dt), P.L))
+    def frame_at(self, step: int) -> LeesEdwards:
+        """The Lees-Edwards frame at a step: Delta* = (H int_0^t shear_rate) mod L and the
+        rate at t."""
+        t = step * self.params.dt
+        return self.frame0.at(self.frame0.offset(self.shear.strain(t)), self.shear.rate(t))
+
+    @property
+    def frame(self) -> LeesEdwards:
+        return self.frame_at(self.step)
 
     @property
     def shift(self) -> float:
-        return self.shift_at(self.step)
+        return self.frame.shift
 
     def solve(self) -> dict[str, float]:
         """Solve the flow at the current step; return the bulk stress, rheology and disks."""
-        P = self.params
-        rate = self.shear.rate(self.time)
+        P, frame = self.params, self.frame
         if self.disks is not None and P.repulsion > 0:
-            self.disks.forces = self.disks.repulsion(self.shift, P.L, P.H, P.repulsion,
-                                                     P.repulsion_range)
-        self.flow.solve(self.shift, rate * P.H, self.disks)
+            self.disks.push(self.disks.repulsion(frame, P.repulsion, P.repulsion_range))
+        motion = self.flow.solve(frame, self.disks)
+        if motion is not None:
+            self.disks.take(*motion)
         self._check_health()
-        s = bulk_stress(self.flow.lam, self.flow.constraints, self.cell.vertices["top"],
-                        self.shift, P.L, P.H)
+        s = bulk_stress(self.flow.multipliers, self.flow.constraints, self.cell.vertices["top"],
+                        frame)
         r = rheology(s, P.eta0, P.eta_p, P.lam, P.shear_rate)
         if P.newtonian:
             r["psi1_r"] = math.nan
-        row = {"time": self.time, "strain": P.shear_rate * self.time, "shift": self.shift,
-               "shear_rate": rate, **s, **r}
+        row = {"time": self.time, "strain": P.shear_rate * self.time, "shift": frame.shift,
+               "shear_rate": frame.rate, **s, **r}
         bad = sorted(k for k, v in row.items() if not math.isfinite(v) and k != "psi1_r")
         if self.comm.allreduce(len(bad)):
             self._blow_up("the bulk stress (" + ", ".join(bad) + ") is not finite")
@@ -176,17 +182,16 @@ class Simulation:
         if self.shear.jumps(self.time - P.dt, self.time):
             # u^n and u^(n-1) lie on either side of a jump of the rate: restart AB2
             if self.disks is not None:
-                self.disks.U_prev = None
+                self.disks.history.restart()
             if self.polymer is not None:
-                self.polymer.previous = None
+                self.polymer.history.restart()
         if self.disks is not None:
-            self.disks.advance(P.dt, self.shift_at(self.step + 1), self.shear.rate(self.time),
-                               P.L, P.H)
+            self.disks.advance(P.dt, self.frame.at(shift=self.frame_at(self.step + 1).shift))
         if self.polymer is not None:
-            self.polymer.step(P.dt, self.shift)
+            self.polymer.step(P.dt, self.frame)
         self.step += 1
         if self.disks is not None and len(self.disks) > 1:
-            gaps = self.disks.gaps(self.shift, P.L, P.H)
+            gaps = self.disks.gaps(self.frame)
             i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
             if gaps[i, j] <= 0:
                 raise OverlapError(f"disks {min(i, j)} and {max(i, j)} overlap at strain "
@@ -235,13 +240,13 @@ class Simulation:
             arrays[f"flow_{f.name}"] = f.x.array
         if self.tau is not None:
             arrays["tau"] = self.tau.x.array
-            if self.polymer.previous is not None:
-                arrays["tau_rate_prev"] = self.polymer.previous
+            if self.polymer.history.previous is not None:
+                arrays["tau_rate_prev"] = self.polymer.history.previous
         if self.disks is not None:
             d = self.disks
             arrays.update(centers=d.centers, U=d.U, omega=d.omega)
-            if d.U_prev is not None:
-                arrays["U_prev"] = d.U_prev
+            if d.history.previous is not None:
+                arrays["U_prev"] = d.history.previous
         sv = self.flow.solver
         solver = "schur" if isinstance(sv, SchurSolver) else "direct"
         if isinstance(sv, SchurSolver):                 # its small cache (the big one: _cache)
@@ -270,11 +275,12 @@ class Simulation:
             f.x.array[:] = arrays[f"flow_{f.name}"]
         if self.tau is not None:
             self.tau.x.array[:] = arrays["tau"]
-            self.polymer.previous = arrays.get("tau_rate_prev")
+            self.polymer.history.previous = arrays.get("tau_rate_prev")
         if self.disks is not None:
             d = self.disks
-            d.centers, d.U, d.omega = arrays["centers"], arrays["U"], arrays["omega"]
-            d.U_prev = arrays.get("U_prev")
+            d.centers = arrays["centers"]
+            d.take(arrays["U"], arrays["omega"])
+            d.history.previous = arrays.get("U_prev")
         if info["solver"] == "direct" and isinstance(self.flow.solver, SchurSolver):
             self.flow.solver = SaddleSolver(self.flow.K, self.comm, self.flow.solver_options)
         elif isinstance(self.flow.solver, SchurSolver):
@@ -321,10 +327,10 @@ class Simulation:
         inside = rings = None
         if self.disks is not None:
             def inside(x):
-                return self.disks.inside(x, self.shift, P.L, P.H)
+                return self.disks.inside(x, self.frame)
 
             def rings():
-                return self.disks.points_in_cell(self.shift, P.L, P.H)
+                return self.disks.points_in_cell(self.frame)
         out.open_fields(self.cell.msh, self.flow.u_h, self.flow.p_h, self.tau,
                         None if P.newtonian else P.lam / P.eta_p, inside, rings,
                         parts=fields, until=self.time)

@@ -1,8 +1,9 @@
 """Momentum, continuity and DEVSS terms of the combined weak form, (28)-(30).
 
-Each function takes UFL objects and returns one UFL form; nothing here creates DOLFINx
-objects, so every term can be checked alone. The signs make the assembled block matrix
-symmetric (the continuity row is multiplied by -1 with respect to the paper).
+Each function takes UFL objects and returns one UFL form (:func:`cauchy_stress` the stress
+expression these terms balance); nothing here creates DOLFINx objects, so every term can be
+checked alone. The signs make the assembled block matrix symmetric (the continuity row is
+multiplied by -1 with respect to the paper).
 """
 
 import ufl
@@ -11,6 +12,29 @@ import ufl
 def D(u):
     """Rate of deformation D[u] = (grad u + grad u^T)/2."""
     return ufl.sym(ufl.grad(u))
+
+
+def cauchy_stress(u, p, eta0, e=None, tau=None):
+    r"""Discrete Cauchy stress of the fluid, .. math:: \sigma_h = -p I + 2\eta_0 D[u] - e + \tau_p.
+
+    The momentum rows (28) say (sigma_h, D[v]) = 0: viscous + pressure + devss_momentum =
+    polymer_load. The viscous term carries the whole eta0 = eta_s + eta_p and the DEVSS variable
+    e = 2 eta_p D takes the polymer part out again. The Newtonian fluid has no e and no tau_p,
+    sigma_h = -p I + 2 eta0 D[u] (docs/model.md).
+
+    Args:
+        u: Velocity.
+        p: Pressure.
+        eta0: Viscosity of the viscous term (eta_s + eta_p).
+        e: DEVSS variable, or None (no DEVSS).
+        tau: Polymer stress, or None (no polymer load).
+    """
+    sigma = -p * ufl.Identity(u.ufl_shape[0]) + 2 * eta0 * D(u)
+    if e is not None:
+        sigma = sigma - e
+    if tau is not None:
+        sigma = sigma + tau
+    return sigma
 
 
 def viscous(u, v, eta0):

@@ -294,7 +294,8 @@ def test_accepted_records(files, capsys):
 def test_check_types_from_annotations():
     """One check of every field's type, from the dataclass annotations."""
     parameters_module.check_types({"n": np.int64(3), "we": 1, "points": [8, np.int64(9)],
-                                   "disks": [[0.5, np.float64(0.5), 0.1]], "reverse_at": None})
+                                   "disks": [[0.5, np.float64(0.5), 0.1]],
+                                   "shear_options": {}})
     for bad in ({"n": True}, {"we": False}, {"newtonian": 0}, {"points": [8, None]},
                 {"disks": [0.5, 0.5, 0.1]}, {"law": None}):
         with pytest.raises(ValueError, match=next(iter(bad))):

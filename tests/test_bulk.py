@@ -13,6 +13,8 @@ from fdsusp import compat
 from fdsusp.bulk import bulk_stress
 from fdsusp.cell import Cell
 from fdsusp.flow import Flow
+from fdsusp.formfiles import load
+from fdsusp.frame import LeesEdwards
 from fdsusp.polymer import stress_space
 
 ETA_S, ETA_P = 0.3, 0.7
@@ -27,12 +29,13 @@ def test_multipliers_equal_domain_average(shift, comm):
     compat.interpolate_expr(tau, ufl.as_matrix([[1 + s(k * x[0]) * c(k * x[1]), 0.3 + x[1]],
                                                 [0.3 + x[1], 2 * x[0] * x[1]]]))
     flow = Flow(cell, ETA_S, ETA_P, tau)
-    flow.solve(shift, 1.0)
+    frame = LeesEdwards(cell.L, cell.H, shift, 1.0)
+    flow.solve(frame)
     u, p, e = flow.u_h, flow.p_h, flow.e_h
-    sigma = -p * ufl.Identity(2) + 2 * (ETA_S + ETA_P) * ufl.sym(ufl.grad(u)) - e + tau
+    sigma = load("stokes").cauchy_stress(u, p, ETA_S + ETA_P, e, tau)
     avg = np.array([[comm.allreduce(fem.assemble_scalar(compat.form(sigma[i, j] * ufl.dx)))
                      for j in range(2)] for i in range(2)]) / (cell.L * cell.H)
-    b = bulk_stress(flow.lam, flow.constraints, cell.vertices["top"], shift, cell.L, cell.H)
+    b = bulk_stress(flow.multipliers, flow.constraints, cell.vertices["top"], frame)
     scale = np.abs(avg).max()
     assert abs(b["sigma11"] - avg[0, 0]) < 1e-10 * scale
     assert abs(b["sigma22"] - avg[1, 1]) < 1e-10 * scale

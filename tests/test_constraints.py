@@ -12,6 +12,7 @@ from dolfinx import fem
 from fdsusp import compat
 from fdsusp.cell import Cell
 from fdsusp.flow import Flow
+from fdsusp.frame import LeesEdwards
 from fdsusp.overlap import wrap
 from fdsusp.polymer import stress_space
 
@@ -29,7 +30,7 @@ def global_vector(flow, f, k):
     """The monolithic vector with Function f in block k (others zero), on every rank."""
     comm = flow.cell.comm
     own = flow.sizes[k]
-    idx = comm.allgather(flow.rows[k][:own])
+    idx = comm.allgather(flow.numbering[k][:own])
     val = comm.allgather(f.x.array[:own])
     x = np.zeros(flow.K.getSize()[0])
     x[np.concatenate(idx)] = np.concatenate(val)
@@ -57,7 +58,7 @@ def test_patch_rows(n, comm):
     x = global_vector(flow, shear(flow), 0)
     rng = np.random.default_rng(1)
     for shift in SHIFTS + list(rng.uniform(0, 1, 5)):
-        c = flow.constraint_rows(shift, GD * cell.H)
+        c = flow.constraint_rows(LeesEdwards(cell.L, cell.H, shift, GD))
         assert np.abs(c.B @ x - c.g).max() < 1e-12
 
 
@@ -68,7 +69,7 @@ def test_patch_solve(n, comm):
     exact = shear(flow)
     rng = np.random.default_rng(2)
     for shift in rng.uniform(0, 1, 4):
-        flow.solve(shift, GD * cell.H)
+        flow.solve(LeesEdwards(cell.L, cell.H, shift, GD))
         assert np.abs(flow.u_h.x.array - exact.x.array).max() < 1e-10
         p = flow.p_h.x.array
         pmin, pmax = comm.allreduce(p.min(), min), comm.allreduce(p.max(), max)
@@ -86,7 +87,7 @@ def test_mortar_integrals_exact(comm):
     x = global_vector(flow, u, 0)
     xv = cell.vertices["top"]
     for shift in (0.0, 0.137, 0.6, 0.93):
-        c = flow.constraint_rows(shift, 0.0)
+        c = flow.constraint_rows(LeesEdwards(cell.L, cell.H, shift))
         got = (c.B @ x)[c.v_rows]
         for j in range(len(xv)):
             hat = lambda s, j=j: np.interp(s, xv, np.eye(len(xv))[j])  # noqa: E731
@@ -109,7 +110,8 @@ def test_constraint_rank(shift, comm):
     C = dense(C)
     nu, npr = flow.sizes[0], flow.sizes[1]
     for keep in (False, True):
-        c = flow.constraint_rows(shift, 1.0, pressure_level=not keep)
+        c = flow.constraint_rows(LeesEdwards(cell.L, cell.H, shift, 1.0 / cell.H),
+                                 pressure_level=not keep)
         B = c.B.toarray()[:, :nu]
         stack = np.vstack([B, C])
         rank = np.linalg.matrix_rank(stack)

@@ -5,7 +5,7 @@ import shutil
 
 import numpy as np
 import pytest
-from test_startup_demo import ROOT, run, table
+from conftest import ROOT, run, table
 
 from fdsusp.plots import mesh_differences
 

@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from test_startup_demo import ROOT, table
+from conftest import ROOT, table
 
 from fdsusp.parameters import Parameters
 from fdsusp.simulation import Simulation
@@ -26,9 +26,10 @@ CASES = {
     # serial only: under MPI two identical direct runs differ by up to 5e-12 already (MUMPS's
     # parallel factorisation, measured), the Schur solver's by 1e-13
     "two disks, direct": pytest.param(replace(TWO, solver="direct"), marks=pytest.mark.serial),
-    "reversal, no disk": replace(TWO, disks=[], shear="reversal", reverse_at=0.5),
+    "reversal, no disk": replace(TWO, disks=[], shear="reversal",
+                                 shear_options={"reverse_at": 0.5}),
     "oscillatory, Newtonian disk": replace(TWO, disks=[[0.5, 0.5, 0.2]], newtonian=True,
-                                           shear="oscillatory", frequency=2.0),
+                                           shear="oscillatory", shear_options={"frequency": 2.0}),
 }
 
 
@@ -62,17 +63,27 @@ def test_resume_equals_uninterrupted(P, shared_tmp, comm):
                                               half.strain, P.strain}))
 
 
-def _field_times(folder):
-    """The times of fields.xdmf as pyvista (VTK's XDMF reader) reads them, each one read."""
-    import pyvista as pv
+READ_FIELDS = """
+import json, sys
+import pyvista as pv
+r = pv.get_reader(sys.argv[1])
+names = []
+for t in r.time_values:
+    r.set_active_time_value(t)
+    names.append(sorted({k for b in r.read() if b is not None for k in b.cell_data.keys()}))
+print(json.dumps([list(r.time_values), names]))
+"""
 
-    r = pv.get_reader(str(folder / "fields.xdmf"))
-    for t in r.time_values:
-        r.set_active_time_value(t)
-        blocks = r.read()
-        names = {k for b in blocks if b is not None for k in b.cell_data.keys()}
-        assert {"p", "tau_p", "trA"} <= names or "p" in names
-    return list(r.time_values)
+
+def _field_times(folder):
+    """The times of fields.xdmf as pyvista (VTK's XDMF reader) reads them, each time read, in
+    a process of its own (VTK's wheel aborts in one that has loaded DOLFINx 0.9)."""
+    r = subprocess.run([sys.executable, "-c", READ_FIELDS, str(folder / "fields.xdmf")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    times, names = json.loads(r.stdout.splitlines()[-1])
+    assert all("p" in n for n in names)
+    return times
 
 
 def _demo(name, *args, env=None, **kw):

@@ -5,7 +5,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from test_startup_demo import ROOT, run, table
+from conftest import ROOT, run, table
 
 from fdsusp.parameters import Parameters
 from fdsusp.particles import OverlapError
@@ -104,6 +104,6 @@ def test_repulsion_lets_the_run_go_on(comm):
     P = Parameters(n=8, dt=0.1, strain=5.0, newtonian=True, repulsion=1.0,
                    repulsion_range=0.01, disks=[[0.3, 0.52, 0.1], [0.5, 0.48, 0.1]])
     sim = Simulation(P, comm)
-    gaps = [sim.disks.gaps(sim.shift, 1.0, 1.0)[0, 1] for _ in sim.rows()]
+    gaps = [sim.disks.gaps(sim.frame)[0, 1] for _ in sim.rows()]
     assert len(gaps) == P.steps + 1 and min(gaps) > 0
     assert min(gaps) < 0.004                   # they did come close

@@ -10,8 +10,10 @@ from fdsusp import compat
 from fdsusp.bulk import bulk_stress
 from fdsusp.cell import Cell
 from fdsusp.flow import Flow
+from fdsusp.formfiles import load
+from fdsusp.frame import LeesEdwards
 from fdsusp.parameters import Parameters
-from fdsusp.particles import Disks, default_points, relocate
+from fdsusp.particles import Disks, default_points
 from fdsusp.polymer import stress_space
 from fdsusp.simulation import Simulation
 
@@ -23,7 +25,7 @@ def newtonian(comm, n, centers, radii, shift, points=None):
     flow = Flow(cell, 0.5, 0.5, None, devss=False)
     pts = points or [default_points(r, cell.h) for r in radii]
     disks = Disks(centers, radii, pts)
-    flow.solve(shift, GD * cell.H, disks)
+    disks.take(*flow.solve(LeesEdwards(cell.L, cell.H, shift, GD), disks))
     return cell, flow, disks
 
 
@@ -32,9 +34,9 @@ def velocity_at(flow, x):
     comm = flow.cell.comm
     own = flow.sizes[0]
     glob = np.zeros(flow.K.getSize()[0])
-    glob[np.concatenate(comm.allgather(flow.rows[0][:own]))] = \
+    glob[np.concatenate(comm.allgather(flow.numbering[0][:own]))] = \
         np.concatenate(comm.allgather(flow.u_h.x.array[:own]))
-    cols, vals = flow.points.evaluate(x)
+    cols, vals = flow.collocation.evaluate(x)
     return np.einsum("pb,pbc->pc", vals, glob[cols])
 
 
@@ -44,13 +46,13 @@ def test_rigid_ring_and_free_disk(center, comm):
     collocated forces and torques sum to zero."""
     cell, flow, d = newtonian(comm, 10, [center], [0.2], 0.37)
     x = d.ring(0)
-    xr, zone = relocate(x, 0.37, 1.0, 1.0)
+    xr, zone = LeesEdwards(1.0, 1.0, 0.37).relocate(x)
     u = velocity_at(flow, xr)
     r = x - d.centers[0]
     rigid = d.U[0] + d.omega[0] * np.column_stack([-r[:, 1], r[:, 0]])
     rigid[:, 0] -= zone * GD
     assert np.abs(u - rigid).max() < 1e-10
-    lam = flow.lam[flow.constraints.p_rows[0]]
+    lam = flow.multipliers[flow.constraints.p_rows[0]]
     assert np.abs(lam.sum(axis=0)).max() < 1e-10
     assert abs(np.sum(r[:, 0] * lam[:, 1] - r[:, 1] * lam[:, 0])) < 1e-10
     if center != (0.5, 0.5):
@@ -68,14 +70,15 @@ def test_bulk_stress_with_disks(center, comm):
     flow = Flow(cell, 0.5, 0.5, tau)
     d = Disks([center], [0.15], [24])
     shift = 0.41
-    flow.solve(shift, GD * cell.H, d)
+    d.take(*flow.solve(LeesEdwards(cell.L, cell.H, shift, GD), d))
     u, p, e = flow.u_h, flow.p_h, flow.e_h
-    sig = -p * ufl.Identity(2) + 2 * ufl.sym(ufl.grad(u)) - e + tau
+    sig = load("stokes").cauchy_stress(u, p, 0.5 + 0.5, e, tau)
     avg = np.array([[comm.allreduce(fem.assemble_scalar(compat.form(sig[i, j] * ufl.dx)))
                      for j in range(2)] for i in range(2)])
-    lam = flow.lam[flow.constraints.p_rows[0]]
+    lam = flow.multipliers[flow.constraints.p_rows[0]]
     avg += lam.T @ d.ring(0)                          # sum_k lambda_k,i x_k,j
-    b = bulk_stress(flow.lam, flow.constraints, cell.vertices["top"], shift, 1.0, 1.0)
+    b = bulk_stress(flow.multipliers, flow.constraints, cell.vertices["top"],
+                    LeesEdwards(1.0, 1.0, shift))
     scale = np.abs(avg).max()
     assert abs(b["sigma11"] - avg[0, 0]) < 1e-9 * scale
     assert abs(b["sigma22"] - avg[1, 1]) < 1e-9 * scale
@@ -170,8 +173,9 @@ def test_newtonian_mirror_symmetry(comm):
     out = []
     s = np.linspace(0, 1, 21)[:-1]
     for shift in s:
-        flow.solve(shift, GD, d)
-        b = bulk_stress(flow.lam, flow.constraints, cell.vertices["top"], shift, 1.0, 1.0)
+        d.take(*flow.solve(LeesEdwards(1.0, 1.0, shift, GD), d))
+        b = bulk_stress(flow.multipliers, flow.constraints, cell.vertices["top"],
+                    LeesEdwards(1.0, 1.0, shift))
         out.append([b["sigma12"], d.omega[0], b["sigma11"] - b["sigma22"]])
     out = np.array(out)
     mirror = out[(-np.arange(20)) % 20]               # values at 1 - s
@@ -193,7 +197,8 @@ def test_dilute_limit(comm):
     for n in (40, 80):
         for r in radii:
             cell, flow, d = newtonian(comm, n, [(0.5, 0.5)], [r], 0.5)
-            b = bulk_stress(flow.lam, flow.constraints, cell.vertices["top"], 0.5, 1.0, 1.0)
+            b = bulk_stress(flow.multipliers, flow.constraints, cell.vertices["top"],
+                            LeesEdwards(1.0, 1.0, 0.5))
             vals[n, r] = (-d.omega[0], (b["sigma12"] - 1) / (np.pi * r**2))
     est = np.array([[(4 * vals[80, r][k] - vals[40, r][k]) / 3 for k in range(2)]
                     for r in radii])
@@ -213,7 +218,8 @@ def test_mesh_convergence(comm):
     vals = []
     for n in (20, 40, 80):
         cell, flow, d = newtonian(comm, n, [(0.5, 0.5)], [0.2], 0.25)
-        b = bulk_stress(flow.lam, flow.constraints, cell.vertices["top"], 0.25, 1.0, 1.0)
+        b = bulk_stress(flow.multipliers, flow.constraints, cell.vertices["top"],
+                        LeesEdwards(1.0, 1.0, 0.25))
         vals.append([d.omega[0], b["sigma12"]])
     v = np.array(vals)
     diff = np.abs(np.diff(v, axis=0))
@@ -232,16 +238,16 @@ def test_external_force(comm):
     U = []
     for fy in (0.0, 1.0, 2.0):
         d = Disks([(0.5, 0.5)], [0.15], [24], forces=[[0.0, fy]])
-        flow.solve(0.3, GD, d)
+        d.take(*flow.solve(LeesEdwards(1.0, 1.0, 0.3, GD), d))
         U.append(d.U[0].copy())
     U = np.array(U)
     assert U[1, 1] > 0.01 and abs(U[0, 1]) < 1e-8
     assert np.abs(U[2] - 2 * U[1] + U[0]).max() < 1e-10
     d = Disks([(0.3, 0.52), (0.55, 0.47)], [0.1, 0.1], [16, 16])
-    F = d.repulsion(0.0, 1.0, 1.0, 2.0, 0.1)
+    F = d.repulsion(LeesEdwards(1.0, 1.0), 2.0, 0.1)
     e = d.centers[0] - d.centers[1]
     assert np.allclose(F[0], -F[1]) and abs(F[0, 0] * e[1] - F[0, 1] * e[0]) < 1e-14
     assert F[0] @ e > 0
     gap = np.hypot(*e) - 0.2
     assert np.hypot(*F[0]) == pytest.approx(2.0 * (1 - gap / 0.1) ** 2, rel=1e-14)
-    assert np.allclose(d.repulsion(0.0, 1.0, 1.0, 2.0, 0.01), 0)       # out of reach
+    assert np.allclose(d.repulsion(LeesEdwards(1.0, 1.0), 2.0, 0.01), 0)       # out of reach

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from fdsusp.parameters import Parameters
-from fdsusp.shear import Shear
+from fdsusp.shear import Oscillatory, Reversal, Steady, Table, protocol
 from fdsusp.simulation import Simulation
 
 ETA_S, ETA_P, LAM, OMEGA = 0.5, 0.5, 0.5, 2.0
@@ -35,14 +35,34 @@ def oscillation(t):
 
 
 def test_shear_histories():
-    """The strain is the exact integral of the rate (midpoint sums of fine steps)."""
-    for s in (Shear(1.5), Shear(1.5, "reversal", 0.7), Shear(1.5, "oscillatory", frequency=3)):
+    """The strain is the exact integral of the rate (midpoint sums of fine steps); the rate
+    jumps where the protocol says."""
+    table = Table(1.0, times=[0.0, 0.5, 1.2, 1.7], rates=[1.0, -2.0, 0.5, 0.5])
+    for s in (Steady(1.5), Reversal(1.5, 1.05), Oscillatory(1.5, frequency=3), table):
         t = np.linspace(0, 2, 200001)
         mid = 0.5 * (t[1:] + t[:-1])
         rate = np.array([s.rate(x) for x in mid])
         assert abs(np.sum(rate * np.diff(t)) - s.strain(2.0)) < 1e-8
-    s = Shear(1.0, "reversal", 0.7)
-    assert s.jumps(0.69, 0.7) and not s.jumps(0.7, 0.71) and not Shear(1.0).jumps(0, 10)
+    s = Reversal(1.0, 0.7)
+    assert s.jumps(0.69, 0.7) and not s.jumps(0.7, 0.71) and not Steady(1.0).jumps(0, 10)
+    assert Reversal(2.0, None, t_end=3.0).jumps(1.49, 1.5)        # half the run by default
+    assert table.jumps(0.49, 0.5) and table.jumps(1.1, 1.3) and not table.jumps(1.6, 1.8)
+    assert protocol("reversal", 2.0, {"reverse_at": 1.4}) == Reversal(2.0, 1.4)
+
+
+def test_table_equals_reversal(comm):
+    """A table of rate 1 then -1 from t = 0.5 gives the reversal's time series: exactly
+    serially, to rounding under MPI (where two identical runs differ by 1e-13)."""
+    base = Parameters(n=4, dt=0.05, strain=1.0, output="/dev/null")
+    a = rows(Parameters(**{**vars(base), "shear": "reversal",
+                           "shear_options": {"reverse_at": 0.5}}), comm)
+    b = rows(Parameters(**{**vars(base), "shear": "table",
+                           "shear_options": {"times": [0.0, 0.5], "rates": [1.0, -1.0]}}), comm)
+    A, B = (np.array([list(x.values()) for x in r]) for r in (a, b))
+    if comm.size == 1:
+        assert np.array_equal(A, B)
+    else:
+        assert np.abs(A - B).max() <= 1e-12 * np.abs(A).max()
 
 
 def test_oscillatory_response(comm):
@@ -51,7 +71,8 @@ def test_oscillatory_response(comm):
     an error that falls as dt^2."""
     errs = []
     for dt in (0.02, 0.01):
-        P = Parameters(n=4, we=LAM, dt=dt, strain=9.0, shear="oscillatory", frequency=OMEGA,
+        P = Parameters(n=4, we=LAM, dt=dt, strain=9.0, shear="oscillatory",
+                       shear_options={"frequency": OMEGA},
                        output="/dev/null")
         r = [x for x in rows(P, comm) if x["time"] > 7.0]
         t = np.array([x["time"] for x in r])
@@ -72,7 +93,8 @@ def test_reversal(comm):
     start = np.array([[0.36, 0.56], [0.64, 0.44]])
 
     def miss(dt, newt):
-        P = Parameters(n=12, dt=dt, strain=4.0, shear="reversal", reverse_at=2.0, we=0.5,
+        P = Parameters(n=12, dt=dt, strain=4.0, shear="reversal",
+                       shear_options={"reverse_at": 2.0}, we=0.5,
                        newtonian=newt, output="/dev/null",
                        disks=[[*start[0], 0.12], [*start[1], 0.12]])
         r = rows(P, comm)

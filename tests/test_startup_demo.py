@@ -1,38 +1,21 @@
 """demos/startup_shear.py as a user runs it: files, repeatability, MPI, refused input."""
 
-import csv
-import os
 import signal
 import subprocess
 import time
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT, run, table
 
 from fdsusp.parameters import Parameters
 
-ROOT = Path(__file__).resolve().parent.parent
 DEMO = ROOT / "demos" / "startup_shear.py"
 SMALL = ["--n", "4", "--dt", "0.02", "--strain", "0.2", "--write-every", "5", "--no-progress"]
 REQUIRED = ["time", "strain", "shift", "sigma11", "sigma22", "sigma12", "N1", "eta_r", "psi1_r"]
 
 pytestmark = pytest.mark.serial
-
-
-def run(python, *args, mpi=0, demo=DEMO):
-    cmd = [python, str(demo), *args]
-    if mpi:
-        cmd = ["mpirun", "-n", str(mpi), "--oversubscribe", *cmd]
-    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
-
-
-def table(folder):
-    with open(Path(folder) / "timeseries.csv") as f:
-        rows = list(csv.reader(f))
-    return rows[0], np.array(rows[1:], dtype=float)
 
 
 def test_outputs(python, tmp_path):

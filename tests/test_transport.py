@@ -11,6 +11,7 @@ from dolfinx import fem
 
 from fdsusp import compat
 from fdsusp.cell import Cell
+from fdsusp.frame import LeesEdwards
 from fdsusp.overlap import wrap
 from fdsusp.polymer import PolymerStress, stress_space
 
@@ -41,7 +42,7 @@ def error(comm, n, vy):
     steps = int(np.ceil(T_END / dt0))
     dt = T_END / steps
     for k in range(steps):
-        stress.step(dt, float(wrap(GD * cell.H * k * dt, cell.L)))
+        stress.step(dt, LeesEdwards(cell.L, cell.H).at(float(wrap(GD * cell.H * k * dt, cell.L))))
     t = T_END
     # material point at (x, y) at time t started at (x - GD (y - 1/2) t + GD vy t^2/2, y - vy t)
     exact = pattern(x[0] - GD * (x[1] - 0.5) * t + GD * vy * t**2 / 2, x[1] - vy * t)
