@@ -61,6 +61,9 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
     ap.add_argument("--eta-p", type=float, dest="eta_p", help=f"polymer viscosity ({D.eta_p})")
     ap.add_argument("--law", help="constitutive form module: name in forms/ or path to a copy "
                     f"({D.law})")
+    ap.add_argument("--law-param", action="append", dest="law_param", metavar="NAME=VALUE",
+                    help="a parameter of the law (its PARAMETERS), e.g. alpha=0.1 for "
+                    "giesekus; repeat for several")
     if particles:
         ap.add_argument("--newtonian", action="store_true", default=None,
                         help="Newtonian fluid of viscosity eta_s + eta_p (no polymer stress)")
@@ -136,8 +139,15 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
         if MPI.COMM_WORLD.rank == 0:
             print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
         raise SystemExit(EXIT["bad input"]) from None
-    skip = {"config", "no_progress", "overwrite", "resume", "table", *SHEAR_FLAGS} | set(extra)
+    skip = {"config", "no_progress", "overwrite", "resume", "table", "law_param",
+            *SHEAR_FLAGS} | set(extra)
     given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
+    law_params = _law_params(args, demo)
+    if law_params:
+        same = given.get("law", base.law) == base.law
+        given["law_params"] = {**(base.law_params if same else {}), **law_params}
+    elif given.get("law", base.law) != base.law:
+        given["law_params"] = {}
     given.update({k: v for k, v in extra.items() if v is not None})
     options = _shear_options(args, demo)
     shear = given.get("shear", base.shear)
@@ -147,6 +157,28 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
     if demo is not None:
         given["demo"] = demo
     return replace(base, **given)
+
+
+def _law_params(args: argparse.Namespace, demo: str | None) -> dict:
+    """The --law-param NAME=VALUE options as {name: float}; a malformed one is refused
+    (exit 2); the names and ranges are checked with the law (:func:`fdsusp.laws.resolve`)."""
+    out = {}
+    for item in getattr(args, "law_param", None) or []:
+        name, eq, value = item.partition("=")
+        try:
+            if not eq or not name.strip().isidentifier():
+                raise ValueError(f"--law-param {item!r}: give NAME=VALUE, as alpha=0.1")
+            try:
+                out[name.strip()] = float(value)
+            except ValueError:
+                raise ValueError(f"--law-param {item!r}: {value!r} is not a number") from None
+        except ValueError as err:
+            from mpi4py import MPI
+
+            if MPI.COMM_WORLD.rank == 0:
+                print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
+            raise SystemExit(EXIT["bad input"]) from None
+    return out
 
 
 #: The options of the shear protocols given as numbers (``--reverse-at``, ``--frequency``).

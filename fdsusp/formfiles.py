@@ -17,6 +17,8 @@ from types import ModuleType
 
 import ufl
 
+from fdsusp.laws import declared
+
 __all__ = ["FORMS_DIR", "is_shipped", "law", "laws", "load"]
 
 #: The forms shipped with fdsusp.
@@ -85,11 +87,12 @@ def laws() -> list[str]:
 def law(name: str | Path) -> ModuleType:
     """A constitutive law module: :func:`load` and check its interface.
 
-    A law gives ``rate(tau, u, s, eta_p, lam)``, the UFL form of the source r in
-    d tau/dt + u.grad tau = r tested with s, and ``check(eta_p, lam)``. ``rate`` is called once
+    A law gives ``rate(tau, u, s, eta_p, lam, **params)``, the UFL form of the source r in
+    d tau/dt + u.grad tau = r tested with s, and ``check(eta_p, lam, **params)``, its
+    parameters declared in ``PARAMETERS`` (:mod:`fdsusp.laws`). ``rate`` is called once
     here with UFL stand-ins (a symmetric 2x2 tau, a vector u, the test function s and constants
-    eta_p, lam on a quadrilateral), so it must use only UFL on its arguments; its result must be
-    a UFL form linear in s (or zero).
+    eta_p, lam and the parameters on a quadrilateral), so it must use only UFL on its
+    arguments; its result must be a UFL form linear in s (or zero).
 
     Raises:
         ValueError: Not found, fails to import, lacks a callable rate or check, or rate fails or
@@ -103,17 +106,21 @@ def law(name: str | Path) -> ModuleType:
     if p in _laws:
         return mod
     missing = [f for f in ("rate", "check") if not callable(getattr(mod, f, None))]
+    missing += [f for f in ("conformation", "dt_limit")
+                if hasattr(mod, f) and not callable(getattr(mod, f))]
     if missing:
         raise ValueError(f"law = '{name}' is not a constitutive law: it has no function "
                          f"{' or '.join(missing)} (a law gives rate(tau, u, s, eta_p, lam) and "
                          "check(eta_p, lam), as forms/oldroyd_b.py)")
-    stand_ins = _stand_ins()
+    params = declared(mod, name)
+    stand_ins = _stand_ins(len(params))
     if stand_ins is not None:
         tau, u, s, c = stand_ins
+        kw = dict(zip(params, c[2:]))
         log = logging.getLogger("UFL")           # UFL 2022 logs its errors before raising
         quiet, log.disabled = log.disabled, True
         try:
-            form = mod.rate(tau, u, s, eta_p=c[0], lam=c[1])
+            form = mod.rate(tau, u, s, eta_p=c[0], lam=c[1], **kw)
         except Exception as err:   # a user's file: any error there is bad input
             raise ValueError(f"law = '{name}': rate(tau, u, s, eta_p, lam) fails on UFL "
                              f"arguments: {type(err).__name__}: {err}") from None
@@ -138,9 +145,10 @@ def _linear_in(form, s) -> bool:
     return not numbers and all(isinstance(i.integrand(), zero) for i in form.integrals())
 
 
-def _stand_ins():
-    """(tau, u, s, (eta_p, lam)) as plain UFL objects, or None if this UFL cannot make them
-    (the check is then skipped; the form is still built when the run starts)."""
+def _stand_ins(nparams: int = 0):
+    """(tau, u, s, (eta_p, lam, *law parameters)) as plain UFL objects, or None if this UFL
+    cannot make them (the check is then skipped; the form is still built when the run
+    starts)."""
     try:
         try:                       # basix >= 0.7 (DOLFINx 0.7 and later)
             import basix.ufl as bu
@@ -157,6 +165,6 @@ def _stand_ins():
             V = ufl.FunctionSpace(mesh, ufl.VectorElement("Lagrange", cell, 2))
             S = ufl.FunctionSpace(mesh, ufl.TensorElement("DQ", cell, 1, symmetry=True))
         return (ufl.Coefficient(S), ufl.Coefficient(V), ufl.TestFunction(S),
-                (ufl.Constant(mesh), ufl.Constant(mesh)))
+                tuple(ufl.Constant(mesh) for _ in range(2 + nparams)))
     except Exception:
         return None

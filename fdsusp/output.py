@@ -41,6 +41,9 @@ RUN_FILES = ("parameters.json", "timeseries.csv", "fields.xdmf", "fields", "ring
              "checkpoint")
 _XI = "http://www.w3.org/2001/XInclude"
 ET.register_namespace("xi", _XI)
+#: DOLFINx 0.9 writes the XInclude namespace as https://..., which is not XInclude's: VTK's
+#: XDMF reader then finds no mesh in a time grid and crashes. fields.xdmf uses the right one.
+_XI_WRONG = "{https://www.w3.org/2001/XInclude}"
 
 
 def claim(folder, comm, overwrite: bool = False, resume: bool = False):
@@ -157,7 +160,7 @@ class RunOutput:
             row = dict(zip(self.columns, map(float, last)))
         return self.comm.bcast(row, root=0)
 
-    def open_fields(self, msh, u, p, tau, lam_over_eta_p: float | None, inside=None,
+    def open_fields(self, msh, u, p, tau, lam_over_eta_p, inside=None,
                     rings=None, parts: list[str] | None = None, until: float = 0.0) -> None:
         """Prepare the field output of u (vector), p, tau (symmetric 2x2), tr A, and with
         ``inside`` (a mask function of points) the cells whose centres lie in a disk, with
@@ -289,6 +292,8 @@ class FieldParts:
             for item in domain.iter("DataItem"):
                 if item.get("Format") == "HDF":
                     item.text = f"fields/{item.text.strip()}"
+            for inc in domain.iter(_XI_WRONG + "include"):   # DOLFINx 0.9's namespace
+                inc.tag = f"{{{_XI}}}include"
             for g in domain.findall("Grid"):
                 if g.get("GridType") == "Uniform":
                     mesh = mesh if mesh is not None else g
@@ -309,9 +314,15 @@ class FieldParts:
         os.replace(tmp, path)
 
 
-def trace_A(tau, lam_over_eta_p: float):
-    """tr A = tr(I + lam/eta_p tau_p) of the 2-D conformation, as a UFL expression."""
-    return 2 + lam_over_eta_p * ufl.tr(tau)
+def trace_A(tau, lam_over_eta_p):
+    """tr A of the 2-D conformation, as a UFL expression: tr(I + lam/eta_p tau_p) for a number
+    lam/eta_p (entering as a ``fem.Constant``: a new value compiles nothing new), or the trace
+    of ``lam_over_eta_p(tau)`` for a law's conformation hook (a callable tau -> A, as
+    :meth:`fdsusp.polymer.PolymerStress.conformation`)."""
+    if callable(lam_over_eta_p):
+        return ufl.tr(lam_over_eta_p(tau))
+    c = fem.Constant(tau.function_space.mesh, float(lam_over_eta_p))
+    return 2 + c * ufl.tr(tau)
 
 
 def _points_grid(t: float, x: np.ndarray, disk: np.ndarray) -> str:

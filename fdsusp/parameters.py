@@ -14,8 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from fdsusp.flow import SOLVERS
+from fdsusp.formfiles import _path as _law_path
 from fdsusp.formfiles import law as load_law
 from fdsusp.frame import LeesEdwards
+from fdsusp.laws import dt_limit, file_hash, resolve
 from fdsusp.particles import Disks, default_points
 from fdsusp.shear import Protocol, protocol
 
@@ -165,6 +167,9 @@ class Parameters:
         L: Cell width.
         H: Cell height.
         law: Constitutive form module: a name in forms/ or a path to a .py file.
+        law_params: The law's own parameters by name (its ``PARAMETERS``, e.g.
+            ``{"alpha": 0.1}`` for giesekus; ``--law-param alpha=0.1``); the others take the
+            law's defaults (:mod:`fdsusp.laws`).
         newtonian: A Newtonian fluid of viscosity eta_s + eta_p (no polymer stress).
         disks: Disks as [x, y, radius] each.
         points: Collocation points per disk (one number for all, a list, or None for about
@@ -200,6 +205,7 @@ class Parameters:
     L: float = 1.0
     H: float = 1.0
     law: str = "oldroyd_b"
+    law_params: dict = field(default_factory=dict)
     newtonian: bool = False
     disks: list[list[float]] = field(default_factory=list)
     points: int | list[int] | None = None
@@ -308,8 +314,9 @@ class Parameters:
         need(all(0 <= s <= self.strain for s in self.snapshots),
              f"snapshots = {self.snapshots}: strains must be in [0, strain] = [0, {self.strain:g}]")
         need(self.we > 0, f"we = {self.we}: the Weissenberg number lam * shear_rate must be > 0")
+        law_params = resolve(law, self.law_params, self.law)
         try:
-            law.check(eta_p=self.eta_p, lam=self.lam)
+            law.check(eta_p=self.eta_p, lam=self.lam, **law_params)
         except ValueError:
             raise
         except Exception as err:   # a user's law: any other error there is bad input too
@@ -322,9 +329,14 @@ class Parameters:
                  f"(|u|max = {self.shear_rate * self.H / 2:g}, h = {h:g}); allowed: dt <= "
                  f"{COURANT_MAX * h / (self.shear_rate * self.H / 2):.4g}, or pass "
                  "allow_large_dt (--allow-large-dt)")
-            need(self.dt <= DT_LAM_MAX * self.lam,
-                 f"dt = {self.dt} > {DT_LAM_MAX} lam = {DT_LAM_MAX * self.lam:g}: the explicit "
-                 "stress update needs dt <= lam/2; or pass allow_large_dt (--allow-large-dt)")
+            limit = dt_limit(law, self.lam, law_params)
+            if limit == DT_LAM_MAX * self.lam:
+                need(self.dt <= limit,
+                     f"dt = {self.dt} > {DT_LAM_MAX} lam = {limit:g}: the explicit stress "
+                     "update needs dt <= lam/2; or pass allow_large_dt (--allow-large-dt)")
+            need(self.dt <= limit,
+                 f"dt = {self.dt} > {limit:g}, the limit of law {self.law!r} for the explicit "
+                 "stress update; or pass allow_large_dt (--allow-large-dt)")
 
     def make_disks(self) -> Disks:
         """The disks of the run, with their collocation point counts."""
@@ -372,8 +384,14 @@ class Parameters:
                              f"{gaps[i, j]:.3g}, periodic and Lees-Edwards images included)")
 
     def save(self, path: Path, **extra) -> None:
-        """Write the parameters (and extra facts of the run) as JSON."""
-        Path(path).write_text(json.dumps({"parameters": asdict(self), **extra}, indent=2) + "\n")
+        """Write the parameters (and extra facts of the run) as JSON, with ``law_hash``, the
+        sha256 of the law file's content."""
+        try:
+            facts = {"law_hash": file_hash(_law_path(self.law))}
+        except (OSError, ValueError):
+            facts = {}
+        Path(path).write_text(json.dumps({"parameters": asdict(self), **facts, **extra},
+                                         indent=2) + "\n")
 
     @classmethod
     def from_file(cls, path, demo: str | None = None) -> Parameters:

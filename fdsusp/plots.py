@@ -120,3 +120,187 @@ def _save(fig, ax, png, legend: bool) -> None:
     fig.tight_layout()
     fig.savefig(png)
     plt.close(fig)
+
+
+# --- the steady rheology of a sweep (paper, Figs. 5-11) -------------------------------------
+
+def plot_periodic(runs: dict[str, Path], png: Path, title: str = "",
+                  shear_rate: float = 1.0, pure: tuple[float, float, float] | None = None
+                  ) -> None:
+    """Three panels against the strain, a line per run, as the paper's Figs. 5 and 6:
+    (a) omega_0 / (-shear rate), (b) eta_r, (c) Psi1r (Newtonian runs have none).
+
+    Args:
+        runs: Label -> run folder.
+        png: File written.
+        title: Figure title.
+        shear_rate: The runs' shear rate.
+        pure: (We, eta_s, eta_p): also draw the particle-free Oldroyd-B start-up in (b) and
+            (c), eta_r = (eta_s + eta_p (1 - e^(-t/lam))) / (eta_s + eta_p) and
+            Psi1r = 1 - (1 + t/lam) e^(-t/lam) ("r = 0").
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(5.5, 8.4), dpi=120, sharex=True)
+    end = 0.0
+    for label, folder in runs.items():
+        s = read_series(folder)
+        end = max(end, float(s["strain"][-1]))
+        axes[0].plot(s["strain"], -s["omega_0"] / shear_rate, label=label, lw=1)
+        axes[1].plot(s["strain"], s["eta_r"], label=label, lw=1)
+        if not np.all(np.isnan(s["psi1_r"])):
+            axes[2].plot(s["strain"], s["psi1_r"], label=label, lw=1)
+        else:
+            axes[2].plot([], [], label=label)
+    if pure is not None:
+        we, eta_s, eta_p = pure
+        t = np.linspace(0, end, 400) / shear_rate
+        e = np.exp(-t * shear_rate / we)
+        axes[1].plot(t * shear_rate, (eta_s + eta_p * (1 - e)) / (eta_s + eta_p), "k:",
+                     label="r = 0")
+        axes[2].plot(t * shear_rate, 1 - (1 + t * shear_rate / we) * e, "k:", label="r = 0")
+    for ax, name in zip(axes, [r"(a) $\omega / (-\dot\gamma)$", r"(b) $\eta_r$",
+                               r"(c) $\Psi_{1r}$"]):
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel(r"$\dot\gamma t$")
+    axes[0].legend(fontsize=7, ncol=2)
+    if pure is not None:
+        axes[1].legend(handles=axes[1].lines[-1:], fontsize=7)
+    if title:
+        axes[0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(png)
+    plt.close(fig)
+
+
+def _rows_by(rows: list[dict], key: str) -> dict:
+    """Rows grouped by a column, groups sorted by phi."""
+    out: dict = {}
+    for r in rows:
+        out.setdefault(r[key], []).append(r)
+    return {k: sorted(v, key=lambda r: r["phi"]) for k, v in out.items()}
+
+
+def _we_lines(ax, rows, y, newtonian=True):
+    """y(row) against phi, a line per We (the Newtonian row black, dashed); hollow markers
+    for cases that did not converge."""
+    import matplotlib.pyplot as plt
+
+    groups = _rows_by(rows, "We_label")
+    order = sorted((k for k in groups if k != "Newtonian"), key=lambda k: float(k[5:]))
+    colours = dict(zip(order, plt.cm.viridis(np.linspace(0, 0.9, max(len(order), 1)))))
+    if newtonian and "Newtonian" in groups:
+        order = ["Newtonian"] + order
+        colours["Newtonian"] = "k"
+    for k in order:
+        g, c = groups[k], colours[k]
+        phi = np.array([r["phi"] for r in g])
+        v = np.array([y(r) for r in g])
+        ax.plot(phi, v, "--" if k == "Newtonian" else "-", color=c, lw=1, label=k)
+        conv = np.array([bool(r["converged"]) for r in g])
+        ax.plot(phi[conv], v[conv], "s" if k == "Newtonian" else "o", color=c, ms=4)
+        ax.plot(phi[~conv], v[~conv], "s" if k == "Newtonian" else "o", mfc="none",
+                color=c, ms=5)
+
+
+def _phi_axis(ax, rows, ylabel):
+    ax.set_xlabel(r"$\phi$")
+    ax.set_ylabel(ylabel)
+    ax.set_xlim(0, max(0.05, 1.08 * max(r["phi"] for r in rows)))
+
+
+def plot_steady(rows: list[dict], folder: Path) -> list[Path]:
+    """The steady rheology of a sweep as the paper's Figs. 7-11, from its steady.csv rows
+    (cases that blew up are left out; hollow markers: not converged).
+
+    - fig7a_eta_r.png: <eta_r> vs phi per We, the Newtonian values and 1 + 2 phi;
+    - fig7b_psi1_r.png: <Psi1r> vs phi per We, with 1 and 1 + 2 phi;
+    - fig8_psi1_over_eta.png: <Psi1r> / <eta_r> vs phi;
+    - fig9_n1_sigma12.png: <N1> vs <sigma12>, log-log, a line per phi, in the units of the
+      caption (eta_p = 1, eta_s = eta_s / eta_p of the runs, lam = 1, so shear rate = We),
+      with the slope-2 line of the particle-free fluid;
+    - fig10_beta.png: beta = <Psi1r> / <eta_r>^2 vs phi, with 1 / (1 + 2 phi);
+    - fig11_omega.png: <omega> / (-shear rate) vs phi, the Newtonian values included.
+
+    Args:
+        rows: steady.csv rows (numbers as floats): phi, We (NaN: Newtonian), law,
+            eta_r_mean, psi1_r_mean, sigma12_mean, N1_mean, omega_mean, beta, psi1_eta,
+            converged, status, eta_s, eta_p.
+
+    Returns:
+        The files written.
+    """
+    folder = Path(folder)
+    rows = [dict(r) for r in rows if r["status"] in ("converged", "not converged")]
+    for r in rows:
+        r["We_label"] = "Newtonian" if r["law"] == "newtonian" else f"We = {r['We']:g}"
+    visco = [r for r in rows if r["law"] != "newtonian"]
+    out: list[Path] = []
+    if not rows:
+        return out
+    x = np.linspace(0, 1.08 * max(r["phi"] for r in rows), 50)
+
+    def save(fig, ax, name, legend=True):
+        _save(fig, ax, folder / name, legend)
+        out.append(folder / name)
+
+    fig, ax = _axes()
+    _we_lines(ax, rows, lambda r: r["eta_r_mean"])
+    ax.plot(x, 1 + 2 * x, "k:", lw=1, label=r"$1 + 2\phi$")
+    _phi_axis(ax, rows, r"$\langle\eta_r\rangle$")
+    save(fig, ax, "fig7a_eta_r.png")
+    if visco:
+        fig, ax = _axes()
+        _we_lines(ax, visco, lambda r: r["psi1_r_mean"], newtonian=False)
+        ax.plot(x, 1 + 2 * x, "k:", lw=1, label=r"$1 + 2\phi$")
+        ax.axhline(1, color="k", lw=0.8)
+        _phi_axis(ax, rows, r"$\langle\Psi_{1r}\rangle$")
+        save(fig, ax, "fig7b_psi1_r.png")
+
+        fig, ax = _axes()
+        _we_lines(ax, visco, lambda r: r["psi1_eta"], newtonian=False)
+        ax.axhline(1, color="k", lw=0.8, ls=":", label="SOF limit 1")
+        _phi_axis(ax, rows, r"$\langle\Psi_{1r}\rangle / \langle\eta_r\rangle$")
+        save(fig, ax, "fig8_psi1_over_eta.png")
+
+        import matplotlib.pyplot as plt
+
+        fig, ax = _axes()
+        groups = _rows_by(visco, "phi")
+        colours = plt.cm.plasma(np.linspace(0, 0.85, max(len(groups), 1)))
+        lo, hi = np.inf, 0.0
+        for c, (phi, g) in zip(colours, sorted(groups.items())):
+            g = sorted(g, key=lambda r: r["We"])
+            ratio = np.array([r["eta_s"] / r["eta_p"] for r in g])
+            we = np.array([r["We"] for r in g])
+            s12 = np.array([r["eta_r_mean"] for r in g]) * (1 + ratio) * we
+            n1 = 2 * np.array([r["psi1_r_mean"] for r in g]) * we**2
+            keep = (s12 > 0) & (n1 > 0)
+            ax.loglog(s12[keep], n1[keep], "o-", color=c, ms=3, lw=1,
+                      label=rf"$\phi$ = {phi:.3f}")
+            if keep.any():
+                lo, hi = min(lo, s12[keep].min()), max(hi, s12[keep].max())
+        if hi > 0:
+            s = np.geomspace(lo, hi, 20)
+            ratio = visco[0]["eta_s"] / visco[0]["eta_p"]
+            ax.loglog(s, 2 * s**2 / (1 + ratio) ** 2, "k:", lw=1,
+                      label=r"slope 2: $\phi = 0$")
+        ax.set_xlabel(r"$\langle\sigma_{12}\rangle$ ($\eta_p = \lambda = 1$)")
+        ax.set_ylabel(r"$\langle N_1\rangle$")
+        save(fig, ax, "fig9_n1_sigma12.png")
+
+        fig, ax = _axes()
+        _we_lines(ax, visco, lambda r: r["beta"], newtonian=False)
+        ax.plot(x, 1 / (1 + 2 * x), "k:", lw=1, label=r"SOF $1/(1 + 2\phi)$")
+        _phi_axis(ax, rows, r"$\beta = \langle\Psi_{1r}\rangle / \langle\eta_r\rangle^2$")
+        save(fig, ax, "fig10_beta.png")
+    fig, ax = _axes()
+    _we_lines(ax, rows, lambda r: r["omega_mean"])
+    ax.axhline(0.5, color="k", lw=0.8, ls=":", label=r"dilute limit 1/2")
+    _phi_axis(ax, rows, r"$\langle\omega\rangle / (-\dot\gamma)$")
+    save(fig, ax, "fig11_omega.png")
+    return out

@@ -25,6 +25,7 @@ from fdsusp.boundary import SideTrace
 from fdsusp.cell import SIDE_TAGS, Cell
 from fdsusp.formfiles import load
 from fdsusp.frame import LeesEdwards
+from fdsusp.laws import conformation, resolve
 
 __all__ = ["PolymerStress", "stress_space"]
 
@@ -66,13 +67,19 @@ class PolymerStress:
         law: Constitutive module (name in forms/ or path), see ``forms/oldroyd_b.py``.
         eta_p: Polymer viscosity.
         lam: Relaxation time.
+        law_params: The law's own parameters (its ``PARAMETERS``; missing ones take their
+            defaults, :func:`fdsusp.laws.resolve`).
+
+    eta_p, lam and the law's parameters enter the form as ``fem.Constant``s (``constants``),
+    so other values compile nothing new.
     """
 
     def __init__(self, cell: Cell, u: fem.Function, tau: fem.Function, law="oldroyd_b",
-                 eta_p=0.5, lam=1.0):
+                 eta_p=0.5, lam=1.0, law_params: dict | None = None):
         self.cell, self.u, self.tau = cell, u, tau
         self.law = load(law) if isinstance(law, (str, Path)) else law
-        self.law.check(eta_p=eta_p, lam=lam)
+        self.law_params = resolve(self.law, law_params or {}, getattr(law, "__name__", law))
+        self.law.check(eta_p=eta_p, lam=lam, **self.law_params)
         tr = load("transport")
         msh = cell.msh
         S = self.S = tau.function_space
@@ -81,7 +88,9 @@ class PolymerStress:
         n = ufl.FacetNormal(msh)
         ds = ufl.Measure("ds", domain=msh, subdomain_data=cell.facet_tags)
         c = {"eta_p": fem.Constant(msh, PETSc.ScalarType(eta_p)),
-             "lam": fem.Constant(msh, PETSc.ScalarType(lam))}
+             "lam": fem.Constant(msh, PETSc.ScalarType(lam)),
+             **{k: fem.Constant(msh, PETSc.ScalarType(v)) for k, v in self.law_params.items()}}
+        self.constants = c
         tau = self.tau
         g = (self.law.rate(tau, u, s, **c) + tr.advection(tau, u, s)
              + tr.upwind_interior(tau, u, s, n)
@@ -96,6 +105,13 @@ class PolymerStress:
         self.traces = {k: SideTrace(S, side, cell.vertices[k], cell.comm)
                        for k, side in cell.sides.items()}
         self.history = AB2()
+
+    def conformation(self, tau=None):
+        """The law's conformation A of ``tau`` (default the stress) as UFL, with this stress's
+        constants (:func:`fdsusp.laws.conformation`, default I + lam/eta_p tau)."""
+        c = dict(self.constants)
+        eta_p, lam = c.pop("eta_p"), c.pop("lam")
+        return conformation(self.law, self.tau if tau is None else tau, eta_p, lam, c)
 
     def update_images(self, frame: LeesEdwards) -> None:
         """Set the exterior stress on every side from its periodic image.

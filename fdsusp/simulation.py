@@ -77,7 +77,7 @@ class Simulation:
             self.tau = fem.Function(stress_space(self.cell.msh), name="tau_p")
             self.flow = Flow(self.cell, P.eta_s, P.eta_p, self.tau, solver=P.solver)
             self.polymer = PolymerStress(self.cell, self.flow.u_h, self.tau, P.law, P.eta_p,
-                                         P.lam)
+                                         P.lam, P.law_params)
         self.shear = P.history
         self.frame0 = LeesEdwards(P.L, P.H)
         self.step = self.start = 0                     # the step now, and where run() began
@@ -207,7 +207,7 @@ class Simulation:
             self._trA = fem.Function(D0)
             x = D0.tabulate_dof_coordinates()[:D0.dofmap.index_map.size_local, :2]
             self._trA_cells = np.floor(x / [P.L / P.n, P.H / P.n]).astype(int)
-        compat.interpolate_expr(self._trA, trace_A(self.tau, P.lam / P.eta_p))
+        compat.interpolate_expr(self._trA, trace_A(self.tau, self.polymer.conformation))
         own = len(self._trA_cells)
         parts = comm.gather((self._trA_cells, self._trA.x.array[:own].copy()), root=0)
         if comm.rank == 0:
@@ -332,7 +332,7 @@ class Simulation:
             def rings():
                 return self.disks.points_in_cell(self.frame)
         out.open_fields(self.cell.msh, self.flow.u_h, self.flow.p_h, self.tau,
-                        None if P.newtonian else P.lam / P.eta_p, inside, rings,
+                        None if P.newtonian else self.polymer.conformation, inside, rings,
                         parts=fields, until=self.time)
         bar = None
         if progress and comm.rank == 0:

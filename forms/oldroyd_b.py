@@ -1,8 +1,10 @@
 """Oldroyd-B constitutive law (5), (31): lambda tau^nabla + tau - 2 eta_p D = 0.
 
-A constitutive module gives ``rate(tau, u, s, eta_p, lam)``, the source r in
-d tau/dt + u . grad tau = r tested with s, and ``check(eta_p, lam)``, which refuses parameters
-outside the law's range. Copy this file and point a run at the copy to try another law.
+A constitutive module gives ``rate(tau, u, s, eta_p, lam, **params)``, the source r in
+d tau/dt + u . grad tau = r tested with s, and ``check(eta_p, lam, **params)``, which refuses
+parameters outside the law's range; ``PARAMETERS`` declares the law's own parameters (none
+here) and the hooks ``conformation`` and ``dt_limit`` are optional (:mod:`fdsusp.laws`).
+Copy ``forms/law_template.py`` and point a run at the copy to try another law.
 """
 
 import ufl

@@ -1,0 +1,351 @@
+"""Steady bulk rheology of a suspension of disks in an Oldroyd-B fluid (paper, section 4.1.3).
+
+One disk of radius r at the centre of the sliding bi-periodic cell L = H = 1 (shear rate 1,
+eta_s = eta_p = 0.5) stands for a regular array of disks at the area fraction
+phi = pi r^2 / (L H). Its configuration, seen from the cell, repeats every strain
+T = L / H = 1, so once the polymer stress has developed every response is periodic
+(Figs. 5, 6). The steady values of Figs. 7-11 are the means over a period of that state.
+
+For every radius of ``--radii`` and every Weissenberg number of ``--we`` (and, with
+``--newtonian``, a Newtonian fluid of viscosity eta_s + eta_p) a case runs whole periods at a
+time, continuing from its checkpoint, until the means of its last two periods of eta_r, Psi1r
+and omega agree to ``--tol`` (relative), or until ``--max-strain`` (then it is flagged as not
+converged). The mesh, time step and collocation points follow the demos' rules: ``--n``
+cells per side, a stable dt by default (per case: Courant number 0.125 and dt <= lam/8, a
+whole number of steps per period) and about one collocation point per element along the ring.
+
+Output (``--output``, default results/steady_rheology):
+
+- one folder per case (``r0.2_We0.5/``, ``r0.2_newtonian/``), as demos/single_particle.py
+  writes it, with ``steady.json`` (the results, written when the case is done);
+- ``steady.csv``: a row per case: r, phi, We, law, n, dt, points, periods, the averaged
+  period, status, and for omega/(-rate), eta_r, Psi1r, sigma12 and N1 the mean and the min
+  and max over the last period, with Psi1r/eta_r and beta = Psi1r/eta_r^2 (47)-(48);
+- the figures ``fig5_r*.png`` (time series of each We at the radius nearest 0.2),
+  ``fig6_We*.png`` (each radius at the We nearest 1, with the particle-free fluid), and
+  ``fig7a_eta_r.png``, ``fig7b_psi1_r.png``, ``fig8_psi1_over_eta.png``,
+  ``fig9_n1_sigma12.png``, ``fig10_beta.png``, ``fig11_omega.png`` (fdsusp.plots).
+
+The cases are independent: ``--jobs N`` runs N at once on this machine; under
+``mpirun -n N`` the ranks form groups of ``--ranks-per-case`` ranks, each taking cases from the
+queue. Rerunning the same command skips the cases that are done, resumes a stopped one from
+its checkpoint and writes steady.csv and the figures again. ``--paper`` runs the paper's grid
+(radii 0.1 to 0.4, phi from 3.14 % to 50.3 %; We from 0.05 to 2.5 and the Newtonian fluid) at
+n = 50 (so dt = 0.005; ``--n``, ``--dt`` override them).
+
+Run:  python3 demos/steady_rheology.py [--radii 0.1 0.2 0.3] [--we 0.5 1] [--newtonian]
+      python3 demos/steady_rheology.py --paper --n 25 --dt 0.01 [--jobs 2]
+      mpirun -n 4 python3 demos/steady_rheology.py --paper --ranks-per-case 2
+"""
+
+import fdsusp  # noqa: F401, I001  (one OpenBLAS thread, set before numpy loads)
+
+import argparse
+import csv
+import math
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from mpi4py import MPI
+
+from fdsusp import cli, sweep
+from fdsusp.flow import SOLVERS
+from fdsusp.parameters import Parameters
+from fdsusp.particles import default_points
+from fdsusp.plots import plot_periodic, plot_steady
+
+# Defaults (L = H = 1, shear rate 1, eta_s = eta_p = 0.5, the disk at the centre)
+RADII = [0.1, 0.2, 0.3]
+WE = [0.5, 1.0]
+N = 25
+TOL = 1e-3
+MAX_STRAIN = 40.0
+OUTPUT = "results/steady_rheology"
+BASE = Parameters(n=N, dt=0.01, eta_s=0.5, eta_p=0.5, demo="single_particle.py")
+# --paper: the grid of section 4.1.3 (its text gives phi from 3.14 % to 50.3 %, We up to 2.5)
+PAPER_RADII = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4]
+PAPER_WE = [0.05, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 2.5]
+PAPER_N = 50
+# default dt of a case: Courant number <= 0.125 and dt <= lam / 8, a whole number of steps
+# per period. The explicit stress update with a disk is less stable than its two checks
+# (Courant 0.125, dt <= lam / 2) say: r = 0.2, n = 25, dt = 0.01 blew up at We = 0.05
+# (dt = 0.2 lam) and ran at We = 0.07 (0.14 lam); n = 16 ran at 0.4 lam (Courant 0.08)
+COURANT, DT_LAM = 0.125, 0.125
+NAME = "steady_rheology.py"
+FIG5_R, FIG6_WE = 0.2, 1.0
+#: steady.csv: the case, then per response the period mean and the min and max over it.
+RESPONSES = {"omega": "omega_0", "eta_r": "eta_r", "psi1_r": "psi1_r", "sigma12": "sigma12",
+             "N1": "N1"}
+HEAD = ["case", "r", "phi", "We", "law", "n", "dt", "points", "eta_s", "eta_p", "periods",
+        "strain_from", "strain_to", "status", "converged", "change", "seconds"] + [
+    f"{q}_{s}" for q in RESPONSES for s in ("mean", "min", "max")] + ["psi1_eta", "beta"]
+
+
+def arguments(argv=None) -> argparse.Namespace:
+    """The options (argparse exits with code 2 for a bad one)."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--radii", type=float, nargs="+", metavar="R",
+                    help=f"disk radii, 0 < r < 1/2 (default {' '.join(map(str, RADII))})")
+    ap.add_argument("--we", type=float, nargs="+", metavar="WE",
+                    help="Weissenberg numbers lam * shear rate, > 0 (default "
+                    f"{' '.join(map(str, WE))}; none with --newtonian alone)")
+    ap.add_argument("--newtonian", action="store_true", help="add the Newtonian fluid "
+                    "(viscosity eta_s + eta_p) for every radius")
+    ap.add_argument("--paper", action="store_true", help="the paper's grid (7 radii, 8 We and "
+                    "the Newtonian fluid) at n = 50 (--n, --dt, --radii, --we override it)")
+    ap.add_argument("--n", type=int, help=f"cells per side, >= 2 (default {N}; {PAPER_N} "
+                    "with --paper)")
+    ap.add_argument("--dt", type=float, help="time step of every case (default, per case: "
+                    "Courant number 0.125 and dt <= lam/8, a whole number of steps per "
+                    "period: 0.01 at n = 25, 0.00625 there for We = 0.05)")
+    ap.add_argument("--points", type=int, help="collocation points per disk, >= 8 (default: "
+                    "about one per element along the ring)")
+    ap.add_argument("--tol", type=float, default=TOL, help="relative agreement of the last "
+                    f"two period means of eta_r, Psi1r and omega ({TOL:g})")
+    ap.add_argument("--max-strain", type=float, default=MAX_STRAIN, dest="max_strain",
+                    help=f"most strain of a case, whole periods of it ({MAX_STRAIN:g})")
+    ap.add_argument("--eta-s", type=float, dest="eta_s", help=f"solvent viscosity "
+                    f"({BASE.eta_s})")
+    ap.add_argument("--eta-p", type=float, dest="eta_p", help=f"polymer viscosity "
+                    f"({BASE.eta_p})")
+    ap.add_argument("--law", help=f"constitutive form module ({BASE.law})")
+    ap.add_argument("--jobs", type=int, default=1, help="cases at once on this machine, each "
+                    "in its own process (serial runs; default 1)")
+    ap.add_argument("--ranks-per-case", type=int, default=1, dest="ranks_per_case",
+                    help="under mpirun: ranks per case; it must divide the ranks (default 1)")
+    ap.add_argument("--write-every", type=int, dest="write_every", help="write the fields "
+                    "every this many steps (default: once per period)")
+    ap.add_argument("--checkpoint-every", type=int, dest="checkpoint_every", metavar="STEPS",
+                    help="also checkpoint every this many steps (default: about every five "
+                    "minutes of work; always at the end of each stretch)")
+    ap.add_argument("--allow-large-dt", action="store_true", dest="allow_large_dt",
+                    help="skip the explicit-stability checks on dt")
+    ap.add_argument("--solver", choices=SOLVERS, help="saddle solver "
+                    f"({BASE.solver})")
+    ap.add_argument("--output", default=OUTPUT, help=f"sweep folder ({OUTPUT})")
+    ap.add_argument("--overwrite", action="store_true", help="redo every case (removes the "
+                    "cases' folders first)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return ap.parse_args(argv)
+
+
+def default_dt(n: int, we: float | None, period: float = 1.0) -> float:
+    """The largest dt = period / m (m whole) with Courant number <= 0.125 on the n x n cell
+    (|u|max = 1/2) and dt <= lam / 8 (None: a Newtonian fluid, the Courant number only)."""
+    limit = COURANT * (1.0 / n) / 0.5
+    if we is not None:
+        limit = min(limit, DT_LAM * we)
+    return period / math.ceil(period / limit - 1e-12)
+
+
+def grid(a: argparse.Namespace) -> tuple[list[sweep.Case], dict]:
+    """The cases of the options, and the settings (n, dt, radii, We, newtonian).
+
+    Raises:
+        ValueError: An empty grid, a radius outside (0, 1/2), a We <= 0, a value given twice.
+    """
+    radii = a.radii or (PAPER_RADII if a.paper else RADII)
+    if a.we is not None:
+        wes = a.we
+    elif a.paper:
+        wes = PAPER_WE
+    else:
+        wes = [] if a.newtonian else WE
+    newtonian = a.newtonian or (a.paper and a.we is None)
+    for name, values in (("--radii", radii), ("--we", wes)):
+        if len(set(values)) < len(values):
+            raise ValueError(f"{name} {' '.join(f'{v:g}' for v in values)}: a value is given "
+                             "twice")
+    for r in radii:
+        if not 0 < r < 0.5:
+            raise ValueError(f"--radii {r:g}: a radius must be in (0, 0.5) (0 < r < "
+                             "min(L, H)/2 of the unit cell)")
+    for we in wes:
+        if not we > 0:
+            raise ValueError(f"--we {we:g}: a Weissenberg number must be > 0")
+    if not radii or not (wes or newtonian):
+        raise ValueError("the grid is empty: give --radii and --we or --newtonian")
+    n = a.n if a.n is not None else (PAPER_N if a.paper else N)
+    given = {k: getattr(a, k) for k in ("eta_s", "eta_p", "law", "points", "solver",
+                                        "checkpoint_every") if getattr(a, k) is not None}
+    base = replace(BASE, n=n, allow_large_dt=a.allow_large_dt, **given)
+    out = Path(a.output)
+    cases = []
+    for r in radii:
+        for we in [*wes, *([None] if newtonian else [])]:
+            dt = a.dt if a.dt is not None else default_dt(max(n, 1), we)
+            per_period = max(1, round(1.0 / dt)) if dt > 0 else 1
+            cases.append(_case(replace(base, dt=dt, write_every=a.write_every or per_period),
+                               out, r, we))
+    # slowest first (the high We cases need the most periods), the Newtonian ones last
+    cases.sort(key=lambda c: (c.params.newtonian, -c.params.we, -c.params.disks[0][2]))
+    dts = sorted({c.params.dt for c in cases}, reverse=True)
+    return cases, {"n": n, "dt": dts, "radii": radii, "we": wes, "newtonian": newtonian}
+
+
+def _case(base: Parameters, out: Path, r: float, we: float | None) -> sweep.Case:
+    """The case of a radius and a We (None: the Newtonian fluid)."""
+    name = f"r{r:g}_" + ("newtonian" if we is None else f"We{we:g}")
+    P = replace(base, we=base.we if we is None else we, newtonian=we is None,
+                disks=[[0.5, 0.5, r]], output=str(out / name), strain=1.0)
+    return sweep.Case(name, P)
+
+
+def table(cases: list[sweep.Case], records: list[dict | None]) -> list[dict]:
+    """The steady.csv rows of the cases that are done (grid order: r, then Newtonian, We)."""
+    rows = []
+    for c, rec in zip(cases, records):
+        if rec is None:
+            continue
+        P = c.params
+        r = P.disks[0][2]
+        row = {"case": c.name, "r": r, "phi": math.pi * r**2 / (P.L * P.H),
+               "We": math.nan if P.newtonian else P.we,
+               "law": "newtonian" if P.newtonian else P.law, "n": P.n, "dt": P.dt,
+               "points": P.points if P.points is not None else
+               default_points(r, min(P.L, P.H) / P.n), "eta_s": P.eta_s, "eta_p": P.eta_p}
+        for k in ("periods", "strain_from", "strain_to", "status", "converged", "change",
+                  "seconds"):
+            row[k] = rec[k]
+        last = rec["last_period"]
+        for q, col in RESPONSES.items():
+            v = {s: _num(last.get(col, {}).get(s)) for s in ("mean", "min", "max")}
+            if q == "omega":                          # omega / (-shear rate)
+                v = {"mean": -v["mean"], "min": -v["max"], "max": -v["min"]}
+                v = {s: x / P.shear_rate for s, x in v.items()}
+            row.update({f"{q}_{s}": x for s, x in v.items()})
+        row["psi1_eta"] = row["psi1_r_mean"] / row["eta_r_mean"]
+        row["beta"] = row["psi1_r_mean"] / row["eta_r_mean"] ** 2
+        rows.append(row)
+    rows.sort(key=lambda w: (w["r"], w["law"] != "newtonian", _num(w["We"])))
+    return rows
+
+
+def _num(x) -> float:
+    return math.nan if x is None else float(x)
+
+
+def write_table(rows: list[dict], path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(HEAD)
+        for row in rows:
+            w.writerow([f"{v:.12g}" if isinstance(v, float) else
+                        ("" if v is None else v) for v in (row[k] for k in HEAD)])
+    tmp.replace(path)
+
+
+def read_table(path) -> list[dict]:
+    """The rows of a steady.csv, numbers as floats (converged as bool)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    out = []
+    for r in rows:
+        d = {}
+        for k, v in r.items():
+            if k in ("case", "law", "status"):
+                d[k] = v
+            elif k == "converged":
+                d[k] = v == "True"
+            else:
+                d[k] = float(v) if v != "" else math.nan
+        out.append(d)
+    return out
+
+
+def figures(cases: list[sweep.Case], rows: list[dict], folder: Path) -> list[Path]:
+    """Figs. 5-11 of the cases that are done."""
+    made = plot_steady(rows, folder)
+    ok = {r["case"] for r in rows if r["status"] in ("converged", "not converged")}
+    visco = [c for c in cases if c.name in ok and not c.params.newtonian]
+    if visco:                                          # Fig. 5: each We at r nearest 0.2
+        r5 = min({c.params.disks[0][2] for c in visco}, key=lambda r: abs(r - FIG5_R))
+        at = sorted((c for c in cases if c.name in ok and c.params.disks[0][2] == r5),
+                    key=lambda c: (not c.params.newtonian, c.params.we))
+        runs = {("Newtonian" if c.params.newtonian else f"We = {c.params.we:g}"): c.folder
+                for c in at}
+        png = folder / f"fig5_r{r5:g}.png"
+        plot_periodic(runs, png, f"r = {r5:g}")
+        made.append(png)
+        we6 = min({c.params.we for c in visco}, key=lambda w: abs(w - FIG6_WE))
+        at = sorted((c for c in visco if c.params.we == we6), key=lambda c: c.params.disks[0][2])
+        runs = {f"r = {c.params.disks[0][2]:g}": c.folder for c in at}
+        P = at[0].params
+        png = folder / f"fig6_We{we6:g}.png"
+        plot_periodic(runs, png, f"We = {we6:g}", pure=(we6, P.eta_s, P.eta_p))
+        made.append(png)
+    return made
+
+
+def _refuse(comm, msg: str) -> int:
+    if comm.rank == 0:
+        print(f"{NAME}: error: {msg}", file=sys.stderr, flush=True)
+    return cli.EXIT["bad input"]
+
+
+def main(argv=None) -> int:
+    comm = MPI.COMM_WORLD
+    a = arguments(argv)
+    try:
+        if a.jobs < 1:
+            raise ValueError(f"--jobs {a.jobs}: must be >= 1")
+        if a.jobs > 1 and comm.size > 1:
+            raise ValueError(f"--jobs {a.jobs} under mpirun ({comm.size} ranks): the ranks "
+                             "already share the cases; use --ranks-per-case")
+        k = a.ranks_per_case
+        if k < 1 or comm.size % k:
+            raise ValueError(f"--ranks-per-case {k}: must be >= 1 and divide the {comm.size} "
+                             "rank(s)")
+        if a.max_strain is not None and not math.isfinite(a.max_strain):
+            raise ValueError(f"--max-strain {a.max_strain}: must be finite")
+        cases, info = grid(a)
+        err = None
+        if comm.rank == 0:
+            try:
+                sweep.check(cases, a.tol, a.max_strain, k, a.overwrite)
+            except ValueError as e:
+                err = str(e)
+        err = comm.bcast(err, root=0)
+        if err is not None:
+            raise ValueError(err)
+    except ValueError as err:
+        return _refuse(comm, str(err))
+    out = Path(a.output)
+    groups = comm.size // k
+    if comm.rank == 0:
+        fluids = [f"We {' '.join(f'{w:g}' for w in info['we'])}"] if info["we"] else []
+        fluids += ["Newtonian"] if info["newtonian"] else []
+        where = (f"{a.jobs} jobs" if a.jobs > 1 else
+                 f"{groups} group(s) of {k} rank(s)" if comm.size > 1 else "serial")
+        dts = " ".join(f"{d:g}" for d in info["dt"])
+        print(f"{NAME}: {len(cases)} cases (r {' '.join(f'{r:g}' for r in info['radii'])}; "
+              f"{', '.join(fluids)}), n = {info['n']}, dt = {dts}, tol {a.tol:g}, max strain "
+              f"{a.max_strain:g}, {where} -> {out}", flush=True)
+    with cli.Stop() as stop:
+        code, records = sweep.sweep(cases, out, a.tol, a.max_strain, comm, jobs=a.jobs,
+                                    ranks_per_case=k, progress=not a.no_progress,
+                                    overwrite=a.overwrite, stop=stop)
+    if comm.rank == 0:
+        rows = table(cases, records)
+        write_table(rows, out / "steady.csv")
+        figures(cases, rows, out)
+        left = [c.name for c, rec in zip(cases, records) if rec is None]
+        print(f"{NAME}: {len(cases) - len(left)} of {len(cases)} cases done; steady.csv and "
+              f"the figures in {out}", flush=True)
+        if left:
+            why = "stopped" if code == cli.EXIT["stopped"] else "not done"
+            print(f"{NAME}: {why}: {', '.join(left)}; rerun the same command to finish them "
+                  "(done cases are skipped, a stopped one resumes from its checkpoint)",
+                  file=sys.stderr, flush=True)
+        bad = [r["case"] for r in rows if r["status"] in ("blow-up", "overlap")]
+        if bad:
+            print(f"{NAME}: blew up: {', '.join(bad)} (steady.csv: status blow-up)",
+                  file=sys.stderr, flush=True)
+    comm.barrier()                                    # the table and figures are written
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(cli.guard(main))
