@@ -170,7 +170,7 @@ def rigid_rings(cons: Constraints, disks, points, frame: LeesEdwards) -> Constra
 
     Args:
         cons: The rows of the cell.
-        disks: The disks (:class:`fdsusp.particles.Disks`).
+        disks: The bodies (:class:`fdsusp.particles.Bodies`).
         points: A :class:`fdsusp.collocation.PointRows` of the velocity space.
         frame: As in :func:`sliding_periodic`.
     """

@@ -23,7 +23,7 @@ from fdsusp.constraints import Constraints, rigid_rings, sliding_periodic
 from fdsusp.formfiles import load
 from fdsusp.frame import LeesEdwards
 from fdsusp.numbering import block_indices
-from fdsusp.particles import Disks
+from fdsusp.particles import Bodies
 from fdsusp.saddle import SaddleSolver
 from fdsusp.schur import CacheFull, SchurSolver
 
@@ -99,7 +99,7 @@ class Flow:
             c0 = self.constraint_rows(LeesEdwards(cell.L, cell.H))
             self.solver = SchurSolver(K, cell.comm, c0.B[c0.fixed], solver_options)
         self.constraints: Constraints | None = None
-        self.disks: Disks | None = None
+        self.disks: Bodies | None = None
         self.multipliers: np.ndarray | None = None
 
     def constraint_rows(self, frame: LeesEdwards, **kw) -> Constraints:
@@ -109,7 +109,7 @@ class Flow:
                                 c.vertices["top"], c.vertices["bottom"], frame,
                                 self.K.getSize()[0], **kw)
 
-    def assemble(self, frame: LeesEdwards, disks: Disks | None = None) -> None:
+    def assemble(self, frame: LeesEdwards, disks: Bodies | None = None) -> None:
         """Assemble the load of the current polymer stress and the rows in the frame (and
         those of the disks), and border K with them."""
         compat.assemble_block_vector(self.b, self.F, self.a)
@@ -128,7 +128,7 @@ class Flow:
             self.solver.set_rows(cons.B, cons.D)
         self.constraints, self.disks = cons, disks
 
-    def band(self, disks: Disks, frame: LeesEdwards, width: float = 2.0) -> np.ndarray:
+    def band(self, disks: Bodies, frame: LeesEdwards, width: float = 2.0) -> np.ndarray:
         """Velocity unknowns of the cells within ``width`` cells of a ring, images included:
         what the ring rows touch until a disk has moved about that far."""
         c = self.cell
@@ -161,7 +161,7 @@ class Flow:
         pu = self.constraints.p_unknowns
         return self.multipliers[pu[:, :2]], self.multipliers[pu[:, 2]]
 
-    def solve(self, frame: LeesEdwards, disks: Disks | None = None):
+    def solve(self, frame: LeesEdwards, disks: Bodies | None = None):
         """Solve (44) with the current polymer stress in the frame (with the disks' rows).
 
         Returns:

@@ -16,7 +16,7 @@ import numpy as np
 from fdsusp.flow import SOLVERS
 from fdsusp.formfiles import law as load_law
 from fdsusp.frame import LeesEdwards
-from fdsusp.particles import Disks, default_points
+from fdsusp.particles import Bodies, Disks, default_points
 from fdsusp.shear import Protocol, protocol
 
 __all__ = ["COURANT_MAX", "Parameters", "check_output", "check_types"]
@@ -326,7 +326,7 @@ class Parameters:
                  f"dt = {self.dt} > {DT_LAM_MAX} lam = {DT_LAM_MAX * self.lam:g}: the explicit "
                  "stress update needs dt <= lam/2; or pass allow_large_dt (--allow-large-dt)")
 
-    def make_disks(self) -> Disks:
+    def make_disks(self) -> Bodies:
         """The disks of the run, with their collocation point counts."""
         d = np.array(self.disks, dtype=float).reshape(-1, 3)
         h = min(self.L, self.H) / self.n

@@ -16,7 +16,7 @@ import numpy as np
 from fdsusp.ab2 import AB2
 from fdsusp.frame import LeesEdwards
 
-__all__ = ["Disks", "OverlapError", "default_points"]
+__all__ = ["Bodies", "Circle", "Disks", "OverlapError", "default_points"]
 
 
 class OverlapError(RuntimeError):
@@ -29,34 +29,67 @@ def default_points(radius: float, h: float) -> int:
     return max(8, int(4 * np.ceil(2 * np.pi * radius / (4 * h))))
 
 
+class Circle:
+    """The shape of a disk of radius r: what a body's shape gives (:class:`Bodies`).
+
+    A new shape (an ellipse, say) is a class with the same methods; the orientation angle,
+    which a circle does not need, is passed to all of them.
+    """
+
+    def __init__(self, radius: float):
+        self.radius = float(radius)
+
+    @property
+    def area(self) -> float:
+        return float(np.pi * self.radius**2)
+
+    def boundary(self, center: np.ndarray, angle: float, count: int) -> np.ndarray:
+        """(count, 2) collocation points on the ring, equally spaced from angle 0."""
+        th = 2 * np.pi * np.arange(count) / count
+        return center + self.radius * np.column_stack([np.cos(th), np.sin(th)])
+
+    def contains(self, x: np.ndarray, center: np.ndarray, angle: float,
+                 frame: LeesEdwards) -> np.ndarray:
+        """Mask of the points x (rows) inside the disk or one of its images."""
+        return frame.within(x, center, self.radius)
+
+    def gap(self, separation: np.ndarray, other: Circle) -> float:
+        """Surface gap to another circle whose centre lies at -separation."""
+        return float(np.hypot(*separation) - (self.radius + other.radius))
+
+
 @dataclass
-class Disks:
-    """Disks with centres, radii and collocation point counts, and their rigid motion.
+class Bodies:
+    """Rigid bodies: their shapes, and the state that the scheme advances, owned here.
 
     Attributes:
+        shapes: (N,) shape of each body (:class:`Circle` for a disk).
         centers: (N, 2) centres, kept inside the cell by relocation.
-        radii: (N,) radii.
-        points: (N,) collocation points per disk.
+        points: (N,) collocation points per body.
+        angles: (N,) orientations, advanced by AB2 from the spins.
         U: (N, 2) translational velocities; omega: (N,) spins (last solve, :meth:`take`).
         history: AB2 history of the centres: the velocities of the step before, in the frame
-            of the current centre.
-        forces: (N, 2) external forces on the disks (zero: force-free, as in the paper;
+            of the current centre; spin_history: that of the orientations.
+        forces: (N, 2) external forces on the bodies (zero: force-free, as in the paper;
             :meth:`push`).
     """
 
+    shapes: list
     centers: np.ndarray
-    radii: np.ndarray
     points: np.ndarray
+    angles: np.ndarray = None
     U: np.ndarray = None
     omega: np.ndarray = None
     forces: np.ndarray = None
     history: AB2 = field(default_factory=AB2)
+    spin_history: AB2 = field(default_factory=AB2)
 
     def __post_init__(self):
+        self.shapes = list(self.shapes)
+        n = len(self.shapes)
         self.centers = np.array(self.centers, dtype=float).reshape(-1, 2)
-        self.radii = np.array(self.radii, dtype=float).reshape(-1)
         self.points = np.array(self.points, dtype=int).reshape(-1)
-        n = len(self.radii)
+        self.angles = np.zeros(n) if self.angles is None else np.asarray(self.angles, float)
         self.U = np.zeros((n, 2)) if self.U is None else np.asarray(self.U, dtype=float)
         self.omega = np.zeros(n) if self.omega is None else np.asarray(self.omega, dtype=float)
         self.forces = np.zeros((n, 2)) if self.forces is None else np.asarray(self.forces, float)
@@ -66,21 +99,30 @@ class Disks:
         self.U, self.omega = np.asarray(U, dtype=float), np.asarray(omega, dtype=float)
 
     def push(self, forces: np.ndarray) -> None:
-        """Set the external forces on the disks (the right-hand side of their force rows)."""
+        """Set the external forces on the bodies (the right-hand side of their force rows)."""
         self.forces = np.asarray(forces, dtype=float).reshape(-1, 2)
 
+    def restart(self) -> None:
+        """Forget the AB2 histories (the next step is forward Euler)."""
+        self.history.restart()
+        self.spin_history.restart()
+
     def __len__(self) -> int:
-        return len(self.radii)
+        return len(self.shapes)
+
+    @property
+    def radii(self) -> np.ndarray:
+        """(N,) radii of disks (the radius of each Circle)."""
+        return np.array([s.radius for s in self.shapes], dtype=float)
 
     @property
     def area_fraction(self) -> float:
-        return float(np.pi * np.sum(self.radii**2))
+        """sum of the bodies' areas (per unit cell area for L = H = 1)."""
+        return float(sum(s.area for s in self.shapes))
 
     def ring(self, i: int) -> np.ndarray:
-        """(M, 2) original (unrelocated) collocation points of disk i, equally spaced from
-        angle 0."""
-        th = 2 * np.pi * np.arange(self.points[i]) / self.points[i]
-        return self.centers[i] + self.radii[i] * np.column_stack([np.cos(th), np.sin(th)])
+        """(M, 2) original (unrelocated) collocation points of body i."""
+        return self.shapes[i].boundary(self.centers[i], self.angles[i], self.points[i])
 
     def points_in_cell(self, frame: LeesEdwards):
         """All collocation points relocated into the cell by (25), and their disk numbers."""
@@ -101,9 +143,13 @@ class Disks:
     def gaps(self, frame: LeesEdwards) -> np.ndarray:
         """Smallest surface gap of every pair over its periodic and Lees-Edwards images,
         as an (N, N) array (inf on the diagonal)."""
-        g = np.hypot(*np.moveaxis(self.separations(frame), -1, 0))
-        g -= self.radii[:, None] + self.radii[None, :]
-        np.fill_diagonal(g, np.inf)
+        sep = self.separations(frame)
+        n = len(self)
+        g = np.full((n, n), np.inf)
+        for i in range(n):
+            for j in range(n):
+                if i != j:
+                    g[i, j] = self.shapes[i].gap(sep[i, j], self.shapes[j])
         return g
 
     def repulsion(self, frame: LeesEdwards, strength: float, reach: float) -> np.ndarray:
@@ -121,11 +167,11 @@ class Disks:
         return np.einsum("ij,ijc->ic", mag / np.where(dist > 0, dist, 1.0), sep)
 
     def inside(self, x: np.ndarray, frame: LeesEdwards) -> np.ndarray:
-        """Mask of the points x (rows) inside a disk or one of its images."""
+        """Mask of the points x (rows) inside a body or one of its images."""
         x = np.atleast_2d(x)[:, :2]
         hit = np.zeros(len(x), dtype=bool)
-        for c, r in zip(self.centers, self.radii):
-            hit |= frame.within(x, c, r)
+        for shape, c, a in zip(self.shapes, self.centers, self.angles):
+            hit |= shape.contains(x, c, a, frame)
         return hit
 
     def advance(self, dt: float, frame: LeesEdwards) -> None:
@@ -133,6 +179,13 @@ class Disks:
         (25) in ``frame`` (the shift of the new step, the rate of this one); a relocated
         centre carries its velocity history by (26), (45)."""
         X = self.centers + self.history.increment(self.U, dt)
+        self.angles = self.angles + self.spin_history.increment(self.omega, dt)
         self.centers, zone = frame.relocate(X)
         # U^n becomes the history of the next step, seen from the relocated centre
         self.history.previous = self.U - frame.velocity_jump(zone)
+
+
+def Disks(centers, radii, points, **state) -> Bodies:
+    """Disks of the given radii: bodies whose shapes are :class:`Circle`."""
+    radii = np.array(radii, dtype=float).reshape(-1)
+    return Bodies([Circle(r) for r in radii], centers, points, **state)

@@ -182,7 +182,7 @@ class Simulation:
         if self.shear.jumps(self.time - P.dt, self.time):
             # u^n and u^(n-1) lie on either side of a jump of the rate: restart AB2
             if self.disks is not None:
-                self.disks.history.restart()
+                self.disks.restart()
             if self.polymer is not None:
                 self.polymer.history.restart()
         if self.disks is not None:
@@ -244,9 +244,10 @@ class Simulation:
                 arrays["tau_rate_prev"] = self.polymer.history.previous
         if self.disks is not None:
             d = self.disks
-            arrays.update(centers=d.centers, U=d.U, omega=d.omega)
+            arrays.update(centers=d.centers, angles=d.angles, U=d.U, omega=d.omega)
             if d.history.previous is not None:
                 arrays["U_prev"] = d.history.previous
+                arrays["omega_prev"] = d.spin_history.previous
         sv = self.flow.solver
         solver = "schur" if isinstance(sv, SchurSolver) else "direct"
         if isinstance(sv, SchurSolver):                 # its small cache (the big one: _cache)
@@ -278,9 +279,10 @@ class Simulation:
             self.polymer.history.previous = arrays.get("tau_rate_prev")
         if self.disks is not None:
             d = self.disks
-            d.centers = arrays["centers"]
+            d.centers, d.angles = arrays["centers"], arrays["angles"]
             d.take(arrays["U"], arrays["omega"])
             d.history.previous = arrays.get("U_prev")
+            d.spin_history.previous = arrays.get("omega_prev")
         if info["solver"] == "direct" and isinstance(self.flow.solver, SchurSolver):
             self.flow.solver = SaddleSolver(self.flow.K, self.comm, self.flow.solver_options)
         elif isinstance(self.flow.solver, SchurSolver):

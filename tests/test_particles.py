@@ -251,3 +251,15 @@ def test_external_force(comm):
     gap = np.hypot(*e) - 0.2
     assert np.hypot(*F[0]) == pytest.approx(2.0 * (1 - gap / 0.1) ** 2, rel=1e-14)
     assert np.allclose(d.repulsion(LeesEdwards(1.0, 1.0), 2.0, 0.01), 0)       # out of reach
+
+
+def test_orientation_follows_the_spin(comm):
+    """The orientation is the AB2 integral of the spins of the time series (Euler first):
+    the exact discrete recurrence."""
+    P = Parameters(n=8, dt=0.02, strain=0.2, disks=[[0.5, 0.5, 0.2]], output="/dev/null")
+    sim = Simulation(P, comm)
+    om = np.array([r["omega_0"] for r in sim.rows()])
+    theta = P.dt * om[0]
+    for k in range(1, len(om) - 1):
+        theta += P.dt * (1.5 * om[k] - 0.5 * om[k - 1])
+    assert abs(sim.disks.angles[0] - theta) <= 1e-14 and theta < -0.05    # it turned
