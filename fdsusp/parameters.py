@@ -18,7 +18,7 @@ from fdsusp.formfiles import _path as _law_path
 from fdsusp.formfiles import law as load_law
 from fdsusp.frame import LeesEdwards
 from fdsusp.laws import dt_limit, file_hash, resolve
-from fdsusp.particles import Disks, default_points
+from fdsusp.particles import Bodies, Disks, default_points
 from fdsusp.shear import Protocol, protocol
 
 __all__ = ["COURANT_MAX", "Parameters", "check_output", "check_types"]
@@ -338,7 +338,7 @@ class Parameters:
                  f"dt = {self.dt} > {limit:g}, the limit of law {self.law!r} for the explicit "
                  "stress update; or pass allow_large_dt (--allow-large-dt)")
 
-    def make_disks(self) -> Disks:
+    def make_disks(self) -> Bodies:
         """The disks of the run, with their collocation point counts."""
         d = np.array(self.disks, dtype=float).reshape(-1, 3)
         h = min(self.L, self.H) / self.n
