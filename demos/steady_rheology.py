@@ -110,6 +110,8 @@ def arguments(argv=None) -> argparse.Namespace:
     ap.add_argument("--eta-p", type=float, dest="eta_p", help=f"polymer viscosity "
                     f"({BASE.eta_p})")
     ap.add_argument("--law", help=f"constitutive form module ({BASE.law})")
+    ap.add_argument("--law-param", action="append", dest="law_param", metavar="NAME=VALUE",
+                    help="a parameter of the law, as alpha=0.1 (repeatable)")
     ap.add_argument("--jobs", type=int, default=1, help="cases at once on this machine, each "
                     "in its own process (serial runs; default 1)")
     ap.add_argument("--ranks-per-case", type=int, default=1, dest="ranks_per_case",
@@ -169,6 +171,9 @@ def grid(a: argparse.Namespace) -> tuple[list[sweep.Case], dict]:
     n = a.n if a.n is not None else (PAPER_N if a.paper else N)
     given = {k: getattr(a, k) for k in ("eta_s", "eta_p", "law", "points", "solver",
                                         "checkpoint_every") if getattr(a, k) is not None}
+    law_params = cli.law_params_given(a, "steady_rheology.py")
+    if law_params:
+        given["law_params"] = law_params
     base = replace(BASE, n=n, allow_large_dt=a.allow_large_dt, **given)
     out = Path(a.output)
     cases = []

@@ -48,7 +48,8 @@ def bulk_stress(multipliers: np.ndarray, rows: Constraints, top_vertices: np.nda
            "sigma12": -whole[0] / L,
            "sigma12_h": moment[1] / A + lh[1] / H}
     # (40): the points of crossing disks count at their original place x, not at x'
-    for p_rows, moved in zip(rows.p_rows, rows.p_moved):
+    rings = rows.rings
+    for p_rows, moved in zip(rings.rows, rings.moved) if rings is not None else ():
         lp = multipliers[p_rows]                                 # (M, 2) collocated multipliers
         out["sigma11"] += lp[:, 0] @ moved[:, 0] / A
         out["sigma22"] += lp[:, 1] @ moved[:, 1] / A

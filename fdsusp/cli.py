@@ -142,7 +142,7 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
     skip = {"config", "no_progress", "overwrite", "resume", "table", "law_param",
             *SHEAR_FLAGS} | set(extra)
     given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
-    law_params = _law_params(args, demo)
+    law_params = law_params_given(args, demo)
     if law_params:
         same = given.get("law", base.law) == base.law
         given["law_params"] = {**(base.law_params if same else {}), **law_params}
@@ -159,7 +159,7 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
     return replace(base, **given)
 
 
-def _law_params(args: argparse.Namespace, demo: str | None) -> dict:
+def law_params_given(args: argparse.Namespace, demo: str | None) -> dict:
     """The --law-param NAME=VALUE options as {name: float}; a malformed one is refused
     (exit 2); the names and ranges are checked with the law (:func:`fdsusp.laws.resolve`)."""
     out = {}

@@ -14,7 +14,7 @@ Rows act on the monolithic velocity unknowns and are added to the assembled bloc
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -27,6 +27,21 @@ __all__ = ["Constraints", "fixed_rows", "mortar_rows", "rigid_rings", "sliding_p
 
 
 @dataclass
+class Rings:
+    """Where the rigid-ring rows (41) and the bodies' unknowns sit among the rows.
+
+    Attributes:
+        rows: Per body, (M, 2) rows of its collocation multipliers (x, y).
+        unknowns: (N, 3) positions of U_x, U_y, omega of each body in the multiplier block.
+        moved: Per body, (M, 2) x - x' of its collocation points (zero unless relocated).
+    """
+
+    rows: list
+    unknowns: np.ndarray
+    moved: list
+
+
+@dataclass
 class Constraints:
     """Constraint rows B u = g and where each multiplier sits.
 
@@ -36,10 +51,8 @@ class Constraints:
         h_rows: The lambda_h rows; h_node, h_comp: their left node and component.
         v_rows: (num_top_vertices, 2) row of each lambda_v nodal value (x, y).
         ref: The two rows of the reference velocity.
-        D: Coupling among the multiplier-block unknowns (the particle velocities), if any.
-        p_rows: Per disk, (M, 2) rows of its collocation multipliers (x, y).
-        p_unknowns: (N, 3) positions of U_x, U_y, omega of each disk in the multiplier block.
-        p_moved: Per disk, (M, 2) x - x' of its collocation points (zero unless relocated).
+        D: Coupling among the multiplier-block unknowns (the body velocities), if any.
+        rings: Where the rows of the rigid bodies sit (:func:`rigid_rings`), if any.
     """
 
     B: sp.csr_matrix
@@ -50,9 +63,7 @@ class Constraints:
     v_rows: np.ndarray
     ref: np.ndarray
     D: sp.csr_matrix | None = None
-    p_rows: list = field(default_factory=list)
-    p_unknowns: np.ndarray | None = None
-    p_moved: list = field(default_factory=list)
+    rings: Rings | None = None
 
     @property
     def m(self) -> int:
@@ -214,5 +225,5 @@ def rigid_rings(cons: Constraints, disks, points, frame: LeesEdwards) -> Constra
     B = sp.vstack([cons.B, Bp[m0:]]).tocsr()
     D = sp.coo_matrix((np.concatenate(dvals), (np.concatenate(drows), np.concatenate(dcols))),
                       shape=(m, m)).tocsr()
-    return replace(cons, B=B, g=np.concatenate([cons.g, g]), D=D, p_rows=p_rows,
-                   p_unknowns=unknowns, p_moved=p_moved)
+    return replace(cons, B=B, g=np.concatenate([cons.g, g]), D=D,
+                   rings=Rings(p_rows, unknowns, p_moved))

@@ -158,7 +158,7 @@ class Flow:
             off += n
         if self.disks is None or not len(self.disks):
             return None
-        pu = self.constraints.p_unknowns
+        pu = self.constraints.rings.unknowns
         return self.multipliers[pu[:, :2]], self.multipliers[pu[:, 2]]
 
     def solve(self, frame: LeesEdwards, disks: Bodies | None = None):

@@ -48,6 +48,16 @@ class Circle:
         th = 2 * np.pi * np.arange(count) / count
         return center + self.radius * np.column_stack([np.cos(th), np.sin(th)])
 
+    @property
+    def reach(self) -> float:
+        """The largest distance of the shape's points from its centre."""
+        return self.radius
+
+    def outline(self, angle: float, count: int) -> np.ndarray:
+        """(count, 2) outline relative to the centre, for pictures."""
+        t = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
+        return self.radius * np.column_stack([np.cos(t), np.sin(t)])
+
     def contains(self, x: np.ndarray, center: np.ndarray, angle: float,
                  frame: LeesEdwards) -> np.ndarray:
         """Mask of the points x (rows) inside the disk or one of its images."""
@@ -119,6 +129,15 @@ class Bodies:
     def area_fraction(self) -> float:
         """sum of the bodies' areas (per unit cell area for L = H = 1)."""
         return float(sum(s.area for s in self.shapes))
+
+    def outlines(self, count: int = 256) -> np.ndarray:
+        """(N, count, 2) outlines of the bodies relative to their centres (pictures)."""
+        return np.array([s.outline(a, count) for s, a in zip(self.shapes, self.angles)])
+
+    @property
+    def reach(self) -> np.ndarray:
+        """(N,) largest distance of each body's points from its centre."""
+        return np.array([s.reach for s in self.shapes], dtype=float)
 
     def ring(self, i: int) -> np.ndarray:
         """(M, 2) original (unrelocated) collocation points of body i."""

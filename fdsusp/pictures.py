@@ -41,7 +41,8 @@ def _clip_to_box(poly: np.ndarray, L: float, H: float) -> np.ndarray:
 
 
 def _disk_pieces(centers: np.ndarray, radii: np.ndarray, shift: float, L: float, H: float,
-                 z: float, segments: int = 256) -> tuple[pv.PolyData, pv.PolyData]:
+                 z: float, segments: int = 256,
+                 outlines: np.ndarray | None = None) -> tuple[pv.PolyData, pv.PolyData]:
     """The disks and their periodic / Lees-Edwards images, clipped to the cell: (fill, outline)."""
     t = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
     ring = np.column_stack([np.cos(t), np.sin(t)])
@@ -50,9 +51,10 @@ def _disk_pieces(centers: np.ndarray, radii: np.ndarray, shift: float, L: float,
     lines: list[int] = []
     eps = 1e-9 * max(L, H)
     frame = LeesEdwards(L, H, shift)
-    for c, r in zip(centers, radii):
+    for i, (c, r) in enumerate(zip(centers, radii)):
+        shape = r * ring if outlines is None else outlines[i]
         for image in frame.images_near_cell(c, r):
-            poly = _clip_to_box(image + r * ring, L, H)
+            poly = _clip_to_box(image + shape, L, H)
             if len(poly) < 3:
                 continue
             n0 = sum(len(p) for p in points)
@@ -75,7 +77,8 @@ def _disk_pieces(centers: np.ndarray, radii: np.ndarray, shift: float, L: float,
 def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii: np.ndarray,
              shift: float, png: str | os.PathLike, size: Sequence[int] = (800, 800),
              clim: Sequence[float] | None = None, title: str | None = None,
-             cmap: str = "viridis", disk_color: str = "white") -> Path:
+             cmap: str = "viridis", disk_color: str = "white",
+             outlines: np.ndarray | None = None) -> Path:
     """Write a PNG of cell values on [0, L] x [0, H] with the disks drawn over them.
 
     The field is drawn cell by cell (flat colours, no lighting) with a horizontal scalar bar
@@ -96,7 +99,7 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
         L: width of the cell.
         H: height of the cell.
         centers: (N, 2) disk centres.
-        radii: (N,) disk radii.
+        radii: (N,) disk radii (with ``outlines``: the bodies' reach from their centres).
         shift: Lees-Edwards offset Delta of the row of cells above.
         png: the file to write.
         size: (width, height) of the picture in pixels.
@@ -104,6 +107,8 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
         title: text at the top left of the picture, if any.
         cmap: a matplotlib colour map name.
         disk_color: fill colour of the disks.
+        outlines: (N, K, 2) outline of each body relative to its centre (a body's shape,
+            :meth:`fdsusp.particles.Bodies.outlines`); None: circles of the radii.
 
     Returns:
         The path of the PNG written.
@@ -120,7 +125,8 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
     if "dolfinx.cpp" in sys.modules:
         data: dict[str, Any] = dict(values=values, L=L, H=H, centers=centers, radii=radii,
                                     shift=shift, size=size, cmap=cmap, disk_color=disk_color)
-        data.update({k: v for k, v in (("clim", clim), ("title", title)) if v is not None})
+        data.update({k: v for k, v in (("clim", clim), ("title", title), ("outlines", outlines))
+                     if v is not None})
         with tempfile.TemporaryDirectory() as tmp:
             np.savez(Path(tmp) / "snapshot.npz", **data)
             # isolated (-I): neither the working folder nor PYTHON* variables reach sys.path,
@@ -153,7 +159,8 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
                              "fmt": "%.3g", "title_font_size": max(10, h // 40),
                              "label_font_size": max(9, h // 50),
                              "unconstrained_font_size": True})
-        fill, outline = _disk_pieces(centers, radii, shift, L, H, z=1e-3 * max(L, H))
+        fill, outline = _disk_pieces(centers, radii, shift, L, H, z=1e-3 * max(L, H),
+                                     outlines=outlines)
         if fill.n_points:
             plotter.add_mesh(fill, color=disk_color, lighting=False)
             plotter.add_mesh(outline, color="black", line_width=max(1, w // 400),

@@ -217,9 +217,13 @@ class Simulation:
             from fdsusp.pictures import snapshot
 
             d = self.disks
-            snapshot(values, P.L, P.H, d.centers if d is not None else np.zeros((0, 2)),
-                     d.radii if d is not None else np.zeros(0), self.shift, png,
-                     title=f"strain {P.shear_rate * self.time:.4g}, We {P.we:g}")
+            if d is None:
+                snapshot(values, P.L, P.H, np.zeros((0, 2)), np.zeros(0), self.shift, png,
+                         title=f"strain {P.shear_rate * self.time:.4g}, We {P.we:g}")
+            else:
+                snapshot(values, P.L, P.H, d.centers, d.reach, self.shift, png,
+                         title=f"strain {P.shear_rate * self.time:.4g}, We {P.we:g}",
+                         outlines=d.outlines())
 
     def rows(self, resume: bool = False):
         """Yield the time-series rows from the current step to the end, writing no files

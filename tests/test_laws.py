@@ -150,6 +150,15 @@ def giesekus_steady(alpha, we):
     return eta, psi1
 
 
+def ptt_steady(epsilon, we):
+    """eta / eta_p and Psi1 / (2 eta_p lam) of linear PTT with xi = 0 in steady shear: with
+    f = 1 + epsilon lam tr(tau) / eta_p, tau22 = 0, tau12 = eta_p rate / f and tau11 =
+    2 lam rate tau12 / f, so f^3 - f^2 - 2 epsilon We^2 = 0 (its root f > 1)."""
+    roots = np.roots([1.0, -1.0, 0.0, -2 * epsilon * we**2])
+    f = max(r.real for r in roots if abs(r.imag) < 1e-12)
+    return 1 / f, 1 / f**2
+
+
 @pytest.mark.parametrize("we", [0.5, 2.0])
 def test_steady_closed_forms(we, tmp_path, comm):
     # the AB2 fixed point is the law's fixed point (r(tau) = 0), whatever dt: a long run at a
@@ -161,6 +170,10 @@ def test_steady_closed_forms(we, tmp_path, comm):
     eta, psi1 = giesekus_steady(0.3, we)
     g = P.shear_rate
     assert abs((s12[-1] - P.eta_s * g) / (P.eta_p * g) - eta) < 1e-6
+    assert abs(n1[-1] / (2 * P.eta_p * P.lam * g**2) - psi1) < 1e-6
+    P, t, s12, n1 = startup("ptt_linear", {"epsilon": 0.25}, we, dt, 15 * we, tmp_path, comm)
+    eta, psi1 = ptt_steady(0.25, we)
+    assert eta < 0.95 and abs((s12[-1] - P.eta_s * g) / (P.eta_p * g) - eta) < 1e-6
     assert abs(n1[-1] / (2 * P.eta_p * P.lam * g**2) - psi1) < 1e-6
 
 

@@ -52,7 +52,7 @@ def test_rigid_ring_and_free_disk(center, comm):
     rigid = d.U[0] + d.omega[0] * np.column_stack([-r[:, 1], r[:, 0]])
     rigid[:, 0] -= zone * GD
     assert np.abs(u - rigid).max() < 1e-10
-    lam = flow.multipliers[flow.constraints.p_rows[0]]
+    lam = flow.multipliers[flow.constraints.rings.rows[0]]
     assert np.abs(lam.sum(axis=0)).max() < 1e-10
     assert abs(np.sum(r[:, 0] * lam[:, 1] - r[:, 1] * lam[:, 0])) < 1e-10
     if center != (0.5, 0.5):
@@ -75,7 +75,7 @@ def test_bulk_stress_with_disks(center, comm):
     sig = load("stokes").cauchy_stress(u, p, 0.5 + 0.5, e, tau)
     avg = np.array([[comm.allreduce(fem.assemble_scalar(compat.form(sig[i, j] * ufl.dx)))
                      for j in range(2)] for i in range(2)])
-    lam = flow.multipliers[flow.constraints.p_rows[0]]
+    lam = flow.multipliers[flow.constraints.rings.rows[0]]
     avg += lam.T @ d.ring(0)                          # sum_k lambda_k,i x_k,j
     b = bulk_stress(flow.multipliers, flow.constraints, cell.vertices["top"],
                     LeesEdwards(1.0, 1.0, shift))
