@@ -171,7 +171,7 @@ def grid(a: argparse.Namespace) -> tuple[list[sweep.Case], dict]:
     n = a.n if a.n is not None else (PAPER_N if a.paper else N)
     given = {k: getattr(a, k) for k in ("eta_s", "eta_p", "law", "points", "solver",
                                         "checkpoint_every") if getattr(a, k) is not None}
-    law_params = cli.law_params_given(a, "steady_rheology.py")
+    law_params = cli.law_params_given(a)
     if law_params:
         given["law_params"] = law_params
     base = replace(BASE, n=n, allow_large_dt=a.allow_large_dt, **given)

@@ -71,13 +71,11 @@ class Checkpoints:
         comm.barrier()
         name = f"step{step:09d}"
         _replace(self.dir / f"{name}.rank{comm.rank}.npz", lambda f: np.savez(f, **local))
-        prev = self.record
-        keep = prev["shared"] if prev is not None else None
-        if shared is not None and comm.rank == 0:
+        keep = self.record["shared"] if self.record is not None else None
+        if shared is not None:
             keep = f"{name}.shared.npz"
-            _replace(self.dir / keep, lambda f: np.savez(f, **shared))
-        elif shared is not None:
-            keep = f"{name}.shared.npz"
+            if comm.rank == 0:
+                _replace(self.dir / keep, lambda f: np.savez(f, **shared))
         comm.barrier()                                  # every part is on disk
         record = {"step": step, "ranks": comm.size, "name": name, "shared": keep, "info": info}
         if comm.rank == 0:

@@ -133,6 +133,7 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
                 raise ValueError(f"--config {args.config}: law = {base.law!r} is not a law of "
                                  "forms/; fdsusp imports a law file only when the command line "
                                  f"names it: add --law {base.law}")
+        law_params, options = law_params_given(args), _shear_options(args)
     except ValueError as err:
         from mpi4py import MPI
 
@@ -142,14 +143,12 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
     skip = {"config", "no_progress", "overwrite", "resume", "table", "law_param",
             *SHEAR_FLAGS} | set(extra)
     given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
-    law_params = law_params_given(args, demo)
     if law_params:
         same = given.get("law", base.law) == base.law
         given["law_params"] = {**(base.law_params if same else {}), **law_params}
     elif given.get("law", base.law) != base.law:
         given["law_params"] = {}
     given.update({k: v for k, v in extra.items() if v is not None})
-    options = _shear_options(args, demo)
     shear = given.get("shear", base.shear)
     if options or shear != base.shear:
         given["shear_options"] = {**(base.shear_options if shear == base.shear else {}),
@@ -159,25 +158,22 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
     return replace(base, **given)
 
 
-def law_params_given(args: argparse.Namespace, demo: str | None) -> dict:
-    """The --law-param NAME=VALUE options as {name: float}; a malformed one is refused
-    (exit 2); the names and ranges are checked with the law (:func:`fdsusp.laws.resolve`)."""
+def law_params_given(args: argparse.Namespace) -> dict:
+    """The --law-param NAME=VALUE options as {name: float}; the names and ranges are checked
+    with the law (:func:`fdsusp.laws.resolve`).
+
+    Raises:
+        ValueError: a malformed option, named.
+    """
     out = {}
     for item in getattr(args, "law_param", None) or []:
         name, eq, value = item.partition("=")
+        if not eq or not name.strip().isidentifier():
+            raise ValueError(f"--law-param {item!r}: give NAME=VALUE, as alpha=0.1")
         try:
-            if not eq or not name.strip().isidentifier():
-                raise ValueError(f"--law-param {item!r}: give NAME=VALUE, as alpha=0.1")
-            try:
-                out[name.strip()] = float(value)
-            except ValueError:
-                raise ValueError(f"--law-param {item!r}: {value!r} is not a number") from None
-        except ValueError as err:
-            from mpi4py import MPI
-
-            if MPI.COMM_WORLD.rank == 0:
-                print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
-            raise SystemExit(EXIT["bad input"]) from None
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ValueError(f"--law-param {item!r}: {value!r} is not a number") from None
     return out
 
 
@@ -186,18 +182,12 @@ SHEAR_FLAGS = {k: v for cls in PROTOCOLS.values() for k, v in cls.OPTIONS.items(
                if not isinstance(v[0], list)}
 
 
-def _shear_options(args: argparse.Namespace, demo: str | None) -> dict:
-    """The shear options given on the command line (``--table`` read)."""
+def _shear_options(args: argparse.Namespace) -> dict:
+    """The shear options given on the command line (``--table`` read; ValueError if it
+    cannot be)."""
     opts = {k: getattr(args, k) for k in SHEAR_FLAGS if getattr(args, k, None) is not None}
     if getattr(args, "table", None) is not None:
-        try:
-            opts.update(read_table(args.table))
-        except ValueError as err:
-            from mpi4py import MPI
-
-            if MPI.COMM_WORLD.rank == 0:
-                print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
-            raise SystemExit(EXIT["bad input"]) from None
+        opts.update(read_table(args.table))
     return opts
 
 

@@ -99,7 +99,6 @@ class Flow:
             c0 = self.constraint_rows(LeesEdwards(cell.L, cell.H))
             self.solver = SchurSolver(K, cell.comm, c0.B[c0.fixed], solver_options)
         self.constraints: Constraints | None = None
-        self.disks: Bodies | None = None
         self.multipliers: np.ndarray | None = None
 
     def constraint_rows(self, frame: LeesEdwards, **kw) -> Constraints:
@@ -126,15 +125,16 @@ class Flow:
                               stacklevel=2)
             self.solver = SaddleSolver(self.K, self.cell.comm, self.solver_options)
             self.solver.set_rows(cons.B, cons.D)
-        self.constraints, self.disks = cons, disks
+        self.constraints = cons
 
     def band(self, disks: Bodies, frame: LeesEdwards, width: float = 2.0) -> np.ndarray:
         """Velocity unknowns of the cells within ``width`` cells of a ring, images included:
-        what the ring rows touch until a disk has moved about that far."""
+        what the ring rows touch until a body has moved about that far (an annulus around
+        each body's reach: its ring for a disk)."""
         c = self.cell
         h = max(c.L, c.H) / c.n
         pts = []
-        for X, r in zip(disks.centers, disks.radii):
+        for X, r in zip(disks.centers, disks.reach):
             for rho in np.linspace(max(r - width * h, 0.0), r + width * h, 4 * int(width) + 1):
                 k = max(8, int(np.ceil(4 * np.pi * rho / h)))
                 th = 2 * np.pi * np.arange(k) / k
@@ -156,7 +156,7 @@ class Flow:
             f.x.array[:n] = x[off:off + n]
             f.x.scatter_forward()
             off += n
-        if self.disks is None or not len(self.disks):
+        if self.constraints.rings is None:
             return None
         pu = self.constraints.rings.unknowns
         return self.multipliers[pu[:, :2]], self.multipliers[pu[:, 2]]

@@ -66,15 +66,15 @@ class LeesEdwards:
         (26), (45)."""
         return (np.asarray(zone) * self.rate * self.H)[:, None] * [1.0, 0.0]
 
-    def image_rows(self):
-        """The rows of images: (m, offset) for the rows below, in and above the cell (m = -1,
-        0, 1), whose copies are at (x + offset + k L, y + m H)."""
-        return [(m, np.array([m * self.shift, m * self.H])) for m in (-1, 0, 1)]
+    def row_offsets(self) -> list[np.ndarray]:
+        """The offsets (m Delta, m H) of the rows of images below, in and above the cell
+        (m = -1, 0, 1), whose copies are at (x + m Delta + k L, y + m H)."""
+        return [np.array([m * self.shift, m * self.H]) for m in (-1, 0, 1)]
 
     def nearest(self, d: np.ndarray) -> np.ndarray:
         """The separation d = a - b (one vector) to the nearest image of b."""
         best = None
-        for _, off in self.image_rows():
+        for off in self.row_offsets():
             dx = d - off
             dx[0] -= self.L * np.round(dx[0] / self.L)
             if best is None or np.hypot(*dx) < np.hypot(*best):
@@ -84,7 +84,7 @@ class LeesEdwards:
     def within(self, x: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
         """Mask of the points x (rows) closer than r to c or one of its images."""
         hit = np.zeros(len(x), dtype=bool)
-        for _, off in self.image_rows():
+        for off in self.row_offsets():
             d = x - (c + off)
             d[:, 0] -= self.L * np.round(d[:, 0] / self.L)
             hit |= np.hypot(d[:, 0], d[:, 1]) < r

@@ -248,17 +248,23 @@ class FieldParts:
     def __init__(self, folder: Path, comm, parts: list[str] | None = None):
         self.folder, self.comm = folder, comm
         self.dir = folder / "fields"
-        self.closed = list(parts or [])
+        self.closed: list[str] = []
         self.xdmf = None
+        # rank 0: the mesh grid of the first part and each function's time grids so far
+        self._mesh: ET.Element | None = None
+        self._series: dict[str, list[ET.Element]] = {}
         if comm.rank == 0:
             if parts is None and self.dir.exists():
                 shutil.rmtree(self.dir)
             self.dir.mkdir(exist_ok=True)
-            keep = {f"{n}.{e}" for n in self.closed for e in ("xdmf", "h5")}
+            keep = {f"{n}.{e}" for n in parts or [] for e in ("xdmf", "h5")}
             for f in self.dir.iterdir():
                 if f.name not in keep:
                     f.unlink()
+            for name in parts or []:
+                self._take(name)
             self._write_index()
+        self.closed = list(parts or [])
         comm.barrier()
         self.next = 1 + max((int(n.split("_")[1]) for n in self.closed), default=-1)
 
@@ -278,32 +284,33 @@ class FieldParts:
             self.xdmf = None
             self.closed.append(self.name)
             if self.comm.rank == 0:
+                self._take(self.name)
                 self._write_index()
             self.comm.barrier()
         return list(self.closed)
 
+    def _take(self, name: str) -> None:
+        """Add the grids of a closed part, their data referred to in its HDF5 file."""
+        domain = ET.parse(self.dir / f"{name}.xdmf").getroot().find("Domain")
+        for item in domain.iter("DataItem"):
+            if item.get("Format") == "HDF":
+                item.text = f"fields/{item.text.strip()}"
+        for inc in domain.iter(_XI_WRONG + "include"):   # DOLFINx 0.9's namespace
+            inc.tag = f"{{{_XI}}}include"
+        for g in domain.findall("Grid"):
+            if g.get("GridType") == "Uniform":
+                self._mesh = self._mesh if self._mesh is not None else g
+            else:
+                self._series.setdefault(g.get("Name"), []).extend(g.findall("Grid"))
+
     def _write_index(self) -> None:
         """Write ``fields.xdmf``: the mesh of the first part, and each function's times from
-        all closed parts, their data referred to in the parts' HDF5 files."""
-        mesh: ET.Element | None = None
-        series: dict[str, list[ET.Element]] = {}
-        for name in self.closed:
-            domain = ET.parse(self.dir / f"{name}.xdmf").getroot().find("Domain")
-            for item in domain.iter("DataItem"):
-                if item.get("Format") == "HDF":
-                    item.text = f"fields/{item.text.strip()}"
-            for inc in domain.iter(_XI_WRONG + "include"):   # DOLFINx 0.9's namespace
-                inc.tag = f"{{{_XI}}}include"
-            for g in domain.findall("Grid"):
-                if g.get("GridType") == "Uniform":
-                    mesh = mesh if mesh is not None else g
-                else:
-                    series.setdefault(g.get("Name"), []).extend(g.findall("Grid"))
+        all closed parts."""
         root = ET.Element("Xdmf", Version="3.0")
         domain = ET.SubElement(root, "Domain")
-        if mesh is not None:
-            domain.append(mesh)
-        for name, grids in series.items():
+        if self._mesh is not None:
+            domain.append(self._mesh)
+        for name, grids in self._series.items():
             c = ET.SubElement(domain, "Grid", Name=name, GridType="Collection",
                               CollectionType="Temporal")
             c.extend(grids)

@@ -146,12 +146,13 @@ class Simulation:
             checks.append(("the disk velocities", np.concatenate(
                 [self.disks.U.ravel(), self.disks.omega * max(P.L, P.H)]),
                 P.shear_rate * max(P.L, P.H)))
-        for what, a, scale in checks:
-            big = self.comm.allreduce(float(np.max(np.abs(a), initial=0.0)) if np.isfinite(a).all()
-                                      else math.inf, op=MPI.MAX)
-            if not big <= BLOWUP * abs(scale):
-                self._blow_up(f"{what} is {'not finite' if not math.isfinite(big) else 'exploding'}"
-                              f" (max |.| = {big:.3g}, its scale {abs(scale):.3g})")
+        big = np.array([np.max(np.abs(a), initial=0.0) for _, a, _ in checks])
+        big[np.isnan(big)] = np.inf                     # MPI's MAX may drop a NaN
+        self.comm.Allreduce(MPI.IN_PLACE, big, op=MPI.MAX)
+        for (what, _, scale), m in zip(checks, big):
+            if not m <= BLOWUP * abs(scale):
+                self._blow_up(f"{what} is {'not finite' if not math.isfinite(m) else 'exploding'}"
+                              f" (max |.| = {m:.3g}, its scale {abs(scale):.3g})")
 
     def _blow_up(self, what: str):
         P = self.params
@@ -369,9 +370,11 @@ class Simulation:
                     bar.set_postfix_str(f"strain {row['strain']:.3f}, rate "
                                         f"{row['shear_rate']:.3g}", refresh=False)
                     bar.update(self.step - bar.n)
-                halt = comm.allreduce(len(stop))
-                due = (self.step % every == 0) if every else \
-                    comm.bcast(time.perf_counter() - last > CHECKPOINT_SECONDS, root=0)
+                # a signal on any rank, and (without checkpoint_every) a checkpoint due
+                flags = np.array([len(stop), time.perf_counter() - last > CHECKPOINT_SECONDS])
+                comm.Allreduce(MPI.IN_PLACE, flags, op=MPI.MAX)
+                halt = bool(flags[0])
+                due = (self.step % every == 0) if every else bool(flags[1])
                 if every != 0 and (due or halt or self.step == P.steps):
                     checkpoint()
                     last = time.perf_counter()
