@@ -1,6 +1,7 @@
 # fdsusp: set-up and the two commands of the README.
 #   make demo   start-up shear demo (demos/startup_shear.py)
 #   make test   the test suite, serial and under mpirun -n 2
+#   make paraview  ParaView and xvfb (optional: the test that opens the output in pvpython)
 # Both first make sure of the Debian packages (apt) and of the venv in .venv (made from
 # /usr/bin/python3 --system-site-packages, fdsusp installed editable); when all is there this
 # costs a second. Run as root or through sudo.
@@ -15,7 +16,7 @@ APT_PKGS := python3-dolfinx-real python3-dolfinx python3-pytest python3-matplotl
             libegl1 libgl1-mesa-dri libopenblas0
 # from PyPI into the venv (pyvista pulls vtk), as in pyproject.toml; a constraint file keeps
 # Debian's numpy, scipy, matplotlib and pillow (what dolfinx and petsc4py are built against)
-PIP_PKGS := "pyvista>=0.43"
+PIP_PKGS := "pyvista>=0.43" "imageio>=2.28" "imageio-ffmpeg>=0.4.8"
 DEB_PINS := numpy scipy matplotlib pillow
 MPIRUN   := mpirun -n $(NP) --oversubscribe
 export OMPI_ALLOW_RUN_AS_ROOT := 1
@@ -23,7 +24,7 @@ export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
 export OMPI_MCA_rmaps_base_oversubscribe := 1
 export PYTHONUNBUFFERED := 1
 
-.PHONY: demo test test-serial test-mpi setup apt lint benchmark clean
+.PHONY: demo test test-serial test-mpi setup apt paraview _apt lint benchmark clean
 
 demo: setup
 	$(VPY) demos/startup_shear.py $(ARGS)
@@ -34,8 +35,17 @@ test: setup
 
 setup: apt $(VENV)/.ready
 
+# ParaView and a virtual screen, for the test that opens the output in pvpython (optional)
+PV_PKGS  := paraview python3-paraview xvfb xauth
+
 apt:
-	@missing=$$(for p in $(APT_PKGS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null \
+	@$(MAKE) --no-print-directory _apt PKGS="$(APT_PKGS)"
+
+paraview:
+	@$(MAKE) --no-print-directory _apt PKGS="$(PV_PKGS)"
+
+_apt:
+	@missing=$$(for p in $(PKGS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null \
 	    | grep -q "install ok installed" || echo $$p; done); \
 	if [ -n "$$missing" ]; then \
 	  echo "installing Debian packages:" $$missing; \

@@ -24,7 +24,10 @@ Output (``--output``, default results/steady_rheology):
 - the figures ``fig5_r*.png`` (time series of each We at the radius nearest 0.2),
   ``fig6_We*.png`` (each radius at the We nearest 1, with the particle-free fluid), and
   ``fig7a_eta_r.png``, ``fig7b_psi1_r.png``, ``fig8_psi1_over_eta.png``,
-  ``fig9_n1_sigma12.png``, ``fig10_beta.png``, ``fig11_omega.png`` (fdsusp.plots).
+  ``fig9_n1_sigma12.png``, ``fig10_beta.png``, ``fig11_omega.png`` (fdsusp.plots);
+- ``paper_checks.txt`` (also printed): the statements of section 4.1.3 measured on the table
+  (the Einstein limit, Psi1r -> 1, the slopes of Fig. 9, beta against the second-order fluid,
+  the spin reduction of Fig. 11; :func:`paper_checks`).
 
 The cases are independent: ``--jobs N`` runs N at once on this machine; under
 ``mpirun -n N`` the ranks form groups of ``--ranks-per-case`` ranks, each taking cases from the
@@ -47,6 +50,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 from mpi4py import MPI
 
 from fdsusp import cli, sweep
@@ -284,6 +288,69 @@ def figures(cases: list[sweep.Case], rows: list[dict], folder: Path) -> list[Pat
     return made
 
 
+def paper_checks(rows: list[dict]) -> list[str]:
+    """The statements of the paper's section 4.1.3, measured on the rows of steady.csv.
+
+    - Einstein (2-D): eta_r = 1 + 2 phi as phi -> 0: (eta_r - 1) / (2 phi) of the Newtonian
+      case at the smallest phi;
+    - the pure Oldroyd-B fluid: Psi1r -> 1 as phi -> 0 (at the smallest phi, over We);
+    - Fig. 9: N1 ~ sigma12^2, the log-log slope of <N1> against <sigma12> over We, per phi,
+      in the figure's units (eta_p = lam = 1);
+    - Fig. 10: beta = Psi1r / eta_r^2 against the second-order-fluid 1 / (1 + 2 phi): the
+      largest relative difference over We, up to phi = 0.13 and over all phi;
+    - Fig. 11: the spin slows with We: 1 - <omega>(We) / <omega>(Newtonian) at the largest We,
+      per phi;
+    - Psi1r at the two smallest We, per phi (the paper's Fig. 7b has it fall with We).
+    """
+    good = [w for w in rows if w["status"] not in ("blow-up", "overlap")]
+    phis = sorted({w["phi"] for w in good})
+    if not phis:
+        return []
+    newt = {w["phi"]: w for w in good if w["law"] == "newtonian"}
+    poly = [w for w in good if w["law"] != "newtonian"]
+    wes = sorted({w["We"] for w in poly})
+    at = {(w["phi"], w["We"]): w for w in poly}
+    out = []
+    if phis[0] in newt:
+        w = newt[phis[0]]
+        out.append(f"Einstein: (eta_r - 1) / (2 phi) = {(w['eta_r_mean'] - 1) / (2 * w['phi']):.4f}"
+                   f" at phi = {w['phi']:.4f} (Newtonian; 1 as phi -> 0)")
+    small = [at[phis[0], we]["psi1_r_mean"] for we in wes if (phis[0], we) in at]
+    if small:
+        out.append(f"Psi1r at phi = {phis[0]:.4f}: {min(small):.4f} to {max(small):.4f} over "
+                   "We (1 as phi -> 0)")
+    slopes = []
+    for phi in phis:
+        # Fig. 9's units (eta_p = lam = 1, so shear rate = We): sigma12 = eta_r (1 +
+        # eta_s/eta_p) We, N1 = 2 Psi1r We^2, as fdsusp.plots draws it
+        g = [at[phi, we] for we in wes if (phi, we) in at]
+        if len(g) >= 2:
+            x = np.log([w["eta_r_mean"] * (1 + w["eta_s"] / w["eta_p"]) * w["We"] for w in g])
+            y = np.log([2 * w["psi1_r_mean"] * w["We"] ** 2 for w in g])
+            slopes.append(np.polyfit(x, y, 1)[0])
+    if slopes:
+        out.append(f"Fig. 9 slopes of log N1 vs log sigma12: {min(slopes):.3f} to "
+                   f"{max(slopes):.3f} over {len(slopes)} phi (2: N1 ~ sigma12^2)")
+    for limit in (0.13, 1.0):
+        dev = [abs(at[phi, we]["beta"] * (1 + 2 * phi) - 1) for phi in phis if phi <= limit
+               for we in wes if (phi, we) in at]
+        if dev:
+            out.append(f"Fig. 10: beta within {100 * max(dev):.1f} % of 1 / (1 + 2 phi) for "
+                       f"phi <= {min(limit, phis[-1]):.3f}")
+    if wes:
+        red = [f"{100 * (1 - at[phi, wes[-1]]['omega_mean'] / newt[phi]['omega_mean']):.0f} %"
+               f" (phi {phi:.3f})" for phi in phis if phi in newt and (phi, wes[-1]) in at]
+        if red:
+            out.append(f"Fig. 11: spin reduction at We = {wes[-1]:g}: " + ", ".join(red))
+    if len(wes) >= 2:
+        pair = [f"{at[phi, wes[0]]['psi1_r_mean']:.3f} vs {at[phi, wes[1]]['psi1_r_mean']:.3f}"
+                for phi in phis if (phi, wes[0]) in at and (phi, wes[1]) in at]
+        if pair:
+            out.append(f"Psi1r at We = {wes[0]:g} vs {wes[1]:g}, phi from {phis[0]:.3f} to "
+                       f"{phis[-1]:.3f}: " + "; ".join(pair))
+    return out
+
+
 def _refuse(comm, msg: str) -> int:
     if comm.rank == 0:
         print(f"{NAME}: error: {msg}", file=sys.stderr, flush=True)
@@ -336,6 +403,10 @@ def main(argv=None) -> int:
         rows = table(cases, records)
         write_table(rows, out / "steady.csv")
         figures(cases, rows, out)
+        checks = paper_checks(rows)
+        (out / "paper_checks.txt").write_text("".join(line + "\n" for line in checks))
+        for line in checks:
+            print(f"{NAME}: {line}", flush=True)
         left = [c.name for c, rec in zip(cases, records) if rec is None]
         print(f"{NAME}: {len(cases) - len(left)} of {len(cases)} cases done; steady.csv and "
               f"the figures in {out}", flush=True)

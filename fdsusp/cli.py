@@ -29,6 +29,8 @@ __all__ = ["EXIT", "Stop", "guard", "mesh_study", "parser", "parameters", "run"]
 
 #: The exit codes of the demos.
 EXIT = {"done": 0, "error": 1, "bad input": 2, "overlap": 3, "blow-up": 4, "stopped": 5}
+#: Frames of ``--movie`` given without a strain between them: about this many over the run.
+MOVIE_FRAMES = 100
 
 
 def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.ArgumentParser:
@@ -71,6 +73,10 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                         "(default: about one per element along the ring)")
         ap.add_argument("--snapshots", type=float, nargs="+", metavar="STRAIN",
                         help="write PNG pictures of tr A with the disks at these strains")
+        ap.add_argument("--movie", type=float, nargs="?", const="auto", metavar="STRAIN",
+                        help="write movie.mp4, an animation of tr A with the disks over the "
+                        "run, a frame every STRAIN (if not given: about "
+                        f"{MOVIE_FRAMES} frames)")
         ap.add_argument("--repulsion", type=float, metavar="F0", help="strength of the "
                         "short-range repulsion between disks (default 0: off, as in the paper)")
         ap.add_argument("--repulsion-range", type=float, dest="repulsion_range",
@@ -155,7 +161,11 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
                                   **options}
     if demo is not None:
         given["demo"] = demo
-    return replace(base, **given)
+    P = replace(base, **given)
+    if given.get("movie") == "auto":                    # --movie alone: about 100 frames
+        step = P.shear_rate * P.dt
+        P = replace(P, movie=max(1, round(P.strain / step / MOVIE_FRAMES)) * step)
+    return P
 
 
 def law_params_given(args: argparse.Namespace) -> dict:

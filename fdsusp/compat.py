@@ -21,8 +21,10 @@ __all__ = [
     "assemble_block_vector",
     "block_matrix",
     "block_vector",
+    "broken_mesh",
     "cell_dofs",
     "cell_geometry",
+    "evaluate",
     "form",
     "function_space",
     "interpolate_expr",
@@ -146,6 +148,15 @@ def interpolation_points(V) -> np.ndarray:
     return p() if callable(p) else p
 
 
+def evaluate(expr, X: np.ndarray, msh, cells: np.ndarray) -> np.ndarray:
+    """A UFL expression at the reference points X (k, tdim) of local cells: (cells, k, ...)
+    (``Expression.eval`` takes the mesh first after 0.5)."""
+    e = fem.Expression(expr, X)
+    cells = np.asarray(cells, dtype=np.int32)
+    values = e.eval(cells) if LEGACY else e.eval(msh, cells)
+    return np.asarray(values).reshape(len(cells), len(X), *ufl.shape(expr))
+
+
 def _is_symmetric(V) -> bool:
     shape = V.ufl_element().value_shape() if callable(V.ufl_element().value_shape) \
         else V.ufl_element().value_shape
@@ -165,6 +176,40 @@ def interpolate_expr(u: fem.Function, expr) -> None:
     if LEGACY and _is_symmetric(V):
         expr = ufl.as_matrix([[expr[0, 0], expr[0, 1]], [expr[1, 1], expr[1, 1]]])
     u.interpolate(fem.Expression(expr, interpolation_points(V)))
+
+
+def broken_mesh(msh, name: str = "cells"):
+    """The owned quadrilaterals of ``msh``, each with its own four vertices, kept on their rank
+    (no ghosts, local order possibly changed): a Q1 function on it is a DQ1 function of msh.
+
+    The partitioner keeps every cell where it is; 0.5 calls it with (comm, parts, tdim, cells,
+    ghost mode), 0.9 with (comm, parts, cell types, [cells]); 0.9 takes a basix element where
+    0.5 takes a UFL mesh.
+    """
+    from dolfinx import graph, mesh
+
+    nc = msh.topology.index_map(msh.topology.dim).size_local
+    x = cell_geometry(msh, np.arange(nc)).reshape(-1, msh.geometry.dim)
+    first = msh.topology.index_map(msh.topology.dim).local_range[0]
+    cells = (4 * (first + np.arange(nc, dtype=np.int64)))[:, None] + np.arange(4)
+    rank = msh.comm.rank
+    adjacency = getattr(graph, "adjacencylist", None) or graph.create_adjacencylist
+
+    def keep(comm, parts, kind, local, *ghost_mode):
+        return adjacency(np.full(nc, rank, dtype=np.int32))
+
+    if LEGACY:
+        domain = ufl.Mesh(ufl.VectorElement("Lagrange", ufl.quadrilateral, 1))
+        b = mesh.create_mesh(msh.comm, cells, x, domain, ghost_mode=mesh.GhostMode.none,
+                             partitioner=keep)
+    else:
+        import basix.ufl
+
+        domain = basix.ufl.element("Lagrange", "quadrilateral", 1,
+                                   shape=(msh.geometry.dim,))
+        b = mesh.create_mesh(msh.comm, cells, x, domain, partitioner=keep)
+    b.name = name
+    return b
 
 
 def xdmf_file(comm, path: str) -> io.XDMFFile:

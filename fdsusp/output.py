@@ -13,8 +13,10 @@
 - ``checkpoint/``: the last checkpoint (:mod:`fdsusp.checkpoint`).
 
 XDMF holds only vertex (Q1) and cell (DG0) values on every DOLFINx version, so u is written
-at the vertices (exact there) and p, tau_p, tr A as cell means (exact for P1 and Q1 on
-rectangles); tensors as 3x3, the shape ParaView reads.
+at the vertices of the mesh (exact there), and p, tau_p and tr A, which are discontinuous
+(DPC1, DQ1), as Q1 fields on a second mesh ``cells``: the same cells, each with its own four
+vertices (:func:`fdsusp.compat.broken_mesh`). That is the DQ1 field exactly, jumps included,
+on both DOLFINx versions; tensors as 3x3, the shape ParaView reads.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import csv
 import fcntl
 import os
 import shutil
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -32,13 +35,16 @@ from dolfinx import fem
 
 from fdsusp import compat
 
-__all__ = ["COLUMNS", "RUN_FILES", "RunOutput", "claim", "trace_A"]
+__all__ = ["CELLS", "COLUMNS", "RUN_FILES", "Film", "RunOutput", "claim", "trace_A"]
+
+#: Name of the mesh of the discontinuous fields in ``fields.xdmf`` (each cell its own vertices).
+CELLS = "cells"
 
 COLUMNS = ["time", "strain", "shift", "shear_rate", "sigma11", "sigma22", "sigma12", "sigma12_h",
            "N1", "eta_r", "psi1_r"]
 #: What a run writes into its folder besides the plots and pictures of the demos.
 RUN_FILES = ("parameters.json", "timeseries.csv", "fields.xdmf", "fields", "rings.xdmf",
-             "checkpoint")
+             "checkpoint", "movie", "movie.mp4")
 _XI = "http://www.w3.org/2001/XInclude"
 ET.register_namespace("xi", _XI)
 #: DOLFINx 0.9 writes the XInclude namespace as https://..., which is not XInclude's: VTK's
@@ -171,27 +177,45 @@ class RunOutput:
             parts: Continue after these closed parts (a resumed run; the others are deleted,
                 and the rings after time ``until`` dropped), None for a new output.
         """
-        self._msh = msh
+        self._meshes = [msh]
         W1 = compat.function_space(msh, "Lagrange", 1, (msh.geometry.dim,))
-        D0 = compat.function_space(msh, "DG", 0)
-        T0 = compat.function_space(msh, "DG", 0, (3, 3))
         self._u = fem.Function(W1, name="u")
-        self._fields = [(self._u, None, u)]
+        self._fields: list = [(self._u, lambda: self._u.interpolate(u), None)]
+        cells = None
+        if p is not None or tau is not None:
+            cells = compat.broken_mesh(msh, CELLS)
+            self._meshes.append(cells)
+
+        def cellwise(name, expr, shape=None):
+            """A DQ1 field of msh as Q1 on the cells' own vertices: exact."""
+            D = compat.function_space(msh, "DQ", 1, shape)
+            B = compat.function_space(cells, "Lagrange", 1, shape)
+            d, b = fem.Function(D), fem.Function(B, name=name)
+            src, dst = _same_points(D, B)
+            bs = B.dofmap.index_map_bs
+
+            def fill():
+                compat.interpolate_expr(d, expr)
+                b.x.array.reshape(-1, bs)[dst] = d.x.array.reshape(-1, bs)[src]
+                b.x.scatter_forward()
+            self._fields.append((b, fill, f"/Xdmf/Domain/Grid[@Name='{CELLS}']"))
+
         if p is not None:
-            f = fem.Function(D0, name="p")
-            self._fields.append((f, p, None))
+            cellwise("p", p)
         if tau is not None:
             t = tau
-            f = fem.Function(T0, name="tau_p")
-            self._fields.append((f, ufl.as_matrix([[t[0, 0], t[0, 1], 0], [t[1, 0], t[1, 1], 0],
-                                                   [0, 0, 0]]), None))
+            cellwise("tau_p", ufl.as_matrix([[t[0, 0], t[0, 1], 0], [t[1, 0], t[1, 1], 0],
+                                             [0, 0, 0]]), (3, 3))
             if lam_over_eta_p is not None:
-                f = fem.Function(D0, name="trA")
-                self._fields.append((f, trace_A(t, lam_over_eta_p), None))
-        self._inside = None
+                cellwise("trA", trace_A(t, lam_over_eta_p))
         if inside is not None:
-            self._inside = (fem.Function(D0, name="disks"), inside,
-                            D0.tabulate_dof_coordinates()[:, :2])
+            D0 = compat.function_space(msh, "DG", 0)
+            f = fem.Function(D0, name="disks")
+            x = D0.tabulate_dof_coordinates()[:, :2]
+
+            def mask():
+                f.x.array[:] = inside(x).astype(float)
+            self._fields.append((f, mask, None))
         self._rings = rings
         self._frames: list[str] = []
         self._parts = FieldParts(self.folder, self.comm, parts)
@@ -205,17 +229,13 @@ class RunOutput:
 
     def fields(self, t: float) -> None:
         """Write the fields at time t."""
-        xdmf = self._parts.file(self._msh)
-        for f, expr, src in self._fields:
-            if src is not None:
-                f.interpolate(src)
+        xdmf = self._parts.file(self._meshes)
+        for f, fill, mesh_xpath in self._fields:
+            fill()
+            if mesh_xpath is None:
+                xdmf.write_function(f, t)
             else:
-                compat.interpolate_expr(f, expr)
-            xdmf.write_function(f, t)
-        if self._inside is not None:
-            f, inside, x = self._inside
-            f.x.array[:] = inside(x).astype(float)
-            xdmf.write_function(f, t)
+                xdmf.write_function(f, t, mesh_xpath)
         if self._rings is not None and self.comm.rank == 0:
             self._frames.append(_points_grid(t, *self._rings()))
             _write_xdmf(self.folder / "rings.xdmf", "rings", self._frames)
@@ -250,8 +270,8 @@ class FieldParts:
         self.dir = folder / "fields"
         self.closed: list[str] = []
         self.xdmf = None
-        # rank 0: the mesh grid of the first part and each function's time grids so far
-        self._mesh: ET.Element | None = None
+        # rank 0: the mesh grids of the first part and each function's time grids so far
+        self._meshes: list[ET.Element] = []
         self._series: dict[str, list[ET.Element]] = {}
         if comm.rank == 0:
             if parts is None and self.dir.exists():
@@ -268,12 +288,13 @@ class FieldParts:
         comm.barrier()
         self.next = 1 + max((int(n.split("_")[1]) for n in self.closed), default=-1)
 
-    def file(self, msh):
-        """The part under way (opened, with the mesh, on first use)."""
+    def file(self, meshes):
+        """The part under way (opened, with the meshes, on first use)."""
         if self.xdmf is None:
             self.name = f"part_{self.next:06d}"
             self.xdmf = compat.xdmf_file(self.comm, str(self.dir / f"{self.name}.xdmf"))
-            self.xdmf.write_mesh(msh)
+            for msh in meshes:
+                self.xdmf.write_mesh(msh)
             self.next += 1
         return self.xdmf
 
@@ -299,17 +320,17 @@ class FieldParts:
             inc.tag = f"{{{_XI}}}include"
         for g in domain.findall("Grid"):
             if g.get("GridType") == "Uniform":
-                self._mesh = self._mesh if self._mesh is not None else g
+                if len(self._meshes) < len(domain.findall("Grid[@GridType='Uniform']")):
+                    self._meshes.append(g)
             else:
                 self._series.setdefault(g.get("Name"), []).extend(g.findall("Grid"))
 
     def _write_index(self) -> None:
-        """Write ``fields.xdmf``: the mesh of the first part, and each function's times from
+        """Write ``fields.xdmf``: the meshes of the first part, and each function's times from
         all closed parts."""
         root = ET.Element("Xdmf", Version="3.0")
         domain = ET.SubElement(root, "Domain")
-        if self._mesh is not None:
-            domain.append(self._mesh)
+        domain.extend(self._meshes)
         for name, grids in self._series.items():
             c = ET.SubElement(domain, "Grid", Name=name, GridType="Collection",
                               CollectionType="Temporal")
@@ -319,6 +340,72 @@ class FieldParts:
         tmp = path.with_suffix(".xdmf.tmp")
         ET.ElementTree(root).write(tmp, encoding="unicode", xml_declaration=True)
         os.replace(tmp, path)
+
+
+class Film:
+    """The pictures of a run's movie, kept as ``movie/shot_<step>.npz`` (each written
+    atomically, so that a killed run keeps its frames), and ``movie.mp4`` made from them.
+
+    Args:
+        folder: The run folder.
+        comm: Communicator; rank 0 writes.
+        step: Continue at this step (a resumed run: later pictures are dropped), None to
+            start anew.
+    """
+
+    def __init__(self, folder: Path, comm, step: int | None = None):
+        self.dir, self.path, self.comm = folder / "movie", folder / "movie.mp4", comm
+        if comm.rank == 0:
+            if step is None and self.dir.exists():
+                shutil.rmtree(self.dir)
+            self.dir.mkdir(exist_ok=True)
+            for f in self.dir.glob("shot_*.npz"):
+                if step is not None and int(f.stem.split("_")[1]) > step:
+                    f.unlink()
+
+    def add(self, step: int, shot: dict | None) -> None:
+        """Keep the picture of a step (the keywords of :func:`fdsusp.pictures.snapshot`; None
+        on ranks other than 0)."""
+        if shot is None:
+            return
+        tmp = self.dir / f".shot_{step:09d}.tmp"
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **{k: np.asarray(v, dtype=np.float16) if k == "values"
+                                      else v for k, v in shot.items() if v is not None})
+        os.replace(tmp, self.dir / f"shot_{step:09d}.npz")
+
+    def encode(self) -> None:
+        """Write ``movie.mp4`` from the pictures kept (again: ``python -m fdsusp.pictures
+        RUN/movie OUT.mp4``)."""
+        if self.comm.rank == 0:
+            from fdsusp.pictures import movie
+
+            count = len(list(self.dir.glob("shot_*.npz")))
+            print(f"fdsusp: drawing {self.path.name} ({count} frames)", file=sys.stderr,
+                  flush=True)
+            movie(self.dir, self.path)
+
+
+def _same_points(D, B) -> tuple[np.ndarray, np.ndarray]:
+    """(src, dst): the owned cells' dofs of D (DQ1 on a mesh) and the dofs of B (Q1 on its
+    :func:`fdsusp.compat.broken_mesh`) at the same points of the same cells, so that
+    ``b[dst] = d[src]`` copies the field."""
+    def keys(V):
+        msh = V.mesh
+        nc = msh.topology.index_map(msh.topology.dim).size_local
+        dofs = compat.cell_dofs(V)[:nc]
+        mid = compat.cell_geometry(msh, np.arange(nc)).mean(axis=1)
+        x = V.tabulate_dof_coordinates()[:, :2][dofs]
+        k = np.concatenate([np.repeat(mid[:, None], dofs.shape[1], axis=1), x], axis=2)
+        return dofs.ravel(), k.reshape(-1, 4)
+
+    (d, kd), (b, kb) = keys(D), keys(B)
+    scale = 1e-9 * max(np.abs(kd).max(initial=0.0), 1.0)
+    od = np.lexsort(np.round(kd / scale).T[::-1])
+    ob = np.lexsort(np.round(kb / scale).T[::-1])
+    if not np.allclose(kd[od], kb[ob], atol=10 * scale):
+        raise RuntimeError("the cellwise output mesh does not match the mesh")
+    return d[od], b[ob]
 
 
 def trace_A(tau, lam_over_eta_p):
@@ -333,12 +420,19 @@ def trace_A(tau, lam_over_eta_p):
 
 
 def _points_grid(t: float, x: np.ndarray, disk: np.ndarray) -> str:
-    """One time of the points x (rows) as an XDMF polyvertex grid with their disk numbers."""
+    """One time of the points x (rows) as an XDMF polyvertex grid with their disk numbers.
+
+    The cells (one vertex each) are listed: without a connectivity, ParaView's Xdmf3 readers
+    make the points but no cells, which its Points and Surface views then do not draw.
+    """
     n = len(x)
     xyz = " ".join(f"{a:.17g} {b:.17g} 0" for a, b in x[:, :2])
     ids = " ".join(str(int(i)) for i in disk)
+    cells = " ".join(map(str, range(n)))
     return (f'<Grid Name="points" GridType="Uniform"><Time Value="{t:.17g}"/>'
-            f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1"/>'
+            f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'
+            f'<DataItem Dimensions="{n} 1" NumberType="Int" Format="XML">{cells}</DataItem>'
+            '</Topology>'
             f'<Geometry GeometryType="XYZ"><DataItem Dimensions="{n} 3" Format="XML">{xyz}'
             '</DataItem></Geometry><Attribute Name="disk" AttributeType="Scalar" '
             f'Center="Node"><DataItem Dimensions="{n}" NumberType="Int" Format="XML">{ids}'

@@ -35,6 +35,8 @@ POINTS_MAX_FACTOR = 4
 #: Smallest eta_p / (eta_s + eta_p) of a polymer (0 is no polymer): below it lam / eta_p, which
 #: scales tr A, loses all precision or overflows.
 ETA_P_MIN = 1e-10
+#: Most frames of a movie (each is kept as a picture in the run folder).
+MOVIE_MAX = 2000
 #: Places no run writes into.
 SYSTEM_DIRS = ("/proc", "/sys")
 
@@ -182,6 +184,9 @@ class Parameters:
         write_every: Write the fields every this many steps (the time series every step).
         snapshots: Nominal strains shear_rate * t at which to write a PNG of tr A with the
             disks (``trA_<strain>.png``, at the first step at or after each).
+        movie: Nominal strain between the frames of ``movie.mp4``, an animation of tr A over
+            the run (0: none), from the first step, and the last; the pictures are kept in
+            ``movie/`` (:mod:`fdsusp.pictures`).
         allow_large_dt: Skip the explicit-stability checks on dt.
         solver: Saddle solver: "schur" factors the fixed part of (44) once and solves each
             step through the Schur complement of the moving rows (:mod:`fdsusp.schur`);
@@ -214,10 +219,17 @@ class Parameters:
     output: str = "results/startup_shear"
     write_every: int = 10
     snapshots: list[float] = field(default_factory=list)
+    movie: float = 0.0
     allow_large_dt: bool = False
     solver: str = "schur"
     checkpoint_every: int | None = None
     demo: str | None = None
+
+    def movie_frame(self, step: int) -> bool:
+        """Whether the movie has a frame at this step: every ``movie`` strain (in whole
+        steps) from the first step, and the last step."""
+        every = max(1, round(self.movie / (self.shear_rate * self.dt)))
+        return self.movie > 0 and (step % every == 0 or step == self.steps)
 
     @property
     def lam(self) -> float:
@@ -307,9 +319,16 @@ class Parameters:
         check_output(self.output)
         self._check_disks()
         law = load_law(self.law)
+        need(self.movie == 0 or step <= self.movie <= self.strain,
+             f"movie = {self.movie} (--movie): the strain between frames must be 0 (none) or "
+             f"in [shear_rate * dt, strain] = [{step:g}, {self.strain:g}]")
+        need(self.movie == 0 or self.strain / self.movie <= MOVIE_MAX,
+             f"movie = {self.movie} (--movie) makes {self.strain / max(self.movie, 1e-300):.0f}"
+             f" frames: at most {MOVIE_MAX}, a strain between frames >= "
+             f"{self.strain / MOVIE_MAX:g}")
         if self.newtonian:
-            need(not self.snapshots, "snapshots (pictures of tr A) need a polymer stress: not "
-                 "with newtonian")
+            need(not self.snapshots and not self.movie, "snapshots and movie (pictures of "
+                 "tr A) need a polymer stress: not with newtonian")
             return
         need(all(0 <= s <= self.strain for s in self.snapshots),
              f"snapshots = {self.snapshots}: strains must be in [0, strain] = [0, {self.strain:g}]")

@@ -1,7 +1,9 @@
-"""Offscreen PNG snapshots of a cell field (tr A) with the disks drawn over it, by pyvista.
+"""Offscreen pictures and movies of a cell field (tr A) with the disks drawn over it, by
+pyvista (movies encoded by imageio's ffmpeg plugin).
 
-Also ``python -m fdsusp.pictures DATA.npz OUT.png``: :func:`snapshot` of the arrays in DATA.npz
-(values, L, H, centers, radii, shift; optional title, clim, cmap, size, disk_color).
+Also ``python -m fdsusp.pictures FOLDER OUT``: :func:`frames` of the shots saved in FOLDER
+(``shot_*.npz``, each with the arrays of :func:`snapshot`: values, L, H, centers, radii,
+shift; optional title, clim, outlines, points) into OUT, a PNG or a movie.
 """
 
 import os
@@ -10,7 +12,6 @@ import sys
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pyvista as pv
@@ -75,27 +76,28 @@ def _disk_pieces(centers: np.ndarray, radii: np.ndarray, shift: float, L: float,
 
 
 def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii: np.ndarray,
-             shift: float, png: str | os.PathLike, size: Sequence[int] = (800, 800),
+             shift: float, png: str | os.PathLike, size: Sequence[int] = (960, 800),
              clim: Sequence[float] | None = None, title: str | None = None,
              cmap: str = "viridis", disk_color: str = "white",
-             outlines: np.ndarray | None = None) -> Path:
-    """Write a PNG of cell values on [0, L] x [0, H] with the disks drawn over them.
+             outlines: np.ndarray | None = None, points: np.ndarray | None = None) -> Path:
+    """Write a PNG of a field sampled on [0, L] x [0, H] with the disks drawn over it.
 
-    The field is drawn cell by cell (flat colours, no lighting) with a horizontal scalar bar
-    "tr A" over the bottom of the picture; the cell fills the picture (parallel projection down
-    z; fitted inside it if the aspect ratios differ). Each disk is a filled circle of
-    `disk_color` with a black outline, clipped to the cell, together with the parts of its
-    images (x + k L, y) and (x + m shift + k L, y + m H), k, m in {-1, 0, 1}, inside the cell.
-    Renders offscreen: with no DISPLAY (and no VTK_DEFAULT_OPENGL_WINDOW) it uses EGL, so it
-    needs no X server. Call it on one MPI rank only, with the values gathered there. In a
-    process that has loaded DOLFINx it draws in a fresh, isolated interpreter (``python -I``,
-    which imports nothing from the working folder): DOLFINx loads its C++ libraries with
-    RTLD_GLOBAL, and their std::regex internals (C++11 string ABI) then displace those of the
-    VTK wheel (old ABI), which aborts with std::bad_alloc when it lays out the scalar bar.
+    The samples are drawn as flat pixels (no lighting) inside the outline of the cell, with a
+    vertical scalar bar "tr A" to the right of the cell and the title above it (parallel
+    projection down z). Each disk is a filled circle of `disk_color` with a black outline,
+    clipped to the cell, together with the parts of its images (x + k L, y) and
+    (x + m shift + k L, y + m H), k, m in {-1, 0, 1}, inside the cell; `points` (the
+    collocation points) are drawn as black dots. Renders offscreen: with no DISPLAY (and no
+    VTK_DEFAULT_OPENGL_WINDOW) it uses EGL, so it needs no X server. Call it on one MPI rank
+    only, with the values gathered there. In a process that has loaded DOLFINx it draws in a
+    fresh, isolated interpreter (``python -I``, which imports nothing from the working
+    folder): DOLFINx loads its C++ libraries with RTLD_GLOBAL, and their std::regex internals
+    (C++11 string ABI) then displace those of the VTK wheel (old ABI), which aborts with
+    std::bad_alloc when it lays out the scalar bar.
 
     Args:
-        values: (ny, nx) cell values; row j holds the cells with y in [j H/ny, (j+1) H/ny],
-            column i those with x in [i L/nx, (i+1) L/nx].
+        values: (ny, nx) samples; row j holds the samples of y in [j H/ny, (j+1) H/ny],
+            column i those of x in [i L/nx, (i+1) L/nx].
         L: width of the cell.
         H: height of the cell.
         centers: (N, 2) disk centres.
@@ -104,11 +106,12 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
         png: the file to write.
         size: (width, height) of the picture in pixels.
         clim: (min, max) of the colour scale; the range of `values` if None.
-        title: text at the top left of the picture, if any.
+        title: text above the cell, if any.
         cmap: a matplotlib colour map name.
         disk_color: fill colour of the disks.
         outlines: (N, K, 2) outline of each body relative to its centre (a body's shape,
             :meth:`fdsusp.particles.Bodies.outlines`); None: circles of the radii.
+        points: (M, 2) points to mark (the collocation points in the cell), or None.
 
     Returns:
         The path of the PNG written.
@@ -116,73 +119,169 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
     Raises:
         ValueError: `values` not 2-D, or `centers` / `radii` of the wrong shapes.
     """
-    values = np.asarray(values, dtype=float)
-    centers = np.asarray(centers, dtype=float).reshape(-1, 2)
-    radii = np.asarray(radii, dtype=float).reshape(-1)
-    if values.ndim != 2 or len(radii) != len(centers):
-        raise ValueError(f"values must be (ny, nx) and radii match centers: got {values.shape}, "
-                         f"{centers.shape}, {radii.shape}")
+    frame = dict(values=values, L=L, H=H, centers=centers, radii=radii, shift=shift,
+                 clim=clim, title=title, outlines=outlines, points=points)
+    return frames([frame], png, size=size, cmap=cmap, disk_color=disk_color)
+
+
+def frames(shots: Sequence[dict], path: str | os.PathLike, size: Sequence[int] = (960, 800),
+           cmap: str = "viridis", disk_color: str = "white", fps: int = 15) -> Path:
+    """Draw pictures as :func:`snapshot` does, one per dict of its arguments (values, L, H,
+    centers, radii, shift; optional clim, title, outlines, points), into one PNG (a single
+    shot) or into the frames of a movie (``.mp4``, by imageio's ffmpeg plugin, ``fps``
+    frames a second; ``.gif`` by Pillow), drawn by one renderer.
+
+    Raises:
+        ValueError: A shot's arrays of the wrong shapes.
+    """
+    for shot in shots:
+        v = np.asarray(shot["values"])
+        c = np.asarray(shot["centers"]).reshape(-1, 2)
+        if v.ndim != 2 or len(np.asarray(shot["radii"]).reshape(-1)) != len(c):
+            raise ValueError(f"values must be (ny, nx) and radii match centers: got {v.shape}, "
+                             f"{c.shape}, {np.shape(shot['radii'])}")
+    path = Path(path)
+    if not shots:
+        raise ValueError(f"{path}: no pictures to draw")
     if "dolfinx.cpp" in sys.modules:
-        data: dict[str, Any] = dict(values=values, L=L, H=H, centers=centers, radii=radii,
-                                    shift=shift, size=size, cmap=cmap, disk_color=disk_color)
-        data.update({k: v for k, v in (("clim", clim), ("title", title), ("outlines", outlines))
-                     if v is not None})
-        with tempfile.TemporaryDirectory() as tmp:
-            np.savez(Path(tmp) / "snapshot.npz", **data)
-            # isolated (-I): neither the working folder nor PYTHON* variables reach sys.path,
-            # so a pyvista.py (or fdsusp/) lying in the working folder is not imported;
-            # fdsusp is found as installed, or else beside this file. Run in the temporary
-            # folder, with the picture's path made absolute.
-            code = ("import sys; sys.path.append(sys.argv.pop(1)); "
-                    "from fdsusp.pictures import _main; _main(sys.argv[1:])")
-            run = subprocess.run([sys.executable, "-I", "-c", code, str(_ROOT),
-                                  str(Path(tmp) / "snapshot.npz"), str(Path(png).absolute())],
-                                 capture_output=True, text=True, cwd=tmp)
-        if run.returncode:
-            raise RuntimeError(f"the picture {png} failed:\n{run.stderr}")
-        return Path(png)
+        _isolated(shots, path, size=size, cmap=cmap, disk_color=disk_color, fps=fps)
+        return path
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    ny, nx = values.shape
-    grid = pv.ImageData(dimensions=(nx + 1, ny + 1, 1), spacing=(L / nx, H / ny, 1.0))
-    grid.cell_data["tr A"] = values.ravel()
     w, h = int(size[0]), int(size[1])
     plotter = pv.Plotter(off_screen=True, window_size=[w, h])
     try:
-        plotter.background_color = pv.Color("white")
-        plotter.add_mesh(grid, scalars="tr A", preference="cell", cmap=cmap,
-                         clim=None if clim is None else (float(clim[0]), float(clim[1])),
-                         lighting=False, scalar_bar_args={
-                             "title": "tr A", "color": "black", "background_color": "white",
-                             "fill": True, "position_x": 0.25, "position_y": 0.01,
-                             "width": 0.5, "height": 0.12, "vertical": False, "n_labels": 4,
-                             "fmt": "%.3g", "title_font_size": max(10, h // 40),
-                             "label_font_size": max(9, h // 50),
-                             "unconstrained_font_size": True})
-        fill, outline = _disk_pieces(centers, radii, shift, L, H, z=1e-3 * max(L, H),
-                                     outlines=outlines)
-        if fill.n_points:
-            plotter.add_mesh(fill, color=disk_color, lighting=False)
-            plotter.add_mesh(outline, color="black", line_width=max(1, w // 400),
-                             lighting=False)
-        if title:
-            plotter.add_text(title, position="upper_left", font_size=12, color="black")
-        plotter.camera_position = [(L / 2, H / 2, 10 * max(L, H)), (L / 2, H / 2, 0.0),
-                                   (0.0, 1.0, 0.0)]
-        plotter.camera.parallel_projection = True
-        plotter.camera.parallel_scale = max(H / 2, L / 2 * h / w)
-        plotter.reset_camera_clipping_range()
-        plotter.screenshot(str(png))
+        movie = path.suffix.lower() in (".mp4", ".gif")
+        if movie:
+            # one colour scale for the whole movie, unless the shots bring their own
+            low = min(float(np.min(s["values"])) for s in shots)
+            high = max(float(np.max(s["values"])) for s in shots)
+            shots = [s if s.get("clim") is not None else dict(s, clim=(low, high))
+                     for s in shots]
+            if path.suffix.lower() == ".gif":
+                plotter.open_gif(str(path), fps=fps)
+            else:
+                # macro blocks of 2: H.264 (yuv420p) needs even sizes, not multiples of 16
+                plotter.open_movie(str(path), framerate=fps, quality=8, macro_block_size=2)
+        for shot in shots:
+            plotter.clear()
+            _draw(plotter, shot, w, h, cmap, disk_color)
+            if movie:
+                plotter.write_frame()
+            else:
+                plotter.screenshot(str(path))
     finally:
         plotter.close()
-    return Path(png)
+    return path
+
+
+def layout(L: float, H: float, w: int, h: int) -> tuple[float, float, float]:
+    """Where a picture of w x h pixels puts the cell: (x0, y0, scale), the pixel of its corner
+    (0, 0) counted from the picture's bottom left, and pixels per unit length. A margin of
+    4 % of the height surrounds the cell, 20 % of the width on the right holds the scalar bar
+    and 8 % of the height on top the title."""
+    margin, bar, band = 0.04 * h, 0.2 * w, 0.08 * h
+    scale = min((h - 2 * margin - band) / H, (w - 2 * margin - bar) / L)
+    return margin, margin + (h - 2 * margin - band - scale * H) / 2, scale
+
+
+def _draw(plotter, shot: dict, w: int, h: int, cmap: str, disk_color: str) -> None:
+    """One picture of :func:`frames` into the plotter."""
+    L, H = float(shot["L"]), float(shot["H"])
+    values = np.asarray(shot["values"], dtype=float)
+    clim = shot.get("clim")
+    plotter.background_color = pv.Color("white")
+    ny, nx = values.shape
+    grid = pv.ImageData(dimensions=(nx + 1, ny + 1, 1), spacing=(L / nx, H / ny, 1.0))
+    grid.cell_data["tr A"] = values.ravel()
+    x0, y0, scale = layout(L, H, w, h)
+    plotter.add_mesh(grid, scalars="tr A", preference="cell", cmap=cmap,
+                     clim=None if clim is None else (float(clim[0]), float(clim[1])),
+                     lighting=False, scalar_bar_args={
+                         "title": "tr A", "color": "black", "vertical": True,
+                         "position_x": (x0 + scale * L) / w + 0.04, "position_y": 0.1,
+                         "width": 0.08, "height": 0.75, "n_labels": 5, "fmt": "%.3g",
+                         "title_font_size": max(10, h // 40),
+                         "label_font_size": max(9, h // 50),
+                         "unconstrained_font_size": True}, render=False)
+    z = 1e-3 * max(L, H)
+    fill, outline = _disk_pieces(np.asarray(shot["centers"], dtype=float).reshape(-1, 2),
+                                 np.asarray(shot["radii"], dtype=float).reshape(-1),
+                                 float(shot["shift"]), L, H, z=z,
+                                 outlines=shot.get("outlines"))
+    lw = max(1, w // 400)
+    if fill.n_points:
+        plotter.add_mesh(fill, color=disk_color, lighting=False, render=False)
+        plotter.add_mesh(outline, color="black", line_width=lw, lighting=False, render=False)
+    box = np.array([[0, 0, 3 * z], [L, 0, 3 * z], [L, H, 3 * z], [0, H, 3 * z]])
+    plotter.add_mesh(pv.PolyData(box, lines=[5, 0, 1, 2, 3, 0]), color="black",
+                     line_width=lw + 1, lighting=False, render=False)
+    points = shot.get("points")
+    if points is not None and len(points):
+        xyz = np.column_stack([np.asarray(points, dtype=float)[:, :2],
+                               np.full(len(points), 4 * z)])
+        plotter.add_mesh(pv.PolyData(xyz), color="black", point_size=max(3, w // 160),
+                         render_points_as_spheres=True, lighting=False, render=False)
+    if shot.get("title"):
+        plotter.add_text(str(shot["title"]), position=(int(x0), int(h - 0.065 * h)),
+                         font_size=max(8, h // 60), color="black", render=False)
+    # the camera: the cell's corner at pixel (x0, y0), `scale` pixels per unit
+    cx, cy = (w / 2 - x0) / scale, (h / 2 - y0) / scale
+    plotter.camera_position = [(cx, cy, 10 * max(L, H)), (cx, cy, 0.0), (0.0, 1.0, 0.0)]
+    plotter.camera.parallel_projection = True
+    plotter.camera.parallel_scale = h / 2 / scale
+    plotter.reset_camera_clipping_range()
+
+
+def movie(folder: str | os.PathLike, path: str | os.PathLike, **options) -> Path:
+    """Encode the shots kept in ``folder`` (``shot_*.npz``, in name order) as the movie
+    ``path`` (:func:`frames`; beside DOLFINx in a fresh interpreter, see :func:`snapshot`)."""
+    folder, path = Path(folder), Path(path)
+    if "dolfinx.cpp" in sys.modules:
+        _run_isolated(folder, path, options)
+    else:
+        frames([_load(f) for f in sorted(folder.glob("shot_*.npz"))], path, **options)
+    return path
+
+
+def _isolated(shots: Sequence[dict], path: Path, **options) -> None:
+    """:func:`frames` in a fresh, isolated interpreter (see :func:`snapshot`)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, shot in enumerate(shots):
+            np.savez(Path(tmp) / f"shot_{i:06d}.npz",
+                     **{k: v for k, v in shot.items() if v is not None})
+        _run_isolated(Path(tmp), path, options)
+
+
+def _run_isolated(folder: Path, path: Path, options: dict) -> None:
+    """``python -I -m fdsusp.pictures FOLDER PATH`` with ``options`` (see :func:`_main`)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        np.savez(Path(tmp) / "options.npz", **options)
+        # isolated (-I): neither the working folder nor PYTHON* variables reach sys.path, so a
+        # pyvista.py (or fdsusp/) lying in the working folder is not imported; fdsusp is found
+        # as installed, or else beside this file. Run in the temporary folder, with the paths
+        # made absolute.
+        code = ("import sys; sys.path.append(sys.argv.pop(1)); "
+                "from fdsusp.pictures import _main; _main(sys.argv[1:])")
+        run = subprocess.run([sys.executable, "-I", "-c", code, str(_ROOT),
+                              str(folder.absolute()), str(path.absolute()),
+                              str(Path(tmp) / "options.npz")],
+                             capture_output=True, text=True, cwd=tmp)
+    if run.returncode:
+        raise RuntimeError(f"the picture {path} failed:\n{run.stderr}")
+
+
+def _load(npz_path) -> dict:
+    with np.load(npz_path) as npz:
+        return {k: npz[k].item() if npz[k].ndim == 0 else npz[k] for k in npz.files}
 
 
 def _main(argv: Sequence[str]) -> None:
-    """``python -m fdsusp.pictures DATA.npz OUT.png``: :func:`snapshot` of DATA.npz's arrays."""
-    with np.load(argv[0]) as npz:
-        arrays = {k: npz[k].item() if npz[k].ndim == 0 else npz[k] for k in npz.files}
-    snapshot(png=argv[1], **arrays)
+    """``python -m fdsusp.pictures FOLDER OUT [OPTIONS.npz]``: :func:`frames` of the shots
+    FOLDER/shot_*.npz into OUT (a PNG, or a movie .mp4 / .gif), with the keywords saved in
+    OPTIONS.npz (size, cmap, disk_color, fps)."""
+    options = _load(argv[2]) if len(argv) > 2 else {}
+    frames([_load(f) for f in sorted(Path(argv[0]).glob("shot_*.npz"))], argv[1], **options)
 
 
 if __name__ == "__main__":

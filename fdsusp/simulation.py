@@ -17,6 +17,7 @@ from mpi4py import MPI
 
 import dolfinx
 import numpy as np
+import ufl
 from dolfinx import fem
 
 from fdsusp import compat
@@ -25,7 +26,7 @@ from fdsusp.cell import Cell
 from fdsusp.checkpoint import Checkpoints
 from fdsusp.flow import Flow
 from fdsusp.frame import LeesEdwards
-from fdsusp.output import COLUMNS, RunOutput, trace_A
+from fdsusp.output import COLUMNS, Film, RunOutput, trace_A
 from fdsusp.parameters import COURANT_MAX, DT_LAM_MAX, Parameters
 from fdsusp.particles import OverlapError
 from fdsusp.polymer import PolymerStress, stress_space
@@ -82,7 +83,7 @@ class Simulation:
         self.frame0 = LeesEdwards(P.L, P.H)
         self.step = self.start = 0                     # the step now, and where run() began
         self._saved_refills = -1                       # the Schur cache's, at the last save
-        self._trA: fem.Function | None = None
+        self._trA: tuple | None = None                # picture samples: k, X, cells, pixel
 
     @property
     def columns(self) -> list[str]:
@@ -200,31 +201,48 @@ class Simulation:
                                    f"{gaps[i, j]:.3g}); the run stops here")
         return self.solve()
 
+    def picture(self, samples: int | None = None) -> dict | None:
+        """What a picture of tr A shows, on rank 0 (None on the others): the keywords of
+        :func:`fdsusp.pictures.snapshot` but the file.
+
+        tr A is sampled from the DQ1 stress itself, ``samples`` x ``samples`` points per cell
+        (at the centres of equal sub-cells; default: about 400 across the cell), so the
+        picture shows its variation inside the cells and its jumps between them.
+        """
+        P, comm, msh = self.params, self.comm, self.cell.msh
+        k = samples or max(2, -(-400 // P.n))
+        if self._trA is None or self._trA[0] != k:
+            t = (np.arange(k) + 0.5) / k
+            X = np.column_stack([np.repeat(t, k), np.tile(t, k)])
+            cells = np.arange(msh.topology.index_map(2).size_local, dtype=np.int32)
+            x = compat.evaluate(ufl.SpatialCoordinate(msh), X, msh, cells).reshape(-1, 2)
+            pixel = np.floor(x / [P.L / (P.n * k), P.H / (P.n * k)]).astype(int)
+            pixel = np.clip(pixel, 0, P.n * k - 1)
+            self._trA = (k, X, cells, pixel)
+        k, X, cells, pixel = self._trA
+        values = compat.evaluate(trace_A(self.tau, self.polymer.conformation), X, msh, cells)
+        parts = comm.gather((pixel, values.ravel()), root=0)
+        if comm.rank != 0:
+            return None
+        image = np.zeros((P.n * k, P.n * k))
+        for ij, v in parts:
+            image[ij[:, 1], ij[:, 0]] = v
+        shot = dict(values=image, L=P.L, H=P.H, shift=self.shift,
+                    title=f"strain {P.shear_rate * self.time:.4g}, We {P.we:g}")
+        d = self.disks
+        if d is None:
+            return dict(shot, centers=np.zeros((0, 2)), radii=np.zeros(0))
+        return dict(shot, centers=d.centers, radii=d.reach, outlines=d.outlines(),
+                    points=d.points_in_cell(self.frame)[0])
+
     def snapshot(self, png) -> None:
-        """Write a PNG of tr A (cell means) with the disks (:func:`fdsusp.pictures.snapshot`)."""
-        P, comm = self.params, self.comm
-        if self._trA is None:
-            D0 = compat.function_space(self.cell.msh, "DG", 0)
-            self._trA = fem.Function(D0)
-            x = D0.tabulate_dof_coordinates()[:D0.dofmap.index_map.size_local, :2]
-            self._trA_cells = np.floor(x / [P.L / P.n, P.H / P.n]).astype(int)
-        compat.interpolate_expr(self._trA, trace_A(self.tau, self.polymer.conformation))
-        own = len(self._trA_cells)
-        parts = comm.gather((self._trA_cells, self._trA.x.array[:own].copy()), root=0)
-        if comm.rank == 0:
-            values = np.zeros((P.n, P.n))
-            for ij, v in parts:
-                values[ij[:, 1], ij[:, 0]] = v
+        """Write a PNG of tr A with the disks (:meth:`picture`,
+        :func:`fdsusp.pictures.snapshot`)."""
+        shot = self.picture()
+        if shot is not None:
             from fdsusp.pictures import snapshot
 
-            d = self.disks
-            if d is None:
-                snapshot(values, P.L, P.H, np.zeros((0, 2)), np.zeros(0), self.shift, png,
-                         title=f"strain {P.shear_rate * self.time:.4g}, We {P.we:g}")
-            else:
-                snapshot(values, P.L, P.H, d.centers, d.reach, self.shift, png,
-                         title=f"strain {P.shear_rate * self.time:.4g}, We {P.we:g}",
-                         outlines=d.outlines())
+            snapshot(png=png, **shot)
 
     def rows(self, resume: bool = False):
         """Yield the time-series rows from the current step to the end, writing no files
@@ -349,10 +367,13 @@ class Simulation:
         shots = [s for s in sorted(P.snapshots)
                  if not (resume and s <= P.shear_rate * self.time + 1e-9 * P.dt)]
         every, last = P.checkpoint_every, time.perf_counter()
+        film = Film(out.folder, comm, self.step if resume else None) if P.movie else None
 
         def pictures(row):
             while shots and shots[0] <= row["strain"] + 1e-9 * P.dt:
                 self.snapshot(out.folder / f"trA_{shots.pop(0):g}.png")
+            if film is not None and P.movie_frame(self.step):
+                film.add(self.step, self.picture())
 
         def checkpoint():
             info, arrays = self.state()
@@ -389,6 +410,8 @@ class Simulation:
             if bar is not None:
                 bar.close()
             out.close()
+        if film is not None:
+            film.encode()
         if row is None:                                 # resumed at the end
             row = out.last_row()
         return row

@@ -56,7 +56,8 @@ FIRST = 2
 #: Most periods in one stretch between decisions.
 STRETCH_MAX = 8
 #: Parameters that do not change the results (left out of the comparison of settings).
-NOT_RESULTS = ("strain", "output", "write_every", "checkpoint_every", "snapshots", "demo")
+NOT_RESULTS = ("strain", "output", "write_every", "checkpoint_every", "snapshots", "movie",
+               "demo")
 #: Time-series columns that are positions and times, not responses (no statistics kept).
 KINEMATIC = ("time", "strain", "shift", "shear_rate")
 #: Exit codes, as the demos' (fdsusp.cli.EXIT).

@@ -63,6 +63,27 @@ def test_resume_equals_uninterrupted(P, shared_tmp, comm):
                                               half.strain, P.strain}))
 
 
+def test_movie_resumed_equals_uninterrupted(shared_tmp, comm):
+    """The movie's pictures of a run stopped half-way and resumed are those of the run that
+    went through, at every `movie` strain, and each movie has a frame per picture."""
+    P = replace(TWO, disks=TWO.disks[:1], output=str(shared_tmp / "whole"), movie=0.1)
+    Simulation(P, comm).run(progress=False)
+    half = replace(P, output=str(shared_tmp / "half"), strain=P.strain / 2)
+    Simulation(half, comm).run(progress=False)
+    Simulation(replace(half, strain=P.strain), comm).run(progress=False, resume=True)
+    if comm.rank == 0:
+        import imageio.v3 as iio
+
+        shots = {}
+        for run in ("whole", "half"):
+            files = sorted((shared_tmp / run / "movie").glob("shot_*.npz"))
+            shots[run] = [np.load(f)["values"] for f in files]
+            assert [int(f.stem.split("_")[1]) for f in files] == list(range(0, 41, 5))
+            assert len(iio.imread(shared_tmp / run / "movie.mp4", index=None)) == 9
+        for a, b in zip(*shots.values()):
+            assert np.allclose(a, b, rtol=1e-3 if comm.size > 1 else 0, atol=0)
+
+
 READ_FIELDS = """
 import json, sys
 import pyvista as pv
@@ -70,7 +91,8 @@ r = pv.get_reader(sys.argv[1])
 names = []
 for t in r.time_values:
     r.set_active_time_value(t)
-    names.append(sorted({k for b in r.read() if b is not None for k in b.cell_data.keys()}))
+    names.append(sorted({k for b in r.read() if b is not None
+                         for k in [*b.cell_data.keys(), *b.point_data.keys()]}))
 print(json.dumps([list(r.time_values), names]))
 """
 

@@ -55,6 +55,9 @@ def test_outputs(python, tmp_path):
     (["--repulsion", "1"], ["repulsion_range", "both"]),
     (["--snapshots", "3"], ["snapshots", "[0, 2]"]),
     (["--newtonian", "--snapshots", "1"], ["snapshots", "newtonian"]),
+    (["--newtonian", "--movie"], ["movie", "newtonian"]),
+    (["--movie", "-1"], ["movie = -1", "[0.01, 2]"]),
+    (["--movie", "3"], ["movie = 3", "[0.01, 2]"]),
 ])
 def test_bad_input_refused(python, tmp_path, args, words):
     out = tmp_path / "never"

@@ -1,4 +1,5 @@
-"""Offscreen snapshots (fdsusp.pictures) rendered headless: size, content, disks and images."""
+"""Offscreen snapshots and movies (fdsusp.pictures) rendered headless: size, content, the
+cell's outline, the scalar bar beside the cell, disks and their images, collocation points."""
 
 import os
 import subprocess
@@ -12,18 +13,19 @@ import pytest
 pytestmark = pytest.mark.serial  # renders in a subprocess without DISPLAY
 
 L, H, SHIFT = 1.5, 1.0, 0.3
-SIZE = (600, 400)  # aspect L / H: the cell fills the picture
+SIZE = (600, 400)
 # an interior disk, one crossing the right side, one crossing the bottom (its Lees-Edwards
 # image enters at the top, at x + shift - L)
 CENTERS = [[0.5, 0.55], [1.45, 0.3], [1.3, 0.05]]
 RADII = [0.15, 0.12, 0.1]
+POINTS = [[0.9, 0.8], [0.2, 0.15]]   # marked points, away from the disks
 
 SCRIPT = textwrap.dedent("""
     import os, sys
     import numpy as np
     assert not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY")
     from fdsusp.pictures import snapshot
-    L, H, shift, size, centers, radii = {args}
+    L, H, shift, size, centers, radii, points = {args}
     nx, ny = 45, 30
     x = (np.arange(nx) + 0.5) * L / nx
     y = (np.arange(ny) + 0.5) * H / ny
@@ -33,6 +35,14 @@ SCRIPT = textwrap.dedent("""
     snapshot(values, L, H, np.zeros((0, 2)), [], shift, "field.png", size=size)
     snapshot(values, L, H, centers, radii, shift, "titled.png", size=(320, 240),
              clim=(0, 2), title="strain 1", cmap="magma")
+    snapshot(values, L, H, centers, radii, shift, "points.png", size=size, points=points)
+    # a movie of three uniform fields 1, 2, 3 (one colour scale: dark purple to yellow)
+    from fdsusp.pictures import frames
+    shots = [dict(values=np.full((3, 3), v), L=L, H=H, centers=centers, radii=radii,
+                  shift=shift, title=f"frame {{v}}") for v in (1.0, 2.0, 3.0)]
+    frames(shots, "movie.mp4", size=size)
+    import imageio.v3 as iio
+    np.save("movie.npy", iio.imread("movie.mp4", index=None))
     import dolfinx.fem  # VTK can't draw beside DOLFINx: snapshot() uses a fresh interpreter
     snapshot(values, L, H, centers, radii, shift, "after_dolfinx.png", size=size)
 """)
@@ -43,18 +53,33 @@ def pictures(tmp_path_factory):
     folder = tmp_path_factory.mktemp("pictures")
     env = {k: v for k, v in os.environ.items()
            if k not in ("DISPLAY", "WAYLAND_DISPLAY", "VTK_DEFAULT_OPENGL_WINDOW")}
-    args = repr((L, H, SHIFT, SIZE, CENTERS, RADII))
+    args = repr((L, H, SHIFT, SIZE, CENTERS, RADII, POINTS))
     run = subprocess.run([sys.executable, "-c", SCRIPT.format(args=args)], cwd=folder,
                          env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
-    return {name: matplotlib.image.imread(folder / f"{name}.png")[..., :3]
-            for name in ("disks", "field", "titled", "after_dolfinx")}
+    images = {name: matplotlib.image.imread(folder / f"{name}.png")[..., :3]
+              for name in ("disks", "field", "titled", "after_dolfinx", "points")}
+    images["movie"] = np.load(folder / "movie.npy") / 255.0
+    return images
 
 
 def pixel(image, x, y):
-    """The RGB (0..1) of the pixel over the point (x, y) of the cell (it fills the picture)."""
+    """The RGB (0..1) of the pixel over the point (x, y) of the cell (placed by layout)."""
+    from fdsusp.pictures import layout
+
     h, w = image.shape[:2]
-    return image[int((H - y) / H * h), int(x / L * w)]
+    x0, y0, scale = layout(L, H, w, h)
+    return image[int(round(h - 1 - (y0 + y * scale))), int(round(x0 + x * scale))]
+
+
+def dark_near(image, x, y, r=1):
+    """A dark pixel within r pixels of the one over (x, y) (lines are drawn to the pixel)."""
+    from fdsusp.pictures import layout
+
+    h, w = image.shape[:2]
+    x0, y0, scale = layout(L, H, w, h)
+    j, i = int(round(h - 1 - (y0 + y * scale))), int(round(x0 + x * scale))
+    return bool(image[j - r:j + r + 1, i - r:i + r + 1].max(axis=2).min() < 0.3)
 
 
 def white(rgb):
@@ -62,6 +87,7 @@ def white(rgb):
 
 
 def test_size_and_content(pictures):
+    assert pictures["movie"].shape[:3] == (3, SIZE[1], SIZE[0])
     assert pictures["disks"].shape[:2] == (SIZE[1], SIZE[0])
     assert pictures["field"].shape[:2] == (SIZE[1], SIZE[0])
     assert pictures["titled"].shape[:2] == (240, 320)
@@ -97,3 +123,41 @@ def test_field_outside_disks(pictures):
     high = pixel(pictures["field"], 3 * L / 4, H / 2)
     assert high[0] > 0.8 and high[2] < 0.3
     assert low[0] < 0.4 and low[1] < 0.2
+
+
+def test_outline_bar_and_points(pictures):
+    """The cell's outline is black, the scalar bar lies right of the cell (outside it), the
+    marked points are black dots and the margins are white."""
+    image = pictures["field"]
+    for x, y in [(0.0, 0.5), (L, 0.5), (0.7, 0.0), (0.7, H)]:       # on the outline
+        assert dark_near(image, x, y), (x, y)
+    for x, y in [(-0.03, 0.5), (0.7, -0.03), (0.7, H + 0.03)]:      # just outside it
+        assert white(pixel(image, x, y)), (x, y)
+    # the bar: a column right of the cell runs from dark (bottom) to yellow (top)
+    from fdsusp.pictures import layout
+
+    h, w = image.shape[:2]
+    x0, y0, scale = layout(L, H, w, h)
+    right = int(x0 + L * scale) + 8
+    colourful = [i for i in range(right, w) if np.ptp(image[h // 2, i]) > 0.3]
+    assert colourful, "no scalar bar right of the cell"
+    column = image[:, colourful[len(colourful) // 2]]
+    rows = [j for j in range(h) if np.ptp(column[j]) > 0.3]
+    top, bottom = column[rows[2]], column[rows[-3]]
+    assert top[0] > 0.8 and top[2] < 0.3            # yellow on top: the maximum
+    assert bottom[0] < 0.4 and bottom[1] < 0.2      # dark purple below: the minimum
+    for x, y in POINTS:
+        assert dark_near(pictures["points"], x, y), (x, y)
+        assert np.min(pixel(pictures["field"], x, y)) > 0.05       # not dark without them
+
+
+def test_movie_frames(pictures):
+    """Three frames of uniform fields 1, 2, 3 on one colour scale: the first the minimum's
+    colour, the last the maximum's, the middle one between; the disks white in each."""
+    movie = pictures["movie"]
+    first, middle, last = (pixel(movie[i], 0.2, 0.8) for i in range(3))
+    assert first[0] < 0.4 and first[1] < 0.2                        # viridis minimum
+    assert last[0] > 0.8 and last[2] < 0.3                          # viridis maximum
+    assert first[1] < middle[1] < last[1]
+    for frame in movie:
+        assert white(pixel(frame, 0.5, 0.55))

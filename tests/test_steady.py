@@ -333,3 +333,27 @@ def test_stopped_sweep_resumes(reference, tmp_path):
     for n in first:
         assert (out / n / "steady.json").stat().st_mtime_ns == stamps[n]
     same_tables(steady_csv(Path(reference[0])), steady_csv(out))
+
+
+def test_paper_checks_of_a_known_table():
+    """paper_checks on a table built from the second-order fluid: eta_r = 1 + 2 phi,
+    Psi1r = 1 + 2 phi (so beta = 1 / (1 + 2 phi) exactly), a spin 0.5 (Newtonian) and
+    0.3 at the largest We: Einstein 1, Psi1r -> 1 + 2 phi_min, slopes 2, beta within 0 %,
+    a 40 % spin reduction."""
+    rows = []
+    for r in (0.1, 0.2):
+        phi = math.pi * r**2
+        base = dict(r=r, phi=phi, eta_s=0.5, eta_p=0.5, status="converged",
+                    eta_r_mean=1 + 2 * phi)
+        rows.append(dict(base, law="newtonian", We=math.nan, omega_mean=0.5,
+                         psi1_r_mean=math.nan, beta=math.nan))
+        for we in (0.5, 1.0, 2.0):
+            rows.append(dict(base, law="oldroyd_b", We=we, psi1_r_mean=1 + 2 * phi,
+                             beta=1 / (1 + 2 * phi), omega_mean=0.3 if we == 2.0 else 0.4))
+    lines = demo.paper_checks(rows)
+    text = "\n".join(lines)
+    assert "(eta_r - 1) / (2 phi) = 1.0000" in text
+    assert f"Psi1r at phi = {math.pi * 0.01:.4f}: {1 + 2 * math.pi * 0.01:.4f}" in text
+    assert "slopes of log N1 vs log sigma12: 2.000 to 2.000 over 2 phi" in text
+    assert "beta within 0.0 %" in text
+    assert "spin reduction at We = 2: 40 % (phi 0.031), 40 % (phi 0.126)" in text
