@@ -319,8 +319,8 @@ class FieldParts:
         for inc in domain.iter(_XI_WRONG + "include"):   # DOLFINx 0.9's namespace
             inc.tag = f"{{{_XI}}}include"
         for g in domain.findall("Grid"):
-            if g.get("GridType") == "Uniform":
-                if len(self._meshes) < len(domain.findall("Grid[@GridType='Uniform']")):
+            if g.get("GridType") == "Uniform":           # a mesh: the first of its name
+                if g.get("Name") not in {m.get("Name") for m in self._meshes}:
                     self._meshes.append(g)
             else:
                 self._series.setdefault(g.get("Name"), []).extend(g.findall("Grid"))

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["mesh_differences", "mesh_report", "plot_orbit", "plot_rheology", "plot_series",
-           "read_series"]
+__all__ = ["mesh_differences", "mesh_report", "plot_orbit", "plot_periodic", "plot_rheology",
+           "plot_series", "plot_steady", "read_series"]
 
 
 def read_series(folder) -> dict[str, np.ndarray]:

@@ -43,6 +43,8 @@ SCRIPT = textwrap.dedent("""
     frames(shots, "movie.mp4", size=size)
     import imageio.v3 as iio
     np.save("movie.npy", iio.imread("movie.mp4", index=None))
+    frames(shots, "movie.gif", size=size)
+    np.save("gif.npy", iio.imread("movie.gif", index=None))
     import dolfinx.fem  # VTK can't draw beside DOLFINx: snapshot() uses a fresh interpreter
     snapshot(values, L, H, centers, radii, shift, "after_dolfinx.png", size=size)
 """)
@@ -60,6 +62,7 @@ def pictures(tmp_path_factory):
     images = {name: matplotlib.image.imread(folder / f"{name}.png")[..., :3]
               for name in ("disks", "field", "titled", "after_dolfinx", "points")}
     images["movie"] = np.load(folder / "movie.npy") / 255.0
+    images["gif"] = np.load(folder / "gif.npy")[..., :3] / 255.0
     return images
 
 
@@ -88,6 +91,7 @@ def white(rgb):
 
 def test_size_and_content(pictures):
     assert pictures["movie"].shape[:3] == (3, SIZE[1], SIZE[0])
+    assert pictures["gif"].shape[:3] == (3, SIZE[1], SIZE[0])
     assert pictures["disks"].shape[:2] == (SIZE[1], SIZE[0])
     assert pictures["field"].shape[:2] == (SIZE[1], SIZE[0])
     assert pictures["titled"].shape[:2] == (240, 320)
@@ -151,10 +155,12 @@ def test_outline_bar_and_points(pictures):
         assert np.min(pixel(pictures["field"], x, y)) > 0.05       # not dark without them
 
 
-def test_movie_frames(pictures):
+@pytest.mark.parametrize("kind", ["movie", "gif"])
+def test_movie_frames(pictures, kind):
     """Three frames of uniform fields 1, 2, 3 on one colour scale: the first the minimum's
-    colour, the last the maximum's, the middle one between; the disks white in each."""
-    movie = pictures["movie"]
+    colour, the last the maximum's, the middle one between; the disks white in each (mp4
+    and gif)."""
+    movie = pictures[kind]
     first, middle, last = (pixel(movie[i], 0.2, 0.8) for i in range(3))
     assert first[0] < 0.4 and first[1] < 0.2                        # viridis minimum
     assert last[0] > 0.8 and last[2] < 0.3                          # viridis maximum
