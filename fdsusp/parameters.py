@@ -21,7 +21,7 @@ from fdsusp.laws import dt_limit, file_hash, resolve
 from fdsusp.particles import Bodies, Disks, default_points
 from fdsusp.shear import Protocol, protocol
 
-__all__ = ["COURANT_MAX", "Parameters", "check_output", "check_types"]
+__all__ = ["COURANT_MAX", "DT_COUPLING_MAX", "Parameters", "check_output", "check_types"]
 
 #: Largest Courant number |u|max dt / h of the explicit DG/AB2 stress update. The measured
 #: AB2 limit of the upwind DQ1 operator (benchmarks/dg_stability.py) is 0.179 in the shear
@@ -30,6 +30,11 @@ __all__ = ["COURANT_MAX", "Parameters", "check_output", "check_types"]
 COURANT_MAX = 0.125
 #: Largest dt / lam of the AB2 relaxation (its stability limit is 1).
 DT_LAM_MAX = 0.5
+#: With disks the velocity answers the stress, at the rate (1 + eta_p/eta_s) / lam: the
+#: largest dt (1 + eta_p/eta_s) / lam. benchmarks/dt_relaxation.py measured, at the Courant
+#: limit (n = 25, r = 0.4), 0.25 stable and 0.375 (eta_p/eta_s = 0.25), 0.5 (1) unstable; away
+#: from it 0.5 to 0.75 stable, on meshes n = 25 and 50 alike.
+DT_COUPLING_MAX = 0.25
 #: Most collocation points per disk, as a multiple of the default (about one per element).
 POINTS_MAX_FACTOR = 4
 #: Smallest eta_p / (eta_s + eta_p) of a polymer (0 is no polymer): below it lam / eta_p, which
@@ -251,6 +256,12 @@ class Parameters:
         return int(round(self.strain / (self.shear_rate * self.dt)))
 
     @property
+    def dt_coupling(self) -> float:
+        """The largest dt of the explicit stress coupled to the disks:
+        DT_COUPLING_MAX lam / (1 + eta_p/eta_s)."""
+        return DT_COUPLING_MAX * self.lam * self.eta_s / self.eta0
+
+    @property
     def courant(self) -> float:
         """|u|max dt / h, with |u|max = shear_rate H / 2 of the particle-free cell."""
         return abs(self.shear_rate) * self.H / 2 * self.dt / (min(self.L, self.H) / self.n)
@@ -356,6 +367,11 @@ class Parameters:
             need(self.dt <= limit,
                  f"dt = {self.dt} > {limit:g}, the limit of law {self.law!r} for the explicit "
                  "stress update; or pass allow_large_dt (--allow-large-dt)")
+            need(not self.disks or self.dt <= self.dt_coupling,
+                 f"dt = {self.dt} > {DT_COUPLING_MAX} lam / (1 + eta_p/eta_s) = "
+                 f"{self.dt_coupling:.4g}: with disks the explicit stress and the flow it "
+                 "drives need it (benchmarks/dt_relaxation.py); or pass allow_large_dt "
+                 "(--allow-large-dt)")
 
     def make_disks(self) -> Bodies:
         """The disks of the run, with their collocation point counts."""

@@ -27,7 +27,7 @@ from fdsusp.checkpoint import Checkpoints
 from fdsusp.flow import Flow
 from fdsusp.frame import LeesEdwards
 from fdsusp.output import COLUMNS, Film, RunOutput, trace_A
-from fdsusp.parameters import COURANT_MAX, DT_LAM_MAX, Parameters
+from fdsusp.parameters import COURANT_MAX, DT_COUPLING_MAX, DT_LAM_MAX, Parameters
 from fdsusp.particles import OverlapError
 from fdsusp.polymer import PolymerStress, stress_space
 from fdsusp.saddle import SaddleSolver
@@ -163,6 +163,9 @@ class Simulation:
             over.append(f"Courant number {P.courant:.3g} > {COURANT_MAX}")
         if not P.newtonian and P.dt > DT_LAM_MAX * P.lam:
             over.append(f"dt > {DT_LAM_MAX} lam = {DT_LAM_MAX * P.lam:g} (We = {P.we:g})")
+        if not P.newtonian and P.disks and P.dt > P.dt_coupling:
+            over.append(f"dt > {DT_COUPLING_MAX} lam / (1 + eta_p/eta_s) = "
+                        f"{P.dt_coupling:.4g} with disks")
         if over:
             cause = (f"dt = {P.dt:g} is beyond the explicit stability limits "
                      f"({', '.join(over)}) that --allow-large-dt skipped: reduce dt")

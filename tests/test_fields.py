@@ -217,11 +217,19 @@ def test_paraview_reads_fields_and_rings(sim):
     the DQ1 fields exactly, and the 12 ring points as 12 cells drawn as Points."""
     _, folder = sim
     # a display number of this process: xvfb-run -a goes by lock files in /tmp, which do not
-    # see a virtual screen of another /tmp (a chroot's) on the same machine
-    display = str(100 + os.getpid() % 800)
-    report = _check(["xvfb-run", "-a", "-n", display, "pvpython", "-c",
-                     PVPYTHON.format(N=N, C=C),
-                     f"{folder}/fields.xdmf", f"{folder}/rings.xdmf"])
+    # see a virtual screen of another /tmp (a chroot's) on the same machine; a screen that
+    # is not up when ParaView connects ("bad X server connection", seen once on a loaded
+    # machine) is tried again on another display
+    for attempt in range(3):
+        display = str(100 + (os.getpid() + 97 * attempt) % 800)
+        run = subprocess.run(["xvfb-run", "-a", "-n", display, "-s", "-screen 0 640x480x24",
+                              "pvpython", "-c", PVPYTHON.format(N=N, C=C),
+                              f"{folder}/fields.xdmf", f"{folder}/rings.xdmf"],
+                             capture_output=True, text=True, timeout=300)
+        if "bad X server connection" not in run.stderr:
+            break
+    assert run.returncode == 0, run.stdout + run.stderr
+    report = json.loads(run.stdout.strip().splitlines()[-1])
     for kind, r in report.items():
         assert set(r["errors"]) == {"p", "tau_p", "trA"}, kind
         assert max(r["errors"].values()) < 1e-12, (kind, r)

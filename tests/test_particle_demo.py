@@ -56,6 +56,9 @@ def test_outputs(python, tmp_path):
     (["--snapshots", "3"], ["snapshots", "[0, 2]"]),
     (["--newtonian", "--snapshots", "1"], ["snapshots", "newtonian"]),
     (["--newtonian", "--movie"], ["movie", "newtonian"]),
+    (["--we", "0.05", "--dt", "0.01"], ["dt = 0.01", "(1 + eta_p/eta_s) = 0.00625", "disks"]),
+    (["--we", "0.05", "--dt", "0.005", "--eta-s", "0.2", "--eta-p", "0.8"],
+     ["dt = 0.005", "= 0.0025"]),
     (["--movie", "-1"], ["movie = -1", "[0.01, 2]"]),
     (["--movie", "3"], ["movie = 3", "[0.01, 2]"]),
 ])
@@ -110,3 +113,17 @@ def test_repulsion_lets_the_run_go_on(comm):
     gaps = [sim.disks.gaps(sim.frame)[0, 1] for _ in sim.rows()]
     assert len(gaps) == P.steps + 1 and min(gaps) > 0
     assert min(gaps) < 0.004                   # they did come close
+
+
+def test_coupling_limit_at_its_boundary():
+    """dt (1 + eta_p/eta_s) / lam <= 0.25 with disks (eta_s = eta_p, lam = 0.05: dt <=
+    0.00625), not without them, and not with --allow-large-dt."""
+    from dataclasses import replace
+
+    P = Parameters(n=25, we=0.05, dt=0.00625, strain=0.0625, disks=[[0.5, 0.5, 0.2]])
+    P.check()
+    over = replace(P, dt=0.0065, strain=0.065)
+    with pytest.raises(ValueError, match=r"0.25 lam / \(1 \+ eta_p/eta_s\) = 0.00625"):
+        over.check()
+    replace(over, disks=[]).check()
+    replace(over, allow_large_dt=True).check()

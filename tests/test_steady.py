@@ -74,7 +74,10 @@ def test_small_we_departs_from_newtonian_as_we_squared(comm):
     We -> 0 and the Newtonian discretisation (it falls 3.5 times from n = 16 to 32), plus a
     We^2 part that has fallen below the time-step error by We = 0.025.
     """
-    kw = dict(n=16, dt=0.00625, disks=[[0.5, 0.5, 0.2]])
+    # dt = lam/4 at We = 0.025 is over the disks' coupling limit lam/8 (taken at the Courant
+    # limit 0.125); at a Courant number of 0.075 up to 0.3 lam ran stably, and this one has
+    # 0.05 (benchmarks/dt_relaxation.py)
+    kw = dict(n=16, dt=0.00625, disks=[[0.5, 0.5, 0.2]], allow_large_dt=True)
     cols = ["eta_r", "omega_0"]
     newt = period_mean_series(comm, 2, cols, newtonian=True, **kw)
     d = {c: [] for c in cols}
