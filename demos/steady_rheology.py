@@ -289,7 +289,8 @@ def figures(cases: list[sweep.Case], rows: list[dict], folder: Path) -> list[Pat
 
 
 def paper_checks(rows: list[dict]) -> list[str]:
-    """The statements of the paper's section 4.1.3, measured on the rows of steady.csv.
+    """The statements of the paper's section 4.1.3, measured on the converged rows of
+    steady.csv.
 
     - Einstein (2-D): eta_r = 1 + 2 phi as phi -> 0: (eta_r - 1) / (2 phi) of the Newtonian
       case at the smallest phi;
@@ -302,10 +303,11 @@ def paper_checks(rows: list[dict]) -> list[str]:
       per phi;
     - Psi1r at the two smallest We, per phi (the paper's Fig. 7b has it fall with We).
     """
-    good = [w for w in rows if w["status"] not in ("blow-up", "overlap")]
+    good = [w for w in rows if w["converged"]]
     phis = sorted({w["phi"] for w in good})
     if not phis:
         return []
+    left = [f"{w['case']} ({w['status']})" for w in rows if not w["converged"]]
     newt = {w["phi"]: w for w in good if w["law"] == "newtonian"}
     poly = [w for w in good if w["law"] != "newtonian"]
     wes = sorted({w["We"] for w in poly})
@@ -348,6 +350,8 @@ def paper_checks(rows: list[dict]) -> list[str]:
         if pair:
             out.append(f"Psi1r at We = {wes[0]:g} vs {wes[1]:g}, phi from {phis[0]:.3f} to "
                        f"{phis[-1]:.3f}: " + "; ".join(pair))
+    if left:
+        out.append("left out (not converged): " + ", ".join(left))
     return out
 
 

@@ -308,42 +308,45 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
     except ValueError as err:
         _say(comm, f"{name}: error: {err}", err=True)
         return EXIT["bad input"], None
-    if comm.allreduce(len(stop)):
-        _say(comm, f"{name}: stopped by {stop[0] if stop else 'a signal'} during the set-up, "
-             f"before the first step; nothing written to {P.output}", err=True)
-        return EXIT["stopped"], None
-    row, code = None, EXIT["done"]
-    try:
-        row = sim.run(progress=not getattr(args, "no_progress", False), resume=resume,
-                      stop=stop)
-    except ValueError as err:                           # a checkpoint that does not fit
-        _say(comm, f"{name}: error: {err}", err=True)
-        return EXIT["bad input"], None
-    except (OverlapError, BlowUpError) as err:
-        code = EXIT["overlap" if isinstance(err, OverlapError) else "blow-up"]
-        _say(comm, f"{name}: stopped: {err}; the output in {P.output} is valid up to the "
-             "step before", err=True)
-    except KeyboardInterrupt:
-        code = EXIT["stopped"]
-        stop.append("SIGINT")
-    if comm.allreduce(len(stop)) and code == EXIT["done"]:
-        code = EXIT["stopped"]
-    steps, wall = sim.step - sim.start, time.perf_counter() - t0
-    if code == EXIT["stopped"]:
-        _say(comm, f"{name}: stopped by {stop[0] if stop else 'a signal'} at strain "
-             f"{P.shear_rate * sim.time:.4g} of {P.strain:g} (step {sim.step} of {P.steps}); "
-             f"the output in {P.output} is valid up to there; continue with --resume "
-             f"{P.output}", err=True)
-    if code in (EXIT["overlap"], EXIT["blow-up"]) or row is None:
+    try:                                   # the solver's PETSc objects freed at the end
+        if comm.allreduce(len(stop)):
+            _say(comm, f"{name}: stopped by {stop[0] if stop else 'a signal'} during the set-up, "
+                 f"before the first step; nothing written to {P.output}", err=True)
+            return EXIT["stopped"], None
+        row, code = None, EXIT["done"]
+        try:
+            row = sim.run(progress=not getattr(args, "no_progress", False), resume=resume,
+                          stop=stop)
+        except ValueError as err:                           # a checkpoint that does not fit
+            _say(comm, f"{name}: error: {err}", err=True)
+            return EXIT["bad input"], None
+        except (OverlapError, BlowUpError) as err:
+            code = EXIT["overlap" if isinstance(err, OverlapError) else "blow-up"]
+            _say(comm, f"{name}: stopped: {err}; the output in {P.output} is valid up to the "
+                 "step before", err=True)
+        except KeyboardInterrupt:
+            code = EXIT["stopped"]
+            stop.append("SIGINT")
+        if comm.allreduce(len(stop)) and code == EXIT["done"]:
+            code = EXIT["stopped"]
+        steps, wall = sim.step - sim.start, time.perf_counter() - t0
+        if code == EXIT["stopped"]:
+            _say(comm, f"{name}: stopped by {stop[0] if stop else 'a signal'} at strain "
+                 f"{P.shear_rate * sim.time:.4g} of {P.strain:g} (step {sim.step} of {P.steps}); "
+                 f"the output in {P.output} is valid up to there; continue with --resume "
+                 f"{P.output}", err=True)
+        if code in (EXIT["overlap"], EXIT["blow-up"]) or row is None:
+            return code, row
+        st = getattr(sim.flow.solver, "stats", None)
+        _say(comm, f"{name}: {steps} steps in {wall:.1f} s ({wall / max(steps, 1):.3g} s per "
+             f"step); at strain {row['strain']:.4g} of {P.strain:g}: eta_r = {row['eta_r']:.6g}, "
+             f"Psi1_r = {row['psi1_r']:.6g}")
+        if st is not None:
+            _say(comm, f"{name}: schur solver: {st['columns']} columns of K0^-1 in "
+                 f"{st['refills']} blocks, {st['seconds']:.1f} s")
         return code, row
-    st = getattr(sim.flow.solver, "stats", None)
-    _say(comm, f"{name}: {steps} steps in {wall:.1f} s ({wall / max(steps, 1):.3g} s per "
-         f"step); at strain {row['strain']:.4g} of {P.strain:g}: eta_r = {row['eta_r']:.6g}, "
-         f"Psi1_r = {row['psi1_r']:.6g}")
-    if st is not None:
-        _say(comm, f"{name}: schur solver: {st['columns']} columns of K0^-1 in "
-             f"{st['refills']} blocks, {st['seconds']:.1f} s")
-    return code, row
+    finally:
+        sim.close()
 
 
 def mesh_study(name: str, study: list[Parameters], args: argparse.Namespace,

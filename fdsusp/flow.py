@@ -143,6 +143,14 @@ class Flow:
         cols, _ = self.collocation.evaluate(x)
         return np.unique(cols)
 
+    def destroy(self) -> None:
+        """Free the PETSc matrix, vector and solver (the flow cannot solve afterwards): PETSc
+        objects made from Python are not reliably freed by garbage collection
+        (benchmarks/memory.py)."""
+        self.K.destroy()
+        self.b.destroy()
+        self.solver.destroy()
+
     def solve_assembled(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Solve the assembled system (44): set u_h, p_h, e_h and the multipliers
         ``self.multipliers`` (where each sits: ``self.constraints``).

@@ -113,6 +113,11 @@ class PolymerStress:
         eta_p, lam = c.pop("eta_p"), c.pop("lam")
         return conformation(self.law, self.tau if tau is None else tau, eta_p, lam, c)
 
+    def destroy(self) -> None:
+        """Free the PETSc matrix and vectors (see :meth:`fdsusp.flow.Flow.destroy`)."""
+        for obj in (self.Minv, self.g, self.rate_vec):
+            obj.destroy()
+
     def update_images(self, frame: LeesEdwards) -> None:
         """Set the exterior stress on every side from its periodic image.
 

@@ -52,6 +52,14 @@ class SaddleSolver:
         self.ksp.setFromOptions()
         self.A: PETSc.Mat | None = None
 
+    def destroy(self) -> None:
+        """Free the factorisation and the bordered matrix (see
+        :meth:`fdsusp.flow.Flow.destroy`)."""
+        self.ksp.destroy()
+        if self.A is not None:
+            self.A.destroy()
+            self.A = None
+
     def _serial_block(self, M: sp.csr_matrix, shape) -> PETSc.Mat:
         """A PETSc matrix with all rows on the last rank (M read there only)."""
         (m_loc, m), (n_loc, n) = shape

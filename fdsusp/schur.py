@@ -279,6 +279,10 @@ class SchurSolver:
         out[own] = y[idx[own] - self.lo]
         return self.comm.allreduce(out, op=MPI.SUM) if self.comm.size > 1 else out
 
+    def destroy(self) -> None:
+        """Free the factorisation of K0 (:meth:`fdsusp.saddle.SaddleSolver.destroy`)."""
+        self.K0.destroy()
+
     def solve(self, b: PETSc.Vec, g: np.ndarray):
         """Solve with the rows of :meth:`set_rows`.
 

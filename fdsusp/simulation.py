@@ -247,6 +247,13 @@ class Simulation:
 
             snapshot(png=png, **shot)
 
+    def close(self) -> None:
+        """Free the solver's PETSc objects (the state stays readable; the run cannot go on).
+        Call it when running many simulations in one process (benchmarks/memory.py)."""
+        self.flow.destroy()
+        if self.polymer is not None:
+            self.polymer.destroy()
+
     def rows(self, resume: bool = False):
         """Yield the time-series rows from the current step to the end, writing no files
         (with ``resume``, the current step's row is not repeated: the state is that of

@@ -358,14 +358,15 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
                 break
             if comm.allreduce(len(stop)):
                 return None
+            sim = Simulation(replace(P, strain=k * T), comm)
             try:
-                Simulation(replace(P, strain=k * T), comm).run(progress=False,
-                                                              resume=state == "resume",
-                                                              stop=stop)
+                sim.run(progress=False, resume=state == "resume", stop=stop)
             except (BlowUpError, OverlapError) as err:
                 status = "blow-up" if isinstance(err, BlowUpError) else "overlap"
                 message = str(err)
                 break
+            finally:
+                sim.close()
             state = "resume"
             if comm.allreduce(len(stop)):             # it wrote a checkpoint where it stopped
                 return None

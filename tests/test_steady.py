@@ -346,13 +346,15 @@ def test_paper_checks_of_a_known_table():
     rows = []
     for r in (0.1, 0.2):
         phi = math.pi * r**2
-        base = dict(r=r, phi=phi, eta_s=0.5, eta_p=0.5, status="converged",
+        base = dict(r=r, phi=phi, eta_s=0.5, eta_p=0.5, status="converged", converged=True,
                     eta_r_mean=1 + 2 * phi)
         rows.append(dict(base, law="newtonian", We=math.nan, omega_mean=0.5,
                          psi1_r_mean=math.nan, beta=math.nan))
         for we in (0.5, 1.0, 2.0):
             rows.append(dict(base, law="oldroyd_b", We=we, psi1_r_mean=1 + 2 * phi,
                              beta=1 / (1 + 2 * phi), omega_mean=0.3 if we == 2.0 else 0.4))
+    rows.append(dict(rows[-1], case="r0.2_We4", We=4.0, status="blow-up", converged=False,
+                     psi1_r_mean=100.0, beta=100.0))       # left out
     lines = demo.paper_checks(rows)
     text = "\n".join(lines)
     assert "(eta_r - 1) / (2 phi) = 1.0000" in text
@@ -360,3 +362,4 @@ def test_paper_checks_of_a_known_table():
     assert "slopes of log N1 vs log sigma12: 2.000 to 2.000 over 2 phi" in text
     assert "beta within 0.0 %" in text
     assert "spin reduction at We = 2: 40 % (phi 0.031), 40 % (phi 0.126)" in text
+    assert lines[-1] == "left out (not converged): r0.2_We4 (blow-up)"
