@@ -198,12 +198,14 @@ def _draw(plotter, shot: dict, w: int, h: int, cmap: str, disk_color: str) -> No
     plotter.add_mesh(grid, scalars="tr A", preference="cell", cmap=cmap,
                      clim=None if clim is None else (float(clim[0]), float(clim[1])),
                      lighting=False, scalar_bar_args={
-                         "title": "tr A", "color": "black", "vertical": True,
+                         "title": " ", "color": "black", "vertical": True,
                          "position_x": (x0 + scale * L) / w + 0.04, "position_y": 0.1,
                          "width": 0.08, "height": 0.75, "n_labels": 5, "fmt": "%.3g",
-                         "title_font_size": max(10, h // 40),
                          "label_font_size": max(9, h // 50),
                          "unconstrained_font_size": True}, render=False)
+    # the bar's title above its top label (VTK's own title sits on that label)
+    plotter.add_text("tr A", position=(int(x0 + scale * L + 0.04 * w), int(0.88 * h)),
+                     font_size=max(8, h // 60), color="black", render=False)
     z = 1e-3 * max(L, H)
     fill, outline = _disk_pieces(np.asarray(shot["centers"], dtype=float).reshape(-1, 2),
                                  np.asarray(shot["radii"], dtype=float).reshape(-1),
