@@ -57,7 +57,7 @@ from fdsusp import cli, sweep
 from fdsusp.flow import SOLVERS
 from fdsusp.parameters import Parameters
 from fdsusp.particles import default_points
-from fdsusp.plots import plot_periodic, plot_steady
+from fdsusp.plots import fig9_units, plot_periodic, plot_steady
 
 # Defaults (L = H = 1, shear rate 1, eta_s = eta_p = 0.5, the disk at the centre)
 RADII = [0.1, 0.2, 0.3]
@@ -301,7 +301,7 @@ def paper_checks(rows: list[dict]) -> list[str]:
       largest relative difference over We, up to phi = 0.13 and over all phi;
     - Fig. 11: the spin slows with We: 1 - <omega>(We) / <omega>(Newtonian) at the largest We,
       per phi;
-    - Psi1r at the two smallest We, per phi (the paper's Fig. 7b has it fall with We).
+    - Psi1r at the two smallest We, per phi (the paper's Fig. 7b has it rise with We).
     """
     good = [w for w in rows if w["converged"]]
     phis = sorted({w["phi"] for w in good})
@@ -323,12 +323,9 @@ def paper_checks(rows: list[dict]) -> list[str]:
                    "We (1 as phi -> 0)")
     slopes = []
     for phi in phis:
-        # Fig. 9's units (eta_p = lam = 1, so shear rate = We): sigma12 = eta_r (1 +
-        # eta_s/eta_p) We, N1 = 2 Psi1r We^2, as fdsusp.plots draws it
         g = [at[phi, we] for we in wes if (phi, we) in at]
         if len(g) >= 2:
-            x = np.log([w["eta_r_mean"] * (1 + w["eta_s"] / w["eta_p"]) * w["We"] for w in g])
-            y = np.log([2 * w["psi1_r_mean"] * w["We"] ** 2 for w in g])
+            x, y = np.log([fig9_units(w) for w in g]).T
             slopes.append(np.polyfit(x, y, 1)[0])
     if slopes:
         out.append(f"Fig. 9 slopes of log N1 vs log sigma12: {min(slopes):.3f} to "

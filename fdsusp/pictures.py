@@ -282,8 +282,7 @@ def _main(argv: Sequence[str]) -> None:
     """``python -m fdsusp.pictures FOLDER OUT [OPTIONS.npz]``: :func:`frames` of the shots
     FOLDER/shot_*.npz into OUT (a PNG, or a movie .mp4 / .gif), with the keywords saved in
     OPTIONS.npz (size, cmap, disk_color, fps)."""
-    options = _load(argv[2]) if len(argv) > 2 else {}
-    frames([_load(f) for f in sorted(Path(argv[0]).glob("shot_*.npz"))], argv[1], **options)
+    movie(argv[0], argv[1], **(_load(argv[2]) if len(argv) > 2 else {}))
 
 
 if __name__ == "__main__":

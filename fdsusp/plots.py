@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["mesh_differences", "mesh_report", "plot_orbit", "plot_periodic", "plot_rheology",
-           "plot_series", "plot_steady", "read_series"]
+__all__ = ["fig9_units", "mesh_differences", "mesh_report", "plot_orbit", "plot_periodic",
+           "plot_rheology", "plot_series", "plot_steady", "read_series"]
 
 
 def read_series(folder) -> dict[str, np.ndarray]:
@@ -100,6 +100,14 @@ def mesh_report(runs: dict[str, Path], columns: list[str], final_strain: float,
     table = mesh_differences(runs, columns, [final_strain * k / 5 for k in range(1, 6)])
     (Path(folder) / "mesh_differences.txt").write_text(table + "\n")
     print(table)
+
+
+def fig9_units(row: dict) -> tuple[float, float]:
+    """(<sigma12>, <N1>) of a steady.csv row in the units of the paper's Fig. 9 (eta_p = lam
+    = 1, so shear rate = We): eta_r (1 + eta_s/eta_p) We and 2 Psi1r We^2."""
+    we = row["We"]
+    return (row["eta_r_mean"] * (1 + row["eta_s"] / row["eta_p"]) * we,
+            2 * row["psi1_r_mean"] * we**2)
 
 
 def _axes():
@@ -275,10 +283,7 @@ def plot_steady(rows: list[dict], folder: Path) -> list[Path]:
         lo, hi = np.inf, 0.0
         for c, (phi, g) in zip(colours, sorted(groups.items())):
             g = sorted(g, key=lambda r: r["We"])
-            ratio = np.array([r["eta_s"] / r["eta_p"] for r in g])
-            we = np.array([r["We"] for r in g])
-            s12 = np.array([r["eta_r_mean"] for r in g]) * (1 + ratio) * we
-            n1 = 2 * np.array([r["psi1_r_mean"] for r in g]) * we**2
+            s12, n1 = np.array([fig9_units(r) for r in g]).reshape(-1, 2).T
             keep = (s12 > 0) & (n1 > 0)
             ax.loglog(s12[keep], n1[keep], "o-", color=c, ms=3, lw=1,
                       label=rf"$\phi$ = {phi:.3f}")
