@@ -13,12 +13,13 @@ ratios and reports the largest dt / lam that did not blow up.
 
 import argparse
 import tempfile
-from dataclasses import replace
 
 from mpi4py import MPI
 
+from fdsusp.checks import BlowUpError
 from fdsusp.parameters import COURANT_MAX, Parameters
-from fdsusp.simulation import BlowUpError, Simulation
+from fdsusp.runner import Runner
+from fdsusp.simulation import Simulation
 
 RATIOS = (0.25, 1.0, 4.0)                          # eta_p / eta_s, eta_s + eta_p = 1
 FRACTIONS = (0.6, 0.5, 0.4, 0.3, 0.25, 0.2, 0.15, 0.125, 0.1)
@@ -27,7 +28,7 @@ EDGE = (0.5, 0.375, 0.25)
 
 def stable(P: Parameters) -> bool:
     try:
-        Simulation(P, MPI.COMM_SELF).run(progress=False)
+        Runner(Simulation(P, MPI.COMM_SELF)).run(progress=False)
     except BlowUpError:
         return False
     return True
@@ -49,11 +50,11 @@ def main() -> None:
             for f in FRACTIONS:                         # from large to small
                 dt = f * a.we
                 steps = round(a.strain / dt)
-                P = Parameters(n=a.n, we=a.we, dt=dt, strain=steps * dt, eta_s=1 - eta_p,
+                P = Parameters.of(n=a.n, we=a.we, dt=dt, strain=steps * dt, eta_s=1 - eta_p,
                                eta_p=eta_p, disks=[[0.5, 0.5, a.radius]], write_every=10**6,
                                checkpoint_every=0, allow_large_dt=True,
                                output=f"{tmp}/run")
-                if stable(replace(P)):
+                if stable(P):
                     ok = f
                     break
                 bad = f
@@ -68,7 +69,7 @@ def main() -> None:
             res = []
             for c in EDGE:
                 lam = dt * (1 + ratio) / c
-                P = Parameters(n=a.n, we=lam, dt=dt, strain=steps * dt, eta_s=1 - eta_p,
+                P = Parameters.of(n=a.n, we=lam, dt=dt, strain=steps * dt, eta_s=1 - eta_p,
                                eta_p=eta_p, disks=[[0.5, 0.5, a.radius]], write_every=10**6,
                                checkpoint_every=0, allow_large_dt=True, output=f"{tmp}/run")
                 res.append(f"{c:g}: {'yes' if stable(P) else 'no'}")

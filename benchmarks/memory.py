@@ -15,6 +15,7 @@ import tempfile
 from mpi4py import MPI
 
 from fdsusp.parameters import Parameters
+from fdsusp.runner import Runner
 from fdsusp.simulation import Simulation
 
 
@@ -36,10 +37,10 @@ def main() -> None:
             sizes = []
             for i in range(a.runs):
                 dt = 0.25 / a.n                       # Courant number 0.125
-                P = Parameters(n=a.n, dt=dt, strain=10 * dt, disks=[[0.5, 0.5, 0.2]],
+                P = Parameters.of(n=a.n, dt=dt, strain=10 * dt, disks=[[0.5, 0.5, 0.2]],
                                checkpoint_every=0, output=f"{tmp}/{close}_{i}")
                 sim = Simulation(P, MPI.COMM_WORLD)
-                sim.run(progress=False)
+                Runner(sim).run(progress=False)
                 if close:
                     sim.close()
                 del sim

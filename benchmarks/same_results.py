@@ -17,16 +17,29 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-DEMOS = ("startup_shear", "single_particle", "two_particles", "six_particles")
+DEMOS = ("startup_shear", "single_particle", "two_particles", "six_particles", "steady_rheology")
+#: Options of a demo's run (the sweep: the small grid of tests/test_steady.py, whose table
+#: steady.csv is compared too).
+ARGS = {"steady_rheology": ["--n", "8", "--radii", "0.15", "0.25", "--we", "0.25",
+                            "--newtonian", "--max-strain", "10"]}
 
 
 def series(checkout: Path, demo: str, out: Path) -> np.ndarray:
-    """The time series of a demo's default run in a checkout (its fdsusp first on the path)."""
+    """The time series of a demo's default run in a checkout (its fdsusp first on the path);
+    for the sweep, every case's time series and the numbers of steady.csv, one after the
+    other."""
     env = {**os.environ, "PYTHONPATH": str(checkout)}
     subprocess.run([sys.executable, str(checkout / "demos" / f"{demo}.py"), "--output",
-                    str(out), "--no-progress"], cwd=checkout, env=env, check=True,
-                   stdout=subprocess.DEVNULL)
-    return np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+                    str(out), "--no-progress", *ARGS.get(demo, [])], cwd=checkout, env=env,
+                   check=True, stdout=subprocess.DEVNULL)
+    if (out / "timeseries.csv").is_file():
+        return np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    parts = [np.loadtxt(f, delimiter=",", skiprows=1).ravel()
+             for f in sorted(out.glob("*/timeseries.csv"))]
+    table = np.genfromtxt(out / "steady.csv", delimiter=",", names=True)
+    numbers = [table[c] for c in table.dtype.names if c != "seconds"]   # not the wall time
+    values = np.concatenate([np.atleast_1d(v).astype(float) for v in numbers])
+    return np.concatenate(parts + [values[np.isfinite(values)]])
 
 
 def main() -> int:
@@ -44,7 +57,8 @@ def main() -> int:
                 y = series(ROOT, demo, Path(tmp) / f"{demo}_new")
                 diff = (np.nanmax(np.abs(x - y)) / np.nanmax(np.abs(x))
                         if x.shape == y.shape else float("nan"))
-                print(f"{demo:16s} {x.shape[0]} x {x.shape[1]} vs {y.shape[0]} x {y.shape[1]}: "
+                shape = " x ".join(map(str, x.shape)) + " vs " + " x ".join(map(str, y.shape))
+                print(f"{demo:16s} {shape}: "
                       f"max |difference| / max |value| = {diff:.3g}", flush=True)
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)],

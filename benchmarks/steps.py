@@ -25,7 +25,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 from mpi4py import MPI
@@ -56,13 +55,12 @@ def timed(obj, name: str, clock: dict, key: str) -> None:
 
 def measure(P: Parameters, steps: int, comm) -> dict:
     """Set-up, first solve and per-step parts (seconds) of ``steps`` steps of P."""
-    P = replace(P, strain=steps * P.dt * P.shear_rate, output="/dev/null")
+    P = P.replace(strain=steps * P.numerics.dt * P.shear.rate, output="/dev/null")
     comm.barrier()
     t0 = time.perf_counter()
     sim = Simulation(P, comm)
     clock = dict.fromkeys(("dg", "assemble", "schur", "solve"), 0.0)
-    if sim.polymer is not None:
-        timed(sim.polymer, "step", clock, "dg")
+    timed(sim.polymer, "step", clock, "dg")
     timed(sim.flow, "assemble", clock, "assemble")
     timed(sim.flow.solver, "set_rows", clock, "schur")
     timed(sim.flow.solver, "solve", clock, "solve")
@@ -77,13 +75,13 @@ def measure(P: Parameters, steps: int, comm) -> dict:
     comm.barrier()
     wall = (time.perf_counter() - t1) / steps
     out = {k: v / steps for k, v in clock.items()}
-    if P.solver == "direct":                        # its set_rows is the nest conversion
+    if P.numerics.solver == "direct":                        # its set_rows is the nest conversion
         out["load+rows"], out["schur"] = out.pop("assemble"), 0.0
     else:
         out["load+rows"] = out.pop("assemble") - out["schur"]
     out["other"] = wall - sum(out[k] for k in PARTS[:-1])
     out.update(setup=setup, step=wall, unknowns=sim.flow.K.getSize()[0],
-               disks=0 if sim.disks is None else len(sim.disks))
+               disks=len(sim.bodies))
     out["columns"] = getattr(sim.flow.solver, "stats", {}).get("columns", 0)
     out["write"] = write_time(sim, comm)
     return out
@@ -95,11 +93,11 @@ def write_time(sim: Simulation, comm, writes: int = 3) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         folder = comm.bcast(tmp, root=0)
         out = RunOutput(folder, comm, sim.columns)
-        P, d = sim.params, sim.disks
+        d = sim.bodies
         out.open_fields(sim.cell.msh, sim.flow.u_h, sim.flow.p_h, sim.tau,
-                        None if P.newtonian else P.lam / P.eta_p,
-                        None if d is None else (lambda x: d.inside(x, sim.frame)),
-                        None if d is None else (lambda: d.points_in_cell(sim.frame)))
+                        sim.polymer.conformation,
+                        (lambda x: d.inside(x, sim.frame)) if len(d) else None,
+                        (lambda: d.points_in_cell(sim.frame)) if len(d) else None)
         comm.barrier()
         t = time.perf_counter()
         for k in range(writes):
@@ -129,13 +127,13 @@ def before(name: str, steps: int) -> dict | None:
 def cases(ns, many):
     two = [[0.25, 0.525, 0.12], [0.75, 0.475, 0.12]]          # Fig. 12, D = 0.025
     for n in ns:
-        base = Parameters(n=n, dt=DT.get(n, 0.25 / n))
+        base = Parameters.of(n=n, dt=DT.get(n, 0.25 / n))
         yield f"n {n}, no disk", base
-        yield f"n {n}, 1 disk", replace(base, disks=[[0.5, 0.5, 0.2]], points=int(1.28 * n))
-        yield f"n {n}, 2 disks", replace(base, disks=two, points=int(0.96 * n))
+        yield f"n {n}, 1 disk", base.replace(disks=[[0.5, 0.5, 0.2]], points=int(1.28 * n))
+        yield f"n {n}, 2 disks", base.replace(disks=two, points=int(0.96 * n))
     for k in many:
         d = random_disks(k, 0.3, min_gap=0.02, seed=1)
-        yield f"phi 0.3, {k} disks", Parameters(n=50, dt=0.005, disks=[list(x) for x in d])
+        yield f"phi 0.3, {k} disks", Parameters.of(n=50, dt=0.005, disks=[list(x) for x in d])
 
 
 def main():
@@ -160,9 +158,9 @@ def main():
         from petsc4py import PETSc  # after fdsusp, which sets the BLAS threads
 
         PETSc.Options()["fdsusp_saddle_mat_mumps_icntl_12"] = 0
-        print(json.dumps(measure(replace(P, solver="direct"), a.direct_steps, comm)))
+        print(json.dumps(measure(P.replace(solver="direct"), a.direct_steps, comm)))
         return
-    measure(Parameters(n=4, dt=0.05, disks=[[0.5, 0.5, 0.2]]), 2, comm)   # JIT compilation
+    measure(Parameters.of(n=4, dt=0.05, disks=[[0.5, 0.5, 0.2]]), 2, comm)   # JIT compilation
     say = print if comm.rank == 0 else (lambda *x, **k: None)
     say(f"ranks {comm.size}; seconds per step but set-up (factorisations, first columns, "
         "first solve); amortised = (set-up + steps)/steps, paper = the same over "
@@ -178,7 +176,7 @@ def main():
             runs.insert(0, ("before", a.direct_steps))
         for solver, steps in runs:
             r = before(name, steps) if solver == "before" else \
-                measure(replace(P, solver=solver), steps, comm)
+                measure(P.replace(solver=solver), steps, comm)
             if r is None:
                 continue
             res[solver] = r

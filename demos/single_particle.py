@@ -23,7 +23,6 @@ Run:  python3 demos/single_particle.py [--radius 0.2] [--center 0.5 0.5] [--we 0
 """
 
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 from mpi4py import MPI
@@ -34,7 +33,7 @@ from fdsusp.plots import mesh_report, plot_rheology
 
 # Defaults: n = 25, r = 0.2, We = 0.5, strain 2 (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 RADIUS, CENTER = 0.2, (0.5, 0.5)
-DEFAULTS = Parameters(n=25, we=0.5, dt=0.01, strain=2.0, disks=[[*CENTER, RADIUS]],
+DEFAULTS = Parameters.of(n=25, we=0.5, dt=0.01, strain=2.0, disks=[[*CENTER, RADIUS]],
                       output="results/single_particle")
 # Fig. 4: (n, points, dt)
 PAPER = [(25, 32, 0.01), (50, 64, 0.005), (100, 128, 0.0025)]
@@ -52,9 +51,9 @@ def arguments(argv=None):
     P = cli.parameters(a, DEFAULTS, demo="single_particle.py", radius=None, center=None,
                        paper=None)
     if a.radius is not None or a.center is not None:
-        x, y, r = P.disks[0] if len(P.disks) == 1 else [*CENTER, RADIUS]
+        x, y, r = P.particles.disks[0] if len(P.particles.disks) == 1 else [*CENTER, RADIUS]
         cx, cy = a.center if a.center is not None else (x, y)
-        P = replace(P, disks=[[cx, cy, a.radius if a.radius is not None else r]])
+        P = P.replace(disks=[[cx, cy, a.radius if a.radius is not None else r]])
     return P, a
 
 
@@ -64,23 +63,25 @@ def main(argv=None) -> int:
     if not a.paper:
         code, row = cli.run("single_particle.py", P, a, comm)
         if cli.wrote(P) and comm.rank == 0:
-            plot_rheology({"": Path(P.output)}, Path(P.output), P.newtonian, P.shear_rate)
+            out = Path(P.output.folder)
+            plot_rheology({"": out}, out, P.fluid.newtonian, P.shear.rate)
         if row is not None and comm.rank == 0:
-            spin = -row["omega_0"] / P.shear_rate
+            spin = -row["omega_0"] / P.shear.rate
             print(f"strain {row['strain']:.4g}: omega/(-rate) = {spin:.6f}, "
                   f"eta_r = {row['eta_r']:.6f}, Psi1_r = {row['psi1_r']:.6f}")
-            print(f"output and plots in {P.output}")
+            print(f"output and plots in {P.output.folder}")
         return code
-    study = [replace(P, n=n, points=points, dt=dt, disks=[[*CENTER, RADIUS]], we=0.5,
-                     strain=a.strain or PAPER_STRAIN, output=str(Path(P.output) / f"h{n}"))
+    study = [P.replace(n=n, points=points, dt=dt, disks=[[*CENTER, RADIUS]], we=0.5,
+                     strain=a.strain or PAPER_STRAIN, output=str(Path(P.output.folder) / f"h{n}"))
              for n, points, dt in PAPER]
     code, runs = cli.mesh_study("single_particle.py", study, a, comm)
     if code == 2:
         return code
     if comm.rank == 0:
-        plot_rheology(runs, Path(P.output), P.newtonian, P.shear_rate)
-        mesh_report(runs, ["omega_0", "eta_r", "psi1_r"], study[0].strain, Path(P.output))
-        print(f"plots and mesh_differences.txt in {P.output}")
+        plot_rheology(runs, Path(P.output.folder), P.fluid.newtonian, P.shear.rate)
+        mesh_report(runs, ["omega_0", "eta_r", "psi1_r"], study[0].shear.strain,
+                    Path(P.output.folder))
+        print(f"plots and mesh_differences.txt in {P.output.folder}")
     return code
 
 

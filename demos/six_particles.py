@@ -20,7 +20,6 @@ Run:  python3 demos/six_particles.py [--radii unequal] [--we 1] [--snapshots 6]
 """
 
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 from mpi4py import MPI
@@ -50,7 +49,7 @@ CONFIGURATIONS = {
         [0.5557135410100141, 0.941327519200639, 0.08611906010162133],
     ],
 }
-DEFAULTS = Parameters(n=25, we=0.5, dt=0.01, strain=2.0)
+DEFAULTS = Parameters.of(n=25, we=0.5, dt=0.01, strain=2.0)
 
 
 def arguments(argv=None):
@@ -74,7 +73,7 @@ def arguments(argv=None):
             disks = random_disks(6, PHI, None if radii == "equal" else RATIOS, MIN_GAP, a.seed)
         except ValueError as err:
             ap.error(f"argument --seed: {err}")
-    base = replace(DEFAULTS, disks=disks, output=f"results/six_particles_{radii}")
+    base = DEFAULTS.replace(disks=disks, output=f"results/six_particles_{radii}")
     P = cli.parameters(a, base, demo="six_particles.py", radii=None, seed=None,
                        disks=disks if chosen else None)
     a.radii = radii
@@ -87,11 +86,11 @@ def main(argv=None) -> int:
     if comm.rank == 0:
         print(f"configuration {a.radii}" + (f", seed {a.seed}" if a.seed is not None else "")
               + ": [x, y, r] =\n  " + "\n  ".join(f"[{x:.6f}, {y:.6f}, {r:.6f}]"
-                                                  for x, y, r in P.disks), flush=True)
+                                                  for x, y, r in P.particles.disks), flush=True)
     code, _ = cli.run("six_particles.py", P, a, comm)
     if cli.wrote(P) and comm.rank == 0:
-        out = Path(P.output)
-        plot_rheology({"": out}, out, P.newtonian)
+        out = Path(P.output.folder)
+        plot_rheology({"": out}, out, P.fluid.newtonian)
         print(f"plots in {out}")
     return code
 

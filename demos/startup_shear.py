@@ -34,7 +34,7 @@ from fdsusp import cli
 from fdsusp.parameters import Parameters
 
 # Defaults (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
-DEFAULTS = Parameters(n=16, we=0.5, dt=0.0125, strain=3.0, output="results/startup_shear")
+DEFAULTS = Parameters.of(n=16, we=0.5, dt=0.0125, strain=3.0, output="results/startup_shear")
 
 
 def arguments(argv=None):
@@ -47,17 +47,19 @@ def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
     P, a = arguments(argv)
     code, row = cli.run("startup_shear.py", P, a, comm)
-    if code == 0 and comm.rank == 0 and P.shear != "steady":
-        print(f"strain {row['strain']:.4g}: eta_r = {row['eta_r']:.8f}, "
-              f"Psi1_r = {row['psi1_r']:.8f} (normalised with the rate amplitude)")
-    elif code == 0 and comm.rank == 0:
+    F, N = P.fluid, P.numerics
+    if code != 0 or comm.rank != 0:
+        return code
+    print(f"strain {row['strain']:.4g} (t = {row['time']:.4g}, We = {F.we:g}, n = {N.n}, "
+          f"dt = {N.dt:g}): eta_r = {row['eta_r']:.8f}, Psi1_r = {row['psi1_r']:.8f}"
+          + (" (normalised with the rate amplitude)" if P.shear.protocol != "steady" else ""))
+    if P.shear.protocol == "steady" and F.law == "oldroyd_b" and not F.newtonian:
+        # the exact start-up of Oldroyd-B (the other laws: fdsusp.verify.homogeneous_ode)
         t, lam = row["time"], P.lam
-        eta = 1 - P.eta_p / P.eta0 * math.exp(-t / lam)
+        eta = 1 - F.eta_p / F.eta0 * math.exp(-t / lam)
         psi = 1 - (1 + t / lam) * math.exp(-t / lam)
-        print(f"strain {row['strain']:.4g} (t = {t:.4g}, We = {P.we:g}, n = {P.n}, dt = {P.dt:g})")
-        print(f"  eta_r  = {row['eta_r']:.8f}   analytic {eta:.8f}")
-        print(f"  Psi1_r = {row['psi1_r']:.8f}   analytic {psi:.8f}")
-        print(f"output in {P.output}")
+        print(f"  Oldroyd-B analytic: eta_r = {eta:.8f}, Psi1_r = {psi:.8f}")
+    print(f"output in {P.output.folder}")
     return code
 
 

@@ -47,14 +47,13 @@ import argparse
 import csv
 import math
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
 
 from fdsusp import cli, sweep
-from fdsusp.flow import SOLVERS
+from fdsusp.solvers import SOLVERS
 from fdsusp.parameters import Parameters
 from fdsusp.particles import default_points
 from fdsusp.plots import fig9_units, plot_periodic, plot_steady
@@ -66,7 +65,7 @@ N = 25
 TOL = 1e-3
 MAX_STRAIN = 40.0
 OUTPUT = "results/steady_rheology"
-BASE = Parameters(n=N, dt=0.01, eta_s=0.5, eta_p=0.5, demo="single_particle.py")
+BASE = Parameters.of(n=N, dt=0.01, eta_s=0.5, eta_p=0.5, demo="single_particle.py")
 # --paper: the grid of section 4.1.3 (its text gives phi from 3.14 % to 50.3 %, We up to 2.5)
 PAPER_RADII = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4]
 PAPER_WE = [0.05, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 2.5]
@@ -110,10 +109,10 @@ def arguments(argv=None) -> argparse.Namespace:
     ap.add_argument("--max-strain", type=float, default=MAX_STRAIN, dest="max_strain",
                     help=f"most strain of a case, whole periods of it ({MAX_STRAIN:g})")
     ap.add_argument("--eta-s", type=float, dest="eta_s", help=f"solvent viscosity "
-                    f"({BASE.eta_s})")
+                    f"({BASE.fluid.eta_s})")
     ap.add_argument("--eta-p", type=float, dest="eta_p", help=f"polymer viscosity "
-                    f"({BASE.eta_p})")
-    ap.add_argument("--law", help=f"constitutive form module ({BASE.law})")
+                    f"({BASE.fluid.eta_p})")
+    ap.add_argument("--law", help=f"constitutive form module ({BASE.fluid.law})")
     ap.add_argument("--law-param", action="append", dest="law_param", metavar="NAME=VALUE",
                     help="a parameter of the law, as alpha=0.1 (repeatable)")
     ap.add_argument("--jobs", type=int, default=1, help="cases at once on this machine, each "
@@ -127,8 +126,8 @@ def arguments(argv=None) -> argparse.Namespace:
                     "minutes of work; always at the end of each stretch)")
     ap.add_argument("--allow-large-dt", action="store_true", dest="allow_large_dt",
                     help="skip the explicit-stability checks on dt")
-    ap.add_argument("--solver", choices=SOLVERS, help="saddle solver "
-                    f"({BASE.solver})")
+    ap.add_argument("--solver", choices=list(SOLVERS), help="saddle solver "
+                    f"({BASE.numerics.solver})")
     ap.add_argument("--output", default=OUTPUT, help=f"sweep folder ({OUTPUT})")
     ap.add_argument("--overwrite", action="store_true", help="redo every case (removes the "
                     "cases' folders first)")
@@ -178,25 +177,26 @@ def grid(a: argparse.Namespace) -> tuple[list[sweep.Case], dict]:
     law_params = cli.law_params_given(a)
     if law_params:
         given["law_params"] = law_params
-    base = replace(BASE, n=n, allow_large_dt=a.allow_large_dt, **given)
+    base = BASE.replace(n=n, allow_large_dt=a.allow_large_dt, **given)
     out = Path(a.output)
     cases = []
     for r in radii:
         for we in [*wes, *([None] if newtonian else [])]:
             dt = a.dt if a.dt is not None else default_dt(max(n, 1), we)
             per_period = max(1, round(1.0 / dt)) if dt > 0 else 1
-            cases.append(_case(replace(base, dt=dt, write_every=a.write_every or per_period),
+            cases.append(_case(base.replace(dt=dt, write_every=a.write_every or per_period),
                                out, r, we))
     # slowest first (the high We cases need the most periods), the Newtonian ones last
-    cases.sort(key=lambda c: (c.params.newtonian, -c.params.we, -c.params.disks[0][2]))
-    dts = sorted({c.params.dt for c in cases}, reverse=True)
+    cases.sort(key=lambda c: (c.params.fluid.newtonian, -c.params.fluid.we,
+                              -c.params.particles.disks[0][2]))
+    dts = sorted({c.params.numerics.dt for c in cases}, reverse=True)
     return cases, {"n": n, "dt": dts, "radii": radii, "we": wes, "newtonian": newtonian}
 
 
 def _case(base: Parameters, out: Path, r: float, we: float | None) -> sweep.Case:
     """The case of a radius and a We (None: the Newtonian fluid)."""
     name = f"r{r:g}_" + ("newtonian" if we is None else f"We{we:g}")
-    P = replace(base, we=base.we if we is None else we, newtonian=we is None,
+    P = base.replace(we=base.fluid.we if we is None else we, newtonian=we is None,
                 disks=[[0.5, 0.5, r]], output=str(out / name), strain=1.0)
     return sweep.Case(name, P)
 
@@ -208,12 +208,13 @@ def table(cases: list[sweep.Case], records: list[dict | None]) -> list[dict]:
         if rec is None:
             continue
         P = c.params
-        r = P.disks[0][2]
-        row = {"case": c.name, "r": r, "phi": math.pi * r**2 / (P.L * P.H),
-               "We": math.nan if P.newtonian else P.we,
-               "law": "newtonian" if P.newtonian else P.law, "n": P.n, "dt": P.dt,
-               "points": P.points if P.points is not None else
-               default_points(r, min(P.L, P.H) / P.n), "eta_s": P.eta_s, "eta_p": P.eta_p}
+        r = P.particles.disks[0][2]
+        row = {"case": c.name, "r": r, "phi": math.pi * r**2 / (P.numerics.L * P.numerics.H),
+               "We": math.nan if P.fluid.newtonian else P.fluid.we,
+               "law": "newtonian" if P.fluid.newtonian else P.fluid.law, "n": P.numerics.n,
+               "dt": P.numerics.dt, "points": P.particles.points if P.particles.points is not
+               None else default_points(r, P.numerics.h), "eta_s": P.fluid.eta_s,
+               "eta_p": P.fluid.eta_p}
         for k in ("periods", "strain_from", "strain_to", "status", "converged", "change",
                   "seconds"):
             row[k] = rec[k]
@@ -222,7 +223,7 @@ def table(cases: list[sweep.Case], records: list[dict | None]) -> list[dict]:
             v = {s: _num(last.get(col, {}).get(s)) for s in ("mean", "min", "max")}
             if q == "omega":                          # omega / (-shear rate)
                 v = {"mean": -v["mean"], "min": -v["max"], "max": -v["min"]}
-                v = {s: x / P.shear_rate for s, x in v.items()}
+                v = {s: x / P.shear.rate for s, x in v.items()}
             row.update({f"{q}_{s}": x for s, x in v.items()})
         row["psi1_eta"] = row["psi1_r_mean"] / row["eta_r_mean"]
         row["beta"] = row["psi1_r_mean"] / row["eta_r_mean"] ** 2
@@ -268,22 +269,23 @@ def figures(cases: list[sweep.Case], rows: list[dict], folder: Path) -> list[Pat
     """Figs. 5-11 of the cases that are done."""
     made = plot_steady(rows, folder)
     ok = {r["case"] for r in rows if r["status"] in ("converged", "not converged")}
-    visco = [c for c in cases if c.name in ok and not c.params.newtonian]
+    visco = [c for c in cases if c.name in ok and not c.params.fluid.newtonian]
     if visco:                                          # Fig. 5: each We at r nearest 0.2
-        r5 = min({c.params.disks[0][2] for c in visco}, key=lambda r: abs(r - FIG5_R))
-        at = sorted((c for c in cases if c.name in ok and c.params.disks[0][2] == r5),
-                    key=lambda c: (not c.params.newtonian, c.params.we))
-        runs = {("Newtonian" if c.params.newtonian else f"We = {c.params.we:g}"): c.folder
-                for c in at}
+        r5 = min({c.params.particles.disks[0][2] for c in visco}, key=lambda r: abs(r - FIG5_R))
+        at = sorted((c for c in cases if c.name in ok and c.params.particles.disks[0][2] == r5),
+                    key=lambda c: (not c.params.fluid.newtonian, c.params.fluid.we))
+        runs = {("Newtonian" if c.params.fluid.newtonian else f"We = {c.params.fluid.we:g}"):
+                c.folder for c in at}
         png = folder / f"fig5_r{r5:g}.png"
         plot_periodic(runs, png, f"r = {r5:g}")
         made.append(png)
-        we6 = min({c.params.we for c in visco}, key=lambda w: abs(w - FIG6_WE))
-        at = sorted((c for c in visco if c.params.we == we6), key=lambda c: c.params.disks[0][2])
-        runs = {f"r = {c.params.disks[0][2]:g}": c.folder for c in at}
+        we6 = min({c.params.fluid.we for c in visco}, key=lambda w: abs(w - FIG6_WE))
+        at = sorted((c for c in visco if c.params.fluid.we == we6),
+                    key=lambda c: c.params.particles.disks[0][2])
+        runs = {f"r = {c.params.particles.disks[0][2]:g}": c.folder for c in at}
         P = at[0].params
         png = folder / f"fig6_We{we6:g}.png"
-        plot_periodic(runs, png, f"We = {we6:g}", pure=(we6, P.eta_s, P.eta_p))
+        plot_periodic(runs, png, f"We = {we6:g}", pure=(we6, P.fluid.eta_s, P.fluid.eta_p))
         made.append(png)
     return made
 

@@ -24,7 +24,6 @@ Run:  python3 demos/two_particles.py [--distance 0.025] [--we 0.5] [--newtonian]
 """
 
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 from mpi4py import MPI
@@ -35,7 +34,7 @@ from fdsusp.plots import mesh_report, plot_orbit, plot_rheology
 
 # Parameters (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 RADIUS, DISTANCE, X_OFFSET = 0.12, 0.025, 0.25
-DEFAULTS = Parameters(n=25, we=0.5, dt=0.01, strain=8.0, points=24,
+DEFAULTS = Parameters.of(n=25, we=0.5, dt=0.01, strain=8.0, points=24,
                       output="results/two_particles")
 # Fig. 18-19: (n, points, dt), to strain 25
 PAPER = [(25, 24, 0.01), (50, 48, 0.005), (100, 96, 0.0025)]
@@ -56,7 +55,7 @@ def arguments(argv=None):
                     f"each centre from x = 0.5, 0 <= a < 0.5 (default {X_OFFSET})")
     ap.add_argument("--paper", action="store_true", help="the mesh study of Fig. 18-19")
     a = ap.parse_args(argv)
-    P = cli.parameters(a, replace(DEFAULTS, disks=disks(DISTANCE)), demo="two_particles.py",
+    P = cli.parameters(a, DEFAULTS.replace(disks=disks(DISTANCE)), demo="two_particles.py",
                        distance=None, x_offset=None, paper=None)
     if a.distance is not None or a.x_offset is not None:
         D = DISTANCE if a.distance is None else a.distance
@@ -67,7 +66,7 @@ def arguments(argv=None):
                     print(f"two_particles.py: error: {name} = {v} must be in [0, 0.5)",
                           file=sys.stderr)
                 raise SystemExit(2)
-        P = replace(P, disks=disks(D, off))
+        P = P.replace(disks=disks(D, off))
     return P, a
 
 
@@ -77,21 +76,21 @@ def main(argv=None) -> int:
     if not a.paper:
         code, _ = cli.run("two_particles.py", P, a, comm)
         if cli.wrote(P) and comm.rank == 0:
-            out = Path(P.output)
+            out = Path(P.output.folder)
             plot_orbit({"": out}, 0, out / "orbit.png")
-            plot_rheology({"": out}, out, P.newtonian)
+            plot_rheology({"": out}, out, P.fluid.newtonian)
             print(f"plots in {out}")
         return code
-    study = [replace(P, n=n, points=points, dt=dt, strain=a.strain or PAPER_STRAIN,
-                     output=str(Path(P.output) / f"h{n}")) for n, points, dt in PAPER]
+    study = [P.replace(n=n, points=points, dt=dt, strain=a.strain or PAPER_STRAIN,
+                     output=str(Path(P.output.folder) / f"h{n}")) for n, points, dt in PAPER]
     code, runs = cli.mesh_study("two_particles.py", study, a, comm)
     if code == 2:
         return code
     if comm.rank == 0:
-        out = Path(P.output)
+        out = Path(P.output.folder)
         plot_orbit(runs, 0, out / "orbit.png")
-        plot_rheology(runs, out, P.newtonian)
-        mesh_report(runs, ["eta_r", "psi1_r", "x_0", "y_0"], study[0].strain, out)
+        plot_rheology(runs, out, P.fluid.newtonian)
+        mesh_report(runs, ["eta_r", "psi1_r", "x_0", "y_0"], study[0].shear.strain, out)
         print(f"plots and mesh_differences.txt in {out}")
     return code
 

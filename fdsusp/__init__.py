@@ -1,12 +1,71 @@
 """fdsusp: rigid disks in a viscoelastic fluid in a sliding bi-periodic cell, on DOLFINx.
 
+The public API (``demos/tutorial.py`` shows it at work)::
+
+    import fdsusp
+    P = fdsusp.Parameters(fluid=fdsusp.Fluid(we=1.0, law="giesekus",
+                                             law_params={"alpha": 0.1}),
+                          particles=fdsusp.Particles(disks=[[0.3, 0.5, 0.1], [0.7, 0.5, 0.1]]))
+    sim = fdsusp.Simulation(P)          # builds; writes nothing
+    row = sim.advance(until=1.0)        # steps to strain 1; the last time-series row
+    fdsusp.Runner(sim).run()            # goes on to the final strain, writing P.output.folder
+
+- :class:`Simulation` (the run in memory), :class:`Runner` (a run that writes its folder),
+  :class:`Observer` (a new output);
+- :class:`Parameters` and its groups :class:`Fluid`, :class:`Particles`, :class:`Shear`,
+  :class:`Numerics`, :class:`Output`;
+- the bodies: :class:`Bodies`, with the shape :class:`Circle`;
+- the constitutive laws: :func:`law_names` (those in forms/), :func:`load_law`;
+- the shear protocols: :data:`PROTOCOLS`, :class:`Steady`, :class:`Reversal`,
+  :class:`Oscillatory`, :class:`Table`;
+- the saddle solvers: :data:`SOLVERS`;
+- ``__version__``.
+
+The names load their modules on first use, so ``import fdsusp`` (and the pure modules, such
+as :mod:`fdsusp.frame` or :mod:`fdsusp.parameters`) load neither DOLFINx nor PETSc.
+
 OpenBLAS runs one thread per process unless OPENBLAS_NUM_THREADS (or OMP_NUM_THREADS) says
 otherwise: with a thread per core, MPI ranks or other work on the same cores make its threads
 spin against each other (set-up ten times slower, measured). This takes effect when fdsusp is
 imported before numpy, as the demos do.
 """
 
+import importlib
 import os
+from importlib import metadata
 
 if not any(k in os.environ for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")):
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+try:
+    __version__ = metadata.version("fdsusp")
+except metadata.PackageNotFoundError:          # a checkout on the path, not installed
+    __version__ = "0.1.0"
+
+#: Public name -> "module:attribute".
+_API = {
+    "Simulation": "simulation:Simulation", "Runner": "runner:Runner",
+    "Observer": "observers:Observer", "BlowUpError": "checks:BlowUpError",
+    "OverlapError": "particles:OverlapError",
+    "Parameters": "parameters:Parameters", "Fluid": "parameters:Fluid",
+    "Particles": "parameters:Particles", "Shear": "parameters:Shear",
+    "Numerics": "parameters:Numerics", "Output": "parameters:Output",
+    "Bodies": "particles:Bodies", "Circle": "particles:Circle",
+    "law_names": "formfiles:laws", "load_law": "formfiles:law",
+    "PROTOCOLS": "shear:PROTOCOLS", "Steady": "shear:Steady", "Reversal": "shear:Reversal",
+    "Oscillatory": "shear:Oscillatory", "Table": "shear:Table",
+    "SOLVERS": "solvers:SOLVERS",
+}
+
+__all__ = ["__version__", *_API]
+
+
+def __getattr__(name: str):
+    if name not in _API:
+        raise AttributeError(f"module 'fdsusp' has no attribute {name!r}")
+    module, attr = _API[name].split(":")
+    return getattr(importlib.import_module(f"fdsusp.{module}"), attr)
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_API))

@@ -206,12 +206,14 @@ def find_period(strain, values, start: float = 0.0, threshold: float = 0.1,
 
 def _known_period(folder: Path) -> float | None:
     """T = L / H for a run with at most one disk under steady shear (its parameters.json)."""
+    from fdsusp.parameters import Parameters
+
     try:
-        P = json.loads((folder / "parameters.json").read_text())["parameters"]
-    except (OSError, ValueError, KeyError):
+        P = Parameters.from_file(folder / "parameters.json")
+    except ValueError:
         return None
-    if P.get("shear", "steady") == "steady" and len(P.get("disks", [])) <= 1:
-        return float(P.get("L", 1.0)) / float(P.get("H", 1.0))
+    if P.shear.protocol == "steady" and len(P.particles.disks) <= 1:
+        return P.numerics.L / P.numerics.H
     return None
 
 

@@ -84,8 +84,8 @@ class SideTrace:
     """Traces of a discontinuous Q1 field on the edges of one side, gathered on all ranks.
 
     On an edge the trace is linear, fixed by the values of the owning cell's two dofs at the
-    edge's vertices. ``cells``, ``lo`` and ``hi`` (dof blocks at the lower and upper vertex)
-    describe the owned boundary cells of this rank; ``edge`` is their edge number.
+    edge's vertices. ``lo`` and ``hi`` (dof blocks at the lower and upper vertex) describe
+    the owned boundary cells of this rank; ``edge`` is their edge number.
     """
 
     def __init__(self, S, side: Side, vertices: np.ndarray, comm):
@@ -101,7 +101,6 @@ class SideTrace:
         t = x[pair, side.along]
         swap = t[:, 0] > t[:, 1]
         pair[swap] = pair[swap][:, ::-1]
-        self.cells = cells
         self.lo, self.hi = pair[:, 0], pair[:, 1]
         mid = 0.5 * (x[self.lo, side.along] + x[self.hi, side.along])
         self.edge = np.searchsorted(vertices, mid) - 1

@@ -14,16 +14,13 @@ import math
 import signal
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 from fdsusp import formfiles
-from fdsusp.flow import SOLVERS
-from fdsusp.output import claim
-from fdsusp.parameters import Parameters
+from fdsusp.parameters import Parameters, check_output
 from fdsusp.particles import OverlapError
 from fdsusp.shear import PROTOCOLS, read_table
-from fdsusp.simulation import BlowUpError, Simulation, abort
+from fdsusp.solvers import SOLVERS
 
 __all__ = ["EXIT", "Stop", "guard", "mesh_study", "parser", "parameters", "run"]
 
@@ -42,27 +39,27 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
         particles: Add the options of the particle demos (``--newtonian``, ``--points``,
             ``--snapshots``, the repulsion).
     """
-    D = defaults
+    D = defaults.flat()
     ap = argparse.ArgumentParser(description=doc.split("\n")[0])
     ap.add_argument("--config", help="repeat a run from its parameters.json (options given "
                     "override it)")
-    ap.add_argument("--n", type=int, help=f"cells per side, >= 2 (default {D.n})")
+    ap.add_argument("--n", type=int, help=f"cells per side, >= 2 (default {D['n']})")
     ap.add_argument("--we", type=float, help=f"Weissenberg number lam * shear rate, > 0 "
-                    f"(default {D.we})")
-    ap.add_argument("--dt", type=float, help=f"time step (default {D.dt})")
+                    f"(default {D['we']})")
+    ap.add_argument("--dt", type=float, help=f"time step (default {D['dt']})")
     ap.add_argument("--strain", type=float, help=f"final strain shear_rate * t "
-                    f"(default {D.strain})")
+                    f"(default {D['strain']})")
     ap.add_argument("--shear", choices=list(PROTOCOLS), help="shear history: steady "
-                    f"(start-up), reversal, oscillatory or table ({D.shear})")
+                    f"(start-up), reversal, oscillatory or table ({D['shear']})")
     for opt, (default, text) in SHEAR_FLAGS.items():
         ap.add_argument("--" + opt.replace("_", "-"), type=float, dest=opt,
                         help=f"{text} (default {default})")
     ap.add_argument("--table", metavar="FILE.csv", help="table shear: piecewise-constant "
                     "rates, a CSV with the header time,shear_rate (each rate from its time on)")
-    ap.add_argument("--eta-s", type=float, dest="eta_s", help=f"solvent viscosity ({D.eta_s})")
-    ap.add_argument("--eta-p", type=float, dest="eta_p", help=f"polymer viscosity ({D.eta_p})")
+    ap.add_argument("--eta-s", type=float, dest="eta_s", help=f"solvent viscosity ({D['eta_s']})")
+    ap.add_argument("--eta-p", type=float, dest="eta_p", help=f"polymer viscosity ({D['eta_p']})")
     ap.add_argument("--law", help="constitutive form module: name in forms/ or path to a copy "
-                    f"({D.law})")
+                    f"({D['law']})")
     ap.add_argument("--law-param", action="append", dest="law_param", metavar="NAME=VALUE",
                     help="a parameter of the law (its PARAMETERS), e.g. alpha=0.1 for "
                     "giesekus; repeat for several")
@@ -82,13 +79,17 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
         ap.add_argument("--repulsion-range", type=float, dest="repulsion_range",
                         help="gap below which the repulsion acts")
     ap.add_argument("--write-every", type=int, dest="write_every",
-                    help=f"write fields every this many steps ({D.write_every})")
+                    help=f"write fields every this many steps ({D['write_every']})")
     ap.add_argument("--allow-large-dt", action="store_true", default=None,
                     dest="allow_large_dt", help="skip the explicit-stability checks on dt")
-    ap.add_argument("--solver", choices=SOLVERS, help="saddle solver: schur (factor once, "
-                    "fast) or direct (factor every step, the reference) "
-                    f"(default {D.solver})")
-    ap.add_argument("--output", help=f"output folder (default {D.output})")
+    ap.add_argument("--solver", choices=list(SOLVERS), help="saddle solver: schur (factor "
+                    "once, fast) or direct (factor every step, the reference) "
+                    f"(default {D['solver']})")
+    ap.add_argument("--petsc-option", action="append", dest="petsc_option",
+                    metavar="KEY=VALUE", help="a PETSc option of the saddle solve, without "
+                    "the leading '-' (prefix fdsusp_saddle_), e.g. mat_mumps_icntl_14=200; "
+                    "repeat for several")
+    ap.add_argument("--output", help=f"output folder (default {D['output']})")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--overwrite", action="store_true",
                     help="replace the run already in --output (refused otherwise)")
@@ -135,11 +136,12 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
                 base = Parameters.from_file(args.config, demo=demo)
             except ValueError as err:
                 raise ValueError(f"--config {err}") from None
-            if args.law is None and not formfiles.is_shipped(base.law):
-                raise ValueError(f"--config {args.config}: law = {base.law!r} is not a law of "
-                                 "forms/; fdsusp imports a law file only when the command line "
-                                 f"names it: add --law {base.law}")
+            if args.law is None and not formfiles.is_shipped(base.fluid.law):
+                raise ValueError(f"--config {args.config}: law = {base.fluid.law!r} is not a "
+                                 "law of forms/; fdsusp imports a law file only when the "
+                                 f"command line names it: add --law {base.fluid.law}")
         law_params, options = law_params_given(args), _shear_options(args)
+        petsc = petsc_options_given(args)
     except ValueError as err:
         from mpi4py import MPI
 
@@ -147,24 +149,29 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
             print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
         raise SystemExit(EXIT["bad input"]) from None
     skip = {"config", "no_progress", "overwrite", "resume", "table", "law_param",
-            *SHEAR_FLAGS} | set(extra)
+            "petsc_option", *SHEAR_FLAGS} | set(extra)
     given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
+    F, S = base.fluid, base.shear
     if law_params:
-        same = given.get("law", base.law) == base.law
-        given["law_params"] = {**(base.law_params if same else {}), **law_params}
-    elif given.get("law", base.law) != base.law:
+        same = given.get("law", F.law) == F.law
+        given["law_params"] = {**(F.law_params if same else {}), **law_params}
+    elif given.get("law", F.law) != F.law:
         given["law_params"] = {}
+    if petsc:
+        given["petsc_options"] = {**base.numerics.petsc_options, **petsc}
     given.update({k: v for k, v in extra.items() if v is not None})
-    shear = given.get("shear", base.shear)
-    if options or shear != base.shear:
-        given["shear_options"] = {**(base.shear_options if shear == base.shear else {}),
-                                  **options}
+    shear = given.get("shear", S.protocol)
+    if options or shear != S.protocol:
+        given["shear_options"] = {**(S.options if shear == S.protocol else {}), **options}
     if demo is not None:
         given["demo"] = demo
-    P = replace(base, **given)
-    if given.get("movie") == "auto":                    # --movie alone: about 100 frames
-        step = P.shear_rate * P.dt
-        P = replace(P, movie=max(1, round(P.strain / step / MOVIE_FRAMES)) * step)
+    movie_auto = given.get("movie") == "auto"
+    if movie_auto:
+        given.pop("movie")
+    P = base.replace(**given)
+    if movie_auto:                                     # --movie alone: about 100 frames
+        step = P.shear.rate * P.numerics.dt
+        P = P.replace(movie=max(1, round(P.shear.strain / step / MOVIE_FRAMES)) * step)
     return P
 
 
@@ -184,6 +191,23 @@ def law_params_given(args: argparse.Namespace) -> dict:
             out[name.strip()] = float(value)
         except ValueError:
             raise ValueError(f"--law-param {item!r}: {value!r} is not a number") from None
+    return out
+
+
+def petsc_options_given(args: argparse.Namespace) -> dict:
+    """The --petsc-option KEY=VALUE options as {key: value} (strings; PETSc parses them).
+
+    Raises:
+        ValueError: a malformed option, named.
+    """
+    out = {}
+    for item in getattr(args, "petsc_option", None) or []:
+        key, eq, value = item.partition("=")
+        key = key.strip().lstrip("-")
+        if not eq or not key or not value.strip():
+            raise ValueError(f"--petsc-option {item!r}: give KEY=VALUE, as "
+                             "mat_mumps_icntl_14=200")
+        out[key] = value.strip()
     return out
 
 
@@ -213,28 +237,27 @@ def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
                          "--checkpoint-every steps, when it is stopped, and at its end)")
     P = Parameters.from_file(folder / "parameters.json")
     law = getattr(args, "law", None)
-    if not formfiles.is_shipped(P.law) and (law is None or not _same_file(law, P.law)):
-        raise ValueError(f"--resume {folder}: law = {P.law!r} is not a law of forms/; fdsusp "
-                         f"imports a law file only when the command line names it: add --law "
-                         f"{P.law}")
+    recorded = P.fluid.law
+    if not formfiles.is_shipped(recorded) and (law is None or not _same_file(law, recorded)):
+        raise ValueError(f"--resume {folder}: law = {recorded!r} is not a law of forms/; "
+                         "fdsusp imports a law file only when the command line names it: add "
+                         f"--law {recorded}")
     skip = {"config", "no_progress", "resume", "overwrite", "law", *RESUME_OPTIONS}
     given = sorted(k for k, v in [*vars(args).items(), *extra.items()]
                    if v not in (None, False) and k not in skip)
-    if law is not None and not _same_file(law, P.law):
+    if law is not None and not _same_file(law, recorded):
         given.append("law")
     if given:
         raise ValueError(f"--resume {folder} continues the recorded run; only "
                          f"{', '.join('--' + o.replace('_', '-') for o in RESUME_OPTIONS)} may "
                          f"change (given: {', '.join('--' + g.replace('_', '-') for g in given)})")
-    if P.shear == "reversal" and P.shear_options.get("reverse_at") is None:
-        # where it was, whatever --strain
-        P = replace(P, shear_options={**P.shear_options, "reverse_at": P.strain / 2})
     new = {k: getattr(args, k) for k in RESUME_OPTIONS if getattr(args, k, None) is not None}
-    P = replace(P, output=str(folder), **new)
+    # a reversal stays where it was, whatever --strain
+    P = P.extended(new.pop("strain", P.shear.strain)).replace(output=str(folder), **new)
     step = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["step"]
     if P.steps < step:
-        raise ValueError(f"--strain {P.strain:g}: the checkpoint in {folder} is at strain "
-                         f"{step * P.dt * P.shear_rate:.6g}; give a larger one")
+        raise ValueError(f"--strain {P.shear.strain:g}: the checkpoint in {folder} is at strain "
+                         f"{step * P.numerics.dt * P.shear.rate:.6g}; give a larger one")
     return P
 
 
@@ -279,14 +302,18 @@ def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, 
     Returns:
         (exit code, last time-series row, None if none was written).
     """
+    from fdsusp.output import claim
+
     resume = getattr(args, "resume", None) is not None
     with Stop() as stop:
         try:
             P.check()
-            if P.n**2 < comm.size:
-                raise ValueError(f"n = {P.n} gives {P.n**2} cells for {comm.size} ranks: "
+            check_output(P.output.folder)
+            n = P.numerics.n
+            if n**2 < comm.size:
+                raise ValueError(f"n = {n} gives {n**2} cells for {comm.size} ranks: "
                                  f"every rank needs a cell, n >= {math.isqrt(comm.size - 1) + 1}")
-            lock = claim(P.output, comm, getattr(args, "overwrite", False), resume)
+            lock = claim(P.output.folder, comm, getattr(args, "overwrite", False), resume)
         except ValueError as err:
             _say(comm, f"{name}: error: {err}", err=True)
             return EXIT["bad input"], None
@@ -297,10 +324,15 @@ def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, 
 
 
 def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
-    fluid = "Newtonian" if P.newtonian else f"{P.law}, We = {P.we:g}"
-    disks = f", {len(P.disks)} disks" if P.disks else ""
-    _say(comm, f"{name}: n = {P.n}, dt = {P.dt:g}, strain {P.strain:g} ({P.steps} steps), "
-         f"{P.shear} shear, {fluid}{disks}, {comm.size} rank(s) -> {P.output}"
+    from fdsusp.checks import BlowUpError
+    from fdsusp.runner import Runner
+    from fdsusp.simulation import Simulation
+
+    F, N, S, out = P.fluid, P.numerics, P.shear, P.output.folder
+    fluid = "Newtonian" if F.newtonian else f"{F.law}, We = {F.we:g}"
+    disks = f", {len(P.particles.disks)} disks" if P.particles.disks else ""
+    _say(comm, f"{name}: n = {N.n}, dt = {N.dt:g}, strain {S.strain:g} ({P.steps} steps), "
+         f"{S.protocol} shear, {fluid}{disks}, {comm.size} rank(s) -> {out}"
          + (" (resumed)" if resume else ""))
     t0 = time.perf_counter()
     try:
@@ -311,18 +343,18 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
     try:                                   # the solver's PETSc objects freed at the end
         if comm.allreduce(len(stop)):
             _say(comm, f"{name}: stopped by {stop[0] if stop else 'a signal'} during the set-up, "
-                 f"before the first step; nothing written to {P.output}", err=True)
+                 f"before the first step; nothing written to {out}", err=True)
             return EXIT["stopped"], None
         row, code = None, EXIT["done"]
         try:
-            row = sim.run(progress=not getattr(args, "no_progress", False), resume=resume,
-                          stop=stop)
+            row = Runner(sim).run(progress=not getattr(args, "no_progress", False),
+                                  resume=resume, stop=stop)
         except ValueError as err:                           # a checkpoint that does not fit
             _say(comm, f"{name}: error: {err}", err=True)
             return EXIT["bad input"], None
         except (OverlapError, BlowUpError) as err:
             code = EXIT["overlap" if isinstance(err, OverlapError) else "blow-up"]
-            _say(comm, f"{name}: stopped: {err}; the output in {P.output} is valid up to the "
+            _say(comm, f"{name}: stopped: {err}; the output in {out} is valid up to the "
                  "step before", err=True)
         except KeyboardInterrupt:
             code = EXIT["stopped"]
@@ -332,18 +364,17 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
         steps, wall = sim.step - sim.start, time.perf_counter() - t0
         if code == EXIT["stopped"]:
             _say(comm, f"{name}: stopped by {stop[0] if stop else 'a signal'} at strain "
-                 f"{P.shear_rate * sim.time:.4g} of {P.strain:g} (step {sim.step} of {P.steps}); "
-                 f"the output in {P.output} is valid up to there; continue with --resume "
-                 f"{P.output}", err=True)
+                 f"{sim.strain:.4g} of {S.strain:g} (step {sim.step} of {P.steps}); "
+                 f"the output in {out} is valid up to there; continue with --resume "
+                 f"{out}", err=True)
         if code in (EXIT["overlap"], EXIT["blow-up"]) or row is None:
             return code, row
-        st = getattr(sim.flow.solver, "stats", None)
         _say(comm, f"{name}: {steps} steps in {wall:.1f} s ({wall / max(steps, 1):.3g} s per "
-             f"step); at strain {row['strain']:.4g} of {P.strain:g}: eta_r = {row['eta_r']:.6g}, "
+             f"step); at strain {row['strain']:.4g} of {S.strain:g}: eta_r = {row['eta_r']:.6g}, "
              f"Psi1_r = {row['psi1_r']:.6g}")
-        if st is not None:
-            _say(comm, f"{name}: schur solver: {st['columns']} columns of K0^-1 in "
-                 f"{st['refills']} blocks, {st['seconds']:.1f} s")
+        report = sim.flow.solver.report()
+        if report is not None:
+            _say(comm, f"{name}: {report}")
         return code, row
     finally:
         sim.close()
@@ -370,13 +401,13 @@ def mesh_study(name: str, study: list[Parameters], args: argparse.Namespace,
     runs: dict[str, Path] = {}
     worst = EXIT["done"]
     for P in study:
-        _say(comm, f"h = 1/{P.n}, {P.points} points, dt = {P.dt}")
+        _say(comm, f"h = 1/{P.numerics.n}, {P.particles.points} points, dt = {P.numerics.dt}")
         code, _ = run(name, P, args, comm)
         if code == EXIT["bad input"]:
             return code, runs
         worst = max(worst, code)
         if wrote(P):
-            runs[f"h = 1/{P.n}"] = Path(P.output)
+            runs[f"h = 1/{P.numerics.n}"] = Path(P.output.folder)
         if code == EXIT["stopped"]:
             break
     return worst, runs
@@ -384,7 +415,7 @@ def mesh_study(name: str, study: list[Parameters], args: argparse.Namespace,
 
 def wrote(P: Parameters) -> bool:
     """Whether the run of P wrote a time series (to plot)."""
-    return (Path(P.output) / "timeseries.csv").is_file()
+    return (Path(P.output.folder) / "timeseries.csv").is_file()
 
 
 def guard(main, argv=None) -> int:
@@ -398,5 +429,7 @@ def guard(main, argv=None) -> int:
     except (SystemExit, KeyboardInterrupt):
         raise
     except BaseException:
+        from fdsusp.runner import abort
+
         abort(comm)
         raise

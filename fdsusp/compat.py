@@ -29,7 +29,6 @@ __all__ = [
     "function_space",
     "interpolate_expr",
     "interpolation_points",
-    "petsc_vec",
     "xdmf_file",
 ]
 
@@ -105,21 +104,16 @@ def block_matrix(a) -> PETSc.Mat:
     return K
 
 
-def block_vector(L) -> PETSc.Vec:
+def block_vector(F) -> PETSc.Vec:
     """A monolithic vector for a list of linear forms (as :func:`block_matrix` numbers)."""
-    return fem.petsc.create_vector_block(L)
+    return fem.petsc.create_vector_block(F)
 
 
-def assemble_block_vector(b: PETSc.Vec, L, a) -> None:
-    """Assemble the linear forms L into b (zeroed first), no boundary conditions."""
+def assemble_block_vector(b: PETSc.Vec, F, a) -> None:
+    """Assemble the linear forms F into b (zeroed first), no boundary conditions."""
     with b.localForm() as loc:
         loc.set(0.0)
-    fem.petsc.assemble_vector_block(b, L, a, bcs=[])
-
-
-def petsc_vec(u: fem.Function) -> PETSc.Vec:
-    """The PETSc vector that wraps a Function's values."""
-    return u.vector if LEGACY else u.x.petsc_vec
+    fem.petsc.assemble_vector_block(b, F, a, bcs=[])
 
 
 def cell_dofs(V) -> np.ndarray:

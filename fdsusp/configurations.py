@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from fdsusp.frame import LeesEdwards
-from fdsusp.particles import Disks
+from fdsusp.particles import Bodies
 
 __all__ = ["random_disks"]
 
@@ -50,7 +50,7 @@ def random_disks(count: int, phi: float, ratios=None, min_gap: float = 0.0, seed
         placed = order[:k]
         for _ in range(tries):
             c = rng.uniform([0.0, 0.0], [L, H])
-            d = Disks(np.vstack([centers[placed], c]), np.append(radii[placed], radii[i]),
+            d = Bodies.disks(np.vstack([centers[placed], c]), np.append(radii[placed], radii[i]),
                       np.full(k + 1, 8))
             if k == 0 or d.gaps(LeesEdwards(L, H))[-1, :-1].min() >= min_gap:
                 centers[i] = c

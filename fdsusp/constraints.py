@@ -66,10 +66,6 @@ class Constraints:
     rings: Rings | None = None
 
     @property
-    def m(self) -> int:
-        return self.B.shape[0]
-
-    @property
     def fixed(self) -> np.ndarray:
         """Positions of the rows that do not change in time, built first by
         :func:`fixed_rows`: lambda_h and the reference velocity. The others (the mortar at

@@ -24,14 +24,9 @@ from fdsusp.formfiles import load
 from fdsusp.frame import LeesEdwards
 from fdsusp.numbering import block_indices
 from fdsusp.particles import Bodies
-from fdsusp.saddle import SaddleSolver
-from fdsusp.schur import CacheFull, SchurSolver
+from fdsusp.solvers import CacheFull, Solver, solver_class
 
-__all__ = ["SOLVERS", "Flow"]
-
-#: The saddle solvers: factor once and solve through the Schur complement of the moving rows,
-#: or factor the whole system at every step (the reference).
-SOLVERS = ("schur", "direct")
+__all__ = ["Flow"]
 
 
 class Flow:
@@ -45,16 +40,16 @@ class Flow:
             current. None for no polymer load.
         devss: With the DEVSS variable e; False gives the Stokes problem with viscosity
             eta_s + eta_p (a Newtonian fluid).
-        solver_options: Extra PETSc options of the saddle solve.
-        solver: "schur" (factor the fixed part once, :mod:`fdsusp.schur`) or "direct"
-            (factor the whole bordered matrix at every solve, :mod:`fdsusp.saddle`).
+        solver_options: Extra PETSc options of the saddle solve (prefix ``fdsusp_saddle_``).
+        solver: A name of :data:`fdsusp.solvers.SOLVERS`: "schur" (factor the fixed part
+            once, :mod:`fdsusp.schur`) or "direct" (factor the whole bordered matrix at every
+            solve, :mod:`fdsusp.saddle`).
     """
 
     def __init__(self, cell: Cell, eta_s: float, eta_p: float, tau: fem.Function | None = None,
                  devss: bool = True, solver_options: dict | None = None,
                  solver: str = "schur"):
-        if solver not in SOLVERS:
-            raise ValueError(f"solver = {solver!r}: one of {', '.join(SOLVERS)}")
+        make = solver_class(solver)
         st = load("stokes")
         msh = cell.msh
         self.cell = cell
@@ -91,15 +86,36 @@ class Flow:
                       for k, s in cell.sides.items()}
         self.sizes = [W.dofmap.index_map.size_local * W.dofmap.index_map_bs for W in spaces]
         self.collocation = PointRows(cell, V, self.numbering[0])
-        self.solver: SaddleSolver | SchurSolver
         self.solver_options = solver_options
-        if solver == "direct":
-            self.solver = SaddleSolver(K, cell.comm, solver_options)
-        else:
-            c0 = self.constraint_rows(LeesEdwards(cell.L, cell.H))
-            self.solver = SchurSolver(K, cell.comm, c0.B[c0.fixed], solver_options)
+        c0 = self.constraint_rows(LeesEdwards(cell.L, cell.H))
+        self.B_fixed = c0.B[c0.fixed]
+        self.solver: Solver = make(K, cell.comm, self.B_fixed, solver_options)
         self.constraints: Constraints | None = None
         self.multipliers: np.ndarray | None = None
+
+    def use_solver(self, name: str) -> None:
+        """Go on with another saddle solver (a name of :data:`fdsusp.solvers.SOLVERS`)."""
+        self.solver.destroy()
+        self.solver = solver_class(name)(self.K, self.cell.comm, self.B_fixed,
+                                         self.solver_options)
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The arrays of u, p, e (this rank's) and of the solver, for a checkpoint."""
+        return {**{f"flow_{f.name}": f.x.array for f in self.fields}, **self.solver.state()}
+
+    def fits(self, arrays: dict[str, np.ndarray]) -> bool:
+        """Whether a checkpoint's arrays (:meth:`state`) fit this rank's fields."""
+        return all(arrays.get(f"flow_{f.name}", np.zeros(0)).shape == f.x.array.shape
+                   for f in self.fields)
+
+    def restore(self, solver: str, arrays: dict[str, np.ndarray]) -> None:
+        """Take a checkpoint's fields and solver state; ``solver`` is the name of the solver
+        that wrote it (the direct one, if the run had fallen back to it)."""
+        for f in self.fields:
+            f.x.array[:] = arrays[f"flow_{f.name}"]
+        if solver != self.solver.name:
+            self.use_solver(solver)
+        self.solver.restore(arrays)
 
     def constraint_rows(self, frame: LeesEdwards, **kw) -> Constraints:
         """The sliding bi-periodic rows in the frame (its shift Delta and jump f_x)."""
@@ -108,22 +124,22 @@ class Flow:
                                 c.vertices["top"], c.vertices["bottom"], frame,
                                 self.K.getSize()[0], **kw)
 
-    def assemble(self, frame: LeesEdwards, disks: Bodies | None = None) -> None:
+    def assemble(self, frame: LeesEdwards, bodies: Bodies | None = None) -> None:
         """Assemble the load of the current polymer stress and the rows in the frame (and
-        those of the disks), and border K with them."""
+        those of the bodies), and border K with them."""
         compat.assemble_block_vector(self.b, self.F, self.a)
         cons = self.constraint_rows(frame)
         band = None
-        if disks is not None and len(disks):
-            cons = rigid_rings(cons, disks, self.collocation, frame)
-            band = lambda: self.band(disks, frame)  # noqa: E731
+        if bodies is not None and len(bodies):
+            cons = rigid_rings(cons, bodies, self.collocation, frame)
+            band = lambda: self.band(bodies, frame)  # noqa: E731
         try:
             self.solver.set_rows(cons.B, cons.D, cons.fixed, band)
         except CacheFull as err:
             if self.cell.comm.rank == 0:
                 warnings.warn(f"{err}; going on with the direct solver", RuntimeWarning,
                               stacklevel=2)
-            self.solver = SaddleSolver(self.K, self.cell.comm, self.solver_options)
+            self.use_solver("direct")
             self.solver.set_rows(cons.B, cons.D)
         self.constraints = cons
 
@@ -131,8 +147,7 @@ class Flow:
         """Velocity unknowns of the cells within ``width`` cells of a ring, images included:
         what the ring rows touch until a body has moved about that far (an annulus around
         each body's reach: its ring for a disk)."""
-        c = self.cell
-        h = max(c.L, c.H) / c.n
+        h = self.cell.h
         pts = []
         for X, r in zip(disks.centers, disks.reach):
             for rho in np.linspace(max(r - width * h, 0.0), r + width * h, 4 * int(width) + 1):
@@ -156,7 +171,7 @@ class Flow:
         ``self.multipliers`` (where each sits: ``self.constraints``).
 
         Returns:
-            The disks' velocities U (N, 2) and spins omega (N,), or None without disks.
+            The bodies' velocities U (N, 2) and spins omega (N,) (empty without bodies).
         """
         x, self.multipliers = self.solver.solve(self.b, self.constraints.g)
         off = 0
@@ -165,15 +180,15 @@ class Flow:
             f.x.scatter_forward()
             off += n
         if self.constraints.rings is None:
-            return None
+            return np.zeros((0, 2)), np.zeros(0)
         pu = self.constraints.rings.unknowns
         return self.multipliers[pu[:, :2]], self.multipliers[pu[:, 2]]
 
-    def solve(self, frame: LeesEdwards, disks: Bodies | None = None):
-        """Solve (44) with the current polymer stress in the frame (with the disks' rows).
+    def solve(self, frame: LeesEdwards, bodies: Bodies | None = None):
+        """Solve (44) with the current polymer stress in the frame (with the bodies' rows).
 
         Returns:
-            As :meth:`solve_assembled`: the disks' U and omega, or None.
+            As :meth:`solve_assembled`: the bodies' U and omega.
         """
-        self.assemble(frame, disks)
+        self.assemble(frame, bodies)
         return self.solve_assembled()

@@ -28,7 +28,7 @@ _cache: dict[Path, ModuleType] = {}
 _laws: set[Path] = set()
 
 
-def _path(name: str | Path) -> Path:
+def path(name: str | Path) -> Path:
     """The file of a form module: a name in forms/ or a path to a .py file."""
     p = Path(name)
     if p.suffix == ".py":
@@ -43,7 +43,7 @@ def _path(name: str | Path) -> Path:
 def is_shipped(name: str | Path) -> bool:
     """Whether ``name`` (a name or a path) is a module in forms/, shipped with fdsusp."""
     try:
-        p = _path(name)
+        p = path(name)
     except ValueError:
         return False
     return p.parent == FORMS_DIR and p.is_file()
@@ -55,7 +55,7 @@ def load(name: str | Path) -> ModuleType:
     Raises:
         ValueError: No such module, or it fails to import (the error named).
     """
-    p = _path(name)
+    p = path(name)
     if not p.is_file():
         raise ValueError(f"form module '{name}' not found: give a path to a .py file or one of "
                          f"{laws()}")
@@ -102,7 +102,7 @@ def law(name: str | Path) -> ModuleType:
         mod = load(name)
     except ValueError as err:
         raise ValueError(f"law: {err}") from None
-    p = _path(name)
+    p = path(name)
     if p in _laws:
         return mod
     missing = [f for f in ("rate", "check") if not callable(getattr(mod, f, None))]

@@ -12,9 +12,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fdsusp.overlap import wrap
+__all__ = ["LeesEdwards", "wrap"]
 
-__all__ = ["LeesEdwards"]
+
+def wrap(x, period: float):
+    """a* = a mod period, in [0, period)."""
+    r = np.mod(x, period)
+    return np.where(r >= period, r - period, r)
 
 
 @dataclass(frozen=True)
@@ -96,7 +100,8 @@ class LeesEdwards:
         out = []
         for m in (-1, 0, 1):
             sx = np.mod(m * self.shift, self.L)
-            for k in (-1, 0, 1):
+            # c[0] + sx lies in [0, 2L): the images at k = -2 .. 1 can reach into [0, L)
+            for k in (-2, -1, 0, 1):
                 cx, cy = c[0] + sx + k * self.L, c[1] + m * self.H
                 if not (cx + r <= 0 or cx - r >= self.L or cy + r <= 0 or cy - r >= self.H):
                     out.append(np.array([cx, cy]))

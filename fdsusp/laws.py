@@ -15,6 +15,8 @@ A law module gives
   (default Oldroyd-B's I + lam/eta_p tau), whose trace is the tr A of the fields and pictures.
 - optional ``dt_limit(lam, **params)``: the largest dt of the explicit stress update
   (default lam/2, :data:`DT_LAM_MAX`); given floats.
+
+The check of a law against its homogeneous ODE is :mod:`fdsusp.verify`'s.
 """
 
 from __future__ import annotations
@@ -24,8 +26,7 @@ import math
 import numbers
 from pathlib import Path
 
-__all__ = ["DT_LAM_MAX", "conformation", "declared", "dt_limit", "file_hash", "homogeneous_ode",
-           "resolve", "startup"]
+__all__ = ["DT_LAM_MAX", "conformation", "declared", "dt_limit", "file_hash", "resolve"]
 
 #: Largest dt / lam of the AB2 relaxation (its stability limit is 1): the default dt limit.
 DT_LAM_MAX = 0.5
@@ -105,44 +106,3 @@ def dt_limit(mod, lam: float, params: dict) -> float:
 def file_hash(path) -> str:
     """sha256 of a law file's content (as recorded in parameters.json)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def startup(P, comm=None):
-    """A particle-free run of P (no disks): times, sigma12 = tau12 + eta_s rate and
-    N1 = tau11 - tau22 of the bulk stress at every step (from eta_r and Psi1r)."""
-    from mpi4py import MPI
-
-    from fdsusp.simulation import Simulation
-    sim = Simulation(P, comm or MPI.COMM_WORLD)
-    rows = [sim.solve()]
-    while sim.step < P.steps:
-        rows.append(sim.advance())
-    t = [r["time"] for r in rows]
-    g = P.shear_rate
-    s12 = [r["eta_r"] * P.eta0 * g for r in rows]
-    n1 = [r["psi1_r"] * 2 * P.eta_p * P.lam * g**2 for r in rows]
-    return t, s12, n1
-
-
-def homogeneous_ode(f, P, times, rtol=1e-12, atol=1e-14):
-    """sigma12 and N1 at ``times`` of homogeneous start-up shear from rest, by scipy
-    ``solve_ivp`` (DOP853) of a law's ODE written independently.
-
-    Args:
-        f: f(t, y, gamma_dot) -> dy/dt, y any state (tau or A flattened).
-        P: Parameters (eta_s, shear_rate).
-        times: Output times.
-
-    f's state must start at ``f.y0`` (default zeros, the rest state of tau) and ``f.stress(y)``
-    gives (tau12, N1) (default y = (tau11, tau12, tau22)).
-    """
-    import numpy as np
-    from scipy.integrate import solve_ivp
-
-    g = P.shear_rate
-    y0 = getattr(f, "y0", np.zeros(3))
-    sol = solve_ivp(lambda t, y: f(t, y, g), (0, max(times)), y0, method="DOP853",
-                    t_eval=times, rtol=rtol, atol=atol)
-    stress = getattr(f, "stress", lambda y: (y[1], y[0] - y[2]))
-    t12, n1 = np.array([stress(y) for y in sol.y.T]).T
-    return t12 + P.eta_s * g, n1

@@ -10,13 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Segments", "gauss", "p1_basis", "q2_basis", "segments", "wrap"]
+from fdsusp.frame import wrap
 
-
-def wrap(x, period: float):
-    """a* = a mod period, in [0, period)."""
-    r = np.mod(x, period)
-    return np.where(r >= period, r - period, r)
+__all__ = ["Segments", "gauss", "p1_basis", "q2_basis", "segments"]
 
 
 class Segments:

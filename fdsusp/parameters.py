@@ -1,4 +1,17 @@
-"""Run parameters: defaults, the checks that refuse bad input, and the record of a run."""
+"""Run parameters in groups, their defaults, the checks that refuse bad input, and the record
+of a run.
+
+:class:`Parameters` holds five groups, each a dataclass that checks itself: :class:`Fluid`
+(the solvent, the polymer and its law), :class:`Particles` (the disks and their contact
+force), :class:`Shear` (the imposed shear history and the final strain), :class:`Numerics`
+(the cell, its mesh, the time step and the solver) and :class:`Output` (what a run writes).
+The checks that tie groups together (the explicit stability limits, the disks in the cell)
+are those of :meth:`Parameters.check`. :meth:`Parameters.of` takes the flat names of the
+command line (``n``, ``we``, ``disks``, ``output``, ...: :data:`FLAT`), which is also how a
+``parameters.json`` of the older flat layout is read.
+
+This module loads neither DOLFINx nor PETSc.
+"""
 
 from __future__ import annotations
 
@@ -8,28 +21,27 @@ import numbers
 import os
 import types
 import typing
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
-from fdsusp.flow import SOLVERS
-from fdsusp.formfiles import _path as _law_path
 from fdsusp.formfiles import law as load_law
+from fdsusp.formfiles import path as law_path
 from fdsusp.frame import LeesEdwards
-from fdsusp.laws import dt_limit, file_hash, resolve
-from fdsusp.particles import Bodies, Disks, default_points
+from fdsusp.laws import DT_LAM_MAX, dt_limit, file_hash, resolve
+from fdsusp.particles import Bodies, default_points
 from fdsusp.shear import Protocol, protocol
+from fdsusp.solvers import SOLVERS
 
-__all__ = ["COURANT_MAX", "DT_COUPLING_MAX", "Parameters", "check_output", "check_types"]
+__all__ = ["COURANT_MAX", "DT_COUPLING_MAX", "FLAT", "Fluid", "Numerics", "Output",
+           "Parameters", "Particles", "Shear", "check_output", "check_types"]
 
 #: Largest Courant number |u|max dt / h of the explicit DG/AB2 stress update. The measured
 #: AB2 limit of the upwind DQ1 operator (benchmarks/dg_stability.py) is 0.179 in the shear
 #: flow, 0.167 in a uniform flow along x or y and 0.118 in a diagonal one; 0.125 admits the
 #: paper's settings (dt = 0.01 at h = 1/25, 0.005 at 1/50).
 COURANT_MAX = 0.125
-#: Largest dt / lam of the AB2 relaxation (its stability limit is 1).
-DT_LAM_MAX = 0.5
 #: With disks the velocity answers the stress, at the rate (1 + eta_p/eta_s) / lam: the
 #: largest dt (1 + eta_p/eta_s) / lam. benchmarks/dt_relaxation.py measured, at the Courant
 #: limit (n = 25, r = 0.4), 0.25 stable and 0.375 (eta_p/eta_s = 0.25), 0.5 (1) unstable; away
@@ -52,7 +64,7 @@ def check_output(path) -> None:
     Refused, naming --output: an empty path, an existing file, a path under a file, a path
     under /proc or /sys, and a folder whose nearest existing parent is not writable (a
     read-only place, or no permission). ``os.devnull`` is accepted: a run that only steps
-    (:meth:`fdsusp.simulation.Simulation.rows`) writes nothing.
+    (:meth:`fdsusp.simulation.Simulation.advance`) writes nothing.
 
     Raises:
         ValueError: For a bad folder.
@@ -118,17 +130,28 @@ def _fits(value, hint) -> bool:
     return hint is object or isinstance(value, hint)
 
 
-def check_types(values: dict) -> None:
-    """Refuse values of the wrong type for the Parameters fields they name (by the field
-    annotations: a number for a float, also an integer; true or false for a bool; ...).
+def check_types(values: dict, group: type | None = None) -> None:
+    """Refuse values of the wrong type for the parameters they name (by the annotations of
+    the group's fields: a number for a float, also an integer; true or false for a bool; ...).
+
+    Args:
+        values: {name: value}: the flat names (:data:`FLAT`), or with ``group`` the names of
+            its fields.
+        group: One of the groups (:class:`Fluid`, ...), or None for flat names.
 
     Raises:
         ValueError: ``name = value: must be ...`` for the first value that does not fit.
     """
-    hints = typing.get_type_hints(Parameters)
     for name, value in values.items():
-        if name in hints and not _fits(value, hints[name]):
-            raise ValueError(f"{name} = {value!r}: must be {_what(hints[name])}")
+        if group is not None:
+            hints, key, label = typing.get_type_hints(group), name, name
+        elif name in FLAT:
+            g, key = FLAT[name]
+            hints, label = typing.get_type_hints(GROUPS[g]), name
+        else:
+            continue
+        if key in hints and not _fits(value, hints[key]):
+            raise ValueError(f"{label} = {value!r}: must be {_what(hints[key])}")
 
 
 def _not_finite(value) -> bool:
@@ -153,31 +176,68 @@ def _upgrade(data: dict) -> dict:
     return data
 
 
+def _need(ok, msg) -> None:
+    if not ok:
+        raise ValueError(msg)
+
+
+def _finite(group) -> None:
+    """Refuse inf and nan in any field of a group (named by its flat name)."""
+    check_types({f.name: getattr(group, f.name) for f in fields(group)}, type(group))
+    for f in fields(group):
+        v = getattr(group, f.name)
+        _need(not _not_finite(v), f"{FLAT_NAME[type(group).__name__, f.name]} = {v}: must be "
+              "finite (no inf or nan)")
+
+
 @dataclass
-class Parameters:
-    """Parameters of a run (units: L = H = 1, shear rate 1 by default).
+class Fluid:
+    """The fluid: a Newtonian solvent and a polymer with its constitutive law.
 
     Attributes:
-        n: Cells per side.
-        we: Weissenberg number lam * shear_rate.
-        dt: Time step.
-        strain: Final nominal strain shear_rate * t.
         eta_s: Solvent viscosity.
         eta_p: Polymer viscosity.
-        shear_rate: Imposed shear rate (the amplitude of a time-dependent one); eta_r and
-            Psi1r are normalised with it.
-        shear: Shear protocol: steady (start-up), reversal, oscillatory or table
-            (:mod:`fdsusp.shear`).
-        shear_options: The protocol's own options (its ``OPTIONS``): ``reverse_at``, the
-            nominal strain of a reversal (None: half the final strain); ``frequency`` omega of
-            oscillatory shear shear_rate cos(omega t); ``times`` and ``rates`` of a table.
-        L: Cell width.
-        H: Cell height.
+        we: Weissenberg number lam * shear_rate.
         law: Constitutive form module: a name in forms/ or a path to a .py file.
         law_params: The law's own parameters by name (its ``PARAMETERS``, e.g.
             ``{"alpha": 0.1}`` for giesekus; ``--law-param alpha=0.1``); the others take the
             law's defaults (:mod:`fdsusp.laws`).
         newtonian: A Newtonian fluid of viscosity eta_s + eta_p (no polymer stress).
+    """
+
+    eta_s: float = 0.5
+    eta_p: float = 0.5
+    we: float = 0.5
+    law: str = "oldroyd_b"
+    law_params: dict = field(default_factory=dict)
+    newtonian: bool = False
+
+    @property
+    def eta0(self) -> float:
+        return self.eta_s + self.eta_p
+
+    def check(self) -> None:
+        """Refuse bad viscosities, We and law (the law is loaded, its parameters resolved)."""
+        _finite(self)
+        for name in ("eta_s", "eta_p"):
+            v = getattr(self, name)
+            _need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
+        _need(self.eta0 > 0, "eta_s + eta_p must be > 0")
+        law = load_law(self.law)
+        if self.newtonian:
+            return
+        _need(self.eta_p == 0 or self.eta_p >= ETA_P_MIN * self.eta0,
+              f"eta_p = {self.eta_p}: a polymer viscosity must be 0 or >= {ETA_P_MIN:g} "
+              f"(eta_s + eta_p) = {ETA_P_MIN * self.eta0:.3g} (lam / eta_p scales tr A)")
+        _need(self.we > 0, f"we = {self.we}: the Weissenberg number lam * shear_rate must be > 0")
+        resolve(law, self.law_params, self.law)
+
+
+@dataclass
+class Particles:
+    """The rigid disks and the optional contact force between them.
+
+    Attributes:
         disks: Disks as [x, y, radius] each.
         points: Collocation points per disk (one number for all, a list, or None for about
             one per element along the ring).
@@ -185,244 +245,409 @@ class Parameters:
             as in the paper): F_i = sum_j F0 (1 - gap_ij / repulsion_range)^2 e_ij over the
             pairs closer than repulsion_range, e_ij the unit vector between the centres.
         repulsion_range: Gap below which the repulsion acts.
-        output: Output folder.
+    """
+
+    disks: list[list[float]] = field(default_factory=list)
+    points: int | list[int] | None = None
+    repulsion: float = 0.0
+    repulsion_range: float = 0.0
+
+    def check(self, L: float, H: float, n: int) -> None:
+        """Refuse bad disks in the cell [0, L) x [0, H) meshed n x n: a radius outside
+        (0, min(L, H)/2), a centre outside the cell, too few or too many collocation points,
+        disks that overlap (images included), a repulsion half given."""
+        _finite(self)
+        for name in ("repulsion", "repulsion_range"):
+            v = getattr(self, name)
+            _need(v >= 0, f"{name} = {v} must be >= 0")
+        _need((self.repulsion > 0) == (self.repulsion_range > 0), "repulsion and "
+              "repulsion_range: give both > 0 to switch the repulsion on, or neither")
+        d = np.array(self.disks, dtype=float)
+        if d.size == 0:
+            return
+        _need(d.ndim == 2 and d.shape[1] == 3, f"disks = {self.disks}: each disk is [x, y, radius]")
+        rmax = min(L, H) / 2
+        for i, (x, y, r) in enumerate(d):
+            _need(0 < r < rmax, f"disk {i}: radius = {r:g} must be in (0, {rmax:g}) "
+                  "(0 < r < min(L, H)/2)")
+            _need(0 <= x < L and 0 <= y < H, f"disk {i}: centre ({x:g}, {y:g}) must lie in "
+                  f"[0, L) x [0, H) = [0, {L:g}) x [0, {H:g})")
+        _need(self.points is None or np.size(self.points) in (1, len(d)),
+              f"points = {self.points}: give one count, or one per disk ({len(d)})")
+        h = min(L, H) / n
+        default = [default_points(r, h) for r in d[:, 2]]
+        counts = default if self.points is None else \
+            np.broadcast_to(np.array(self.points, dtype=object), (len(d),)).tolist()
+        _need(min(counts) >= 8, f"points = {counts}: each disk needs >= 8 collocation points")
+        for i, (m, m0) in enumerate(zip(counts, default)):
+            _need(m <= POINTS_MAX_FACTOR * m0,
+                  f"points = {m} for disk {i}: at most {POINTS_MAX_FACTOR * m0} "
+                  f"({POINTS_MAX_FACTOR} x the default {m0}, about one per element along the "
+                  f"ring at n = {n})")
+        gaps = self.bodies(h).gaps(LeesEdwards(L, H))
+        i, j = (int(k) for k in np.unravel_index(np.argmin(gaps), gaps.shape))
+        _need(gaps[i, j] > 0, f"disks {min(i, j)} and {max(i, j)} overlap at the start (gap "
+              f"{gaps[i, j]:.3g}, periodic and Lees-Edwards images included)")
+
+    def bodies(self, h: float) -> Bodies:
+        """The disks as bodies, with their collocation point counts on a mesh of width h (no
+        bodies for none)."""
+        d = np.array(self.disks, dtype=float).reshape(-1, 3)
+        if not len(d):
+            return Bodies.none()
+        if self.points is None:
+            pts = np.array([default_points(r, h) for r in d[:, 2]], dtype=int)
+        else:
+            pts = np.broadcast_to(np.asarray(self.points, dtype=int), (len(d),)).copy()
+        return Bodies.disks(d[:, :2], d[:, 2], pts)
+
+
+@dataclass
+class Shear:
+    """The imposed shear history.
+
+    Attributes:
+        protocol: Shear protocol: steady (start-up), reversal, oscillatory or table
+            (:mod:`fdsusp.shear`; ``--shear``).
+        rate: Imposed shear rate (the amplitude of a time-dependent one); eta_r and Psi1r
+            are normalised with it (``shear_rate``).
+        options: The protocol's own options (its ``OPTIONS``): ``reverse_at``, the nominal
+            strain of a reversal (None: half the final strain); ``frequency`` omega of
+            oscillatory shear shear_rate cos(omega t); ``times`` and ``rates`` of a table
+            (``shear_options``).
+        strain: Final nominal strain shear_rate * t.
+    """
+
+    protocol: str = "steady"
+    rate: float = 1.0
+    options: dict = field(default_factory=dict)
+    strain: float = 3.0
+
+    @property
+    def history(self) -> Protocol:
+        """The imposed shear history."""
+        return protocol(self.protocol, self.rate, self.options, self.strain / self.rate)
+
+    def check(self, dt: float, allow_large_dt: bool) -> None:
+        """Refuse a bad rate, strain or protocol option for time step dt."""
+        _finite(self)
+        for name, v in (("shear_rate", self.rate), ("strain", self.strain)):
+            _need(v > 0, f"{name} = {v} must be > 0")
+        self.history.check(dt, self.strain / self.rate, allow_large_dt)
+
+
+@dataclass
+class Numerics:
+    """The cell, its mesh, the time step and the saddle solver.
+
+    Attributes:
+        n: Cells per side.
+        L: Cell width.
+        H: Cell height.
+        dt: Time step.
+        solver: Saddle solver, a name of :data:`fdsusp.solvers.SOLVERS`: "schur" factors the
+            fixed part of (44) once and solves each step through the Schur complement of the
+            moving rows (:mod:`fdsusp.schur`); "direct" factors the whole system at every step
+            (the reference, slow).
+        petsc_options: Extra PETSc options of the saddle solve, {key: value} without the
+            prefix ``fdsusp_saddle_`` (``--petsc-option KEY=VALUE``), e.g.
+            ``{"mat_mumps_icntl_14": "200"}``; they replace the defaults.
+        allow_large_dt: Skip the explicit-stability checks on dt.
+    """
+
+    n: int = 16
+    L: float = 1.0
+    H: float = 1.0
+    dt: float = 0.0125
+    solver: str = "schur"
+    petsc_options: dict = field(default_factory=dict)
+    allow_large_dt: bool = False
+
+    @property
+    def h(self) -> float:
+        """The cell width min(L, H) / n."""
+        return min(self.L, self.H) / self.n
+
+    def check(self) -> None:
+        """Refuse a bad mesh, cell, time step, solver or PETSc option."""
+        _finite(self)
+        _need(self.n >= 2, f"n = {self.n}: cells per side must be an integer >= 2")
+        for name in ("L", "H", "dt"):
+            v = getattr(self, name)
+            _need(v > 0, f"{name} = {v} must be > 0")
+        _need(self.solver in SOLVERS, f"solver = {self.solver!r}: one of {', '.join(SOLVERS)}")
+        for k, v in self.petsc_options.items():
+            _need(isinstance(k, str) and k.replace("_", "").isalnum() and not
+                  isinstance(v, (dict, list)) and not k.startswith("fdsusp_saddle_"),
+                  f"petsc_options: {k!r} = {v!r} (--petsc-option KEY=VALUE): give an option "
+                  "name without the leading '-' or the prefix fdsusp_saddle_, and a value, as "
+                  "mat_mumps_icntl_14=200")
+
+
+@dataclass
+class Output:
+    """What a run writes, and where.
+
+    Attributes:
+        folder: Output folder (``output``, ``--output``).
         write_every: Write the fields every this many steps (the time series every step).
         snapshots: Nominal strains shear_rate * t at which to write a PNG of tr A with the
             disks (``trA_<strain>.png``, at the first step at or after each).
         movie: Nominal strain between the frames of ``movie.mp4``, an animation of tr A over
             the run (0: none), from the first step, and the last; the pictures are kept in
             ``movie/`` (:mod:`fdsusp.pictures`).
-        allow_large_dt: Skip the explicit-stability checks on dt.
-        solver: Saddle solver: "schur" factors the fixed part of (44) once and solves each
-            step through the Schur complement of the moving rows (:mod:`fdsusp.schur`);
-            "direct" factors the whole system at every step (the reference, slow).
         checkpoint_every: Write a checkpoint every this many steps (0: never; None: about
             every five minutes of work), and at the end (:mod:`fdsusp.checkpoint`).
+    """
+
+    folder: str = "results/startup_shear"
+    write_every: int = 10
+    snapshots: list[float] = field(default_factory=list)
+    movie: float = 0.0
+    checkpoint_every: int | None = None
+
+    def check(self, strain: float, step: float, pictures: bool) -> None:
+        """Refuse bad output settings for a run to ``strain`` in steps of ``step`` strain;
+        ``pictures``: whether tr A exists to be drawn. The folder itself is checked only when
+        a run starts (:func:`check_output`)."""
+        _finite(self)
+        _need(self.write_every >= 1, f"write_every = {self.write_every} must be an integer >= 1")
+        _need(self.checkpoint_every is None or self.checkpoint_every >= 0,
+              f"checkpoint_every = {self.checkpoint_every} must be an integer >= 0 (0: none)")
+        _need(self.movie == 0 or step <= self.movie <= strain,
+              f"movie = {self.movie} (--movie): the strain between frames must be 0 (none) or "
+              f"in [shear_rate * dt, strain] = [{step:g}, {strain:g}]")
+        _need(self.movie == 0 or strain / self.movie <= MOVIE_MAX,
+              f"movie = {self.movie} (--movie) makes {strain / max(self.movie, 1e-300):.0f}"
+              f" frames: at most {MOVIE_MAX}, a strain between frames >= {strain / MOVIE_MAX:g}")
+        if not pictures:
+            _need(not self.snapshots and not self.movie, "snapshots and movie (pictures of "
+                  "tr A) need a polymer stress: not with newtonian")
+        _need(all(0 <= s <= strain for s in self.snapshots),
+              f"snapshots = {self.snapshots}: strains must be in [0, strain] = [0, {strain:g}]")
+
+
+#: The groups of :class:`Parameters` by name.
+GROUPS = {"fluid": Fluid, "particles": Particles, "shear": Shear, "numerics": Numerics,
+          "output": Output}
+#: The flat name of every parameter (the command line's, and the older parameters.json's):
+#: its group and field.
+FLAT = {**{f.name: (g, f.name) for g, cls in GROUPS.items() for f in fields(cls)},
+        "shear": ("shear", "protocol"), "shear_rate": ("shear", "rate"),
+        "shear_options": ("shear", "options"), "output": ("output", "folder")}
+for _name in ("protocol", "rate", "options", "folder"):
+    del FLAT[_name]
+#: The flat name of a group's field, by (class name, field).
+FLAT_NAME = {(GROUPS[g].__name__, f): name for name, (g, f) in FLAT.items()}
+
+
+def _group_values(flat: dict) -> dict[str, dict]:
+    """{group: {field: value}} of flat names (:data:`FLAT`).
+
+    Raises:
+        ValueError: An unknown name.
+    """
+    out: dict[str, dict] = {g: {} for g in GROUPS}
+    for k, v in flat.items():
+        if k not in FLAT:
+            raise ValueError(f"unknown parameter {k!r}; known: {', '.join(FLAT)}, demo")
+        g, f = FLAT[k]
+        out[g][f] = v
+    return out
+
+
+@dataclass
+class Parameters:
+    """Parameters of a run (units: L = H = 1, shear rate 1 by default), in groups.
+
+    Build them from groups, ``Parameters(fluid=Fluid(we=1.0), particles=Particles(disks=
+    [[0.5, 0.5, 0.2]]))``, or from the flat names of the command line,
+    ``Parameters.of(we=1.0, disks=[[0.5, 0.5, 0.2]])``.
+
+    Attributes:
+        fluid: :class:`Fluid`.
+        particles: :class:`Particles`.
+        shear: :class:`Shear`.
+        numerics: :class:`Numerics`.
+        output: :class:`Output`.
         demo: The demo that makes the run ("single_particle.py"; None outside the demos),
             recorded with the parameters so that ``--config`` refuses the record of another
             demo (:meth:`from_file`).
     """
 
-    n: int = 16
-    we: float = 0.5
-    dt: float = 0.0125
-    strain: float = 3.0
-    eta_s: float = 0.5
-    eta_p: float = 0.5
-    shear_rate: float = 1.0
-    shear: str = "steady"
-    shear_options: dict = field(default_factory=dict)
-    L: float = 1.0
-    H: float = 1.0
-    law: str = "oldroyd_b"
-    law_params: dict = field(default_factory=dict)
-    newtonian: bool = False
-    disks: list[list[float]] = field(default_factory=list)
-    points: int | list[int] | None = None
-    repulsion: float = 0.0
-    repulsion_range: float = 0.0
-    output: str = "results/startup_shear"
-    write_every: int = 10
-    snapshots: list[float] = field(default_factory=list)
-    movie: float = 0.0
-    allow_large_dt: bool = False
-    solver: str = "schur"
-    checkpoint_every: int | None = None
+    fluid: Fluid = field(default_factory=Fluid)
+    particles: Particles = field(default_factory=Particles)
+    shear: Shear = field(default_factory=Shear)
+    numerics: Numerics = field(default_factory=Numerics)
+    output: Output = field(default_factory=Output)
     demo: str | None = None
+
+    @classmethod
+    def of(cls, **flat) -> Parameters:
+        """Parameters from flat names (:data:`FLAT`: ``n``, ``we``, ``disks``, ``output``,
+        ...) and ``demo``, the others their defaults."""
+        return cls().replace(**flat)
+
+    def replace(self, **flat) -> Parameters:
+        """A copy with the parameters given by flat name (or whole groups, or ``demo``)."""
+        demo = flat.pop("demo", self.demo)
+        groups = {g: flat.pop(g) for g in list(flat) if g in GROUPS and
+                  isinstance(flat[g], GROUPS[g])}
+        for g, values in _group_values(flat).items():
+            groups[g] = replace(groups.get(g, getattr(self, g)), **values)
+        return replace(self, demo=demo, **groups)
+
+    def extended(self, strain: float) -> Parameters:
+        """The parameters of this run taken on (or cut back) to another final strain, its
+        shear history kept: a reversal at half the old strain stays there."""
+        S = self.shear
+        if strain == S.strain:
+            return self
+        options = S.options
+        if S.protocol == "reversal" and options.get("reverse_at") is None:
+            options = {**options, "reverse_at": S.strain / 2}
+        return replace(self, shear=replace(S, strain=strain, options=options))
+
+    def flat(self) -> dict:
+        """The parameters by flat name, and ``demo`` (the layout of the command line)."""
+        return {**{k: getattr(getattr(self, g), f) for k, (g, f) in FLAT.items()},
+                "demo": self.demo}
 
     def movie_frame(self, step: int) -> bool:
         """Whether the movie has a frame at this step: every ``movie`` strain (in whole
         steps) from the first step, and the last step."""
-        every = max(1, round(self.movie / (self.shear_rate * self.dt)))
-        return self.movie > 0 and (step % every == 0 or step == self.steps)
+        movie = self.output.movie
+        every = max(1, round(movie / (self.shear.rate * self.numerics.dt)))
+        return movie > 0 and (step % every == 0 or step == self.steps)
 
     @property
     def lam(self) -> float:
         """Relaxation time We / shear rate."""
-        return self.we / self.shear_rate
-
-    @property
-    def history(self) -> Protocol:
-        """The imposed shear history."""
-        return protocol(self.shear, self.shear_rate, self.shear_options,
-                        self.strain / self.shear_rate)
-
-    @property
-    def eta0(self) -> float:
-        return self.eta_s + self.eta_p
+        return self.fluid.we / self.shear.rate
 
     @property
     def steps(self) -> int:
-        return int(round(self.strain / (self.shear_rate * self.dt)))
+        """Time steps to the final strain."""
+        return int(round(self.shear.strain / (self.shear.rate * self.numerics.dt)))
 
     @property
     def dt_coupling(self) -> float:
         """The largest dt of the explicit stress coupled to the disks:
         DT_COUPLING_MAX lam / (1 + eta_p/eta_s)."""
-        return DT_COUPLING_MAX * self.lam * self.eta_s / self.eta0
+        return DT_COUPLING_MAX * self.lam * self.fluid.eta_s / self.fluid.eta0
 
     @property
     def courant(self) -> float:
         """|u|max dt / h, with |u|max = shear_rate H / 2 of the particle-free cell."""
-        return abs(self.shear_rate) * self.H / 2 * self.dt / (min(self.L, self.H) / self.n)
+        N = self.numerics
+        return abs(self.shear.rate) * N.H / 2 * N.dt / N.h
+
+    def dt_limit(self) -> float:
+        """The law's largest dt of the explicit stress update (:func:`fdsusp.laws.dt_limit`,
+        by default lam/2)."""
+        law = load_law(self.fluid.law)
+        return dt_limit(law, self.lam, resolve(law, self.fluid.law_params, self.fluid.law))
+
+    def over_limits(self) -> list[str]:
+        """The explicit stability limits that dt exceeds, in words (none: [])."""
+        over = []
+        if self.courant > COURANT_MAX:
+            over.append(f"Courant number {self.courant:.3g} > {COURANT_MAX}")
+        if not self.fluid.newtonian:
+            limit = self.dt_limit()
+            if self.numerics.dt > limit:
+                over.append(f"dt > {limit:g}, the limit of law {self.fluid.law!r} (We = "
+                            f"{self.fluid.we:g})")
+            if self.particles.disks and self.numerics.dt > self.dt_coupling:
+                over.append(f"dt > {DT_COUPLING_MAX} lam / (1 + eta_p/eta_s) = "
+                            f"{self.dt_coupling:.4g} with disks")
+        return over
 
     def check(self) -> None:
-        """Raise ValueError, naming the parameter and its allowed range, for bad input.
+        """Raise ValueError, naming the parameter and its allowed range, for bad input: each
+        group's own check, then those that tie them together.
 
-        Nothing is written (the output folder is only looked at, :func:`check_output`), and the
-        constitutive law is loaded and its interface checked (:func:`fdsusp.formfiles.law`).
+        Nothing is written or looked at (the output folder is checked when a run starts,
+        :func:`check_output`), and the constitutive law is loaded and its interface checked
+        (:func:`fdsusp.formfiles.law`).
         """
-        def need(ok, msg):
-            if not ok:
-                raise ValueError(msg)
-
-        check_types({f.name: getattr(self, f.name) for f in fields(self)})
-        for f in fields(self):
-            v = getattr(self, f.name)
-            need(not _not_finite(v), f"{f.name} = {v}: must be finite (no inf or nan)")
-        need(self.n >= 2, f"n = {self.n}: cells per side must be an integer >= 2")
-        for name in ("L", "H", "shear_rate", "dt", "strain"):
-            v = getattr(self, name)
-            need(v > 0, f"{name} = {v} must be > 0")
-        for name in ("repulsion", "repulsion_range"):
-            v = getattr(self, name)
-            need(v >= 0, f"{name} = {v} must be >= 0")
-        need((self.repulsion > 0) == (self.repulsion_range > 0), "repulsion and "
-             "repulsion_range: give both > 0 to switch the repulsion on, or neither")
-        for name in ("eta_s", "eta_p"):
-            v = getattr(self, name)
-            need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
-        need(self.eta0 > 0, "eta_s + eta_p must be > 0")
-        polymer = not self.newtonian
-        if polymer:
-            need(self.eta_p == 0 or self.eta_p >= ETA_P_MIN * self.eta0,
-                 f"eta_p = {self.eta_p}: a polymer viscosity must be 0 or >= {ETA_P_MIN:g} "
-                 f"(eta_s + eta_p) = {ETA_P_MIN * self.eta0:.3g} (lam / eta_p scales tr A)")
+        F, S, N, out = self.fluid, self.shear, self.numerics, self.output
+        _need(self.demo is None or isinstance(self.demo, str),
+              f"demo = {self.demo!r}: must be a string or null")
+        N.check()
+        _finite(S)
+        F.check()
         with np.errstate(all="ignore"):            # quantities the run divides by, as floats
-            x = {k: np.float64(getattr(self, k)) for k in ("L", "H", "n", "shear_rate", "dt",
-                                                           "strain", "we", "eta_s", "eta_p")}
+            x = {k: np.float64(v) for k, v in (("L", N.L), ("H", N.H), ("n", N.n),
+                                               ("shear_rate", S.rate), ("dt", N.dt),
+                                               ("strain", S.strain), ("we", F.we),
+                                               ("eta_s", F.eta_s), ("eta_p", F.eta_p))}
             derived = {"min(L, H) / n": min(x["L"], x["H"]) / x["n"],
                        "shear_rate * H": x["shear_rate"] * x["H"],
                        "shear_rate * dt": x["shear_rate"] * x["dt"],
                        "strain / (shear_rate * dt)": x["strain"] / (x["shear_rate"] * x["dt"]),
                        "eta_s + eta_p": x["eta_s"] + x["eta_p"]}
-            if polymer:
+            if not F.newtonian:
                 derived["lam = we / shear_rate"] = x["we"] / x["shear_rate"]
-                if self.eta_p > 0:
+                if F.eta_p > 0:
                     derived["lam / eta_p"] = x["we"] / x["shear_rate"] / x["eta_p"]
         for name, v in derived.items():
-            need(np.isfinite(v) and (v > 0 or name.startswith("lam")),
-                 f"{name} = {v:g}: must be a finite number > 0 (the parameters are out of "
-                 "floating-point range)")
-        need(self.solver in SOLVERS, f"solver = {self.solver!r}: one of {', '.join(SOLVERS)}")
-        self.history.check(self.dt, self.strain / self.shear_rate, self.allow_large_dt)
-        step = self.shear_rate * self.dt
-        steps = self.strain / step
-        need(round(steps) >= 1, f"strain = {self.strain} with dt = {self.dt} (--strain, --dt) "
-             f"gives no step: strain must be >= shear_rate * dt = {step:g}")
-        need(abs(steps - round(steps)) <= 1e-9 * steps,
-             f"strain = {self.strain} with dt = {self.dt} (--strain, --dt) is {steps:.6g} steps: "
-             f"it must be a whole number of steps; the nearest allowed strain is "
-             f"{round(steps) * step:.10g}")
-        need(self.write_every >= 1, f"write_every = {self.write_every} must be an integer >= 1")
-        need(self.checkpoint_every is None or self.checkpoint_every >= 0,
-             f"checkpoint_every = {self.checkpoint_every} must be an integer >= 0 (0: none)")
-        check_output(self.output)
-        self._check_disks()
-        law = load_law(self.law)
-        need(self.movie == 0 or step <= self.movie <= self.strain,
-             f"movie = {self.movie} (--movie): the strain between frames must be 0 (none) or "
-             f"in [shear_rate * dt, strain] = [{step:g}, {self.strain:g}]")
-        need(self.movie == 0 or self.strain / self.movie <= MOVIE_MAX,
-             f"movie = {self.movie} (--movie) makes {self.strain / max(self.movie, 1e-300):.0f}"
-             f" frames: at most {MOVIE_MAX}, a strain between frames >= "
-             f"{self.strain / MOVIE_MAX:g}")
-        if self.newtonian:
-            need(not self.snapshots and not self.movie, "snapshots and movie (pictures of "
-                 "tr A) need a polymer stress: not with newtonian")
+            _need(np.isfinite(v) and (v > 0 or name.startswith("lam")),
+                  f"{name} = {v:g}: must be a finite number > 0 (the parameters are out of "
+                  "floating-point range)")
+        S.check(N.dt, N.allow_large_dt)
+        step = S.rate * N.dt
+        steps = S.strain / step
+        _need(round(steps) >= 1, f"strain = {S.strain} with dt = {N.dt} (--strain, --dt) "
+              f"gives no step: strain must be >= shear_rate * dt = {step:g}")
+        _need(abs(steps - round(steps)) <= 1e-9 * steps,
+              f"strain = {S.strain} with dt = {N.dt} (--strain, --dt) is {steps:.6g} steps: it "
+              f"must be a whole number of steps; the nearest allowed strain is "
+              f"{round(steps) * step:.10g}")
+        self.particles.check(N.L, N.H, N.n)
+        out.check(S.strain, step, pictures=not F.newtonian)
+        if F.newtonian:
             return
-        need(all(0 <= s <= self.strain for s in self.snapshots),
-             f"snapshots = {self.snapshots}: strains must be in [0, strain] = [0, {self.strain:g}]")
-        need(self.we > 0, f"we = {self.we}: the Weissenberg number lam * shear_rate must be > 0")
-        law_params = resolve(law, self.law_params, self.law)
+        law = load_law(F.law)
+        law_params = resolve(law, F.law_params, F.law)
         try:
-            law.check(eta_p=self.eta_p, lam=self.lam, **law_params)
+            law.check(eta_p=F.eta_p, lam=self.lam, **law_params)
         except ValueError:
             raise
         except Exception as err:   # a user's law: any other error there is bad input too
-            raise ValueError(f"law = {self.law!r}: check(eta_p={self.eta_p}, lam={self.lam}) "
+            raise ValueError(f"law = {F.law!r}: check(eta_p={F.eta_p}, lam={self.lam}) "
                              f"fails: {type(err).__name__}: {err}") from None
-        if not self.allow_large_dt:
-            h = min(self.L, self.H) / self.n
-            need(self.courant <= COURANT_MAX,
-                 f"dt = {self.dt} gives Courant number {self.courant:.3g} > {COURANT_MAX} "
-                 f"(|u|max = {self.shear_rate * self.H / 2:g}, h = {h:g}); allowed: dt <= "
-                 f"{COURANT_MAX * h / (self.shear_rate * self.H / 2):.4g}, or pass "
-                 "allow_large_dt (--allow-large-dt)")
-            limit = dt_limit(law, self.lam, law_params)
-            if limit == DT_LAM_MAX * self.lam:
-                need(self.dt <= limit,
-                     f"dt = {self.dt} > {DT_LAM_MAX} lam = {limit:g}: the explicit stress "
-                     "update needs dt <= lam/2; or pass allow_large_dt (--allow-large-dt)")
-            need(self.dt <= limit,
-                 f"dt = {self.dt} > {limit:g}, the limit of law {self.law!r} for the explicit "
-                 "stress update; or pass allow_large_dt (--allow-large-dt)")
-            need(not self.disks or self.dt <= self.dt_coupling,
-                 f"dt = {self.dt} > {DT_COUPLING_MAX} lam / (1 + eta_p/eta_s) = "
-                 f"{self.dt_coupling:.4g}: with disks the explicit stress and the flow it "
-                 "drives need it (benchmarks/dt_relaxation.py); or pass allow_large_dt "
-                 "(--allow-large-dt)")
-
-    def make_disks(self) -> Bodies:
-        """The disks of the run, with their collocation point counts."""
-        d = np.array(self.disks, dtype=float).reshape(-1, 3)
-        h = min(self.L, self.H) / self.n
-        if self.points is None:
-            pts = np.array([default_points(r, h) for r in d[:, 2]], dtype=int)
-        else:
-            pts = np.broadcast_to(np.asarray(self.points, dtype=int), (len(d),)).copy()
-        return Disks(d[:, :2], d[:, 2], pts)
-
-    def _check_disks(self) -> None:
-        d = np.array(self.disks, dtype=float)
-        if d.size == 0:
+        if N.allow_large_dt:
             return
-        if d.ndim != 2 or d.shape[1] != 3:
-            raise ValueError(f"disks = {self.disks}: each disk is [x, y, radius]")
-        rmax = min(self.L, self.H) / 2
-        for i, (x, y, r) in enumerate(d):
-            if not 0 < r < rmax:
-                raise ValueError(f"disk {i}: radius = {r:g} must be in (0, {rmax:g}) "
-                                 "(0 < r < min(L, H)/2)")
-            if not (0 <= x < self.L and 0 <= y < self.H):
-                raise ValueError(f"disk {i}: centre ({x:g}, {y:g}) must lie in [0, L) x [0, H) "
-                                 f"= [0, {self.L:g}) x [0, {self.H:g})")
-        if self.points is not None and np.size(self.points) not in (1, len(d)):
-            raise ValueError(f"points = {self.points}: give one count, or one per disk "
-                             f"({len(d)})")
-        h = min(self.L, self.H) / self.n
-        default = [default_points(r, h) for r in d[:, 2]]
-        counts = default if self.points is None else \
-            np.broadcast_to(np.array(self.points, dtype=object), (len(d),)).tolist()
-        if min(counts) < 8:
-            raise ValueError(f"points = {counts}: each disk needs >= 8 collocation points")
-        for i, (m, m0) in enumerate(zip(counts, default)):
-            if m > POINTS_MAX_FACTOR * m0:
-                raise ValueError(f"points = {m} for disk {i}: at most {POINTS_MAX_FACTOR * m0} "
-                                 f"({POINTS_MAX_FACTOR} x the default {m0}, about one per "
-                                 f"element along the ring at n = {self.n})")
-        disks = self.make_disks()
-        gaps = disks.gaps(LeesEdwards(self.L, self.H))
-        i, j = (int(k) for k in np.unravel_index(np.argmin(gaps), gaps.shape))
-        if gaps[i, j] <= 0:
-            raise ValueError(f"disks {min(i, j)} and {max(i, j)} overlap at the start (gap "
-                             f"{gaps[i, j]:.3g}, periodic and Lees-Edwards images included)")
+        h = N.h
+        _need(self.courant <= COURANT_MAX,
+              f"dt = {N.dt} gives Courant number {self.courant:.3g} > {COURANT_MAX} "
+              f"(|u|max = {S.rate * N.H / 2:g}, h = {h:g}); allowed: dt <= "
+              f"{COURANT_MAX * h / (S.rate * N.H / 2):.4g}, or pass "
+              "allow_large_dt (--allow-large-dt)")
+        limit = dt_limit(law, self.lam, law_params)
+        if limit == DT_LAM_MAX * self.lam:
+            _need(N.dt <= limit,
+                  f"dt = {N.dt} > {DT_LAM_MAX} lam = {limit:g}: the explicit stress "
+                  "update needs dt <= lam/2; or pass allow_large_dt (--allow-large-dt)")
+        _need(N.dt <= limit,
+              f"dt = {N.dt} > {limit:g}, the limit of law {F.law!r} for the explicit "
+              "stress update; or pass allow_large_dt (--allow-large-dt)")
+        _need(not self.particles.disks or N.dt <= self.dt_coupling,
+              f"dt = {N.dt} > {DT_COUPLING_MAX} lam / (1 + eta_p/eta_s) = "
+              f"{self.dt_coupling:.4g}: with disks the explicit stress and the flow it "
+              "drives need it (benchmarks/dt_relaxation.py); or pass allow_large_dt "
+              "(--allow-large-dt)")
+
+    def bodies(self) -> Bodies:
+        """The disks of the run as bodies, with their collocation point counts."""
+        return self.particles.bodies(self.numerics.h)
 
     def save(self, path: Path, **extra) -> None:
-        """Write the parameters (and extra facts of the run) as JSON, with ``law_hash``, the
-        sha256 of the law file's content."""
+        """Write the parameters, in groups (and extra facts of the run), as JSON, with
+        ``law_hash``, the sha256 of the law file's content."""
         try:
-            facts = {"law_hash": file_hash(_law_path(self.law))}
+            facts = {"law_hash": file_hash(law_path(self.fluid.law))}
         except (OSError, ValueError):
             facts = {}
         Path(path).write_text(json.dumps({"parameters": asdict(self), **facts, **extra},
@@ -430,8 +655,9 @@ class Parameters:
 
     @classmethod
     def from_file(cls, path, demo: str | None = None) -> Parameters:
-        """The parameters of a recorded run (``parameters.json``), with every key and the type
-        of every value checked (:func:`check_types`; integers are taken for numbers).
+        """The parameters of a recorded run (``parameters.json``, in groups or in the older
+        flat layout), with every key and the type of every value checked
+        (:func:`check_types`; integers are taken for numbers).
 
         Args:
             path: The file.
@@ -460,22 +686,30 @@ class Parameters:
         if not isinstance(record, dict) or not isinstance(record.get("parameters"), dict):
             refuse('not a record of a run: no "parameters" object (a parameters.json that a '
                    "run wrote)")
+        data = dict(record["parameters"])
+        grouped = {g: data.pop(g) for g in GROUPS if isinstance(data.get(g), dict)}
         try:
-            data = _upgrade(record["parameters"])
+            flat = _upgrade(data)
+            made_by = flat.pop("demo", None)
+            check_types(flat)
+            values = _group_values(flat)
+            for g, d in grouped.items():
+                unknown = sorted(set(d) - {f.name for f in fields(GROUPS[g])})
+                if unknown:
+                    raise ValueError(f"unknown parameter {g}.{unknown[0]!r}; known: "
+                                     f"{', '.join(f.name for f in fields(GROUPS[g]))}")
+                check_types(d, GROUPS[g])
+                values[g].update(d)
         except ValueError as err:
             refuse(err)
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(known))
-        if unknown:
-            refuse(f"unknown parameter {unknown[0]!r}; known: {', '.join(known)}")
-        try:
-            check_types(data)
-        except ValueError as err:
-            refuse(err)
-        made_by = data.get("demo")
+        if not (made_by is None or isinstance(made_by, str)):
+            refuse(f"demo = {made_by!r}: must be a string or null")
         if demo is not None and made_by is not None and made_by != demo:
             refuse(f"demo = {made_by!r}: the record of a run of {made_by}, not of {demo}; "
                    f"repeat it with demos/{made_by}")
-        hints = typing.get_type_hints(cls)
-        data = {k: float(v) if hints[k] is float else v for k, v in data.items()}
-        return cls(**data)
+        groups = {}
+        for g, d in values.items():
+            hints = typing.get_type_hints(GROUPS[g])
+            groups[g] = GROUPS[g](**{k: float(v) if hints[k] is float else v
+                                     for k, v in d.items()})
+        return cls(demo=made_by, **groups)

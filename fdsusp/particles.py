@@ -16,7 +16,7 @@ import numpy as np
 from fdsusp.ab2 import AB2
 from fdsusp.frame import LeesEdwards
 
-__all__ = ["Bodies", "Circle", "Disks", "OverlapError", "default_points"]
+__all__ = ["Bodies", "Circle", "OverlapError", "default_points"]
 
 
 class OverlapError(RuntimeError):
@@ -104,6 +104,33 @@ class Bodies:
         self.omega = np.zeros(n) if self.omega is None else np.asarray(self.omega, dtype=float)
         self.forces = np.zeros((n, 2)) if self.forces is None else np.asarray(self.forces, float)
 
+    @classmethod
+    def disks(cls, centers, radii, points, **state) -> Bodies:
+        """Disks of the given radii: bodies whose shapes are :class:`Circle`."""
+        radii = np.array(radii, dtype=float).reshape(-1)
+        return cls([Circle(r) for r in radii], centers, points, **state)
+
+    @classmethod
+    def none(cls) -> Bodies:
+        """No bodies: a particle-free cell."""
+        return cls([], np.zeros((0, 2)), np.zeros(0, dtype=int))
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The arrays a checkpoint keeps: centres, angles, velocities and AB2 histories."""
+        out = dict(centers=self.centers, angles=self.angles, U=self.U, omega=self.omega)
+        if self.history.previous is not None:
+            out.update(U_prev=self.history.previous, omega_prev=self.spin_history.previous)
+        return out
+
+    def restore(self, arrays: dict[str, np.ndarray]) -> None:
+        """Take the arrays of :meth:`state` (a checkpoint's; empty without bodies)."""
+        if not len(self):
+            return
+        self.centers, self.angles = arrays["centers"], arrays["angles"]
+        self.take(arrays["U"], arrays["omega"])
+        self.history.previous = arrays.get("U_prev")
+        self.spin_history.previous = arrays.get("omega_prev")
+
     def take(self, U: np.ndarray, omega: np.ndarray) -> None:
         """Take the velocities and spins of a flow solve."""
         self.U, self.omega = np.asarray(U, dtype=float), np.asarray(omega, dtype=float)
@@ -124,11 +151,6 @@ class Bodies:
     def radii(self) -> np.ndarray:
         """(N,) radii of disks (the radius of each Circle)."""
         return np.array([s.radius for s in self.shapes], dtype=float)
-
-    @property
-    def area_fraction(self) -> float:
-        """sum of the bodies' areas (per unit cell area for L = H = 1)."""
-        return float(sum(s.area for s in self.shapes))
 
     def outlines(self, count: int = 256) -> np.ndarray:
         """(N, count, 2) outlines of the bodies relative to their centres (pictures)."""
@@ -202,9 +224,3 @@ class Bodies:
         self.centers, zone = frame.relocate(X)
         # U^n becomes the history of the next step, seen from the relocated centre
         self.history.previous = self.U - frame.velocity_jump(zone)
-
-
-def Disks(centers, radii, points, **state) -> Bodies:
-    """Disks of the given radii: bodies whose shapes are :class:`Circle`."""
-    radii = np.array(radii, dtype=float).reshape(-1)
-    return Bodies([Circle(r) for r in radii], centers, points, **state)

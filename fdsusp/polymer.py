@@ -27,7 +27,7 @@ from fdsusp.formfiles import load
 from fdsusp.frame import LeesEdwards
 from fdsusp.laws import conformation, resolve
 
-__all__ = ["PolymerStress", "stress_space"]
+__all__ = ["Newtonian", "PolymerStress", "stress_space"]
 
 #: Target side, source side, sign of the shift, image function ("lr" or "tb").
 _IMAGES = (("left", "right", 0.0, "lr"), ("right", "left", 0.0, "lr"),
@@ -118,6 +118,22 @@ class PolymerStress:
         for obj in (self.Minv, self.g, self.rate_vec):
             obj.destroy()
 
+    def restart(self) -> None:
+        """Forget the AB2 history (the next step is forward Euler)."""
+        self.history.restart()
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The arrays for a checkpoint (this rank's): tau and its AB2 history."""
+        out = {"tau": self.tau.x.array}
+        if self.history.previous is not None:
+            out["tau_rate_prev"] = self.history.previous
+        return out
+
+    def restore(self, arrays: dict[str, np.ndarray]) -> None:
+        """Take the arrays of :meth:`state`."""
+        self.tau.x.array[:] = arrays["tau"]
+        self.history.previous = arrays.get("tau_rate_prev")
+
     def update_images(self, frame: LeesEdwards) -> None:
         """Set the exterior stress on every side from its periodic image.
 
@@ -161,3 +177,28 @@ class PolymerStress:
         r = self.rate(frame)
         self.tau.x.array[:len(r)] += self.history.increment(r, dt)
         self.tau.x.scatter_forward()
+
+
+class Newtonian:
+    """No polymer stress: the "law" of a Newtonian fluid, whose viscosity eta_s + eta_p the
+    flow carries. It has the methods of :class:`PolymerStress`, doing nothing."""
+
+    tau = None
+
+    def conformation(self, tau=None):
+        return None
+
+    def step(self, dt: float, frame: LeesEdwards) -> None:
+        pass
+
+    def restart(self) -> None:
+        pass
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def restore(self, arrays: dict[str, np.ndarray]) -> None:
+        pass
+
+    def destroy(self) -> None:
+        pass

@@ -18,20 +18,26 @@ from petsc4py import PETSc
 import numpy as np
 import scipy.sparse as sp
 
+from fdsusp.solvers import Solver
+
 __all__ = ["SaddleSolver"]
 
 
-class SaddleSolver:
-    """Direct solves of K bordered by changing constraint rows.
+class SaddleSolver(Solver):
+    """Direct solves of K bordered by changing constraint rows (the solver "direct").
 
     Args:
         K: Assembled block matrix (square, monolithic numbering).
         comm: Its communicator.
+        B_fixed: Not needed here (the interface of :mod:`fdsusp.solvers`).
         options: Extra PETSc options for the solver (prefix ``fdsusp_saddle_``); options set
             in PETSc's database beforehand also replace the defaults.
     """
 
-    def __init__(self, K: PETSc.Mat, comm, options: dict | None = None):
+    name = "direct"
+
+    def __init__(self, K: PETSc.Mat, comm, B_fixed: sp.csr_matrix | None = None,
+                 options: dict | None = None):
         self.K, self.comm = K, comm
         self.n_loc, self.N = K.getLocalSize()[0], K.getSize()[0]
         self.last = comm.rank == comm.size - 1
@@ -136,7 +142,8 @@ class SaddleSolver:
             g: (m,) right-hand side of the constraint rows (read on the last rank).
 
         Returns:
-            (x, lam): this rank's owned solution of the K rows, and all multipliers (every rank).
+            (x, mult): this rank's owned solution of the K rows, and all multipliers (every
+            rank).
         """
         rhs, sol = self.A.createVecLeft(), self.A.createVecRight()
         arr = rhs.getArray()
@@ -147,10 +154,10 @@ class SaddleSolver:
         self.factor()
         self.ksp.solve(rhs, sol)
         x = sol.getArray(readonly=True)
-        lam = self.comm.bcast(x[self.n_loc:].copy() if self.last else None,
-                              root=self.comm.size - 1)
-        assert lam.shape == (self.m,)
+        mult = self.comm.bcast(x[self.n_loc:].copy() if self.last else None,
+                               root=self.comm.size - 1)
+        assert mult.shape == (self.m,)
         out = x[:self.n_loc].copy()
         rhs.destroy()
         sol.destroy()
-        return out, lam
+        return out, mult

@@ -36,12 +36,9 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from fdsusp.saddle import SaddleSolver
+from fdsusp.solvers import CacheFull, Solver
 
-__all__ = ["CacheFull", "SchurSolver", "Slots", "cache_budget"]
-
-
-class CacheFull(MemoryError):
-    """The cache of K0^-1 would outgrow its memory budget (:func:`cache_budget`)."""
+__all__ = ["SchurSolver", "Slots", "cache_budget"]
 
 
 def cache_budget(comm) -> float:
@@ -126,8 +123,10 @@ class Slots:
         return len(new)
 
 
-class SchurSolver:
-    """Solves of K bordered by fixed and moving constraint rows, K0 factored once.
+class SchurSolver(Solver):
+    """Solves of K bordered by fixed and moving constraint rows, K0 factored once (the
+    solver "schur"; it raises :class:`fdsusp.solvers.CacheFull` when the cache of K0^-1
+    would outgrow :func:`cache_budget`).
 
     Args:
         K: Assembled block matrix (square, monolithic numbering).
@@ -140,7 +139,7 @@ class SchurSolver:
     def __init__(self, K: PETSc.Mat, comm, B_fixed: sp.csr_matrix, options: dict | None = None,
                  block: int = 256):
         self.comm, self.block = comm, block
-        self.K0 = SaddleSolver(K, comm, options)
+        self.K0 = SaddleSolver(K, comm, options=options)
         self.K0.set_rows(B_fixed)
         self.K0.factor()
         self.N = K.getSize()[0]
@@ -150,6 +149,25 @@ class SchurSolver:
         #: columns of K0^-1 computed, the blocks of them, the seconds they took, and the
         #: columns dropped from the cache
         self.stats = {"columns": 0, "refills": 0, "seconds": 0.0, "dropped": 0}
+        self._saved_refills = -1                        # at the last shared_state()
+
+    name = "schur"
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The small cache Gu (each rank's own copy)."""
+        return self.cache("Gu")
+
+    def shared_state(self) -> dict[str, np.ndarray] | None:
+        """The cache G when it changed since the last call (rank 0's; {} on the others)."""
+        if self.stats["refills"] == self._saved_refills:
+            return None
+        self._saved_refills = int(self.stats["refills"])
+        return self.cache("G") if self.comm.rank == 0 else {}
+
+    def report(self) -> str:
+        s = self.stats
+        return (f"schur solver: {s['columns']} columns of K0^-1 in {s['refills']} blocks, "
+                f"{s['seconds']:.1f} s")
 
     def cache(self, *names: str) -> dict[str, np.ndarray]:
         """The cached parts of K0^-1, "G" and (or) "Gu", by unknown (for a checkpoint)."""
@@ -172,8 +190,10 @@ class SchurSolver:
             C.slot[:] = -1
             C.key, C.M = keys.copy(), cache[name].copy()
             C.slot[keys] = np.arange(len(keys))
+        self._saved_refills = int(self.stats["refills"])
 
-    def set_rows(self, B: sp.csr_matrix, D: sp.csr_matrix | None, fixed: np.ndarray,
+    def set_rows(self, B: sp.csr_matrix, D: sp.csr_matrix | None = None,
+                 fixed: np.ndarray | None = None,
                  band: Callable[[], np.ndarray] | None = None) -> None:
         """Take the rows of this step.
 
@@ -291,7 +311,7 @@ class SchurSolver:
             g: (m,) right-hand side of all constraint rows (every rank).
 
         Returns:
-            (x, lam): this rank's owned solution of the K rows, and all multipliers (every rank),
+            (x, mult): this rank's owned solution of the K rows, and all multipliers (every rank),
             as :meth:`fdsusp.saddle.SaddleSolver.solve` returns them.
         """
         gf, gm = g[self.fixed], g[self.moving]
@@ -308,6 +328,6 @@ class SchurSolver:
         r.setArray(arr)
         x, lf = self.K0.solve(r, gf)
         r.destroy()
-        lam = np.empty(self.m)
-        lam[self.fixed], lam[self.moving] = lf, mu
-        return x, lam
+        mult = np.empty(self.m)
+        mult[self.fixed], mult[self.moving] = lf, mu
+        return x, mult

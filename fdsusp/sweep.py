@@ -3,10 +3,11 @@ processes on one machine (``jobs``) or over groups of MPI ranks, and resumable.
 
 A case is a run (:class:`fdsusp.parameters.Parameters`, its own folder) whose response has a
 known period in the strain (one disk in the cell: T = L/H). It runs whole periods at a time,
-continuing from its checkpoint (:meth:`fdsusp.simulation.Simulation.run` with ``resume``),
-until the means of its last two periods agree to ``tol`` relative in every converged column,
-or until ``max_strain``; its results, the statistics of the last period, are then written to
-``steady.json`` in its folder (atomically), which is what marks it done.
+one simulation continued stretch by stretch (:meth:`fdsusp.runner.Runner.run` with
+``until``; after a stop, from its checkpoint with ``resume``), until the means of its last
+two periods agree to ``tol`` relative in every converged column, or until ``max_strain``; its
+results, the statistics of the last period, are then written to ``steady.json`` in its folder
+(atomically), which is what marks it done.
 
 The queue has no master: every worker (a process of ``jobs``, or the lead rank of an MPI group
 of ``ranks_per_case`` ranks under mpirun) walks the cases in order and takes the first one it
@@ -34,7 +35,7 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -83,15 +84,16 @@ class Case:
 
     @property
     def folder(self) -> Path:
-        return Path(self.params.output)
+        return Path(self.params.output.folder)
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "params": asdict(self.params), "period": self.period,
+        return {"name": self.name, "params": self.params.flat(), "period": self.period,
                 "columns": list(self.columns)}
 
     @classmethod
     def from_dict(cls, d: dict) -> Case:
-        return cls(d["name"], Parameters(**d["params"]), float(d["period"]), list(d["columns"]))
+        return cls(d["name"], Parameters.of(**d["params"]), float(d["period"]),
+                   list(d["columns"]))
 
 
 def _json(x):
@@ -103,7 +105,7 @@ def settings(case: Case, tol: float, max_strain: float) -> dict:
     """What decides a case's results: its parameters (but the output ones), tol, the max
     strain, the period and the converged columns. A case is done when its steady.json records
     the same."""
-    p = {k: v for k, v in asdict(case.params).items() if k not in NOT_RESULTS}
+    p = {k: v for k, v in case.params.flat().items() if k not in NOT_RESULTS}
     return _json({"parameters": p, "tol": tol, "max_strain": max_strain,
                   "period": case.period, "columns": case.columns})
 
@@ -116,7 +118,7 @@ def _recorded_parameters(folder: Path) -> dict | None:
         P = Parameters.from_file(folder / "parameters.json")
     except ValueError:
         return None
-    return _json({k: v for k, v in asdict(P).items() if k not in NOT_RESULTS})
+    return _json({k: v for k, v in P.flat().items() if k not in NOT_RESULTS})
 
 
 def done(case: Case, tol: float, max_strain: float) -> dict | None:
@@ -166,18 +168,19 @@ def check(cases: list[Case], tol: float, max_strain: float, ranks: int,
         if not (math.isfinite(max_strain) and max_strain >= FIRST * T - 1e-9 * T):
             raise ValueError(f"--max-strain {max_strain:g}: must be at least {FIRST} periods "
                              f"(strain {FIRST * T:g}), to compare two period means")
-        steps = T / (P.shear_rate * P.dt)
+        rate, n = P.shear.rate, P.numerics.n
+        steps = T / (rate * P.numerics.dt)
         if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
-            raise ValueError(f"--dt {P.dt:g}: a period (strain {T:g}) must be a whole number "
-                             f"of steps, not {steps:.6g}; e.g. dt = "
-                             f"{T / (P.shear_rate * max(1, math.ceil(steps))):.6g}")
+            raise ValueError(f"--dt {P.numerics.dt:g}: a period (strain {T:g}) must be a whole "
+                             f"number of steps, not {steps:.6g}; e.g. dt = "
+                             f"{T / (rate * max(1, math.ceil(steps))):.6g}")
         for strain in (T, _periods(max_strain, T) * T):
             try:
-                replace(P, strain=strain).check()
+                P.replace(strain=strain).check()
             except ValueError as err:
                 raise ValueError(f"case {c.name}: {err}") from None
-        if P.n**2 < ranks:
-            raise ValueError(f"--n {P.n}: {P.n**2} cells for {ranks} ranks per case; every "
+        if n**2 < ranks:
+            raise ValueError(f"--n {n}: {n**2} cells for {ranks} ranks per case; every "
                              "rank needs a cell (--ranks-per-case)")
         if overwrite or done(c, tol, max_strain) is not None:
             continue
@@ -311,8 +314,9 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
     """Run a case to its steady periodic state (or the max strain) and write its steady.json.
 
     It starts anew, or continues from the checkpoint in its folder, and runs the stretches
-    of :func:`plan`, each one :meth:`Simulation.run` to a whole number of periods. The
-    caller holds the case's queue lock. Collective over ``comm``.
+    of :func:`plan`, each one :meth:`Runner.run` of the same simulation to a whole number of
+    periods (nothing is rebuilt between them). The caller holds the case's queue lock.
+    Collective over ``comm``.
 
     Args:
         case: The case.
@@ -324,10 +328,12 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
     Returns:
         The record written to steady.json (every rank), or None when stopped.
     """
+    from fdsusp.checks import BlowUpError
     from fdsusp.output import RUN_FILES, claim
     from fdsusp.particles import OverlapError
     from fdsusp.plots import plot_rheology, read_series
-    from fdsusp.simulation import BlowUpError, Simulation
+    from fdsusp.runner import Runner
+    from fdsusp.simulation import Simulation
 
     stop = [] if stop is None else stop
     P, T, folder = case.params, case.period, case.folder
@@ -346,6 +352,7 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
     resumed = state == "resume"
     lock = claim(folder, comm, overwrite=state == "restart", resume=resumed)
     status, message = "converged", None
+    sim = runner = None
     try:
         while True:
             decision = (False, min(FIRST, k_max))
@@ -358,15 +365,16 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
                 break
             if comm.allreduce(len(stop)):
                 return None
-            sim = Simulation(replace(P, strain=k * T), comm)
+            if sim is None:                   # one simulation, continued stretch by stretch
+                sim = Simulation(P.extended(k * T), comm)
+                runner = Runner(sim)
             try:
-                sim.run(progress=False, resume=state == "resume", stop=stop)
+                runner.run(until=k * T, progress=False,
+                           resume=state == "resume" and not sim.solved, stop=stop)
             except (BlowUpError, OverlapError) as err:
                 status = "blow-up" if isinstance(err, BlowUpError) else "overlap"
                 message = str(err)
                 break
-            finally:
-                sim.close()
             state = "resume"
             if comm.allreduce(len(stop)):             # it wrote a checkpoint where it stopped
                 return None
@@ -390,12 +398,14 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
             rec = _record(case, tol, max_strain, comm, status, k, changes, last, means,
                           time.perf_counter() - t0, resumed, message)
             try:
-                plot_rheology({"": folder}, folder, P.newtonian, P.shear_rate)
+                plot_rheology({"": folder}, folder, P.fluid.newtonian, P.shear.rate)
             except Exception as err:                    # a plot is not worth the case
                 print(f"{case.name}: plots not written: {err}", file=sys.stderr)
             _write_atomic(folder / DONE_FILE, json.dumps(rec, indent=1) + "\n")
         return comm.bcast(rec, root=0)
     finally:
+        if sim is not None:
+            sim.close()
         lock.release()
 
 

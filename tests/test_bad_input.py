@@ -7,7 +7,6 @@ The demos run in this process (``main(argv)``, one rank), so each refusal costs 
 a wrongly accepted input would run a tiny case (n = 8, 10 steps) and fail the test.
 """
 
-import importlib.util
 import json
 import os
 import sys
@@ -16,6 +15,7 @@ from mpi4py import MPI
 
 import numpy as np
 import pytest
+from support import demo
 
 from fdsusp import parameters as parameters_module
 from fdsusp.parameters import Parameters
@@ -179,24 +179,6 @@ BAD = [
 ]
 
 
-def _demo(name):
-    spec = importlib.util.spec_from_file_location(f"fdsusp_demo_{name}",
-                                                  os.path.join(ROOT, "demos", f"{name}.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-DEMOS = {}
-
-
-def demo(name):
-    """The demo module (imported once from its file)."""
-    if name not in DEMOS:
-        DEMOS[name] = _demo(name)
-    return DEMOS[name]
-
-
 @pytest.fixture
 def files(tmp_path, monkeypatch):
     """A folder with the laws and records above, and a function that fills the placeholders
@@ -272,12 +254,13 @@ def test_accepted_records(files, capsys):
     folder, fill = files
     (folder / "old.json").write_text(json.dumps({"parameters": {"n": 8, "we": 1, "dt": 0.02}}))
     P, _ = demo(ONE).arguments(["--config", str(folder / "old.json")])
-    assert (P.n, P.we, P.demo) == (8, 1.0, "single_particle.py") and isinstance(P.we, float)
+    assert (P.numerics.n, P.fluid.we, P.demo) == (8, 1.0, "single_particle.py")
+    assert isinstance(P.fluid.we, float)
     P, _ = demo(S).arguments(fill(["--config", "{cfg:law_outside}", "--law", TRANSPORT_ONLY]))
-    assert P.law == TRANSPORT_ONLY
+    assert P.fluid.law == TRANSPORT_ONLY
     P, _ = demo(S).arguments(fill(["--config", "{cfg:law_outside}", "--law", "oldroyd_b"]))
-    assert P.law == "oldroyd_b"
-    P = Parameters(n=8, dt=0.02, strain=0.2, law=str(folder / "good.py"), output=str(folder))
+    assert P.fluid.law == "oldroyd_b"
+    P = Parameters.of(n=8, dt=0.02, strain=0.2, law=str(folder / "good.py"), output=str(folder))
     P.check()
     P, _ = demo(TWO).arguments([*BASE, "--output", str(folder / "run")])
     P.check()
@@ -288,7 +271,7 @@ def test_accepted_records(files, capsys):
     with pytest.raises(ValueError, match="not of single_particle.py"):
         Parameters.from_file(folder / "parameters.json", demo="single_particle.py")
     assert os.devnull == "/dev/null"
-    Parameters(output=os.devnull).check()           # steps only, writes nothing
+    Parameters.of(output=os.devnull).check()           # steps only, writes nothing
 
 
 def test_check_types_from_annotations():

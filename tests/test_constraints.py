@@ -12,8 +12,7 @@ from dolfinx import fem
 from fdsusp import compat
 from fdsusp.cell import Cell
 from fdsusp.flow import Flow
-from fdsusp.frame import LeesEdwards
-from fdsusp.overlap import wrap
+from fdsusp.frame import LeesEdwards, wrap
 from fdsusp.polymer import stress_space
 
 GD, ETA_S, ETA_P = 1.0, 0.5, 0.5

@@ -8,27 +8,27 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import ROOT, table
+from support import ROOT, table
 
 from fdsusp.parameters import Parameters
+from fdsusp.runner import Runner
 from fdsusp.simulation import Simulation
 
 DEMOS = ROOT / "demos"
 # two disks that cross the sliding top/bottom and the left/right sides within 40 steps
-TWO = Parameters(n=8, dt=0.02, strain=0.8, disks=[[0.9, 0.93, 0.12], [0.35, 0.3, 0.15]],
+TWO = Parameters.of(n=8, dt=0.02, strain=0.8, disks=[[0.9, 0.93, 0.12], [0.35, 0.3, 0.15]],
                  write_every=3, checkpoint_every=7)
 CASES = {
     "two disks, schur": TWO,
     # serial only: under MPI two identical direct runs differ by up to 5e-12 already (MUMPS's
     # parallel factorisation, measured), the Schur solver's by 1e-13
-    "two disks, direct": pytest.param(replace(TWO, solver="direct"), marks=pytest.mark.serial),
-    "reversal, no disk": replace(TWO, disks=[], shear="reversal",
+    "two disks, direct": pytest.param(TWO.replace(solver="direct"), marks=pytest.mark.serial),
+    "reversal, no disk": TWO.replace(disks=[], shear="reversal",
                                  shear_options={"reverse_at": 0.5}),
-    "oscillatory, Newtonian disk": replace(TWO, disks=[[0.5, 0.5, 0.2]], newtonian=True,
+    "oscillatory, Newtonian disk": TWO.replace(disks=[[0.5, 0.5, 0.2]], newtonian=True,
                                            shear="oscillatory", shear_options={"frequency": 2.0}),
 }
 
@@ -41,15 +41,15 @@ def _series(folder):
 def test_resume_equals_uninterrupted(P, shared_tmp, comm):
     """A run stopped half-way (at its checkpoint) and resumed gives the time series of the run
     that went through: bitwise serially, to 1e-12 under MPI; the fields are readable."""
-    P = replace(P, output=str(shared_tmp / "whole"))
-    Simulation(P, comm).run(progress=False)
-    half = replace(P, output=str(shared_tmp / "half"), strain=P.strain / 2)
-    if half.shear == "reversal":
-        half = replace(half, strain=0.6)                # stop after the reversal at 0.5
-    Simulation(half, comm).run(progress=False)
-    rest = replace(half, strain=P.strain)
+    P = P.replace(output=str(shared_tmp / "whole"))
+    Runner(Simulation(P, comm)).run(progress=False)
+    half = P.replace(output=str(shared_tmp / "half"), strain=P.shear.strain / 2)
+    if half.shear.protocol == "reversal":
+        half = half.replace(strain=0.6)                # stop after the reversal at 0.5
+    Runner(Simulation(half, comm)).run(progress=False)
+    rest = half.replace(strain=P.shear.strain)
     sim = Simulation(rest, comm)
-    sim.run(progress=False, resume=True)
+    Runner(sim).run(progress=False, resume=True)
     assert sim.start == half.steps and sim.step == P.steps
     a, b = _series(shared_tmp / "whole"), _series(shared_tmp / "half")
     assert a.shape == b.shape == (P.steps + 1, a.shape[1])          # no row doubled
@@ -59,18 +59,19 @@ def test_resume_equals_uninterrupted(P, shared_tmp, comm):
         assert np.nanmax(np.abs(a - b)) <= 1e-12 * np.nanmax(np.abs(a))
     if comm.rank == 0:
         times = _field_times(shared_tmp / "half")
-        assert times == pytest.approx(sorted({*np.arange(0, P.steps + 1, 3) * P.dt,
-                                              half.strain, P.strain}))
+        assert times == pytest.approx(sorted({*np.arange(0, P.steps + 1, 3) * P.numerics.dt,
+                                              half.shear.strain, P.shear.strain}))
 
 
 def test_movie_resumed_equals_uninterrupted(shared_tmp, comm):
     """The movie's pictures of a run stopped half-way and resumed are those of the run that
     went through, at every `movie` strain, and each movie has a frame per picture."""
-    P = replace(TWO, disks=TWO.disks[:1], output=str(shared_tmp / "whole"), movie=0.1)
-    Simulation(P, comm).run(progress=False)
-    half = replace(P, output=str(shared_tmp / "half"), strain=P.strain / 2)
-    Simulation(half, comm).run(progress=False)
-    Simulation(replace(half, strain=P.strain), comm).run(progress=False, resume=True)
+    P = TWO.replace(disks=TWO.particles.disks[:1], output=str(shared_tmp / "whole"), movie=0.1)
+    Runner(Simulation(P, comm)).run(progress=False)
+    half = P.replace(output=str(shared_tmp / "half"), strain=P.shear.strain / 2)
+    Runner(Simulation(half, comm)).run(progress=False)
+    rest = Simulation(half.replace(strain=P.shear.strain), comm)
+    Runner(rest).run(progress=False, resume=True)
     if comm.rank == 0:
         import imageio.v3 as iio
 
@@ -167,7 +168,8 @@ def test_blow_up_stops_with_its_code(tmp_path):
     _, err = p.communicate(timeout=300)
     assert p.returncode == 4, err
     assert "Traceback" not in err
-    for words in ("blow-up at step", "strain", "tau_p", "dt > 0.5 lam", "--allow-large-dt"):
+    for words in ("blow-up at step", "strain", "tau_p", "dt > 0.0025, the limit of law "
+                  "'oldroyd_b'", "--allow-large-dt"):
         assert words in err, words
     data = _series(out)
     step = int(err.split("blow-up at step ")[1].split()[0])

@@ -19,8 +19,8 @@ from fdsusp.parameters import Parameters
 from fdsusp.simulation import Simulation
 
 N = 4
-P = Parameters(n=N, dt=0.01, strain=0.01, we=0.5, disks=[[0.5, 0.5, 0.2]], points=12)
-C = P.lam / P.eta_p                                   # tr A = 2 + C (tau00 + tau11)
+P = Parameters.of(n=N, dt=0.01, strain=0.01, we=0.5, disks=[[0.5, 0.5, 0.2]], points=12)
+C = P.lam / P.fluid.eta_p                                   # tr A = 2 + C (tau00 + tau11)
 
 
 def smooth(x, y):
@@ -44,7 +44,7 @@ def sim(tmp_path_factory):
 
     comm = MPI.COMM_WORLD
     folder = comm.bcast(str(tmp_path_factory.mktemp("fields")) if comm.rank == 0 else None)
-    s = Simulation(Parameters(**{**P.__dict__, "output": folder}), comm)
+    s = Simulation(Parameters.of(**{**P.__dict__, "output": folder}), comm)
     V = s.tau.function_space
     x = V.tabulate_dof_coordinates()
     nc = s.cell.msh.topology.index_map(2).size_local \
@@ -57,8 +57,8 @@ def sim(tmp_path_factory):
     s.flow.p_h.interpolate(lambda x: pressure(x[0], x[1]))
     out = RunOutput(folder, comm, s.columns)
     out.open_fields(s.cell.msh, s.flow.u_h, s.flow.p_h, s.tau, s.polymer.conformation,
-                    lambda x: s.disks.inside(x, s.frame),
-                    lambda: s.disks.points_in_cell(s.frame))
+                    lambda x: s.bodies.inside(x, s.frame),
+                    lambda: s.bodies.points_in_cell(s.frame))
     out.fields(0.0)
     out.close()
     comm.barrier()

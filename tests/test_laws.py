@@ -8,15 +8,15 @@ The particle-free cell is homogeneous (linear shear flow, uniform stress: the up
 vanish), so n = 2 suffices and the run is the AB2 integration of the ODE: its error is O(dt^2).
 """
 
-import importlib.util
 import os
 import sys
 import time
 
 import numpy as np
 import pytest
+from support import demo
 
-from fdsusp import laws
+from fdsusp import laws, verify
 from fdsusp.parameters import Parameters
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -31,7 +31,7 @@ def _shear(g):
 def tau_ode(extra):
     """An ODE in tau = (t11, t12, t22): Oldroyd-B's plus ``extra(tau, D, eta_p, lam)``."""
     def make(P):
-        eta_p, lam = P.eta_p, P.lam
+        eta_p, lam = P.fluid.eta_p, P.lam
 
         def f(t, y, g):
             L, D = _shear(g)
@@ -45,8 +45,8 @@ def tau_ode(extra):
 def conformation_ode(spring, relax):
     """An ODE in A = (a11, a12, a22) from A = I; tau = eta_p / lam * spring(A, f)."""
     def make(P):
-        eta_p, lam = P.eta_p, P.lam
-        L2 = P.law_params["L2"]
+        eta_p, lam = P.fluid.eta_p, P.lam
+        L2 = P.fluid.law_params["L2"]
 
         def f(t, y, g):
             L, _ = _shear(g)
@@ -91,17 +91,17 @@ CASES = {
 
 
 def startup(law, params, we, dt, strain, tmp_path, comm, n=2):
-    P = Parameters(n=n, we=we, dt=dt, strain=strain, law=law, law_params=params,
+    P = Parameters.of(n=n, we=we, dt=dt, strain=strain, law=law, law_params=params,
                    output=str(tmp_path))
     P.check()
-    t, s12, n1 = laws.startup(P, comm)
+    t, s12, n1 = verify.startup(P, comm)
     return P, np.array(t), np.array(s12), np.array(n1)
 
 
 def ode_error(law, we, dt, strain, tmp_path, comm):
     params, make = CASES[law]
     P, t, s12, n1 = startup(law, params, we, dt, strain, tmp_path, comm)
-    e12, en1 = laws.homogeneous_ode(make(P), P, t)
+    e12, en1 = verify.homogeneous_ode(make(P), P, t)
     scale = max(np.abs(e12).max(), np.abs(en1).max())
     return max(np.abs(s12 - e12).max(), np.abs(n1 - en1).max()) / scale
 
@@ -165,16 +165,16 @@ def test_steady_closed_forms(we, tmp_path, comm):
     # large dt reaches it to 1e-6 (15 relaxation times)
     dt = 0.1
     P, t, s12, n1 = startup("fene_cr", {"L2": 10.0}, we, dt, 15 * we, tmp_path, comm)
-    assert abs(s12[-1] - (P.eta_s + P.eta_p) * P.shear_rate) < 1e-6     # eta = eta_s + eta_p
+    assert abs(s12[-1] - P.fluid.eta0 * P.shear.rate) < 1e-6     # eta = eta_s + eta_p
     P, t, s12, n1 = startup("giesekus", {"alpha": 0.3}, we, dt, 15 * we, tmp_path, comm)
     eta, psi1 = giesekus_steady(0.3, we)
-    g = P.shear_rate
-    assert abs((s12[-1] - P.eta_s * g) / (P.eta_p * g) - eta) < 1e-6
-    assert abs(n1[-1] / (2 * P.eta_p * P.lam * g**2) - psi1) < 1e-6
+    g = P.shear.rate
+    assert abs((s12[-1] - P.fluid.eta_s * g) / (P.fluid.eta_p * g) - eta) < 1e-6
+    assert abs(n1[-1] / (2 * P.fluid.eta_p * P.lam * g**2) - psi1) < 1e-6
     P, t, s12, n1 = startup("ptt_linear", {"epsilon": 0.25}, we, dt, 15 * we, tmp_path, comm)
     eta, psi1 = ptt_steady(0.25, we)
-    assert eta < 0.95 and abs((s12[-1] - P.eta_s * g) / (P.eta_p * g) - eta) < 1e-6
-    assert abs(n1[-1] / (2 * P.eta_p * P.lam * g**2) - psi1) < 1e-6
+    assert eta < 0.95 and abs((s12[-1] - P.fluid.eta_s * g) / (P.fluid.eta_p * g) - eta) < 1e-6
+    assert abs(n1[-1] / (2 * P.fluid.eta_p * P.lam * g**2) - psi1) < 1e-6
 
 
 OWN_LAW = '''
@@ -195,18 +195,10 @@ def check(eta_p, lam, k=0.0):
 '''
 
 
-def _demo():
-    spec = importlib.util.spec_from_file_location(
-        "fdsusp_demo_laws", os.path.join(ROOT, "demos", "startup_shear.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def _main(argv, capsys):
     capsys.readouterr()
     try:
-        code = _demo().main(argv)
+        code = demo("startup_shear").main(argv)
     except SystemExit as stop:
         code = stop.code
     return code, capsys.readouterr().err
@@ -226,16 +218,16 @@ def test_own_law_file(tmp_path, capsys, monkeypatch):
     assert code == 0, err
     import json
     rec = json.loads((out / "parameters.json").read_text())
-    assert rec["parameters"]["law_params"] == {"k": 0.5}
+    assert rec["parameters"]["fluid"]["law_params"] == {"k": 0.5}
     assert rec["law_hash"] == laws.file_hash(law)
-    from conftest import table
+    from support import table
     head, rows = table(out)
-    P = Parameters()
+    P = Parameters.of()
     # k tau / lam added to the relaxation: Oldroyd-B with lam' = lam / 1.5, eta_p' = eta_p / 1.5
-    lam, eta_p, g = P.lam / 1.5, P.eta_p / 1.5, P.shear_rate
+    lam, eta_p, g = P.lam / 1.5, P.fluid.eta_p / 1.5, P.shear.rate
     t = rows[:, head.index("time")]
     t12 = eta_p * g * (1 - np.exp(-t / lam))
-    s12 = rows[:, head.index("eta_r")] * P.eta0 * g - P.eta_s * g
+    s12 = rows[:, head.index("eta_r")] * P.fluid.eta0 * g - P.fluid.eta_s * g
     assert np.abs(s12 - t12).max() < 1e-3 * eta_p    # forward Euler's first step: O(dt^2)
 
 
@@ -299,7 +291,7 @@ SHIPPED = {"giesekus": "alpha=0.3", "ptt_linear": "epsilon=0.2", "ptt_exponentia
 @pytest.mark.parametrize("law", list(SHIPPED))
 def test_single_disk_serial_equals_parallel(law, python, tmp_path):
     # one short single-disk run per shipped law (its tr A picture too): serial and mpirun -n 2
-    from conftest import run, table
+    from support import run, table
     demo = os.path.join(ROOT, "demos", "single_particle.py")
     args = ["--n", "6", "--dt", "0.02", "--strain", "0.06", "--no-progress", "--law", law,
             "--law-param", SHIPPED[law], "--snapshots", "0.06"]

@@ -5,10 +5,11 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from conftest import ROOT, run, table
+from support import ROOT, run, table
 
 from fdsusp.parameters import Parameters
 from fdsusp.particles import OverlapError
+from fdsusp.runner import Runner
 from fdsusp.simulation import Simulation
 
 DEMO = ROOT / "demos" / "single_particle.py"
@@ -78,27 +79,27 @@ def test_bad_input_refused(python, tmp_path, args, words):
 ])
 def test_overlap_at_start_refused(disks, tmp_path):
     with pytest.raises(ValueError, match="disks 0 and 1 overlap at the start"):
-        Parameters(disks=disks, output=str(tmp_path / "never")).check()
+        Parameters.of(disks=disks, output=str(tmp_path / "never")).check()
     assert not (tmp_path / "never").exists()
     # apart, the same pairs are accepted
-    Parameters(disks=[d[:2] + [0.03] for d in disks]).check()
+    Parameters.of(disks=[d[:2] + [0.03] for d in disks]).check()
 
 
 def test_overlap_during_run_stops(comm, shared_tmp):
     """Two nearly touching disks (gap 0.004) on a coarse mesh come to overlap in the shear: the
     run stops with OverlapError, and the rows and fields written until then stay readable."""
     out = shared_tmp / "run"
-    P = Parameters(n=8, dt=0.1, strain=5.0, newtonian=True, write_every=5,
+    P = Parameters.of(n=8, dt=0.1, strain=5.0, newtonian=True, write_every=5,
                    disks=[[0.3, 0.52, 0.1], [0.5, 0.48, 0.1]], output=str(out))
     with pytest.raises(OverlapError, match="disks 0 and 1 overlap at strain") as err:
-        Simulation(P, comm).run(progress=False)
+        Runner(Simulation(P, comm)).run(progress=False)
     step = int(str(err.value).split("(step ")[1].split(",")[0])
     assert 1 < step < P.steps
     comm.barrier()
     with open(out / "timeseries.csv") as f:
         rows = list(csv.reader(f))
     assert len(rows) == 1 + step and all(len(r) == len(rows[0]) for r in rows)
-    assert float(rows[-1][0]) == pytest.approx((step - 1) * P.dt)
+    assert float(rows[-1][0]) == pytest.approx((step - 1) * P.numerics.dt)
     nf = len(range(0, step, 5))
     assert len(ET.parse(out / "fields.xdmf").findall(".//Grid[@Name='u']/Grid")) == nf
     assert len(ET.parse(out / "rings.xdmf").findall(".//Grid[@Name='points']")) == nf
@@ -107,10 +108,10 @@ def test_overlap_during_run_stops(comm, shared_tmp):
 def test_repulsion_lets_the_run_go_on(comm):
     """The pair that overlaps at step 16 above runs to the end with the repulsion on
     (F0 = 1, range 0.01), and its gap stays positive."""
-    P = Parameters(n=8, dt=0.1, strain=5.0, newtonian=True, repulsion=1.0,
+    P = Parameters.of(n=8, dt=0.1, strain=5.0, newtonian=True, repulsion=1.0,
                    repulsion_range=0.01, disks=[[0.3, 0.52, 0.1], [0.5, 0.48, 0.1]])
     sim = Simulation(P, comm)
-    gaps = [sim.disks.gaps(sim.frame)[0, 1] for _ in sim.rows()]
+    gaps = [sim.bodies.gaps(sim.frame)[0, 1] for _ in sim.rows()]
     assert len(gaps) == P.steps + 1 and min(gaps) > 0
     assert min(gaps) < 0.004                   # they did come close
 
@@ -118,12 +119,10 @@ def test_repulsion_lets_the_run_go_on(comm):
 def test_coupling_limit_at_its_boundary():
     """dt (1 + eta_p/eta_s) / lam <= 0.25 with disks (eta_s = eta_p, lam = 0.05: dt <=
     0.00625), not without them, and not with --allow-large-dt."""
-    from dataclasses import replace
-
-    P = Parameters(n=25, we=0.05, dt=0.00625, strain=0.0625, disks=[[0.5, 0.5, 0.2]])
+    P = Parameters.of(n=25, we=0.05, dt=0.00625, strain=0.0625, disks=[[0.5, 0.5, 0.2]])
     P.check()
-    over = replace(P, dt=0.0065, strain=0.065)
+    over = P.replace(dt=0.0065, strain=0.065)
     with pytest.raises(ValueError, match=r"0.25 lam / \(1 \+ eta_p/eta_s\) = 0.00625"):
         over.check()
-    replace(over, disks=[]).check()
-    replace(over, allow_large_dt=True).check()
+    over.replace(disks=[]).check()
+    over.replace(allow_large_dt=True).check()

@@ -13,7 +13,7 @@ from fdsusp.flow import Flow
 from fdsusp.formfiles import load
 from fdsusp.frame import LeesEdwards
 from fdsusp.parameters import Parameters
-from fdsusp.particles import Disks, default_points
+from fdsusp.particles import Bodies, default_points
 from fdsusp.polymer import stress_space
 from fdsusp.simulation import Simulation
 
@@ -24,7 +24,7 @@ def newtonian(comm, n, centers, radii, shift, points=None):
     cell = Cell(comm, n)
     flow = Flow(cell, 0.5, 0.5, None, devss=False)
     pts = points or [default_points(r, cell.h) for r in radii]
-    disks = Disks(centers, radii, pts)
+    disks = Bodies.disks(centers, radii, pts)
     disks.take(*flow.solve(LeesEdwards(cell.L, cell.H, shift, GD), disks))
     return cell, flow, disks
 
@@ -68,7 +68,7 @@ def test_bulk_stress_with_disks(center, comm):
     x = ufl.SpatialCoordinate(cell.msh)
     compat.interpolate_expr(tau, ufl.as_matrix([[1 + x[0], 0.2 * x[1]], [0.2 * x[1], x[0]]]))
     flow = Flow(cell, 0.5, 0.5, tau)
-    d = Disks([center], [0.15], [24])
+    d = Bodies.disks([center], [0.15], [24])
     shift = 0.41
     d.take(*flow.solve(LeesEdwards(cell.L, cell.H, shift, GD), d))
     u, p, e = flow.u_h, flow.p_h, flow.e_h
@@ -97,7 +97,7 @@ def test_lees_edwards_invariance(newt, comm, tmp_path):
     spin and bulk stress to discretisation error (n = 12 vs 24 sets the scale)."""
     def run(n, c):
         dt = 0.1 / n / 0.5
-        P = Parameters(n=n, dt=dt, strain=6 * 0.1 / 12 / 0.5, newtonian=newt, we=0.5,
+        P = Parameters.of(n=n, dt=dt, strain=6 * 0.1 / 12 / 0.5, newtonian=newt, we=0.5,
                        disks=[[*c, 0.2]], output=str(tmp_path), allow_large_dt=True)
         return run_rows(P, comm)[-1]
     a, b = run(12, (0.5, 0.5)), run(12, (0.02, 0.98))
@@ -116,14 +116,14 @@ def test_centre_crossing_top_moves_on(comm, tmp_path):
     translation invariance)."""
     n, steps = 10, 30
     dt = 0.1 / n / 0.5
-    P = Parameters(n=n, dt=dt, strain=steps * dt, newtonian=True, disks=[[0.3, 0.96, 0.12]],
+    P = Parameters.of(n=n, dt=dt, strain=steps * dt, newtonian=True, disks=[[0.3, 0.96, 0.12]],
                    output=str(tmp_path))
     sim = Simulation(P, comm)
     sim.solve()
     xs, ys, us, shifts = [], [], [], []
     for _ in range(steps):
-        sim.disks.U[0, 1] += 0.5                      # an imposed upward drift (kinematics)
-        row = sim.advance()
+        sim.bodies.U[0, 1] += 0.5                      # an imposed upward drift (kinematics)
+        row = sim.next_step()
         xs.append(row["x_0"])
         ys.append(row["y_0"])
         us.append(row["u_0"])
@@ -150,7 +150,7 @@ def test_two_disks_point_symmetric(newt, comm, tmp_path):
     corners, and a rotation by pi carries it to Gamma1. That asymmetry is a discretisation
     error, measured 3e-7 at n = 10 and 5e-9 at n = 20 over this run.
     """
-    P = Parameters(n=20, dt=0.01, strain=0.4, we=0.5, newtonian=newt,
+    P = Parameters.of(n=20, dt=0.01, strain=0.4, we=0.5, newtonian=newt,
                    disks=[[0.38, 0.56, 0.1], [0.62, 0.44, 0.1]], output=str(tmp_path))
     rows = run_rows(P, comm)
 
@@ -169,7 +169,7 @@ def test_newtonian_mirror_symmetry(comm):
     a period vanishes."""
     cell = Cell(comm, 10)
     flow = Flow(cell, 0.5, 0.5, None, devss=False)
-    d = Disks([(0.5, 0.5)], [0.2], [28])
+    d = Bodies.disks([(0.5, 0.5)], [0.2], [28])
     out = []
     s = np.linspace(0, 1, 21)[:-1]
     for shift in s:
@@ -237,13 +237,13 @@ def test_external_force(comm):
     flow = Flow(cell, 0.5, 0.5, None, devss=False)
     U = []
     for fy in (0.0, 1.0, 2.0):
-        d = Disks([(0.5, 0.5)], [0.15], [24], forces=[[0.0, fy]])
+        d = Bodies.disks([(0.5, 0.5)], [0.15], [24], forces=[[0.0, fy]])
         d.take(*flow.solve(LeesEdwards(1.0, 1.0, 0.3, GD), d))
         U.append(d.U[0].copy())
     U = np.array(U)
     assert U[1, 1] > 0.01 and abs(U[0, 1]) < 1e-8
     assert np.abs(U[2] - 2 * U[1] + U[0]).max() < 1e-10
-    d = Disks([(0.3, 0.52), (0.55, 0.47)], [0.1, 0.1], [16, 16])
+    d = Bodies.disks([(0.3, 0.52), (0.55, 0.47)], [0.1, 0.1], [16, 16])
     F = d.repulsion(LeesEdwards(1.0, 1.0), 2.0, 0.1)
     e = d.centers[0] - d.centers[1]
     assert np.allclose(F[0], -F[1]) and abs(F[0, 0] * e[1] - F[0, 1] * e[0]) < 1e-14
@@ -256,10 +256,10 @@ def test_external_force(comm):
 def test_orientation_follows_the_spin(comm):
     """The orientation is the AB2 integral of the spins of the time series (Euler first):
     the exact discrete recurrence."""
-    P = Parameters(n=8, dt=0.02, strain=0.2, disks=[[0.5, 0.5, 0.2]], output="/dev/null")
+    P = Parameters.of(n=8, dt=0.02, strain=0.2, disks=[[0.5, 0.5, 0.2]], output="/dev/null")
     sim = Simulation(P, comm)
     om = np.array([r["omega_0"] for r in sim.rows()])
-    theta = P.dt * om[0]
+    theta = P.numerics.dt * om[0]
     for k in range(1, len(om) - 1):
-        theta += P.dt * (1.5 * om[k] - 0.5 * om[k - 1])
-    assert abs(sim.disks.angles[0] - theta) <= 1e-14 and theta < -0.05    # it turned
+        theta += P.numerics.dt * (1.5 * om[k] - 0.5 * om[k - 1])
+    assert abs(sim.bodies.angles[0] - theta) <= 1e-14 and theta < -0.05    # it turned

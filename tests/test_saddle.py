@@ -80,3 +80,38 @@ def test_lu_fallback(comm):
     solver.ksp.destroy()
     solver.A.destroy()
     K.destroy()
+
+
+def test_petsc_options_reach_the_factorisation(comm, tmp_path):
+    """``petsc_options`` (``--petsc-option KEY=VALUE``) reach MUMPS: the factor matrix of
+    both solvers carries the ICNTL(14) given, not the default 100."""
+    from fdsusp.parameters import Parameters
+    from fdsusp.simulation import Simulation
+
+    for solver, value in (("schur", 151), ("direct", 152)):
+        P = Parameters.of(n=4, strain=0.0125, solver=solver, output=str(tmp_path),
+                          petsc_options={"mat_mumps_icntl_14": str(value)})
+        sim = Simulation(P, comm)
+        sim.solve()
+        sv = sim.flow.solver
+        ksp = sv.K0.ksp if solver == "schur" else sv.ksp
+        assert ksp.getPC().getFactorMatrix().getMumpsIcntl(14) == value
+        sim.close()
+        PETSc.Options().delValue("fdsusp_saddle_mat_mumps_icntl_14")
+
+
+def test_petsc_option_refused_when_malformed():
+    """A --petsc-option without KEY=VALUE, or a key with the solver's prefix, is refused."""
+    import pytest
+
+    from fdsusp import cli
+    from fdsusp.parameters import Parameters
+
+    D = Parameters.of(output="/dev/null")
+    for bad in ("mat_mumps_icntl_14", "=3"):
+        with pytest.raises(SystemExit):
+            cli.parameters(cli.parser("x", D).parse_args(["--petsc-option", bad]), D)
+    P = cli.parameters(cli.parser("x", D).parse_args(
+        ["--petsc-option", "fdsusp_saddle_ksp_type=gmres"]), D)
+    with pytest.raises(ValueError, match="petsc_options"):
+        P.check()

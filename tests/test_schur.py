@@ -2,7 +2,6 @@
 (fdsusp.saddle), which is the reference: same time series over runs whose rows move, on any
 number of ranks."""
 
-from dataclasses import replace
 
 from mpi4py import MPI
 
@@ -15,12 +14,12 @@ from fdsusp.simulation import Simulation
 
 # Two disks whose rings cross the sliding top/bottom and the left/right sides during the run,
 # moving far enough (in cells) for the cache of K0^-1 to be refilled and pruned
-CROSSING = Parameters(n=16, dt=0.0125, strain=1.5, points=16, output="/dev/null",
+CROSSING = Parameters.of(n=16, dt=0.0125, strain=1.5, points=16, output="/dev/null",
                       disks=[[0.85, 0.9, 0.15], [0.15, 0.1, 0.15]])
 
 
 def series(P, solver):
-    sim = Simulation(replace(P, solver=solver), MPI.COMM_WORLD)
+    sim = Simulation(P.replace(solver=solver), MPI.COMM_WORLD)
     rows = np.array([[r[c] for c in sim.columns] for r in sim.rows()])
     return rows, sim
 
@@ -29,7 +28,7 @@ def series(P, solver):
 def test_schur_equals_direct(newtonian):
     """Every column of the time series (bulk stress, rheology, disk motion) to 1e-8 relative,
     through refills of the cache of K0^-1 (new unknowns entering, old ones dropped)."""
-    P = replace(CROSSING, newtonian=newtonian)
+    P = CROSSING.replace(newtonian=newtonian)
     ref, _ = series(P, "direct")
     got, sim = series(P, "schur")
     stats = sim.flow.solver.stats
@@ -44,7 +43,7 @@ def test_schur_equals_direct(newtonian):
 
 def test_schur_particle_free():
     """Without disks only the mortar moves: start-up shear equals the direct solve."""
-    P = Parameters(n=8, dt=0.025, strain=0.5, output="/dev/null")
+    P = Parameters.of(n=8, dt=0.025, strain=0.5, output="/dev/null")
     ref, _ = series(P, "direct")
     got, sim = series(P, "schur")
     assert sim.flow.solver.stats["refills"] == 1
@@ -54,7 +53,7 @@ def test_schur_particle_free():
 def test_inverse_columns_are_the_inverse():
     """K0 times the computed columns of K0^-1 is the identity on those columns (checked on
     the assembled K0 itself, with a product independent of the factorisation)."""
-    P = Parameters(n=4, dt=0.05, strain=0.05, output="/dev/null")
+    P = Parameters.of(n=4, dt=0.05, strain=0.05, output="/dev/null")
     sim = Simulation(P, MPI.COMM_WORLD)
     solver = sim.flow.solver
     K0 = solver.K0.A
@@ -93,7 +92,7 @@ def test_over_budget_goes_on_direct(monkeypatch):
     """A cache budget too small for the touched unknowns: the run goes on with the direct
     solver, with a warning, and gives the direct time series; a budget that holds them but
     not the band gives it too."""
-    P = replace(CROSSING, strain=0.25)
+    P = CROSSING.replace(strain=0.25)
     ref, _ = series(P, "direct")
     for gb, kind in (("1e-4", "SaddleSolver"), ("0.02", "SchurSolver")):
         monkeypatch.setenv("FDSUSP_SCHUR_GB", gb)

@@ -53,10 +53,10 @@ def test_shear_histories():
 def test_table_equals_reversal(comm):
     """A table of rate 1 then -1 from t = 0.5 gives the reversal's time series: exactly
     serially, to rounding under MPI (where two identical runs differ by 1e-13)."""
-    base = Parameters(n=4, dt=0.05, strain=1.0, output="/dev/null")
-    a = rows(Parameters(**{**vars(base), "shear": "reversal",
+    base = Parameters.of(n=4, dt=0.05, strain=1.0, output="/dev/null")
+    a = rows(Parameters.of(**{**vars(base), "shear": "reversal",
                            "shear_options": {"reverse_at": 0.5}}), comm)
-    b = rows(Parameters(**{**vars(base), "shear": "table",
+    b = rows(Parameters.of(**{**vars(base), "shear": "table",
                            "shear_options": {"times": [0.0, 0.5], "rates": [1.0, -1.0]}}), comm)
     A, B = (np.array([list(x.values()) for x in r]) for r in (a, b))
     if comm.size == 1:
@@ -71,7 +71,7 @@ def test_oscillatory_response(comm):
     an error that falls as dt^2."""
     errs = []
     for dt in (0.02, 0.01):
-        P = Parameters(n=4, we=LAM, dt=dt, strain=9.0, shear="oscillatory",
+        P = Parameters.of(n=4, we=LAM, dt=dt, strain=9.0, shear="oscillatory",
                        shear_options={"frequency": OMEGA},
                        output="/dev/null")
         r = [x for x in rows(P, comm) if x["time"] > 7.0]
@@ -93,7 +93,7 @@ def test_reversal(comm):
     start = np.array([[0.36, 0.56], [0.64, 0.44]])
 
     def miss(dt, newt):
-        P = Parameters(n=12, dt=dt, strain=4.0, shear="reversal",
+        P = Parameters.of(n=12, dt=dt, strain=4.0, shear="reversal",
                        shear_options={"reverse_at": 2.0}, we=0.5,
                        newtonian=newt, output="/dev/null",
                        disks=[[*start[0], 0.12], [*start[1], 0.12]])

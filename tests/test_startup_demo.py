@@ -7,7 +7,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from conftest import ROOT, run, table
+from support import ROOT, run, table
 
 from fdsusp.parameters import Parameters
 
@@ -43,7 +43,7 @@ def test_outputs(python, tmp_path):
             "--no-progress")
     assert r.returncode == 0, r.stderr
     assert np.array_equal(table(again)[1], data)
-    assert Parameters.from_file(out / "parameters.json").n == 4
+    assert Parameters.from_file(out / "parameters.json").numerics.n == 4
 
 
 @pytest.mark.parametrize("args, words", [
@@ -67,10 +67,10 @@ def test_bad_input_refused(python, tmp_path, args, words):
 
 
 def test_large_dt_override():
-    P = Parameters(n=4, dt=0.5)
+    P = Parameters.of(n=4, dt=0.5)
     with pytest.raises(ValueError, match="Courant"):
         P.check()
-    Parameters(n=4, dt=0.5, allow_large_dt=True).check()
+    Parameters.of(n=4, dt=0.5, allow_large_dt=True).check()
 
 
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])

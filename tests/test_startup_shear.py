@@ -11,7 +11,7 @@ from fdsusp.simulation import Simulation
 def ab2_oracle(P, steps):
     """eta_r and Psi1r of the AB2 recurrence (first step forward Euler) of
     d tau/dt = L tau + tau L^T - (tau - 2 eta_p D)/lam in homogeneous shear."""
-    g, lam, etap = P.shear_rate, P.lam, P.eta_p
+    g, lam, etap = P.shear.rate, P.lam, P.fluid.eta_p
 
     def f(t):
         t11, t12, t22 = t
@@ -21,11 +21,11 @@ def ab2_oracle(P, steps):
     out = [tau.copy()]
     for _ in range(steps):
         r = f(tau)
-        tau = tau + P.dt * (1.5 * r - 0.5 * (r if prev is None else prev))
+        tau = tau + P.numerics.dt * (1.5 * r - 0.5 * (r if prev is None else prev))
         prev = r
         out.append(tau.copy())
     t = np.array(out)
-    eta = (P.eta_s * g + t[:, 1]) / (P.eta0 * g)
+    eta = (P.fluid.eta_s * g + t[:, 1]) / (P.fluid.eta0 * g)
     psi = (t[:, 0] - t[:, 2]) / (2 * etap * lam * g**2)
     return eta, psi
 
@@ -34,14 +34,14 @@ def run(P, comm):
     sim = Simulation(P, comm)
     rows = [sim.solve()]
     while sim.step < P.steps:
-        rows.append(sim.advance())
+        rows.append(sim.next_step())
     return rows, sim
 
 
 @pytest.mark.parametrize("we", [0.5, 2.0])
 def test_ab2_recurrence(we, comm, tmp_path):
     # h = 1/4 and dt = 0.0137: the shift is never a multiple of h, the mortar non-conforming
-    P = Parameters(n=4, we=we, dt=0.0137, strain=60 * 0.0137, output=str(tmp_path))
+    P = Parameters.of(n=4, we=we, dt=0.0137, strain=60 * 0.0137, output=str(tmp_path))
     rows, sim = run(P, comm)
     shifts = np.array([r["shift"] for r in rows])
     frac = np.abs(shifts / sim.cell.h - np.round(shifts / sim.cell.h))
@@ -56,10 +56,10 @@ def test_ab2_recurrence(we, comm, tmp_path):
 def test_second_order_in_time(we, strain, comm, tmp_path):
     errors = []
     for dt in (0.05, 0.025, 0.0125):
-        P = Parameters(n=3, we=we, dt=dt, strain=strain, output=str(tmp_path))
+        P = Parameters.of(n=3, we=we, dt=dt, strain=strain, output=str(tmp_path))
         rows, _ = run(P, comm)
         t, lam = rows[-1]["time"], P.lam
-        eta = 1 - P.eta_p / P.eta0 * np.exp(-t / lam)
+        eta = 1 - P.fluid.eta_p / P.fluid.eta0 * np.exp(-t / lam)
         psi = 1 - (1 + t / lam) * np.exp(-t / lam)
         errors.append([abs(rows[-1]["eta_r"] - eta), abs(rows[-1]["psi1_r"] - psi)])
     errors = np.array(errors)

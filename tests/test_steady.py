@@ -4,7 +4,6 @@ groups, a stopped sweep resumed, refused input."""
 
 import contextlib
 import csv
-import importlib.util
 import io
 import math
 import os
@@ -15,16 +14,15 @@ import time
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from support import ROOT
+from support import demo as load_demo
 
 from fdsusp.average import period_means, summary
 from fdsusp.parameters import Parameters
 from fdsusp.simulation import Simulation
 
 DEMO = ROOT / "demos" / "steady_rheology.py"
-_spec = importlib.util.spec_from_file_location("steady_rheology", DEMO)
-demo = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(demo)
+demo = load_demo("steady_rheology")
 
 # a small sweep: n = 8 (dt = 1/32), two radii, one We and the Newtonian fluid
 SMALL = ["--n", "8", "--radii", "0.15", "0.25", "--we", "0.25", "--newtonian",
@@ -34,7 +32,7 @@ NAMES = ["r0.15_We0.25", "r0.15_newtonian", "r0.25_We0.25", "r0.25_newtonian"]
 
 def period_mean_series(comm, periods, columns, **kw):
     """Means over each whole period of a centred disk's run (no files written)."""
-    P = Parameters(output=os.devnull, strain=float(periods), **kw)
+    P = Parameters.of(output=os.devnull, strain=float(periods), **kw)
     rows = list(Simulation(P, comm).rows())
     s = np.array([r["strain"] for r in rows])
     return {c: period_means(s, [r[c] for r in rows], 1.0) for c in columns}

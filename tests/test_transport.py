@@ -11,8 +11,7 @@ from dolfinx import fem
 
 from fdsusp import compat
 from fdsusp.cell import Cell
-from fdsusp.frame import LeesEdwards
-from fdsusp.overlap import wrap
+from fdsusp.frame import LeesEdwards, wrap
 from fdsusp.polymer import PolymerStress, stress_space
 
 LAWS = Path(__file__).resolve().parent / "laws"

@@ -1,0 +1,106 @@
+# # Tutorial: two disks in a Giesekus fluid, from Python
+#
+# This tutorial builds a run of fdsusp from Python instead of the command line: a sliding
+# bi-periodic cell (L = H = 1) in simple shear, two rigid, force- and torque-free disks and
+# a Giesekus fluid. It steps the run in memory, reads the bulk rheology, looks at a picture
+# of tr A, and finally writes a run folder that ParaView and the plots read.
+#
+# Run it with
+#
+#     python3 demos/tutorial.py [OUTPUT_FOLDER]
+#     mpirun -n 2 python3 demos/tutorial.py
+#
+# The model and its weak form are in docs/model.md; every parameter is documented in
+# `fdsusp.parameters`.
+
+# ## Parameters
+#
+# Parameters come in five groups: the fluid, the particles, the shear, the numerics and the
+# output. Anything not given keeps its default (eta_s = eta_p = 0.5, shear rate 1, ...).
+# The two disks sit point-symmetrically about the centre of the cell, so the flow keeps
+# that symmetry: disk 1 stays the mirror image of disk 0 through (0.5, 0.5).
+
+# +
+import sys
+
+import fdsusp  # first: one OpenBLAS thread per process (see fdsusp's docstring)
+from fdsusp import Fluid, Numerics, Output, Parameters, Particles, Shear
+
+OUTPUT = sys.argv[1] if len(sys.argv) > 1 else "results/tutorial"
+RADIUS = 0.12
+
+P = Parameters(
+    fluid=Fluid(eta_s=0.5, eta_p=0.5, we=0.5, law="giesekus", law_params={"alpha": 0.2}),
+    particles=Particles(disks=[[0.3, 0.55, RADIUS], [0.7, 0.45, RADIUS]]),
+    shear=Shear(protocol="steady", rate=1.0, strain=2.0),
+    numerics=Numerics(n=16, dt=0.0125),
+    output=Output(folder=OUTPUT, write_every=10),
+)
+# -
+
+# `Parameters.of` takes the flat names of the command-line options instead, for instance
+# `Parameters.of(n=16, we=0.5, law="giesekus", disks=[...])`. Bad values are refused with
+# a `ValueError` that names the parameter and its allowed range:
+
+try:
+    P.replace(we=-1.0).check()
+except ValueError as err:
+    print(f"refused: {err}")
+
+# ## A simulation in memory
+#
+# `Simulation` builds the mesh, the flow problem (28)-(30) with its constraint rows, the
+# polymer stress and the bodies. It writes nothing. `advance(until=strain)` steps to a strain
+# and returns the last row of the time series: the bulk stress, eta_r, Psi1_r and the
+# position, velocity and spin of every disk.
+
+sim = fdsusp.Simulation(P)
+row = sim.advance(until=1.0)
+if sim.comm.rank == 0:
+    print(f"strain {row['strain']:.3g}: eta_r = {row['eta_r']:.5f}, "
+          f"Psi1_r = {row['psi1_r']:.5f}")
+    print(f"disk 0 at ({row['x_0']:.5f}, {row['y_0']:.5f}), disk 1 at "
+          f"({row['x_1']:.5f}, {row['y_1']:.5f})")
+
+# Calling it again goes on from there; `rows(until=...)` yields every step's row instead.
+# Here we follow the gap between the two disks (`Bodies.gaps` includes the periodic and
+# Lees-Edwards images).
+
+gaps = [sim.bodies.gaps(sim.frame)[0, 1] for _ in sim.rows(until=1.5)]
+if sim.comm.rank == 0:
+    print(f"smallest gap between strain 1 and 1.5: {min(gaps):.4f}")
+
+# ## A picture
+#
+# `snapshot` draws tr A of the conformation, sampled from the discontinuous stress, with the
+# disks, their images and the collocation points (pyvista, off screen).
+
+sim.snapshot(f"{OUTPUT}_trA.png")
+sim.close()
+
+# ## A run that writes its folder
+#
+# `Runner` steps a simulation with the observers of its outputs: the time series, the fields
+# for ParaView (`fields.xdmf`), the rings, pictures, a movie and checkpoints, as the demos do.
+# A new output is one `fdsusp.Observer`, with hooks called at the start, after every step's
+# move and solve, at a checkpoint and at the end. This one keeps the largest spin.
+
+
+class Spin(fdsusp.Observer):
+    """The largest |omega| of disk 0 over the run."""
+
+    def __init__(self):
+        self.largest = 0.0
+
+    def row(self, sim, row):
+        self.largest = max(self.largest, abs(row["omega_0"]))
+
+
+spin = Spin()
+sim = fdsusp.Simulation(P)
+last = fdsusp.Runner(sim, observers=[spin]).run(progress=False)
+sim.close()
+if sim.comm.rank == 0:
+    print(f"strain {last['strain']:.3g}: eta_r = {last['eta_r']:.5f}, "
+          f"Psi1_r = {last['psi1_r']:.5f}, largest |omega_0| = {spin.largest:.5f}")
+    print(f"time series, fields.xdmf and parameters.json in {OUTPUT}")

@@ -1,0 +1,88 @@
+"""The checks that stop a run gone wrong: observers of every step of a
+:class:`fdsusp.simulation.Simulation` that raise instead of writing.
+
+- :class:`BlowUp`: the velocity, the polymer stress or a body's velocity is not finite or
+  beyond :data:`BLOWUP` times its scale, or the bulk stress is not finite
+  (:class:`BlowUpError`, with the likely cause);
+- :class:`Overlap`: two bodies (or images) overlap after a move
+  (:class:`fdsusp.particles.OverlapError`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fdsusp.observers import Observer
+from fdsusp.particles import OverlapError
+
+__all__ = ["BLOWUP", "BlowUp", "BlowUpError", "Overlap", "OverlapError"]
+
+#: A stress beyond this many times eta0 * shear_rate * max(1, We), or a velocity beyond this
+#: many times shear_rate * max(L, H), counts as a blow-up.
+BLOWUP = 1e6
+
+
+class BlowUpError(FloatingPointError):
+    """The solution went non-finite or exploded."""
+
+
+class BlowUp(Observer):
+    """Raise :class:`BlowUpError` when the solution of a step is not finite or exploding."""
+
+    def row(self, sim, row: dict) -> None:
+        P = sim.params
+        rate, size = P.shear.rate, max(P.numerics.L, P.numerics.H)
+        b = sim.bodies
+        checks = [("the velocity u", sim.flow.u_h.x.array, rate * size)]
+        if sim.tau is not None:
+            checks.append(("the polymer stress tau_p", sim.tau.x.array,
+                           P.fluid.eta0 * rate * max(1.0, P.fluid.we)))
+        checks.append(("the disk velocities", np.concatenate([b.U.ravel(), b.omega * size]),
+                       rate * size))
+        big = np.array([np.max(np.abs(a), initial=0.0) for _, a, _ in checks])
+        big[np.isnan(big)] = np.inf                     # MPI's MAX may drop a NaN
+        sim.comm.Allreduce(MPI.IN_PLACE, big, op=MPI.MAX)
+        for (what, _, scale), m in zip(checks, big):
+            if not m <= BLOWUP * abs(scale):
+                raise _blow_up(sim, f"{what} is "
+                               f"{'not finite' if not math.isfinite(m) else 'exploding'} "
+                               f"(max |.| = {m:.3g}, its scale {abs(scale):.3g})")
+        bad = sorted(k for k, v in row.items() if not math.isfinite(v) and k != "psi1_r")
+        if sim.comm.allreduce(len(bad)):
+            raise _blow_up(sim, "the bulk stress (" + ", ".join(bad) + ") is not finite")
+
+
+def _blow_up(sim, what: str) -> BlowUpError:
+    """The error of a blow-up at the simulation's step, with its likely cause."""
+    P = sim.params
+    over = P.over_limits()
+    if over:
+        cause = (f"dt = {P.numerics.dt:g} is beyond the explicit stability limits "
+                 f"({', '.join(over)}) that --allow-large-dt skipped: reduce dt")
+    elif not P.fluid.newtonian:
+        cause = (f"the stress grows without bound at We = {P.fluid.we:g}: try a smaller dt "
+                 f"(now {P.numerics.dt:g}), a finer mesh (n = {P.numerics.n}) or a lower We")
+    else:
+        cause = f"try a smaller dt (now {P.numerics.dt:g})"
+    return BlowUpError(f"blow-up at step {sim.step} (strain {sim.strain:.4g}): {what}; likely "
+                       f"cause: {cause}")
+
+
+class Overlap(Observer):
+    """Raise :class:`fdsusp.particles.OverlapError` when two bodies overlap after a move
+    (the scheme has no collision model)."""
+
+    def moved(self, sim) -> None:
+        b = sim.bodies
+        if len(b) < 2:
+            return
+        gaps = b.gaps(sim.frame)
+        i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+        if gaps[i, j] <= 0:
+            raise OverlapError(f"disks {min(i, j)} and {max(i, j)} overlap at strain "
+                               f"{sim.strain:.4g} (step {sim.step}, gap {gaps[i, j]:.3g}); the "
+                               "run stops here")

@@ -1,0 +1,124 @@
+"""A run that writes its folder: a :class:`fdsusp.simulation.Simulation` stepped with the
+observers of its outputs (:mod:`fdsusp.observers`).
+
+The folder holds ``parameters.json``, the time series, the fields, the rings, pictures, the
+movie and the checkpoints (:mod:`fdsusp.output`, :mod:`fdsusp.checkpoint`). A run goes on
+from its folder's last checkpoint (``resume``), or, in the same process, from where the last
+:meth:`Runner.run` ended (a sweep's next stretch: nothing is rebuilt or read back).
+"""
+
+from __future__ import annotations
+
+import platform
+import sys
+import traceback
+from collections.abc import Sequence
+
+import dolfinx
+
+from fdsusp.checkpoint import Checkpoints
+from fdsusp.checks import BlowUpError
+from fdsusp.observers import Checkpointer, Files, Movie, Observer, Pictures, Progress, Stopped
+from fdsusp.parameters import check_output
+from fdsusp.particles import OverlapError
+
+__all__ = ["Runner", "abort"]
+
+
+def abort(comm) -> None:
+    """Under MPI, print the exception being handled and end every rank (MPI_Abort), rather
+    than leave the others waiting in a collective call; serially, do nothing."""
+    if comm.size == 1:
+        return
+    print(f"rank {comm.rank} of {comm.size}:", file=sys.stderr)
+    traceback.print_exc()
+    sys.stderr.flush()
+    comm.Abort(1)
+
+
+class Runner:
+    """Steps a simulation and writes its run folder (``params.output``).
+
+    Args:
+        sim: The simulation.
+        observers: More observers of every step, after those of the outputs.
+    """
+
+    def __init__(self, sim, observers: Sequence[Observer] = ()):
+        self.sim, self.extra = sim, list(observers)
+        self.ckpt = Checkpoints(sim.params.output.folder, sim.comm)
+
+    def observers(self, progress: bool, stop: list) -> list[Observer]:
+        """The observers of the outputs the parameters ask for, then the given ones, the
+        checkpoints last."""
+        out, folder = self.sim.params.output, self.ckpt.dir.parent
+        obs: list[Observer] = [Files(folder, out.write_every)]
+        if out.snapshots:
+            obs.append(Pictures(folder, out.snapshots))
+        if out.movie:
+            obs.append(Movie(folder))
+        if progress:
+            obs.append(Progress())
+        obs += self.extra
+        return obs + [Checkpointer(self.ckpt, out.checkpoint_every, stop, obs)]
+
+    def run(self, until: float | None = None, progress: bool = True, resume: bool = False,
+            stop: list | None = None) -> dict:
+        """Run to the strain ``until`` (None: the parameters' final strain), writing into the
+        folder; return the last row. Called again, it goes on from where it ended.
+
+        Args:
+            until: The strain to run to.
+            progress: Show a progress bar.
+            resume: Continue from the folder's last checkpoint: the time series is cut back
+                to its step and the field output goes on from there.
+            stop: A list that signal handlers append to (:class:`fdsusp.cli.Stop`); the run
+                stops after the step under way once any rank's is not empty.
+
+        Raises:
+            ValueError: The folder cannot be written, or its checkpoint does not fit.
+            OverlapError: two disks overlap (the files stay valid up to the step before).
+            BlowUpError: the solution went non-finite or exploded (likewise).
+        """
+        sim, comm = self.sim, self.sim.comm
+        P = sim.params
+        stop = [] if stop is None else stop
+        check_output(P.output.folder)
+        record = None
+        if resume:
+            record, arrays, shared = self.ckpt.read()
+            sim.restore(record["info"], arrays, shared)
+        elif sim.solved:                               # goes on from the last run()
+            record = self.ckpt.record
+            if record is None or record["step"] != sim.step:
+                raise ValueError("Runner.run goes on from its last checkpoint: give "
+                                 "checkpoint_every != 0")
+        end = sim.steps_to(until)
+        folder = self.ckpt.dir.parent
+        if comm.rank == 0:
+            folder.mkdir(parents=True, exist_ok=True)
+            P.extended(sim.strain_of(end)).save(
+                folder / "parameters.json", command=sys.argv, ranks=comm.size,
+                dolfinx=dolfinx.__version__, python=platform.python_version())
+        observers = self.observers(progress, stop)
+        files = observers[0]
+        assert isinstance(files, Files)
+        row, done = None, False
+        try:
+            for o in observers:
+                o.start(sim, end, record)
+            row = sim.advance(sim.strain_of(end), observers)
+            done = True
+        except Stopped:
+            done = True
+        except (OverlapError, BlowUpError):            # alike on every rank: close the files
+            raise
+        except BaseException:                          # maybe on one rank only
+            abort(comm)
+            raise
+        finally:
+            if row is None and done:                   # resumed at the end
+                row = files.last_row()
+            for o in observers:
+                o.close(sim, done)
+        return row
