@@ -53,10 +53,11 @@ import numpy as np
 from mpi4py import MPI
 
 from fdsusp import cli, sweep
-from fdsusp.solvers import SOLVERS
-from fdsusp.parameters import Parameters
+from fdsusp.laws import FORMULATIONS
+from fdsusp.parameters import FRAMES, Parameters
 from fdsusp.particles import default_points
 from fdsusp.plots import fig9_units, plot_periodic, plot_steady
+from fdsusp.solvers import SOLVERS
 
 # Defaults (L = H = 1, shear rate 1, eta_s = eta_p = 0.5, the disk at the centre)
 RADII = [0.1, 0.2, 0.3]
@@ -115,6 +116,12 @@ def arguments(argv=None) -> argparse.Namespace:
     ap.add_argument("--law", help=f"constitutive form module ({BASE.fluid.law})")
     ap.add_argument("--law-param", action="append", dest="law_param", metavar="NAME=VALUE",
                     help="a parameter of the law, as alpha=0.1 (repeatable)")
+    ap.add_argument("--formulation", choices=list(FORMULATIONS), help="advance the stress "
+                    "or Psi = log A of the conformation (default "
+                    f"{BASE.fluid.formulation})")
+    ap.add_argument("--frame", choices=list(FRAMES), help="velocity reference: point "
+                    "(u(0, H/2) = 0, the paper's) or balanced (the sliding sides at +-rate H/2 "
+                    f"on average) (default {BASE.numerics.frame})")
     ap.add_argument("--jobs", type=int, default=1, help="cases at once on this machine, each "
                     "in its own process (serial runs; default 1)")
     ap.add_argument("--ranks-per-case", type=int, default=1, dest="ranks_per_case",
@@ -173,7 +180,8 @@ def grid(a: argparse.Namespace) -> tuple[list[sweep.Case], dict]:
         raise ValueError("the grid is empty: give --radii and --we or --newtonian")
     n = a.n if a.n is not None else (PAPER_N if a.paper else N)
     given = {k: getattr(a, k) for k in ("eta_s", "eta_p", "law", "points", "solver",
-                                        "checkpoint_every") if getattr(a, k) is not None}
+                                        "checkpoint_every", "formulation", "frame")
+             if getattr(a, k) is not None}
     law_params = cli.law_params_given(a)
     if law_params:
         given["law_params"] = law_params

@@ -11,12 +11,15 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 from mpi4py import MPI
 
 import numpy as np
 
 from fdsusp.observers import Observer
+from fdsusp.output import MAY_BE_NAN
+from fdsusp.parameters import COURANT_MAX, COURANT_MEASURED_MAX
 from fdsusp.particles import OverlapError
 
 __all__ = ["BLOWUP", "BlowUp", "BlowUpError", "Overlap", "OverlapError"]
@@ -31,10 +34,31 @@ class BlowUpError(FloatingPointError):
 
 
 class BlowUp(Observer):
-    """Raise :class:`BlowUpError` when the solution of a step is not finite or exploding."""
+    """Raise :class:`BlowUpError` when the solution of a step is not finite or exploding.
+
+    It also watches the measured Courant number (the ``courant`` column): once beyond
+    :data:`fdsusp.parameters.COURANT_MEASURED_MAX` while dt passed its check, it warns, and a
+    blow-up after that names it as the likely cause."""
+
+    def __init__(self):
+        self.first: tuple[float, float] | None = None    # (strain, Courant) first beyond
+        self.peak = 0.0                                   # the largest of the healthy steps
 
     def row(self, sim, row: dict) -> None:
         P = sim.params
+        courant = row.get("courant", 0.0)
+        if self.first is None and math.isfinite(courant) and courant > COURANT_MEASURED_MAX \
+                and P.courant <= COURANT_MAX:
+            self.first = (sim.strain, courant)
+            if sim.comm.rank == 0:
+                speed = courant * P.numerics.h / P.numerics.dt
+                warnings.warn(
+                    f"strain {sim.strain:.4g}: the measured Courant number |u_h|max dt/h = "
+                    f"{courant:.4g} is beyond {COURANT_MEASURED_MAX}, the AB2 limit of the "
+                    f"stress transport (dt was checked with |u|max = shear_rate H/2 = "
+                    f"{P.shear.rate * P.numerics.H / 2:g}; the flow has {speed:.3g}); if the "
+                    f"stress blows up, reduce dt to {COURANT_MAX * P.numerics.h / speed:.3g} or "
+                    "use --frame balanced", RuntimeWarning, stacklevel=3)
         rate, size = P.shear.rate, max(P.numerics.L, P.numerics.H)
         b = sim.bodies
         checks = [("the velocity u", sim.flow.u_h.x.array, rate * size)]
@@ -48,19 +72,30 @@ class BlowUp(Observer):
         sim.comm.Allreduce(MPI.IN_PLACE, big, op=MPI.MAX)
         for (what, _, scale), m in zip(checks, big):
             if not m <= BLOWUP * abs(scale):
-                raise _blow_up(sim, f"{what} is "
-                               f"{'not finite' if not math.isfinite(m) else 'exploding'} "
-                               f"(max |.| = {m:.3g}, its scale {abs(scale):.3g})")
-        bad = sorted(k for k, v in row.items() if not math.isfinite(v) and k != "psi1_r")
+                raise self._blow_up(sim, f"{what} is "
+                                    f"{'not finite' if not math.isfinite(m) else 'exploding'} "
+                                    f"(max |.| = {m:.3g}, its scale {abs(scale):.3g})")
+        bad = sorted(k for k, v in row.items() if not math.isfinite(v) and k not in MAY_BE_NAN)
         if sim.comm.allreduce(len(bad)):
-            raise _blow_up(sim, "the bulk stress (" + ", ".join(bad) + ") is not finite")
+            raise self._blow_up(sim, "the bulk stress (" + ", ".join(bad) + ") is not finite")
+        self.peak = max(self.peak, courant)
+
+    def _blow_up(self, sim, what: str) -> BlowUpError:
+        return _blow_up(sim, what, self.first, self.peak)
 
 
-def _blow_up(sim, what: str) -> BlowUpError:
+def _blow_up(sim, what: str, first=None, peak=0.0) -> BlowUpError:
     """The error of a blow-up at the simulation's step, with its likely cause."""
     P = sim.params
     over = P.over_limits()
-    if over:
+    if not over and first is not None:
+        cause = (f"the measured Courant number |u_h|max dt/h went beyond "
+                 f"{COURANT_MEASURED_MAX}, the AB2 limit of the explicit stress transport "
+                 f"(first at strain {first[0]:.4g}: {first[1]:.3g}; largest {peak:.3g}): near "
+                 "a sliding side the fluid can move faster than the shear_rate H/2 that the "
+                 f"check of dt assumes; reduce dt (now {P.numerics.dt:g}) or use --frame "
+                 "balanced (docs/blowups.md)")
+    elif over:
         cause = (f"dt = {P.numerics.dt:g} is beyond the explicit stability limits "
                  f"({', '.join(over)}) that --allow-large-dt skipped: reduce dt")
     elif not P.fluid.newtonian:

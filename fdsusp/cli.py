@@ -17,7 +17,8 @@ import time
 from pathlib import Path
 
 from fdsusp import formfiles
-from fdsusp.parameters import Parameters, check_output
+from fdsusp.laws import FORMULATIONS
+from fdsusp.parameters import FRAMES, Parameters, check_output
 from fdsusp.particles import OverlapError
 from fdsusp.shear import PROTOCOLS, read_table
 from fdsusp.solvers import SOLVERS
@@ -63,6 +64,9 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
     ap.add_argument("--law-param", action="append", dest="law_param", metavar="NAME=VALUE",
                     help="a parameter of the law (its PARAMETERS), e.g. alpha=0.1 for "
                     "giesekus; repeat for several")
+    ap.add_argument("--formulation", choices=list(FORMULATIONS), help="what the polymer "
+                    "update advances: stress (tau, the paper's) or log (Psi = log A of the "
+                    f"conformation, A stays positive definite) (default {D['formulation']})")
     if particles:
         ap.add_argument("--newtonian", action="store_true", default=None,
                         help="Newtonian fluid of viscosity eta_s + eta_p (no polymer stress)")
@@ -82,6 +86,10 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     help=f"write fields every this many steps ({D['write_every']})")
     ap.add_argument("--allow-large-dt", action="store_true", default=None,
                     dest="allow_large_dt", help="skip the explicit-stability checks on dt")
+    ap.add_argument("--frame", choices=list(FRAMES), help="velocity reference: point "
+                    "(u(0, H/2) = 0, the paper's) or balanced (the sliding sides move at "
+                    "+-shear_rate H/2 on average; keeps the explicit transport stable when a "
+                    f"disk is near them) (default {D['frame']})")
     ap.add_argument("--solver", choices=list(SOLVERS), help="saddle solver: schur (factor "
                     "once, fast) or direct (factor every step, the reference) "
                     f"(default {D['solver']})")

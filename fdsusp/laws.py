@@ -15,6 +15,11 @@ A law module gives
   (default Oldroyd-B's I + lam/eta_p tau), whose trace is the tr A of the fields and pictures.
 - optional ``dt_limit(lam, **params)``: the largest dt of the explicit stress update
   (default lam/2, :data:`DT_LAM_MAX`); given floats.
+- optional ``conformation_source(A, lam, **params)``: the law as an equation of its
+  conformation, A^nabla = S(A), S a function of A (so commuting with it), as UFL: what the
+  log-conformation formulation (``--formulation log``, ``forms/log_conformation.py``) needs;
+- optional ``stress(A, eta_p, lam, **params)``: tau of A (default eta_p/lam (A - I)), the
+  inverse of ``conformation``.
 
 The check of a law against its homogeneous ODE is :mod:`fdsusp.verify`'s.
 """
@@ -26,7 +31,11 @@ import math
 import numbers
 from pathlib import Path
 
-__all__ = ["DT_LAM_MAX", "conformation", "declared", "dt_limit", "file_hash", "resolve"]
+__all__ = ["DT_LAM_MAX", "FORMULATIONS", "conformation", "declared", "dt_limit", "file_hash",
+           "has_log_form", "resolve", "stress"]
+
+#: The formulations of the polymer stress: tau itself (the paper's), or Psi = log A.
+FORMULATIONS = ("stress", "log")
 
 #: Largest dt / lam of the AB2 relaxation (its stability limit is 1): the default dt limit.
 DT_LAM_MAX = 0.5
@@ -93,6 +102,20 @@ def conformation(mod, tau, eta_p, lam, params: dict):
         return hook(tau, eta_p, lam, **params)
     import ufl
     return ufl.Identity(2) + lam / eta_p * tau
+
+
+def stress(mod, A, eta_p, lam, params: dict):
+    """The law's tau of a conformation A (UFL), by default eta_p/lam (A - I)."""
+    hook = getattr(mod, "stress", None)
+    if hook is not None:
+        return hook(A, eta_p, lam, **params)
+    import ufl
+    return eta_p / lam * (A - ufl.Identity(2))
+
+
+def has_log_form(mod) -> bool:
+    """Whether the law has the conformation equation the log formulation needs."""
+    return callable(getattr(mod, "conformation_source", None))
 
 
 def dt_limit(mod, lam: float, params: dict) -> float:

@@ -35,13 +35,15 @@ from dolfinx import fem
 
 from fdsusp import compat
 
-__all__ = ["CELLS", "COLUMNS", "RUN_FILES", "Film", "RunOutput", "claim", "trace_A"]
+__all__ = ["CELLS", "COLUMNS", "MAY_BE_NAN", "RUN_FILES", "Film", "RunOutput", "claim", "trace_A"]
 
 #: Name of the mesh of the discontinuous fields in ``fields.xdmf`` (each cell its own vertices).
 CELLS = "cells"
 
 COLUMNS = ["time", "strain", "shift", "shear_rate", "sigma11", "sigma22", "sigma12", "sigma12_h",
-           "N1", "eta_r", "psi1_r"]
+           "N1", "eta_r", "psi1_r", "A_min", "A_min_x", "A_min_y", "courant"]
+#: Columns that are nan by design in some runs (a Newtonian fluid has no Psi1r and no A).
+MAY_BE_NAN = ("psi1_r", "A_min", "A_min_x", "A_min_y")
 #: What a run writes into its folder besides the plots and pictures of the demos.
 RUN_FILES = ("parameters.json", "timeseries.csv", "fields.xdmf", "fields", "rings.xdmf",
              "checkpoint", "movie", "movie.mp4")

@@ -29,13 +29,14 @@ import numpy as np
 from fdsusp.formfiles import law as load_law
 from fdsusp.formfiles import path as law_path
 from fdsusp.frame import LeesEdwards
-from fdsusp.laws import DT_LAM_MAX, dt_limit, file_hash, resolve
+from fdsusp.laws import DT_LAM_MAX, FORMULATIONS, dt_limit, file_hash, has_log_form, resolve
 from fdsusp.particles import Bodies, default_points
 from fdsusp.shear import Protocol, protocol
 from fdsusp.solvers import SOLVERS
 
-__all__ = ["COURANT_MAX", "DT_COUPLING_MAX", "FLAT", "Fluid", "Numerics", "Output",
-           "Parameters", "Particles", "Shear", "check_output", "check_types"]
+__all__ = ["COURANT_MAX", "COURANT_MEASURED_MAX", "DT_COUPLING_MAX", "FLAT", "FRAMES", "Fluid",
+           "Numerics", "Output", "Parameters", "Particles", "Shear", "check_output",
+           "check_types"]
 
 #: Largest Courant number |u|max dt / h of the explicit DG/AB2 stress update. The measured
 #: AB2 limit of the upwind DQ1 operator (benchmarks/dg_stability.py) is 0.179 in the shear
@@ -47,6 +48,13 @@ COURANT_MAX = 0.125
 #: limit (n = 25, r = 0.4), 0.25 stable and 0.375 (eta_p/eta_s = 0.25), 0.5 (1) unstable; away
 #: from it 0.5 to 0.75 stable, on meshes n = 25 and 50 alike.
 DT_COUPLING_MAX = 0.25
+#: The velocity references of the cell (``Numerics.frame``).
+FRAMES = ("point", "balanced")
+#: Largest measured Courant number |u_h|max dt / h of a step before a warning: the AB2 limit
+#: of the upwind DQ1 transport in a uniform flow (benchmarks/dg_stability.py). The check of dt
+#: (:data:`COURANT_MAX`) assumes |u|max = shear_rate H / 2; near a disk at a sliding side the
+#: fluid moves faster and the boundary row of cells goes unstable (docs/blowups.md).
+COURANT_MEASURED_MAX = 0.167
 #: Most collocation points per disk, as a multiple of the default (about one per element).
 POINTS_MAX_FACTOR = 4
 #: Smallest eta_p / (eta_s + eta_p) of a polymer (0 is no polymer): below it lam / eta_p, which
@@ -203,6 +211,9 @@ class Fluid:
             ``{"alpha": 0.1}`` for giesekus; ``--law-param alpha=0.1``); the others take the
             law's defaults (:mod:`fdsusp.laws`).
         newtonian: A Newtonian fluid of viscosity eta_s + eta_p (no polymer stress).
+        formulation: What the polymer update advances: "stress", tau itself (the paper's),
+            or "log", Psi = log A of the conformation A (``--formulation log``; laws with a
+            ``conformation_source``, :mod:`fdsusp.laws`), which keeps A positive definite.
     """
 
     eta_s: float = 0.5
@@ -211,6 +222,7 @@ class Fluid:
     law: str = "oldroyd_b"
     law_params: dict = field(default_factory=dict)
     newtonian: bool = False
+    formulation: str = "stress"
 
     @property
     def eta0(self) -> float:
@@ -223,9 +235,15 @@ class Fluid:
             v = getattr(self, name)
             _need(v >= 0, f"{name} = {v}: viscosities must be >= 0")
         _need(self.eta0 > 0, "eta_s + eta_p must be > 0")
+        _need(self.formulation in FORMULATIONS, f"formulation = {self.formulation!r} "
+              f"(--formulation): one of {', '.join(FORMULATIONS)}")
         law = load_law(self.law)
         if self.newtonian:
             return
+        _need(self.formulation != "log" or has_log_form(law),
+              f"formulation = 'log' (--formulation): law {self.law!r} has no "
+              "conformation_source(A, lam, ...), the equation of its conformation that the "
+              "log formulation needs (forms/law_template.py)")
         _need(self.eta_p == 0 or self.eta_p >= ETA_P_MIN * self.eta0,
               f"eta_p = {self.eta_p}: a polymer viscosity must be 0 or >= {ETA_P_MIN:g} "
               f"(eta_s + eta_p) = {ETA_P_MIN * self.eta0:.3g} (lam / eta_p scales tr A)")
@@ -353,6 +371,14 @@ class Numerics:
             prefix ``fdsusp_saddle_`` (``--petsc-option KEY=VALUE``), e.g.
             ``{"mat_mumps_icntl_14": "200"}``; they replace the defaults.
         allow_large_dt: Skip the explicit-stability checks on dt.
+        frame: The velocity reference: "point", u(0, H/2) = 0 (the paper's), or "balanced":
+            after every solve the constant (c, 0) is added to u and to the bodies' U so that
+            the mean u_x over Gamma3 plus that over Gamma1 is zero, the sides then moving at
+            +-shear_rate H/2 on average. Every row of (44) is invariant to this change of
+            Galilean frame; the bodies' x drift by int c dt against the point frame. A disk
+            near a sliding side drives the point frame's fluid at y = H to 0.8 shear_rate H,
+            beyond the explicit transport limit that the check of dt assumes
+            (docs/blowups.md).
     """
 
     n: int = 16
@@ -362,6 +388,7 @@ class Numerics:
     solver: str = "schur"
     petsc_options: dict = field(default_factory=dict)
     allow_large_dt: bool = False
+    frame: str = "point"
 
     @property
     def h(self) -> float:
@@ -376,6 +403,8 @@ class Numerics:
             v = getattr(self, name)
             _need(v > 0, f"{name} = {v} must be > 0")
         _need(self.solver in SOLVERS, f"solver = {self.solver!r}: one of {', '.join(SOLVERS)}")
+        _need(self.frame in FRAMES, f"frame = {self.frame!r} (--frame): one of "
+              f"{', '.join(FRAMES)}")
         for k, v in self.petsc_options.items():
             _need(isinstance(k, str) and k.replace("_", "").isalnum() and not
                   isinstance(v, (dict, list)) and not k.startswith("fdsusp_saddle_"),

@@ -2,6 +2,11 @@
 
     M (tau^{n+1} - tau^n) / dt = 3/2 g(u^n, tau^n) - 1/2 g(u^{n-1}, tau^{n-1})
 
+In the log formulation the same update advances Psi = log A of the conformation instead, with
+the source of ``forms/log_conformation.py``, and tau = tau(exp(Psi)) (the law's ``stress``)
+is interpolated at the DQ1 nodes after each step: A is positive definite there, and so in
+every cell, whose bilinear basis functions are non-negative.
+
 g is the right-hand side of (31): the law's source, upwind transport inside the cell and, on
 its sides, inflow from the periodic image (Gamma4 <-> Gamma2 at the same y; Gamma3 sees
 Gamma1 shifted by Delta, Gamma1 sees Gamma3 shifted by -Delta). M is block diagonal, so
@@ -13,6 +18,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mpi4py import MPI
 from petsc4py import PETSc
 
 import numpy as np
@@ -25,10 +31,13 @@ from fdsusp.boundary import SideTrace
 from fdsusp.cell import SIDE_TAGS, Cell
 from fdsusp.formfiles import load
 from fdsusp.frame import LeesEdwards
-from fdsusp.laws import conformation, resolve
+from fdsusp.laws import conformation, resolve, stress
 
 __all__ = ["Newtonian", "PolymerStress", "stress_space"]
 
+#: Relative spread of the smallest eigenvalues of A among which :meth:`PolymerStress.health`
+#: picks the node of smallest x, then y.
+HEALTH_TIES = 1e-9
 #: Target side, source side, sign of the shift, image function ("lr" or "tb").
 _IMAGES = (("left", "right", 0.0, "lr"), ("right", "left", 0.0, "lr"),
            ("top", "bottom", 1.0, "tb"), ("bottom", "top", -1.0, "tb"))
@@ -69,14 +78,18 @@ class PolymerStress:
         lam: Relaxation time.
         law_params: The law's own parameters (its ``PARAMETERS``; missing ones take their
             defaults, :func:`fdsusp.laws.resolve`).
+        formulation: "stress" (advance tau) or "log" (advance Psi = log A, the law's
+            ``conformation_source``; tau follows from it).
 
     eta_p, lam and the law's parameters enter the form as ``fem.Constant``s (``constants``),
     so other values compile nothing new.
     """
 
     def __init__(self, cell: Cell, u: fem.Function, tau: fem.Function, law="oldroyd_b",
-                 eta_p=0.5, lam=1.0, law_params: dict | None = None):
+                 eta_p=0.5, lam=1.0, law_params: dict | None = None,
+                 formulation: str = "stress"):
         self.cell, self.u, self.tau = cell, u, tau
+        self.formulation = formulation
         self.law = load(law) if isinstance(law, (str, Path)) else law
         self.law_params = resolve(self.law, law_params or {}, getattr(law, "__name__", law))
         self.law.check(eta_p=eta_p, lam=lam, **self.law_params)
@@ -91,12 +104,24 @@ class PolymerStress:
              "lam": fem.Constant(msh, PETSc.ScalarType(lam)),
              **{k: fem.Constant(msh, PETSc.ScalarType(v)) for k, v in self.law_params.items()}}
         self.constants = c
-        tau = self.tau
-        g = (self.law.rate(tau, u, s, **c) + tr.advection(tau, u, s)
-             + tr.upwind_interior(tau, u, s, n)
-             + tr.upwind_inflow(tau, self.ext["lr"], u, s, n,
+        own = {k: v for k, v in c.items() if k not in ("eta_p", "lam")}
+        if formulation == "log":
+            lc = load("log_conformation")
+            q = self.psi = fem.Function(S, name="psi")
+
+            def relax(A):
+                return self.law.conformation_source(A, c["lam"], **own)
+
+            source = lc.convection(q, u, s) + lc.relaxation(q, relax, s)
+            self._tau_of_psi = stress(self.law, lc.exp_sym(q), c["eta_p"], c["lam"], own)
+        else:
+            q, source = self.tau, self.law.rate(self.tau, u, s, **c)
+        self.q = q                                      # what the update advances
+        g = (source + tr.advection(q, u, s)
+             + tr.upwind_interior(q, u, s, n)
+             + tr.upwind_inflow(q, self.ext["lr"], u, s, n,
                                 ds((SIDE_TAGS["left"], SIDE_TAGS["right"])))
-             + tr.upwind_inflow(tau, self.ext["tb"], u, s, n,
+             + tr.upwind_inflow(q, self.ext["tb"], u, s, n,
                                 ds((SIDE_TAGS["top"], SIDE_TAGS["bottom"]))))
         self.g_form = compat.form(g)
         self.Minv = _block_inverse(S, compat.form(ufl.inner(t, s) * ufl.dx))
@@ -105,6 +130,7 @@ class PolymerStress:
         self.traces = {k: SideTrace(S, side, cell.vertices[k], cell.comm)
                        for k, side in cell.sides.items()}
         self.history = AB2()
+        self._health: tuple | None = None
 
     def conformation(self, tau=None):
         """The law's conformation A of ``tau`` (default the stress) as UFL, with this stress's
@@ -118,21 +144,61 @@ class PolymerStress:
         for obj in (self.Minv, self.g, self.rate_vec):
             obj.destroy()
 
+    def health(self) -> tuple[float, float, float]:
+        """The smallest eigenvalue of the conformation A over the DQ1 nodes of the cell, and
+        the node (x, y) where it is, the same on every rank: among the nodes within
+        :data:`HEALTH_TIES` (relative) of the smallest value the one of smallest x, then y,
+        so that round-off (another solver, another partition) does not move it. Below 0, A
+        has lost its positive definiteness."""
+        S, comm = self.S, self.cell.comm
+        if self._health is None:
+            X = S.tabulate_dof_coordinates()[:, :2]
+            self._health = (fem.Function(S), np.round(X / (1e-9 * self.cell.h)))
+        A, key = self._health
+        compat.interpolate_expr(A, self.conformation())
+        own = S.dofmap.index_map.size_local
+        a, b, c = A.x.array.reshape(-1, 3)[:own].T       # symmetric storage s00, s01, s11
+        low = (a + c) / 2 - np.hypot((a - c) / 2, b)
+        least = comm.allreduce(float(low.min(initial=np.inf)), op=MPI.MIN)
+        near = np.flatnonzero(low <= least + HEALTH_TIES * max(1.0, abs(least)))
+        best = (np.inf, np.inf)
+        if len(near):
+            k = near[np.lexsort((key[near, 1], key[near, 0]))[0]]
+            best = (key[k, 0], key[k, 1])
+        x, y = min(comm.allgather(best))
+        scale = 1e-9 * self.cell.h
+        return least, x * scale, y * scale
+
     def restart(self) -> None:
         """Forget the AB2 history (the next step is forward Euler)."""
         self.history.restart()
 
     def state(self) -> dict[str, np.ndarray]:
-        """The arrays for a checkpoint (this rank's): tau and its AB2 history."""
-        out = {"tau": self.tau.x.array}
+        """The arrays for a checkpoint (this rank's): tau (or Psi) and its AB2 history."""
+        key = "psi" if self.formulation == "log" else "tau"
+        out = {key: self.q.x.array}
         if self.history.previous is not None:
-            out["tau_rate_prev"] = self.history.previous
+            out[f"{key}_rate_prev"] = self.history.previous
         return out
 
     def restore(self, arrays: dict[str, np.ndarray]) -> None:
-        """Take the arrays of :meth:`state`."""
-        self.tau.x.array[:] = arrays["tau"]
-        self.history.previous = arrays.get("tau_rate_prev")
+        """Take the arrays of :meth:`state`.
+
+        Raises:
+            ValueError: they are those of the other formulation.
+        """
+        key = "psi" if self.formulation == "log" else "tau"
+        if key not in arrays:
+            raise ValueError(f"--resume: the checkpoint holds no {key}: it was written in the "
+                             "other formulation (--formulation)")
+        self.q.x.array[:] = arrays[key]
+        self.history.previous = arrays.get(f"{key}_rate_prev")
+        self._update_tau()
+
+    def _update_tau(self) -> None:
+        """In the log formulation, tau of Psi at the DQ1 nodes."""
+        if self.formulation == "log":
+            compat.interpolate_expr(self.tau, self._tau_of_psi)
 
     def update_images(self, frame: LeesEdwards) -> None:
         """Set the exterior stress on every side from its periodic image.
@@ -141,7 +207,7 @@ class PolymerStress:
         exactly over the overlap pieces (for Gamma2/Gamma4 this is a copy).
         """
         c, shift = self.cell, frame.shift
-        traces = {k: tr.gather(self.tau.x.array) for k, tr in self.traces.items()}
+        traces = {k: tr.gather(self.q.x.array) for k, tr in self.traces.items()}
         for target, source, sign, key in _IMAGES:
             tv, sv = c.vertices[target], c.vertices[source]
             period = c.sides[target].period
@@ -163,7 +229,7 @@ class PolymerStress:
             f.x.scatter_forward()
 
     def rate(self, frame: LeesEdwards) -> np.ndarray:
-        """d tau/dt = M^{-1} g(u, tau) as this rank's owned array."""
+        """d tau/dt = M^{-1} g(u, tau) (or d Psi/dt) as this rank's owned array."""
         self.update_images(frame)
         with self.g.localForm() as loc:
             loc.set(0.0)
@@ -175,8 +241,9 @@ class PolymerStress:
     def step(self, dt: float, frame: LeesEdwards) -> None:
         """One AB2 step from (u^n, tau^n) in the frame at t^n (forward Euler the first time)."""
         r = self.rate(frame)
-        self.tau.x.array[:len(r)] += self.history.increment(r, dt)
-        self.tau.x.scatter_forward()
+        self.q.x.array[:len(r)] += self.history.increment(r, dt)
+        self.q.x.scatter_forward()
+        self._update_tau()
 
 
 class Newtonian:
@@ -196,6 +263,9 @@ class Newtonian:
 
     def state(self) -> dict[str, np.ndarray]:
         return {}
+
+    def health(self) -> tuple[float, float, float]:
+        return (np.nan, np.nan, np.nan)
 
     def restore(self, arrays: dict[str, np.ndarray]) -> None:
         pass

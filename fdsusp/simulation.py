@@ -22,7 +22,7 @@ from dolfinx import fem
 
 from fdsusp import compat
 from fdsusp.bulk import bulk_stress, rheology
-from fdsusp.cell import Cell
+from fdsusp.cell import SIDE_TAGS, Cell
 from fdsusp.checks import BlowUp, BlowUpError, Overlap
 from fdsusp.flow import Flow
 from fdsusp.frame import LeesEdwards
@@ -68,13 +68,14 @@ class Simulation:
             self.flow = Flow(self.cell, F.eta_s, F.eta_p, tau, solver_options=options,
                              solver=N.solver)
             self.polymer = PolymerStress(self.cell, self.flow.u_h, tau, F.law, F.eta_p, P.lam,
-                                         F.law_params)
+                                         F.law_params, F.formulation)
         self.shear = P.shear.history
         self.frame0 = LeesEdwards(N.L, N.H)
         self.checks = [BlowUp(), Overlap()]
         self.step = self.start = 0
         self.solved = False                            # the current step's row is out
         self._trA: tuple | None = None                # picture samples: k, X, cells, pixel
+        self._side_mean = None                         # the form of the balanced frame
 
     @property
     def tau(self) -> fem.Function | None:
@@ -126,14 +127,19 @@ class Simulation:
         P, frame, b = self.params, self.frame, self.bodies
         if P.particles.repulsion > 0:
             b.push(b.repulsion(frame, P.particles.repulsion, P.particles.repulsion_range))
-        b.take(*self.flow.solve(frame, b))
+        U, omega = self.flow.solve(frame, b)
+        if P.numerics.frame == "balanced":
+            U = self._balance(U)
+        b.take(U, omega)
         s = bulk_stress(self.flow.multipliers, self.flow.constraints, self.cell.vertices["top"],
                         frame)
         r = rheology(s, P.fluid.eta0, P.fluid.eta_p, P.lam, P.shear.rate)
         if P.fluid.newtonian:
             r["psi1_r"] = math.nan
+        low, x, y = self.polymer.health()
         row = {"time": self.time, "strain": self.strain, "shift": frame.shift,
-               "shear_rate": frame.rate, **s, **r}
+               "shear_rate": frame.rate, **s, **r, "A_min": low, "A_min_x": x, "A_min_y": y,
+               "courant": self.courant()}
         for i in range(len(b)):
             row.update({f"x_{i}": b.centers[i, 0], f"y_{i}": b.centers[i, 1],
                         f"u_{i}": b.U[i, 0], f"v_{i}": b.U[i, 1], f"omega_{i}": b.omega[i]})
@@ -141,6 +147,30 @@ class Simulation:
             c.row(self, row)
         self.solved = True
         return row
+
+    def courant(self) -> float:
+        """The measured Courant number |u_h|max dt / h of the solved velocity (inf if it is
+        not finite), which the next stress update sees."""
+        uv = self.flow.u_h.x.array.reshape(-1, 2)
+        with np.errstate(all="ignore"):
+            speed = float(np.sqrt((uv**2).sum(axis=1)).max(initial=0.0))
+        speed = self.comm.allreduce(speed if math.isfinite(speed) else math.inf, op=MPI.MAX)
+        return speed * self.params.numerics.dt / self.cell.h
+
+    def _balance(self, U: np.ndarray) -> np.ndarray:
+        """Move the solution into the balanced frame (:class:`fdsusp.parameters.Numerics`):
+        add (c, 0) to u and to the bodies' U, c = -(mean u_x over Gamma3 + over Gamma1) / 2;
+        return the bodies' U."""
+        if self._side_mean is None:
+            ds = ufl.Measure("ds", domain=self.cell.msh, subdomain_data=self.cell.facet_tags)
+            sides = (SIDE_TAGS["top"], SIDE_TAGS["bottom"])
+            self._side_mean = compat.form(self.flow.u_h[0] * ds(sides))
+        c = -0.5 * self.comm.allreduce(fem.assemble_scalar(self._side_mean), op=MPI.SUM) \
+            / self.params.numerics.L
+        self.flow.u_h.x.array.reshape(-1, 2)[:, 0] += c
+        U = np.array(U, dtype=float).reshape(-1, 2)
+        U[:, 0] += c
+        return U
 
     def next_step(self) -> dict[str, float]:
         """One time step: the centres, the stress, then the flow; its row.

@@ -38,6 +38,18 @@ def conformation(tau, eta_p, lam, L2):
     return B / (1 + ufl.tr(B) / L2)
 
 
+def conformation_source(A, lam, L2):
+    """The law's own equation: A^nabla = -(f A - a I) / lam."""
+    f = L2 / (L2 - ufl.tr(A))
+    return -(f * A - L2 / (L2 - 2) * ufl.Identity(2)) / lam
+
+
+def stress(A, eta_p, lam, L2):
+    """tau = eta_p / lam (f A - a I)."""
+    f = L2 / (L2 - ufl.tr(A))
+    return eta_p / lam * (f * A - L2 / (L2 - 2) * ufl.Identity(2))
+
+
 def check(eta_p, lam, L2=100.0):
     if not lam > 0:
         raise ValueError(f"relaxation time lam = {lam} must be > 0 for FENE-P")

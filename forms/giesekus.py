@@ -20,6 +20,15 @@ def rate(tau, u, s, eta_p, lam, alpha):
     return ufl.inner(r, s) * ufl.dx
 
 
+def conformation_source(A, lam, alpha):
+    r"""The law for A = I + lam/eta_p tau: A^nabla = S(A),
+
+    .. math:: S(A) = -\frac{1}{\lambda}\left[(A - I) + \alpha (A - I)^2\right].
+    """
+    X = A - ufl.Identity(2)
+    return -(X + alpha * ufl.dot(X, X)) / lam
+
+
 def check(eta_p, lam, alpha=0.0):
     if not lam > 0:
         raise ValueError(f"relaxation time lam = {lam} must be > 0 for Giesekus")

@@ -14,6 +14,10 @@ The interface (:mod:`fdsusp.laws`):
 - optional ``conformation(tau, eta_p, lam, **params)``: the 2x2 conformation A in UFL, for
   tr A (default I + lam/eta_p tau).
 - optional ``dt_limit(lam, **params)``: the largest explicit dt (default lam / 2).
+- optional ``conformation_source(A, lam, **params)``: the law as A^nabla = S(A) for the
+  conformation A (S a function of A, commuting with it), which ``--formulation log`` needs
+  (it advances Psi = log A); with ``stress(A, eta_p, lam, **params)`` if tau is not
+  eta_p/lam (A - I). Here A = I + lam/eta_p tau and S(A) = -beta (A - I) / lam.
 
 Check it against its homogeneous ODE with :func:`fdsusp.laws.homogeneous_ode` (see the README,
 "Other constitutive laws", and tests/test_laws.py).
@@ -28,6 +32,11 @@ def rate(tau, u, s, eta_p, lam, beta):
     L = ufl.grad(u)
     r = ufl.dot(L, tau) + ufl.dot(tau, L.T) - (beta * tau - 2 * eta_p * ufl.sym(L)) / lam
     return ufl.inner(r, s) * ufl.dx
+
+
+def conformation_source(A, lam, beta):
+    """A^nabla = -beta (A - I) / lam."""
+    return -beta * (A - ufl.Identity(2)) / lam
 
 
 def check(eta_p, lam, beta=1.0):

@@ -34,6 +34,14 @@ def rate(tau, u, s, eta_p, lam):
     return upper_convected_stretch(tau, u, s) + relaxation(tau, u, s, eta_p, lam)
 
 
+def conformation_source(A, lam):
+    r"""The law for A = I + lam/eta_p tau: A^nabla = S(A),
+
+    .. math:: S(A) = -\frac{1}{\lambda}(A - I).
+    """
+    return -(A - ufl.Identity(2)) / lam
+
+
 def check(eta_p, lam):
     """Refuse parameters outside the law's range."""
     if not lam > 0:

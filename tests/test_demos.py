@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from support import ROOT, run, table
 
+from fdsusp.output import MAY_BE_NAN
 from fdsusp.plots import mesh_differences
 
 pytestmark = pytest.mark.serial
@@ -36,7 +37,7 @@ def test_demo_serial_and_mpi(python, tmp_path, name):
         tables.append(table(out))
     (head, s), (_, p) = tables
     assert s.shape == p.shape and s.shape[0] == 6
-    keep = [i for i, c in enumerate(head) if c != "psi1_r" or np.isfinite(s[:, i]).all()]
+    keep = [i for i, c in enumerate(head) if c not in MAY_BE_NAN or np.isfinite(s[:, i]).all()]
     scale = np.maximum(1.0, np.abs(s[:, keep]))
     assert np.abs((s[:, keep] - p[:, keep]) / scale).max() < 1e-8
 
