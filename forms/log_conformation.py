@@ -22,6 +22,11 @@ import ufl
 
 #: s^2 below which the coefficients are taken from their series (error below 1e-19).
 SERIES = 1e-6
+#: Quadrature degree of the two source terms. Their integrands are not polynomials, and UFL
+#: would estimate degree 24 (convection) and 31 (relaxation), 15 times the cost of the
+#: stress formulation's update (degree 6 there; benchmarks/formulations.py); 6 is used here.
+QUADRATURE_DEGREE = 6
+DX = ufl.dx(metadata={"quadrature_degree": QUADRATURE_DEGREE})
 
 
 def _half_gap2(Psi):
@@ -65,7 +70,7 @@ def convection(Psi, u, s):
 
     .. math:: (\Omega\Psi - \Psi\Omega + 2B, s).
     """
-    return ufl.inner(rotation_stretch(Psi, u), s) * ufl.dx
+    return ufl.inner(rotation_stretch(Psi, u), s) * DX
 
 
 def relaxation(Psi, S, s):
@@ -74,4 +79,4 @@ def relaxation(Psi, S, s):
     .. math:: (S(A) A^{-1}, s), \quad A = e^\Psi,\ A^{-1} = e^{-\Psi}.
     """
     A = exp_sym(Psi)
-    return ufl.inner(ufl.sym(ufl.dot(S(A), exp_sym(-Psi))), s) * ufl.dx
+    return ufl.inner(ufl.sym(ufl.dot(S(A), exp_sym(-Psi))), s) * DX
