@@ -42,6 +42,22 @@ def test_demo_serial_and_mpi(python, tmp_path, name):
     assert np.abs((s[:, keep] - p[:, keep]) / scale).max() < 1e-8
 
 
+@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
+def test_log_formulation_serial_and_mpi(python, tmp_path):
+    """One disk at We = 0.5 in the log formulation: serial = mpirun -n 2 to 1e-8, every
+    column (A_min and where it is included), A positive definite."""
+    demo, tables = ROOT / "demos" / "single_particle.py", []
+    for mpi, out in ((0, tmp_path / "serial"), (2, tmp_path / "mpi")):
+        r = run(python, *SMALL, "--formulation", "log", "--output", str(out), mpi=mpi,
+                demo=demo)
+        assert r.returncode == 0, r.stderr
+        tables.append(table(out))
+    (head, s), (_, p) = tables
+    assert s.shape == p.shape and s.shape[0] == 6
+    assert np.abs((s - p) / np.maximum(1.0, np.abs(s))).max() < 1e-8
+    assert (s[:, head.index("A_min")] > 0).all()
+
+
 @pytest.mark.parametrize("name", ["single_particle", "two_particles"])
 def test_paper_study_refused_whole(python, tmp_path, name):
     """A bad option of a --paper mesh study is refused before any of its runs writes."""

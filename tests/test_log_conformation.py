@@ -120,6 +120,7 @@ def _one_disk(n, formulation, output, strain=1.0):
 
 
 @pytest.mark.slow
+@pytest.mark.serial           # a mesh study; serial = mpirun -n 2: tests/test_demos.py
 def test_one_disk_log_and_stress_agree_to_the_mesh_error(comm, shared_tmp):
     """One disk at We = 0.5 to strain 1: the log and stress formulations, two consistent
     discretisations of one problem, differ by less than 0.3 % of eta_r, Psi1r and the spin,
@@ -138,6 +139,7 @@ def test_one_disk_log_and_stress_agree_to_the_mesh_error(comm, shared_tmp):
 
 
 @pytest.mark.slow
+@pytest.mark.serial           # 1,500 steps at n = 25
 def test_log_runs_past_the_stress_blow_up(comm, shared_tmp):
     """One disk r = 0.4 (phi = 0.503) at We = 2.5, n = 25, dt = 0.01: the stress formulation
     loses the definiteness of A from strain 0.43 and blows up at strain 7.27 (measured); the
