@@ -24,6 +24,10 @@ from fdsusp.particles import OverlapError
 
 __all__ = ["BLOWUP", "BlowUp", "BlowUpError", "Overlap", "OverlapError"]
 
+#: Steps that the measured Courant number must have been beyond its limit before a blow-up
+#: for the blow-up to be put down to the slow transport mode of docs/blowups.md (which takes
+#: a hundred steps and more); a crossing only just before is the blow-up's symptom.
+COURANT_STEPS = 10
 #: A stress beyond this many times eta0 * shear_rate * max(1, We), or a velocity beyond this
 #: many times shear_rate * max(L, H), counts as a blow-up.
 BLOWUP = 1e6
@@ -41,7 +45,8 @@ class BlowUp(Observer):
     blow-up after that names it as the likely cause."""
 
     def __init__(self):
-        self.first: tuple[float, float] | None = None    # (strain, Courant) first beyond
+        self.first: tuple[float, float, int] | None = None   # (strain, Courant, step) first
+        #                                                        beyond the limit
         self.peak = 0.0                                   # the largest of the healthy steps
 
     def row(self, sim, row: dict) -> None:
@@ -49,7 +54,7 @@ class BlowUp(Observer):
         courant = row.get("courant", 0.0)
         if self.first is None and math.isfinite(courant) and courant > COURANT_MEASURED_MAX \
                 and P.courant <= COURANT_MAX:
-            self.first = (sim.strain, courant)
+            self.first = (sim.strain, courant, sim.step)
             if sim.comm.rank == 0:
                 speed = courant * P.numerics.h / P.numerics.dt
                 warnings.warn(
@@ -88,7 +93,13 @@ def _blow_up(sim, what: str, first=None, peak=0.0) -> BlowUpError:
     """The error of a blow-up at the simulation's step, with its likely cause."""
     P = sim.params
     over = P.over_limits()
-    if not over and first is not None:
+    if not over and first is not None and sim.step - first[2] < COURANT_STEPS:
+        cause = (f"a sudden growth: the measured Courant number |u_h|max dt/h crossed "
+                 f"{COURANT_MEASURED_MAX} only {sim.step - first[2]} step(s) before (strain "
+                 f"{first[0]:.4g}), so not the slow transport mode near a sliding side; a "
+                 f"coupled mode seen at high We (docs/blowups.md, open): try a smaller dt (now "
+                 f"{P.numerics.dt:g})")
+    elif not over and first is not None:
         cause = (f"the measured Courant number |u_h|max dt/h went beyond "
                  f"{COURANT_MEASURED_MAX}, the AB2 limit of the explicit stress transport "
                  f"(first at strain {first[0]:.4g}: {first[1]:.3g}; largest {peak:.3g}): near "
