@@ -301,3 +301,20 @@ def test_compiler_log_is_one_line(capsys):
     err = capsys.readouterr().err
     assert err.count("compiling the forms") == 1 and "gcc" not in err
     assert "a line of the user's" in err
+
+
+def test_blow_up_cause_tells_the_slow_transport_mode_from_a_sudden_growth():
+    """With dt within its checks, a blow-up after the measured Courant number had been
+    beyond its limit for many steps names the transport mode near a sliding side; one
+    that crossed it only just before is named a sudden growth (docs/blowups.md)."""
+    from types import SimpleNamespace
+
+    from fdsusp.checks import _blow_up
+
+    P = Parameters.of(n=25, dt=0.01, we=1.0, disks=[[0.5, 0.5, 0.2]])
+    sim = SimpleNamespace(params=P, step=500, strain=5.0)
+    slow = str(_blow_up(sim, "u", first=(3.0, 0.19, 300), peak=0.2))
+    sudden = str(_blow_up(sim, "u", first=(4.98, 0.17, 498), peak=0.17))
+    assert "near a sliding side the fluid can move faster" in slow and "--frame balanced" in slow
+    assert "sudden growth" in sudden and "2 step(s) before" in sudden
+    assert "Courant" not in str(_blow_up(sim, "u"))       # never beyond: the We advice
