@@ -41,9 +41,10 @@ __all__ = ["CELLS", "COLUMNS", "MAY_BE_NAN", "RUN_FILES", "Film", "RunOutput", "
 CELLS = "cells"
 
 COLUMNS = ["time", "strain", "shift", "shear_rate", "sigma11", "sigma22", "sigma12", "sigma12_h",
-           "N1", "eta_r", "psi1_r", "A_min", "A_min_x", "A_min_y", "courant"]
-#: Columns that are nan by design in some runs (a Newtonian fluid has no Psi1r and no A).
-MAY_BE_NAN = ("psi1_r", "A_min", "A_min_x", "A_min_y")
+           "N1", "eta_r", "psi1_r", "A_min", "A_min_x", "A_min_y", "courant",
+           "coupling"]
+#: Columns that are nan by design in some runs (a Newtonian fluid has no Psi1r, no A and no tau_p).
+MAY_BE_NAN = ("psi1_r", "A_min", "A_min_x", "A_min_y", "coupling")
 #: What a run writes into its folder besides the plots and pictures of the demos.
 RUN_FILES = ("parameters.json", "timeseries.csv", "fields.xdmf", "fields", "rings.xdmf",
              "checkpoint", "movie", "movie.mp4")

@@ -34,9 +34,9 @@ from fdsusp.particles import Bodies, default_points
 from fdsusp.shear import Protocol, protocol
 from fdsusp.solvers import SOLVERS
 
-__all__ = ["COURANT_MAX", "COURANT_MEASURED_MAX", "DT_COUPLING_MAX", "FLAT", "FRAMES", "Fluid",
-           "Numerics", "Output", "Parameters", "Particles", "Shear", "check_output",
-           "check_types"]
+__all__ = ["COUPLING_MEASURED_MAX", "COUPLING_SAFE", "COURANT_MAX", "COURANT_MEASURED_MAX",
+           "DT_COUPLING_MAX", "FLAT", "FRAMES", "Fluid", "Numerics", "Output", "Parameters",
+           "Particles", "Shear", "check_output", "check_types"]
 
 #: Largest Courant number |u|max dt / h of the explicit DG/AB2 stress update. The measured
 #: AB2 limit of the upwind DQ1 operator (benchmarks/dg_stability.py) is 0.179 in the shear
@@ -55,6 +55,12 @@ FRAMES = ("point", "balanced")
 #: (:data:`COURANT_MAX`) assumes |u|max = shear_rate H / 2; near a disk at a sliding side the
 #: fluid moves faster and the boundary row of cells goes unstable (docs/blowups.md).
 COURANT_MEASURED_MAX = 0.167
+#: Largest measured coupling number dt |tau_p|max / eta_s: where the stress is high the flow
+#: answers a change of it at the rate |tau_p| / eta_s, through the stretch L.tau + tau.L^T,
+#: and the explicit update of the two goes unstable (docs/blowups.md: twin runs from saved
+#: states, benchmarks/coupled_modes.py). COUPLING_SAFE is the value that the advice aims at.
+COUPLING_MEASURED_MAX = 1.0
+COUPLING_SAFE = 0.5
 #: Most collocation points per disk, as a multiple of the default (about one per element).
 POINTS_MAX_FACTOR = 4
 #: Smallest eta_p / (eta_s + eta_p) of a polymer (0 is no polymer): below it lam / eta_p, which

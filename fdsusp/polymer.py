@@ -16,6 +16,7 @@ M^{-1} is formed once, cell by cell. The first step has no g^{-1} and is forward
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from mpi4py import MPI
@@ -169,6 +170,15 @@ class PolymerStress:
         scale = 1e-9 * self.cell.h
         return least, x * scale, y * scale
 
+    def largest(self) -> float:
+        """The largest |eigenvalue| of tau_p over the DQ1 nodes of the cell (its spectral norm,
+        the same on every rank; inf if it is not finite)."""
+        own = self.S.dofmap.index_map.size_local
+        a, b, c = self.tau.x.array.reshape(-1, 3)[:own].T      # symmetric storage
+        with np.errstate(all="ignore"):
+            norm = float((np.abs(a + c) / 2 + np.hypot((a - c) / 2, b)).max(initial=0.0))
+        return self.cell.comm.allreduce(norm if math.isfinite(norm) else math.inf, op=MPI.MAX)
+
     def restart(self) -> None:
         """Forget the AB2 history (the next step is forward Euler)."""
         self.history.restart()
@@ -266,6 +276,9 @@ class Newtonian:
 
     def health(self) -> tuple[float, float, float]:
         return (np.nan, np.nan, np.nan)
+
+    def largest(self) -> float:
+        return np.nan
 
     def restore(self, arrays: dict[str, np.ndarray]) -> None:
         pass

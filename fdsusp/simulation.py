@@ -139,7 +139,7 @@ class Simulation:
         low, x, y = self.polymer.health()
         row = {"time": self.time, "strain": self.strain, "shift": frame.shift,
                "shear_rate": frame.rate, **s, **r, "A_min": low, "A_min_x": x, "A_min_y": y,
-               "courant": self.courant()}
+               "courant": self.courant(), "coupling": self.coupling()}
         for i in range(len(b)):
             row.update({f"x_{i}": b.centers[i, 0], f"y_{i}": b.centers[i, 1],
                         f"u_{i}": b.U[i, 0], f"v_{i}": b.U[i, 1], f"omega_{i}": b.omega[i]})
@@ -156,6 +156,13 @@ class Simulation:
             speed = float(np.sqrt((uv**2).sum(axis=1)).max(initial=0.0))
         speed = self.comm.allreduce(speed if math.isfinite(speed) else math.inf, op=MPI.MAX)
         return speed * self.params.numerics.dt / self.cell.h
+
+    def coupling(self) -> float:
+        """The measured coupling number dt |tau_p|max / eta_s (the spectral norm's largest
+        value over the cell; nan for a Newtonian fluid): the explicit update of a stress that
+        the flow answers goes unstable beyond about
+        :data:`fdsusp.parameters.COUPLING_MEASURED_MAX` (docs/blowups.md)."""
+        return self.params.numerics.dt * self.polymer.largest() / self.params.fluid.eta_s
 
     def _balance(self, U: np.ndarray) -> np.ndarray:
         """Move the solution into the balanced frame (:class:`fdsusp.parameters.Numerics`):

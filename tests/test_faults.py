@@ -303,18 +303,60 @@ def test_compiler_log_is_one_line(capsys):
     assert "a line of the user's" in err
 
 
-def test_blow_up_cause_tells_the_slow_transport_mode_from_a_sudden_growth():
+def test_blow_up_cause_tells_the_transport_mode_the_coupling_and_a_sudden_growth():
     """With dt within its checks, a blow-up after the measured Courant number had been
-    beyond its limit for many steps names the transport mode near a sliding side; one
-    that crossed it only just before is named a sudden growth (docs/blowups.md)."""
+    beyond its limit for many steps names the transport mode near a sliding side; one after
+    the coupling number went beyond its limit names the coupling, with the dt that brings its
+    value when it crossed to COUPLING_SAFE; a Courant crossing only just before is a sudden growth
+    (docs/blowups.md)."""
     from types import SimpleNamespace
 
     from fdsusp.checks import _blow_up
+    from fdsusp.parameters import COUPLING_SAFE
 
     P = Parameters.of(n=25, dt=0.01, we=1.0, disks=[[0.5, 0.5, 0.2]])
     sim = SimpleNamespace(params=P, step=500, strain=5.0)
-    slow = str(_blow_up(sim, "u", first=(3.0, 0.19, 300), peak=0.2))
-    sudden = str(_blow_up(sim, "u", first=(4.98, 0.17, 498), peak=0.17))
+    slow = str(_blow_up(sim, "u", {"courant": (3.0, 0.19, 300)}, {"courant": 0.2}))
+    sudden = str(_blow_up(sim, "u", {"courant": (4.98, 0.17, 498)}, {"courant": 0.17}))
+    crossed = 2 * COUPLING_SAFE
+    coupled = str(_blow_up(sim, "u", {"coupling": (4.0, crossed, 400),
+                                      "courant": (4.98, 0.17, 498)}))
     assert "near a sliding side the fluid can move faster" in slow and "--frame balanced" in slow
     assert "sudden growth" in sudden and "2 step(s) before" in sudden
+    assert "coupling number" in coupled and "first at strain 4:" in coupled
+    assert "reduce dt (now 0.01) to 0.005 " in coupled      # 0.01 COUPLING_SAFE / crossed
+    # a slow transport mode that began before the coupling crossed is still named as such
+    both = str(_blow_up(sim, "u", {"coupling": (4.9, 1.1, 490), "courant": (3.0, 0.19, 300)}))
+    assert "near a sliding side" in both
     assert "Courant" not in str(_blow_up(sim, "u"))       # never beyond: the We advice
+
+
+def test_coupling_number_beyond_its_limit_warns_and_is_named(comm):
+    """Particle-free start-up shear with a small solvent viscosity (eta_s = 0.1, We = 2,
+    n = 4) and dt for a steady coupling number 1.4: the explicit coupled update goes unstable
+    (measured: steady K 1.10 runs to strain 12, 1.20 and 1.40 blow up; docs/blowups.md). The
+    warning comes at the step where the exact start-up stress first gives K > the limit, and
+    the blow-up names the coupling as its cause."""
+    import warnings
+
+    from fdsusp.checks import BlowUpError
+    from fdsusp.parameters import COUPLING_MEASURED_MAX
+
+    eta_s, eta_p, we = 0.1, 0.9, 2.0
+    steady = eta_p * we + np.hypot(eta_p * we, eta_p)      # |tau| of steady shear, lam = We
+    dt = 12.0 / np.ceil(12.0 / (1.4 * eta_s / steady))
+    P = Parameters.of(n=4, we=we, dt=dt, strain=12.0, eta_s=eta_s, eta_p=eta_p,
+                      output="/nonexistent")
+    s = np.arange(1, 2000) * dt / we                        # t / lam of each step
+    t11 = 2 * eta_p * we * (1 - (1 + s) * np.exp(-s))       # the exact start-up tau / 1
+    t12 = eta_p * (1 - np.exp(-s))
+    K = dt * (t11 / 2 + np.hypot(t11 / 2, t12)) / eta_s
+    first = (np.argmax(K > COUPLING_MEASURED_MAX) + 1) * dt
+    with warnings.catch_warnings(record=True) as caught, pytest.raises(BlowUpError) as err:
+        warnings.simplefilter("always")
+        Simulation(P, comm).advance()
+    said = [str(w.message) for w in caught if "coupling number" in str(w.message)]
+    if comm.rank == 0:
+        assert len(said) == 1
+        assert abs(float(said[0].split(":")[0].split()[1]) - first) <= 2 * dt + 1e-9
+    assert "likely cause: the coupling number" in str(err.value)

@@ -176,10 +176,11 @@ def test_resume_equals_uninterrupted(comm, shared_tmp):
 
 
 @pytest.mark.parametrize("formulation", ["stress", "log"])
-def test_health_column_is_the_smallest_eigenvalue_of_A(formulation, tmp_path, comm):
+def test_health_columns_against_the_exact_start_up(formulation, tmp_path, comm):
     """The A_min column of particle-free Oldroyd-B start-up shear against the smallest
     eigenvalue of the exact A(t) = I + lam/eta_p tau(t): A11 = 1 + 2 We^2 (1 - (1 + s) e^-s),
-    A12 = We (1 - e^-s), A22 = 1, s = t/lam (to the AB2 error, dt = 0.02)."""
+    A12 = We (1 - e^-s), A22 = 1, s = t/lam (to the AB2 error, dt = 0.02); the coupling column
+    against dt |tau|/eta_s, |tau| the largest |eigenvalue| of that tau."""
     we = 2.0
     P = Parameters.of(n=2, we=we, dt=0.02, strain=2.0, formulation=formulation,
                       output=str(tmp_path))
@@ -191,7 +192,11 @@ def test_health_column_is_the_smallest_eigenvalue_of_A(formulation, tmp_path, co
         exact = (a + c) / 2 - np.hypot((a - c) / 2, b)
         assert abs(r["A_min"] - exact) < 2e-3 * max(1, abs(exact))
         assert -1e-12 <= r["A_min_x"] <= 1 + 1e-12 and -1e-12 <= r["A_min_y"] <= 1 + 1e-12
+        t11, t12 = P.fluid.eta_p / P.lam * (a - 1), P.fluid.eta_p / P.lam * b
+        norm = abs(t11) / 2 + np.hypot(t11 / 2, t12)
+        assert abs(r["coupling"] - P.numerics.dt * norm / P.fluid.eta_s) < 2e-3 * P.numerics.dt
     assert rows[-1]["A_min"] < 0.5                   # it did fall
+    assert rows[-1]["coupling"] > 0.02 and rows[0]["coupling"] == 0
 
 
 def test_balanced_frame_is_a_galilean_shift(comm, tmp_path):

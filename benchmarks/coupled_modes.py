@@ -1,0 +1,109 @@
+"""Twin runs from one state: does a small perturbation of the stress grow, with the flow
+answering the stress (coupled) and with the velocity frozen (the stress update alone)?
+
+    python benchmarks/coupled_modes.py --we 2.5 --radius 0.4 --n 25 --dt 0.01 --at 3 6 \
+        [--dts 0.015 0.01 0.005] [--formulation log] [--frozen] [--steps 30]
+
+One disk of radius --radius at the centre (the steady sweep's case), advanced to each strain
+of --at with --dt. From each state two runs of --steps steps each, the second from the state
+plus a random perturbation of size 1e-7 |q|max, are made at every dt of --dts (default: --dt
+and --dt/2); the bodies stay put in them (their motion is slow against these modes). Printed:
+the coupling number K = dt |tau_p|max / eta_s at that state (the ``coupling`` column), the
+growth of the difference per step (geometric mean over the second half of the steps; above 1
+the update is unstable there) and where the difference peaks. --frozen adds the same with u
+frozen, which isolates the stress update from the flow's answer (docs/blowups.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from fdsusp.parameters import Parameters  # noqa: E402
+from fdsusp.simulation import Simulation  # noqa: E402
+
+
+def twin_growth(sim: Simulation, dt: float, coupled: bool, steps: int, rng) -> tuple:
+    """Growth per step of a small perturbation from the simulation's state (which is put
+    back), and the node where the difference peaks; (inf, None) if the run itself blows up."""
+    pol, flow = sim.polymer, sim.flow
+    q = pol.q
+    X = q.function_space.tabulate_dof_coordinates()[:, :2]
+    saved = (q.x.array.copy(), pol.history.previous, flow.u_h.x.array.copy())
+
+    def put(dq=None):
+        q.x.array[:] = saved[0] if dq is None else saved[0] + dq
+        pol.history.previous = None if saved[1] is None else saved[1].copy()
+        flow.u_h.x.array[:] = saved[2]
+        q.x.scatter_forward()
+        pol._update_tau()
+        if coupled and dq is not None:
+            flow.solve(sim.frame, sim.bodies)
+
+    def run(dq=None):
+        put(dq)
+        out = []
+        for _ in range(steps):
+            pol.step(dt, sim.frame)
+            if coupled:
+                flow.solve(sim.frame, sim.bodies)
+            out.append(q.x.array.copy())
+        return np.array(out)
+
+    dq = rng.standard_normal(len(q.x.array)) * 1e-7 * max(1.0, np.abs(saved[0]).max())
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            base, twin = run(), run(dq)
+    except (ValueError, FloatingPointError):
+        return np.inf, None
+    finally:
+        put()
+        flow.solve(sim.frame, sim.bodies)
+    d = np.linalg.norm(twin - base, axis=1)
+    half = steps // 2
+    peak = np.abs(twin[-1] - base[-1]).reshape(len(X), -1).max(axis=1).argmax()
+    return (d[-1] / d[half - 1]) ** (1 / (steps - half)), X[peak]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
+    ap.add_argument("--we", type=float, default=2.5)
+    ap.add_argument("--radius", type=float, default=0.4)
+    ap.add_argument("--n", type=int, default=25)
+    ap.add_argument("--dt", type=float, default=0.01)
+    ap.add_argument("--formulation", choices=["stress", "log"], default="stress")
+    ap.add_argument("--frame", choices=["point", "balanced"], default="point")
+    ap.add_argument("--at", type=float, nargs="+", required=True)
+    ap.add_argument("--dts", type=float, nargs="+")
+    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--frozen", action="store_true")
+    a = ap.parse_args()
+    P = Parameters.of(disks=[[0.5, 0.5, a.radius]], we=a.we, n=a.n, dt=a.dt,
+                      strain=max(a.at) + 1, formulation=a.formulation, frame=a.frame,
+                      output="/tmp/coupled_modes")
+    sim = Simulation(P, MPI.COMM_SELF)
+    rng = np.random.default_rng(0)
+    rows = sim.rows()
+    for target in sorted(a.at):
+        row = next(r for r in rows if sim.strain >= target - 1e-9)
+        print(f"strain {sim.strain:.3f}: |tau_p|max {sim.polymer.largest():.4g}, A_min "
+              f"{row['A_min']:.3g}, Courant {row['courant']:.4f}", flush=True)
+        for dt in a.dts or (a.dt, a.dt / 2):
+            K = dt * sim.polymer.largest() / P.fluid.eta_s
+            for coupled in (True, False) if a.frozen else (True,):
+                g, where = twin_growth(sim, dt, coupled, a.steps, rng)
+                at = "" if where is None else f", peak at ({where[0]:.2f}, {where[1]:.2f})"
+                print(f"  dt {dt:<7g} K {K:.3f} {'coupled' if coupled else 'frozen '}: "
+                      f"growth/step {g:.4f}{at}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
