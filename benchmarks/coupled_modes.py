@@ -12,6 +12,11 @@ the coupling number K = dt |tau_p|max / eta_s at that state (the ``coupling`` co
 growth of the difference per step (geometric mean over the second half of the steps; above 1
 the update is unstable there) and where the difference peaks. --frozen adds the same with u
 frozen, which isolates the stress update from the flow's answer (docs/blowups.md).
+
+    python benchmarks/coupled_modes.py --homogeneous 0.1 --we 2 --n 4 --ks 0.9 1.1 1.2
+
+runs instead particle-free start-up shear (eta_s = 0.1, eta_p = 1 - eta_s) to strain 6 We
+with the dt whose steady coupling number is each K of --ks, and says whether it blows up.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from fdsusp.checks import BlowUpError  # noqa: E402
 from fdsusp.parameters import Parameters  # noqa: E402
 from fdsusp.simulation import Simulation  # noqa: E402
 
@@ -73,6 +79,24 @@ def twin_growth(sim: Simulation, dt: float, coupled: bool, steps: int, rng) -> t
     return (d[-1] / d[half - 1]) ** (1 / (steps - half)), X[peak]
 
 
+def homogeneous(eta_s: float, we: float, n: int, ks: list[float]) -> None:
+    """Particle-free start-up to strain 6 We at the dt of each steady coupling number."""
+    eta_p = 1 - eta_s
+    steady = eta_p * we + np.hypot(eta_p * we, eta_p)     # |tau| of steady shear, rate 1
+    strain = 6 * we
+    for k in ks:
+        dt = strain / np.ceil(strain / (k * eta_s / steady))
+        P = Parameters.of(n=n, we=we, dt=dt, strain=strain, eta_s=eta_s, eta_p=eta_p,
+                          allow_large_dt=True, output="/tmp/coupled_modes")
+        try:
+            row = Simulation(P, MPI.COMM_SELF).advance()
+            end = f"runs to strain {row['strain']:.3g} (coupling {row['coupling']:.3f})"
+        except BlowUpError as e:
+            end = str(e).split(":")[0]
+        print(f"eta_s {eta_s} We {we} n {n}: steady K {dt * steady / eta_s:.3f}, dt {dt:.4g}: "
+              f"{end}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--we", type=float, default=2.5)
@@ -81,11 +105,17 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=0.01)
     ap.add_argument("--formulation", choices=["stress", "log"], default="stress")
     ap.add_argument("--frame", choices=["point", "balanced"], default="point")
-    ap.add_argument("--at", type=float, nargs="+", required=True)
+    ap.add_argument("--at", type=float, nargs="+")
+    ap.add_argument("--homogeneous", type=float, metavar="ETA_S")
+    ap.add_argument("--ks", type=float, nargs="+", default=[0.8, 0.9, 1.0, 1.1, 1.2, 1.4])
     ap.add_argument("--dts", type=float, nargs="+")
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--frozen", action="store_true")
     a = ap.parse_args()
+    if a.homogeneous is not None:
+        return homogeneous(a.homogeneous, a.we, a.n, a.ks)
+    if not a.at:
+        ap.error("--at is needed (or --homogeneous)")
     P = Parameters.of(disks=[[0.5, 0.5, a.radius]], we=a.we, n=a.n, dt=a.dt,
                       strain=max(a.at) + 1, formulation=a.formulation, frame=a.frame,
                       output="/tmp/coupled_modes")
