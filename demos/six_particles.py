@@ -57,7 +57,7 @@ def arguments(argv=None):
 
     ``--radii`` or ``--seed`` given with ``--config`` replace the recorded disks.
     """
-    ap = cli.parser(__doc__, DEFAULTS)
+    ap = cli.parser(__doc__, DEFAULTS.replace(output="results/six_particles_<radii>"))
     ap.add_argument("--radii", choices=list(CONFIGURATIONS),
                     help="the configuration: equal or unequal radii (default equal)")
     ap.add_argument("--seed", type=int, help="a new configuration from this seed (>= 0) "

@@ -30,7 +30,7 @@ import sys
 
 from mpi4py import MPI
 
-from fdsusp import cli
+from fdsusp import cli, formfiles
 from fdsusp.parameters import Parameters
 
 # Defaults (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
@@ -43,6 +43,13 @@ def arguments(argv=None):
     return cli.parameters(a, DEFAULTS, demo="startup_shear.py"), a
 
 
+def exact(F) -> bool:
+    """Whether the analytic start-up below is exact for the fluid F: Oldroyd-B's file itself
+    (by name or path) with a polymer."""
+    return not F.newtonian and F.eta_p > 0 and \
+        formfiles.path(F.law) == formfiles.path("oldroyd_b")
+
+
 def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
     P, a = arguments(argv)
@@ -53,7 +60,7 @@ def main(argv=None) -> int:
     print(f"strain {row['strain']:.4g} (t = {row['time']:.4g}, We = {F.we:g}, n = {N.n}, "
           f"dt = {N.dt:g}): eta_r = {row['eta_r']:.8f}, Psi1_r = {row['psi1_r']:.8f}"
           + (" (normalised with the rate amplitude)" if P.shear.protocol != "steady" else ""))
-    if P.shear.protocol == "steady" and F.law == "oldroyd_b" and not F.newtonian:
+    if P.shear.protocol == "steady" and exact(F):
         # the exact start-up of Oldroyd-B (the other laws: fdsusp.verify.homogeneous_ode)
         t, lam = row["time"], P.lam
         eta = 1 - F.eta_p / F.eta0 * math.exp(-t / lam)

@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from fdsusp import formfiles
+from fdsusp import checkpoint, formfiles
 from fdsusp.laws import FORMULATIONS
 from fdsusp.parameters import FRAMES, Parameters, check_output
 from fdsusp.particles import OverlapError
@@ -54,7 +54,7 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     f"(start-up), reversal, oscillatory or table ({D['shear']})")
     for opt, (default, text) in SHEAR_FLAGS.items():
         ap.add_argument("--" + opt.replace("_", "-"), type=float, dest=opt,
-                        help=f"{text} (default {default})")
+                        help=text if default is None else f"{text} (default {default})")
     ap.add_argument("--table", metavar="FILE.csv", help="table shear: piecewise-constant "
                     "rates, a CSV with the header time,shear_rate (each rate from its time on)")
     ap.add_argument("--eta-s", type=float, dest="eta_s", help=f"solvent viscosity ({D['eta_s']})")
@@ -74,7 +74,8 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                         "(default: about one per element along the ring)")
         ap.add_argument("--snapshots", type=float, nargs="+", metavar="STRAIN",
                         help="write PNG pictures of tr A with the disks at these strains")
-        ap.add_argument("--movie", type=float, nargs="?", const="auto", metavar="STRAIN",
+        ap.add_argument("--movie", type=_movie_strain, nargs="?", const="auto",
+                        metavar="STRAIN",
                         help="write movie.mp4, an animation of tr A with the disks over the "
                         "run, a frame every STRAIN (if not given: about "
                         f"{MOVIE_FRAMES} frames)")
@@ -106,7 +107,24 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     "about every five minutes of work, and at the end)")
     ap.add_argument("--resume", metavar="FOLDER", help="continue the run in FOLDER from its "
                     "last checkpoint (its parameters; --strain may extend it)")
+    ap.add_argument("--allow-changed-forms", action="store_true", default=None,
+                    dest="allow_changed_forms",
+                    help="with --resume: continue although the law file or a form module of "
+                    "forms/ changed since the run was made (refused otherwise; the change is "
+                    "recorded in parameters.json)")
     return ap
+
+
+def _movie_strain(text: str) -> float | str:
+    """The value of ``--movie``: a strain, or "auto" (the option alone: the argparse of
+    Debian 12's Python 3.11 passes the const through the type too, that of Debian 13's
+    Python does not)."""
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid float value: {text!r}") from None
 
 
 def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None = None,
@@ -139,6 +157,9 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
                                  f"continue it with demos/{P.demo}")
             return P
         base = defaults
+        if getattr(args, "allow_changed_forms", None):
+            raise ValueError("--allow-changed-forms goes with --resume (it lets a resumed run "
+                             "go on with changed law or form files)")
         if args.config is not None:
             try:
                 base = Parameters.from_file(args.config, demo=demo)
@@ -150,6 +171,14 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
                                  f"command line names it: add --law {base.fluid.law}")
         law_params, options = law_params_given(args), _shear_options(args)
         petsc = petsc_options_given(args)
+        newtonian = getattr(args, "newtonian", None)
+        if newtonian or (newtonian is None and base.fluid.newtonian):
+            polymer = [o for o, v in (("--law", args.law), ("--law-param", law_params),
+                                      ("--formulation", args.formulation)) if v]
+            if polymer:
+                raise ValueError(f"{' and '.join(polymer)} with --newtonian: a Newtonian "
+                                 "fluid has no polymer, so no law; drop "
+                                 f"{'them' if len(polymer) > 1 else 'it'} or --newtonian")
     except ValueError as err:
         from mpi4py import MPI
 
@@ -157,7 +186,7 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
             print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
         raise SystemExit(EXIT["bad input"]) from None
     skip = {"config", "no_progress", "overwrite", "resume", "table", "law_param",
-            "petsc_option", *SHEAR_FLAGS} | set(extra)
+            "petsc_option", "allow_changed_forms", *SHEAR_FLAGS} | set(extra)
     given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
     F, S = base.fluid, base.shear
     if law_params:
@@ -238,19 +267,25 @@ RESUME_OPTIONS = ("strain", "checkpoint_every", "write_every")
 
 
 def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
-    """The recorded parameters of the run in ``--resume``, with the options that may change."""
+    """The recorded parameters of the run in ``--resume``, with the options that may change.
+
+    The record is believed only as far as it agrees with what the folder holds: the
+    checkpoint record with itself (:func:`fdsusp.checkpoint.record`), the law file and the
+    form modules with their recorded hashes (unless ``--allow-changed-forms``), the
+    checkpoint's time with its step.
+    """
     folder = Path(args.resume)
-    if not (folder / "checkpoint" / "checkpoint.json").is_file():
-        raise ValueError(f"--resume {folder}: no checkpoint there (a run writes one every "
-                         "--checkpoint-every steps, when it is stopped, and at its end)")
-    P = Parameters.from_file(folder / "parameters.json")
+    ck = checkpoint.record(folder)
+    path = folder / "parameters.json"
+    P = Parameters.from_file(path)
     law = getattr(args, "law", None)
     recorded = P.fluid.law
     if not formfiles.is_shipped(recorded) and (law is None or not _same_file(law, recorded)):
         raise ValueError(f"--resume {folder}: law = {recorded!r} is not a law of forms/; "
                          "fdsusp imports a law file only when the command line names it: add "
                          f"--law {recorded}")
-    skip = {"config", "no_progress", "resume", "overwrite", "law", *RESUME_OPTIONS}
+    skip = {"config", "no_progress", "resume", "overwrite", "law", "allow_changed_forms",
+            *RESUME_OPTIONS}
     given = sorted(k for k, v in [*vars(args).items(), *extra.items()]
                    if v not in (None, False) and k not in skip)
     if law is not None and not _same_file(law, recorded):
@@ -259,13 +294,24 @@ def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
         raise ValueError(f"--resume {folder} continues the recorded run; only "
                          f"{', '.join('--' + o.replace('_', '-') for o in RESUME_OPTIONS)} may "
                          f"change (given: {', '.join('--' + g.replace('_', '-') for g in given)})")
+    changes = Parameters.code_changes(json.loads(path.read_text()), P.code())
+    if changes and not getattr(args, "allow_changed_forms", False):
+        raise ValueError(f"--resume {folder}: {'; '.join(changes)} since the run was made: "
+                         "its first part ran other equations; start it again, or pass "
+                         "--allow-changed-forms to continue with the files as they are now")
     new = {k: getattr(args, k) for k in RESUME_OPTIONS if getattr(args, k, None) is not None}
     # a reversal stays where it was, whatever --strain
     P = P.extended(new.pop("strain", P.shear.strain)).replace(output=str(folder), **new)
-    step = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["step"]
+    step, dt = ck["step"], P.numerics.dt
+    t = ck["info"].get("time")
+    if not (isinstance(t, (int, float)) and math.isclose(t, step * dt, rel_tol=1e-12,
+                                                          abs_tol=1e-12 * dt)):
+        raise ValueError(f"--resume {folder}: the checkpoint says step {step} at time {t!r}, "
+                         f"but step {step} of dt = {dt:g} is at time {step * dt:.10g}: the "
+                         "record was edited or belongs to another run")
     if P.steps < step:
         raise ValueError(f"--strain {P.shear.strain:g}: the checkpoint in {folder} is at strain "
-                         f"{step * P.numerics.dt * P.shear.rate:.6g}; give a larger one")
+                         f"{step * dt * P.shear.rate:.6g}; give a larger one")
     return P
 
 

@@ -672,15 +672,58 @@ class Parameters:
         """The disks of the run as bodies, with their collocation point counts."""
         return self.particles.bodies(self.numerics.h)
 
+    def code(self) -> dict:
+        """The code files the run takes its equations from, by their sha256: ``law_hash``, the
+        law file's, and ``forms_hash``, those of the shipped form modules of the flow and the
+        transport ({module: sha256}); a file that cannot be read is left out."""
+        names = ["stokes"]
+        if not self.fluid.newtonian:
+            names.append("transport")
+            if self.fluid.formulation == "log":
+                names.append("log_conformation")
+        facts: dict = {"forms_hash": {}}
+        for key, name in [("law_hash", self.fluid.law), *((n, n) for n in names)]:
+            try:
+                digest = file_hash(law_path(name))
+            except (OSError, ValueError):
+                continue
+            if key == "law_hash":
+                facts[key] = digest
+            else:
+                facts["forms_hash"][name] = digest
+        return facts
+
+    def unused(self) -> list[str]:
+        """The recorded parameters that this run does not use (a Newtonian fluid has no
+        polymer: no law, We or formulation), by flat name."""
+        if not self.fluid.newtonian:
+            return []
+        return ["we", "law", "law_params", "formulation"]
+
     def save(self, path: Path, **extra) -> None:
-        """Write the parameters, in groups (and extra facts of the run), as JSON, with
-        ``law_hash``, the sha256 of the law file's content."""
-        try:
-            facts = {"law_hash": file_hash(law_path(self.fluid.law))}
-        except (OSError, ValueError):
-            facts = {}
-        Path(path).write_text(json.dumps({"parameters": asdict(self), **facts, **extra},
-                                         indent=2) + "\n")
+        """Write the parameters, in groups (and extra facts of the run), as JSON, with the
+        hashes of the code it runs (:meth:`code`) and the parameters it does not use
+        (:meth:`unused`)."""
+        unused = {"unused": self.unused()} if self.unused() else {}
+        Path(path).write_text(json.dumps({"parameters": asdict(self), **self.code(), **unused,
+                                          **extra}, indent=2) + "\n")
+
+    @staticmethod
+    def code_changes(recorded: dict, now: dict) -> list[str]:
+        """The code files that changed between a record's hashes (:meth:`code`, as
+        ``parameters.json`` holds them) and those of now, in words (none: []); a hash the
+        record lacks (an older record) is not compared."""
+        out = []
+        pairs = [("the law file", recorded.get("law_hash"), now.get("law_hash"))]
+        old_forms = recorded.get("forms_hash") if isinstance(recorded.get("forms_hash"),
+                                                             dict) else {}
+        pairs += [(f"forms/{k}.py", v, now.get("forms_hash", {}).get(k))
+                  for k, v in old_forms.items()]
+        for what, before, after in pairs:
+            if before is not None and before != after:
+                out.append(f"{what} changed (sha256 {str(before)[:12]} recorded, "
+                           f"{str(after)[:12] if after else 'unreadable'} now)")
+        return out
 
     @classmethod
     def from_file(cls, path, demo: str | None = None) -> Parameters:

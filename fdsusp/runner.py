@@ -9,17 +9,19 @@ from its folder's last checkpoint (``resume``), or, in the same process, from wh
 
 from __future__ import annotations
 
+import json
 import platform
 import sys
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
 import dolfinx
 
 from fdsusp.checkpoint import Checkpoints
 from fdsusp.checks import BlowUpError
 from fdsusp.observers import Checkpointer, Files, Movie, Observer, Pictures, Progress, Stopped
-from fdsusp.parameters import check_output
+from fdsusp.parameters import Parameters, check_output
 from fdsusp.particles import OverlapError
 
 __all__ = ["Runner", "abort"]
@@ -34,6 +36,21 @@ def abort(comm) -> None:
     traceback.print_exc()
     sys.stderr.flush()
     comm.Abort(1)
+
+
+def _code_history(path, P, step: int) -> dict:
+    """The record's ``code_changed``: the hashes of the code (:meth:`Parameters.code`) that
+    ran up to each step at which a resumed run went on with changed files
+    (``--allow-changed-forms``), so that the record keeps what ran."""
+    try:
+        old = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return {}
+    history = list(old.get("code_changed", []))
+    if Parameters.code_changes(old, P.code()):
+        history.append({"until_step": step, "law_hash": old.get("law_hash"),
+                        "forms_hash": old.get("forms_hash")})
+    return {"code_changed": history} if history else {}
 
 
 class Runner:
@@ -97,9 +114,10 @@ class Runner:
         folder = self.ckpt.dir.parent
         if comm.rank == 0:
             folder.mkdir(parents=True, exist_ok=True)
+            facts = _code_history(folder / "parameters.json", P, sim.step) if resume else {}
             P.extended(sim.strain_of(end)).save(
                 folder / "parameters.json", command=sys.argv, ranks=comm.size,
-                dolfinx=dolfinx.__version__, python=platform.python_version())
+                dolfinx=dolfinx.__version__, python=platform.python_version(), **facts)
         observers = self.observers(progress, stop)
         files = observers[0]
         assert isinstance(files, Files)

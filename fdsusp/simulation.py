@@ -289,10 +289,25 @@ class Simulation:
         msh = self.cell.msh
         ncell = msh.topology.index_map(msh.topology.dim).size_local
         cells = np.asarray(msh.topology.original_cell_index[:ncell])
-        fits = np.array_equal(arrays["cells"], cells) and self.flow.fits(arrays)
+        fits = np.array_equal(arrays.get("cells"), cells) and self.flow.fits(arrays)
         if not self.comm.allreduce(fits, op=MPI.LAND):
             raise ValueError("--resume: the checkpoint was written on another mesh or "
                              "partition of it; resume with the same parameters and ranks")
+        own = {**self.polymer.state(), **self.bodies.state()}
+        wrong = sorted(k for k, v in own.items() if k in arrays and v is not None
+                       and np.shape(arrays[k]) != np.shape(v))
+        missing = sorted(k for k in ("centers", "angles", "U", "omega")
+                         if len(self.bodies) and k not in arrays)
+        wrong = self.comm.allreduce(wrong + missing, op=MPI.SUM)
+        if wrong:
+            raise ValueError(f"--resume: the checkpoint's {', '.join(sorted(set(wrong)))} do "
+                             "not fit this run (other disks or another law?); resume with the "
+                             "same parameters")
+        dt, step = self.params.numerics.dt, int(info["step"])
+        if not math.isclose(info["time"], step * dt, rel_tol=1e-12, abs_tol=1e-12 * dt):
+            raise ValueError(f"--resume: the checkpoint says step {step} at time "
+                             f"{info['time']!r}, but step {step} of dt = {dt:g} is at time "
+                             f"{step * dt:.10g}")
         self.flow.restore(info["solver"], {**shared, **arrays})
         self.polymer.restore(arrays)
         self.bodies.restore(arrays)

@@ -171,6 +171,12 @@ BAD = [
     (S, ["--config", "{cfg:we_inf}"], ["we = inf", "finite"]),
     # no code from data: a law outside forms/ in a record, not named by --law
     (S, ["--config", "{cfg:law_outside}"], ["--config", "transport_only.py", "--law"]),
+    # options that a choice makes meaningless (issue 20)
+    (ONE, ["--newtonian", "--law", "giesekus"], ["--law with --newtonian", "no polymer"]),
+    (TWO, ["--newtonian", "--law-param", "alpha=0.1"], ["--law-param with --newtonian"]),
+    (SIX, ["--newtonian", "--formulation", "log"], ["--formulation with --newtonian"]),
+    (S, ["--allow-changed-forms"], ["--allow-changed-forms goes with --resume"]),
+    (ONE, ["--movie", "abc"], ["--movie", "invalid float value: 'abc'"]),
     # the record of another demo
     (TWO, ["--config", "{cfg:single}"], ["single.json", "single_particle.py",
                                          "two_particles.py"]),
@@ -301,3 +307,25 @@ def test_pictures_ignore_the_working_folder(tmp_path, monkeypatch):
     assert (tmp_path / "picture.png").read_bytes()[:4] == b"\x89PNG" and png.name == \
         "picture.png"
     assert not marker.exists()
+
+
+def test_help_names_true_defaults(capsys):
+    """--help names the folder a demo writes by default, and no default that is not one."""
+    with pytest.raises(SystemExit):
+        demo(SIX).arguments(["--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "(default results/six_particles_<radii>)" in out
+    assert "results/startup_shear" not in out and "default None" not in out
+    P, _ = demo(SIX).arguments(["--radii", "unequal"])
+    assert P.output.folder == "results/six_particles_unequal"
+
+
+def test_movie_alone_and_unused_parameters(tmp_path):
+    """--movie alone (Debian 12's argparse passes its const through the type) gives about 100
+    frames; a Newtonian run records the polymer's parameters as unused."""
+    P, _ = demo(ONE).arguments(["--movie", "--strain", "2", "--dt", "0.01"])
+    assert P.output.movie == pytest.approx(0.02)        # 200 steps / 100 frames
+    P, _ = demo(ONE).arguments(["--newtonian"])
+    P.save(tmp_path / "parameters.json")
+    rec = json.loads((tmp_path / "parameters.json").read_text())
+    assert rec["unused"] == ["we", "law", "law_params", "formulation"]

@@ -318,3 +318,141 @@ def test_blow_up_cause_tells_the_slow_transport_mode_from_a_sudden_growth():
     assert "near a sliding side the fluid can move faster" in slow and "--frame balanced" in slow
     assert "sudden growth" in sudden and "2 step(s) before" in sudden
     assert "Courant" not in str(_blow_up(sim, "u"))       # never beyond: the We advice
+
+
+# Records that cannot lie (issue 20): a resume believes the folder only as far as the record
+# agrees with its files. Each tamper edits a copy of one tiny finished run; the resume is
+# refused (exit 2, the difference named, no traceback) and leaves every file byte-equal.
+def _edit_json(path, change):
+    data = json.loads(path.read_text())
+    change(data)
+    path.write_text(json.dumps(data))
+
+
+def _relabel(folder, step):
+    """The checkpoint of step 10 relabelled `step` everywhere in its record and file names."""
+    ck = folder / "checkpoint"
+    rec = json.loads((ck / "checkpoint.json").read_text())
+    old, new = rec["name"], f"step{step:09d}"
+    for f in ck.glob(old + ".*"):
+        f.rename(ck / f.name.replace(old, new))
+    rec.update(step=step, name=new, shared=rec["shared"].replace(old, new),
+               sizes={k.replace(old, new): v for k, v in rec["sizes"].items()})
+    rec["info"].update(step=step, time=step * 0.02, strain=step * 0.02)
+    (ck / "checkpoint.json").write_text(json.dumps(rec))
+
+
+def _truncate(path, size=1000):
+    with open(path, "r+b") as f:
+        f.truncate(size)
+
+
+RANK0 = "run/checkpoint/step000000010.rank0.npz"
+RECORD = "run/checkpoint/checkpoint.json"
+TAMPER = {
+    "law file edited": (lambda d: (d / "law.py").write_text((d / "law.py").read_text()
+                                                            + "# edited\n"),
+                        ["the law file changed", "--allow-changed-forms"]),
+    "form module changed": (lambda d: _edit_json(d / "run/parameters.json", lambda r: r[
+        "forms_hash"].update(transport="0" * 64)), ["forms/transport.py changed"]),
+    "step relabelled": (lambda d: _edit_json(d / RECORD, lambda r:
+                                             r.update(step=7)), ["step = 7", "facts say step 10"]),
+    "facts of another step": (lambda d: _edit_json(d / RECORD, lambda r:
+                                                   r["info"].update(step=7)),
+                              ["step = 10", "facts say step 7"]),
+    "relabelled throughout": (lambda d: _relabel(d / "run", 7), ["says step 7", "holds step 10"]),
+    "time edited": (lambda d: _edit_json(d / RECORD, lambda r:
+                                         r["info"].update(time=0.25)),
+                    ["step 10 at time 0.25", "at time 0.2"]),
+    "file outside the folder": (lambda d: _edit_json(d / RECORD,
+                                                     lambda r: r.update(shared="../../x.npz")),
+                                ["'../../x.npz'", "not a file of its folder"]),
+    "record not JSON": (lambda d: (d / RECORD).write_text("{"),
+                        ["checkpoint.json", "cannot be read"]),
+    "npz truncated": (lambda d: _truncate(d / RANK0), ["step000000010.rank0.npz",
+                                                        "has 1000 bytes"]),
+    "npz truncated, size edited": (lambda d: (_truncate(d / RANK0), _edit_json(
+        d / RECORD, lambda r: r["sizes"].update(
+            {RANK0.split("/")[-1]: 1000}))), ["step000000010.rank0.npz", "cannot be read"]),
+    "npz deleted": (lambda d: (d / RANK0).unlink(), ["step000000010.rank0.npz", "missing"]),
+}
+
+
+def _bytes(folder):
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and p.name != ".lock"}
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """A finished tiny run (n = 8, 10 steps) of a law file beside it: its folder."""
+    folder = tmp_path_factory.mktemp("finished")
+    (folder / "law.py").write_text((ROOT / "forms" / "oldroyd_b.py").read_text())
+    code, err = _main("startup_shear", "--n", "8", "--dt", "0.02", "--strain", "0.2",
+                      "--no-progress", "--law", str(folder / "law.py"), "--output",
+                      str(folder / "run"))
+    assert code == 0, err
+    return folder
+
+
+def _main(name, *argv):
+    """(exit code, stderr) of a demo's main in this process."""
+    import contextlib
+    import io
+
+    from support import demo
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            code = demo(name).main(list(argv))
+        except SystemExit as stop:
+            code = stop.code
+    return code, err.getvalue()
+
+
+def _copy(finished, tmp_path):
+    """A copy of the finished run and its law, its record naming the copy of the law."""
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(finished, copy)
+    _edit_json(copy / "run" / "parameters.json",
+               lambda r: r["parameters"]["fluid"].update(law=str(copy / "law.py")))
+    return copy
+
+
+def _resume(folder, *extra):
+    return _main("startup_shear", "--resume", str(folder / "run"), "--law",
+                 str(folder / "law.py"), "--strain", "0.3", "--no-progress", *extra)
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("tamper, words", TAMPER.values(), ids=TAMPER)
+def test_resume_refuses_a_record_that_lies(finished, tmp_path, tamper, words):
+    copy = _copy(finished, tmp_path)
+    tamper(copy)
+    before = _bytes(copy)
+    code, err = _resume(copy)
+    assert code == 2, err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err, err
+    assert _bytes(copy) == before
+
+
+@pytest.mark.serial
+def test_resume_with_a_changed_law_is_recorded(finished, tmp_path):
+    """--allow-changed-forms goes on with the edited law, and parameters.json keeps the hash
+    of the file that ran up to the checkpoint (computed here from the file's bytes)."""
+    import hashlib
+
+    copy = _copy(finished, tmp_path)
+    law = copy / "law.py"
+    first = hashlib.sha256(law.read_bytes()).hexdigest()
+    law.write_text(law.read_text() + "# edited\n")
+    code, err = _resume(copy, "--allow-changed-forms")
+    assert code == 0, err
+    rec = json.loads((copy / "run" / "parameters.json").read_text())
+    assert rec["law_hash"] == hashlib.sha256(law.read_bytes()).hexdigest()
+    assert [(c["until_step"], c["law_hash"]) for c in rec["code_changed"]] == [(10, first)]

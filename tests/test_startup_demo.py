@@ -99,3 +99,18 @@ def test_interrupt_leaves_valid_output(python, tmp_path, sig):
     grids = ET.parse(out / "fields.xdmf").findall(".//Grid[@Name='u']/Grid")
     assert len(grids) == len(range(0, steps + 1, 3))
     assert f"strain {steps * 0.01:.4g}" in stdout
+
+
+def test_analytic_only_where_exact(tmp_path):
+    """The analytic start-up is printed for Oldroyd-B's own file only: not for FENE-CR (12 %
+    off), a copy of a law elsewhere, a Newtonian fluid or eta_p = 0."""
+    from support import demo
+
+    copy = tmp_path / "oldroyd_b.py"
+    copy.write_text((ROOT / "forms" / "oldroyd_b.py").read_text())
+    exact = demo("startup_shear").exact
+    assert exact(Parameters.of(law="oldroyd_b").fluid)
+    assert exact(Parameters.of(law=str(ROOT / "forms" / "oldroyd_b.py")).fluid)
+    for fluid in (dict(law="fene_cr"), dict(law="giesekus"), dict(law=str(copy)),
+                  dict(newtonian=True), dict(eta_p=0.0)):
+        assert not exact(Parameters.of(**fluid).fluid), fluid
