@@ -50,6 +50,15 @@ def exact(F) -> bool:
         formfiles.path(F.law) == formfiles.path("oldroyd_b")
 
 
+def normalised(P) -> str:
+    """What eta_r and Psi1r of a time-dependent shear are normalised with, in words."""
+    S = P.shear
+    if S.protocol == "table":
+        return (f" (normalised with the nominal shear_rate {S.rate:g}, not with the rates of "
+                "the table)")
+    return f" (normalised with the rate amplitude {S.rate:g})" if S.protocol != "steady" else ""
+
+
 def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
     P, a = arguments(argv)
@@ -59,7 +68,7 @@ def main(argv=None) -> int:
         return code
     print(f"strain {row['strain']:.4g} (t = {row['time']:.4g}, We = {F.we:g}, n = {N.n}, "
           f"dt = {N.dt:g}): eta_r = {row['eta_r']:.8f}, Psi1_r = {row['psi1_r']:.8f}"
-          + (" (normalised with the rate amplitude)" if P.shear.protocol != "steady" else ""))
+          + normalised(P))
     if P.shear.protocol == "steady" and exact(F):
         # the exact start-up of Oldroyd-B (the other laws: fdsusp.verify.homogeneous_ode)
         t, lam = row["time"], P.lam

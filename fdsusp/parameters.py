@@ -567,9 +567,16 @@ class Parameters:
 
     @property
     def courant(self) -> float:
-        """|u|max dt / h, with |u|max = shear_rate H / 2 of the particle-free cell."""
+        """|u|max dt / h, with |u|max = |shear_rate|max H / 2 of the particle-free cell at the
+        largest rate the protocol imposes (:meth:`fdsusp.shear.Protocol.max_rate`)."""
         N = self.numerics
-        return abs(self.shear.rate) * N.H / 2 * N.dt / N.h
+        return self.max_rate * N.H / 2 * N.dt / N.h
+
+    @property
+    def max_rate(self) -> float:
+        """The largest |shear_rate(t)| of the run (the nominal rate but for a table)."""
+        S = self.shear
+        return S.history.max_rate(S.strain / S.rate)
 
     def dt_limit(self) -> float:
         """The law's largest dt of the explicit stress update (:func:`fdsusp.laws.dt_limit`,
@@ -649,10 +656,12 @@ class Parameters:
         if N.allow_large_dt:
             return
         h = N.h
+        rate = self.max_rate
+        at = "" if rate == abs(S.rate) else f" at the largest rate {rate:g} of the {S.protocol}"
         _need(self.courant <= COURANT_MAX,
               f"dt = {N.dt} gives Courant number {self.courant:.3g} > {COURANT_MAX} "
-              f"(|u|max = {S.rate * N.H / 2:g}, h = {h:g}); allowed: dt <= "
-              f"{COURANT_MAX * h / (S.rate * N.H / 2):.4g}, or pass "
+              f"(|u|max = {rate * N.H / 2:g}{at}, h = {h:g}); allowed: dt <= "
+              f"{COURANT_MAX * h / (rate * N.H / 2):.4g}, or pass "
               "allow_large_dt (--allow-large-dt)")
         limit = dt_limit(law, self.lam, law_params)
         if limit == DT_LAM_MAX * self.lam:

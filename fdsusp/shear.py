@@ -28,6 +28,9 @@ __all__ = ["PROTOCOLS", "Oscillatory", "Protocol", "Reversal", "Steady", "Table"
 
 #: Fewest steps per period 2 pi / frequency of oscillatory shear.
 STEPS_PER_PERIOD_MIN = 20
+#: Largest strain |shear_rate| t of a table's rates over the run: beyond it the shift Delta
+#: mod L keeps no digit.
+STRAIN_MAX = 1e12
 
 
 @dataclass(frozen=True)
@@ -55,6 +58,11 @@ class Protocol:
         """Whether the rate jumps in (t0, t1] (AB2 then restarts with a forward Euler step,
         so that it does not extrapolate across the jump)."""
         return False
+
+    def max_rate(self, t_end: float) -> float:
+        """The largest |shear_rate(t)| up to time t_end: what the explicit limits on dt take
+        (the Courant number, :meth:`fdsusp.parameters.Parameters.check`)."""
+        return abs(self.rate0)
 
     def check(self, dt: float, t_end: float, allow_large_dt: bool) -> None:
         """Raise ValueError, naming the option, for options out of range with time step dt
@@ -155,6 +163,10 @@ class Table(Protocol):
         inside = (T > t0) & (T <= t1)
         return bool(np.any(inside[1:] & (R[1:] != R[:-1])))
 
+    def max_rate(self, t_end):
+        T, R = np.asarray(self.times, float), np.abs(np.asarray(self.rates, float))
+        return float(R[T < t_end].max(initial=0.0)) if len(T) == len(R) else math.inf
+
     def check(self, dt, t_end, allow_large_dt):
         T, R = np.asarray(self.times, float), np.asarray(self.rates, float)
         if len(T) == 0 or len(T) != len(R):
@@ -165,6 +177,12 @@ class Table(Protocol):
         if T[0] != 0 or (np.diff(T) <= 0).any():
             raise ValueError(f"table: times = {T.tolist()} must start at 0 and increase "
                              "(--table)")
+        with np.errstate(all="ignore"):
+            strain = np.float64(self.max_rate(t_end)) * np.float64(t_end)
+        if not strain < STRAIN_MAX:
+            raise ValueError(f"table: rates up to {self.max_rate(t_end):g} over the time "
+                             f"{t_end:g} of the run reach a strain beyond {STRAIN_MAX:g}, where "
+                             "the Lees-Edwards shift loses all precision (--table)")
 
 
 #: The protocols by name.
@@ -207,24 +225,40 @@ def _number(v) -> bool:
 
 
 def read_table(path) -> dict[str, list]:
-    """The options of a ``table`` protocol from a CSV file with a header and the columns
-    time, shear_rate.
+    """The options of a ``table`` protocol from a CSV file: the header ``time,shear_rate``
+    (a UTF-8 byte-order mark before it is taken), then one row of two numbers per line; blank
+    lines are skipped. Every line is checked: a row with another number of cells, or a cell
+    that is not a finite number, is refused, named by its line.
 
     Raises:
-        ValueError: the file cannot be read or is not such a table (naming --table).
+        ValueError: the file cannot be read or is not such a table (naming --table and the
+            line).
     """
     try:
-        with open(path, newline="") as f:
+        with open(path, newline="", encoding="utf-8-sig") as f:
             rows = list(csv.reader(f))
-    except (OSError, UnicodeDecodeError) as err:
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise ValueError(f"--table {path}: cannot be read ({err})") from None
     head = [c.strip() for c in rows[0]] if rows else []
-    if head[:2] != ["time", "shear_rate"]:
-        raise ValueError(f"--table {path}: the first line must be the header time,shear_rate")
-    try:
-        data = np.array([[float(c) for c in r[:2]] for r in rows[1:] if r], dtype=float)
-    except ValueError as err:
-        raise ValueError(f"--table {path}: {err}") from None
-    if data.ndim != 2 or len(data) == 0:
+    if head != ["time", "shear_rate"]:
+        raise ValueError(f"--table {path}: the first line must be the header time,shear_rate "
+                         f"(it is {','.join(head)!r})")
+    data = []
+    for line, row in enumerate(rows[1:], start=2):
+        if not any(c.strip() for c in row):
+            continue
+        if len(row) != 2:
+            raise ValueError(f"--table {path}: line {line} has {len(row)} cells "
+                             f"({','.join(row)!r}): give time,shear_rate")
+        try:
+            values = [float(c) for c in row]
+        except ValueError:
+            raise ValueError(f"--table {path}: line {line} ({','.join(row)!r}) is not two "
+                             "numbers") from None
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"--table {path}: line {line} ({','.join(row)!r}) must be finite "
+                             "numbers (no inf or nan)")
+        data.append(values)
+    if not data:
         raise ValueError(f"--table {path}: no rows")
-    return {"times": data[:, 0].tolist(), "rates": data[:, 1].tolist()}
+    return {"times": [t for t, _ in data], "rates": [r for _, r in data]}

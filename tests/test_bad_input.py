@@ -76,6 +76,20 @@ CONFIGS = {
     "single": {"parameters": {"demo": "single_particle.py", "n": 8}},
     "startup": {"parameters": {"demo": "startup_shear.py", "n": 8}},
 }
+# Tables for --shear table ({tab:NAME}), as bytes
+TABLES = {
+    "three_cells": b"time,shear_rate\n0,1,5\n",
+    "one_cell": b"time,shear_rate\n0,1\n0.1\n",
+    "words": b"time,shear_rate\n0,abc\n",
+    "inf": b"time,shear_rate\n0,inf\n",
+    "nohead": b"0,1\n",
+    "empty": b"time,shear_rate\n",
+    "latin1": b"time,shear_rate\n0,\xe9\n",
+    "unordered": b"time,shear_rate\n0,1\n0.1,2\n0.05,1\n",
+    "fast": b"time,shear_rate\n0,1\n0.1,10\n",
+    "huge": b"\xef\xbb\xbftime,shear_rate\n0,1e308\n",
+}
+T = ["--shear", "table", "--table"]
 
 BAD = [
     # not finite where a finite number is meant
@@ -177,6 +191,20 @@ BAD = [
     (SIX, ["--newtonian", "--formulation", "log"], ["--formulation with --newtonian"]),
     (S, ["--allow-changed-forms"], ["--allow-changed-forms goes with --resume"]),
     (ONE, ["--movie", "abc"], ["--movie", "invalid float value: 'abc'"]),
+    # tables: every line checked, the limits at the largest rate (issue 20)
+    (S, [*T, "{tab:three_cells}"], ["three_cells.csv", "line 2 has 3 cells", "'0,1,5'"]),
+    (S, [*T, "{tab:one_cell}"], ["one_cell.csv", "line 3 has 1 cells"]),
+    (S, [*T, "{tab:words}"], ["words.csv", "line 2", "not two numbers"]),
+    (S, [*T, "{tab:inf}"], ["inf.csv", "line 2", "finite"]),
+    (S, [*T, "{tab:nohead}"], ["nohead.csv", "header time,shear_rate"]),
+    (S, [*T, "{tab:empty}"], ["empty.csv", "no rows"]),
+    (S, [*T, "{tab:latin1}"], ["latin1.csv", "cannot be read"]),
+    (S, [*T, "{tab:unordered}"], ["times", "must start at 0 and increase"]),
+    (S, [*T, "{tab:fast}"], ["Courant number 0.8 > 0.125", "largest rate 10 of the table"]),
+    (ONE, [*T, "{tab:fast}"], ["Courant number 0.8 > 0.125", "largest rate 10 of the table"]),
+    (S, [*T, "{tab:huge}"], ["table: rates up to 1e+308", "strain beyond"]),
+    (S, [*T, "{tab:huge}", "--allow-large-dt"], ["table: rates up to 1e+308", "strain beyond"]),
+    (S, ["--table", "{tab:fast}"], ["'rates' is not an option of steady shear"]),
     # the record of another demo
     (TWO, ["--config", "{cfg:single}"], ["single.json", "single_particle.py",
                                          "two_particles.py"]),
@@ -196,11 +224,13 @@ def files(tmp_path, monkeypatch):
     for name, record in CONFIGS.items():
         text = record if isinstance(record, str) else json.dumps(record)
         (tmp_path / f"{name}.json").write_text(text)
+    for name, data in TABLES.items():
+        (tmp_path / f"{name}.csv").write_bytes(data)
 
     def fill(args):
         out = []
         for a in args:
-            for kind, ext in (("law", ".py"), ("cfg", ".json")):
+            for kind, ext in (("law", ".py"), ("cfg", ".json"), ("tab", ".csv")):
                 if a.startswith("{" + kind + ":"):
                     a = str(tmp_path / (a[len(kind) + 2:-1] + ext))
             out.append(a.replace("{tmp}", str(tmp_path)))
@@ -329,3 +359,20 @@ def test_movie_alone_and_unused_parameters(tmp_path):
     P.save(tmp_path / "parameters.json")
     rec = json.loads((tmp_path / "parameters.json").read_text())
     assert rec["unused"] == ["we", "law", "law_params", "formulation"]
+
+
+def test_table_read_strictly(tmp_path):
+    """A table with a UTF-8 byte-order mark and blank lines is read as written; its largest
+    rate, not the nominal one, sets the Courant number (10 * H/2 * dt / h by hand)."""
+    from fdsusp.shear import read_table
+
+    path = tmp_path / "t.csv"
+    path.write_bytes(b"\xef\xbb\xbftime,shear_rate\r\n0,1\r\n\r\n0.1, -10\r\n\n")
+    options = read_table(path)
+    assert options == {"times": [0.0, 0.1], "rates": [1.0, -10.0]}
+    P = Parameters.of(n=8, dt=0.002, strain=0.2, shear="table", shear_options=options)
+    P.check()
+    assert P.courant == pytest.approx(10 * 0.5 * 0.002 * 8)
+    assert P.replace(strain=0.1).courant == pytest.approx(0.5 * 0.002 * 8)   # before it
+    fast = P.replace(dt=0.02, allow_large_dt=True)
+    assert fast.over_limits() == ["Courant number 0.8 > 0.125"]   # what a blow-up blames
