@@ -61,10 +61,8 @@ def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
     P, a = arguments(argv)
     if not a.paper:
-        code, row = cli.run("single_particle.py", P, a, comm)
-        if cli.wrote(P) and comm.rank == 0:
-            out = Path(P.output.folder)
-            plot_rheology({"": out}, out, P.fluid.newtonian, P.shear.rate)
+        code, row = cli.run("single_particle.py", P, a, comm, plots=lambda out: plot_rheology(
+            {"": out}, out, P.fluid.newtonian, P.shear.rate))
         if row is not None and comm.rank == 0:
             spin = -row["omega_0"] / P.shear.rate
             print(f"strain {row['strain']:.4g}: omega/(-rate) = {spin:.6f}, "

@@ -20,7 +20,6 @@ Run:  python3 demos/six_particles.py [--radii unequal] [--we 1] [--snapshots 6]
 """
 
 import sys
-from pathlib import Path
 
 from mpi4py import MPI
 
@@ -87,11 +86,11 @@ def main(argv=None) -> int:
         print(f"configuration {a.radii}" + (f", seed {a.seed}" if a.seed is not None else "")
               + ": [x, y, r] =\n  " + "\n  ".join(f"[{x:.6f}, {y:.6f}, {r:.6f}]"
                                                   for x, y, r in P.particles.disks), flush=True)
-    code, _ = cli.run("six_particles.py", P, a, comm)
-    if cli.wrote(P) and comm.rank == 0:
-        out = Path(P.output.folder)
+    def plots(out):
         plot_rheology({"": out}, out, P.fluid.newtonian)
         print(f"plots in {out}")
+
+    code, _ = cli.run("six_particles.py", P, a, comm, plots=plots)
     return code
 
 

@@ -74,12 +74,12 @@ def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
     P, a = arguments(argv)
     if not a.paper:
-        code, _ = cli.run("two_particles.py", P, a, comm)
-        if cli.wrote(P) and comm.rank == 0:
-            out = Path(P.output.folder)
+        def plots(out):
             plot_orbit({"": out}, 0, out / "orbit.png")
             plot_rheology({"": out}, out, P.fluid.newtonian)
             print(f"plots in {out}")
+
+        code, _ = cli.run("two_particles.py", P, a, comm, plots=plots)
         return code
     study = [P.replace(n=n, points=points, dt=dt, strain=a.strain or PAPER_STRAIN,
                      output=str(Path(P.output.folder) / f"h{n}")) for n, points, dt in PAPER]

@@ -24,16 +24,25 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Checkpoints", "record"]
+__all__ = ["WRITE_FAILED", "Checkpoints", "WriteError", "raise_any", "record", "replace_file",
+           "savez"]
 
 RECORD = "checkpoint.json"
+#: The exit code of a run whose folder could not be written (a full disk, a folder made
+#: read-only): :data:`fdsusp.cli.EXIT`.
+WRITE_FAILED = 6
 #: The key of the step in each rank's file (beside the arrays of the run).
 STEP_KEY = "checkpoint_step"
 
 
-def _replace(path: Path, write) -> None:
-    """Write ``path`` atomically: write(file) to a temporary file, sync it, rename it; the
-    temporary file is removed if that fails."""
+def replace_file(path: Path, write) -> None:
+    """Write ``path`` atomically: write(file) to a temporary file beside it (``.tmp``), sync
+    it, rename it; the temporary file is removed if that fails (a full disk, a read-only
+    folder), so only the old file or the new one is ever there.
+
+    Raises:
+        OSError: the file could not be written (its path named).
+    """
     tmp = path.with_name(path.name + ".tmp")
     try:
         with open(tmp, "wb") as f:
@@ -41,9 +50,25 @@ def _replace(path: Path, write) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
+    except BaseException as err:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        if isinstance(err, OSError) and err.filename is None:
+            raise OSError(err.errno, err.strerror, str(path)) from None
         raise
+
+
+def savez(f, arrays: dict[str, np.ndarray], compress: bool = False) -> None:
+    """``np.savez`` (or ``savez_compressed``) into an open file, the archive closed even when
+    a write fails (numpy's leaves it to the garbage collector, which then reports an error
+    of its own)."""
+    kind = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with zipfile.ZipFile(f, "w", kind, allowZip64=True) as z:
+        for key, value in arrays.items():
+            with z.open(key + ".npy", "w", force_zip64=True) as fid:
+                np.lib.format.write_array(fid, np.asanyarray(value))
 
 
 def _sync_dir(path: Path) -> None:
@@ -135,6 +160,31 @@ def _files(rec: dict | None) -> set[str]:
         ({rec["shared"]} if rec["shared"] is not None else set())
 
 
+class WriteError(OSError):
+    """A file of a run could not be written, raised alike on every rank (:func:`raise_any`)."""
+
+
+def raise_any(comm, err: OSError | None, remove=()) -> None:
+    """Raise :class:`WriteError` on every rank if any rank had a write error (collective),
+    after removing this rank's files ``remove`` (those of a write that did not complete).
+
+    Args:
+        comm: Communicator.
+        err: This rank's error, or None.
+        remove: Paths to delete on failure.
+    """
+    errors = comm.allgather(None if err is None else (err.errno, err.strerror, err.filename))
+    first = next((e for e in errors if e is not None), None)
+    if first is None:
+        return
+    for f in remove:
+        try:
+            Path(f).unlink(missing_ok=True)
+        except OSError:
+            pass
+    raise WriteError(*first)
+
+
 class Checkpoints:
     """The checkpoints in ``folder/checkpoint``.
 
@@ -162,8 +212,8 @@ class Checkpoints:
                 of the previous checkpoint.
 
         Raises:
-            OSError: (every rank) a file could not be written: the temporary files are gone
-                and the previous checkpoint is intact.
+            WriteError: (every rank) a file could not be written: the temporary files are
+                gone and the previous checkpoint is intact.
         """
         comm = self.comm
         name = f"step{step:09d}"
@@ -181,11 +231,11 @@ class Checkpoints:
                 self.dir.mkdir(exist_ok=True)
             comm.barrier()
             for file, arrays in mine.items():
-                _replace(self.dir / file, lambda f, a=arrays: np.savez(f, **a))
+                replace_file(self.dir / file, lambda f, a=arrays: savez(f, a))
                 sizes[file] = (self.dir / file).stat().st_size
         except OSError as e:
             err = e
-        self._raise_any(err, new)
+        raise_any(comm, err, new)
         for d in comm.allgather(sizes):                 # every part is on disk
             sizes.update(d)
         if shared is None and keep in (self.record or {}).get("sizes", {}):
@@ -194,12 +244,12 @@ class Checkpoints:
                   "sizes": sizes, "info": info}
         if comm.rank == 0:
             try:
-                _replace(self.dir / RECORD,
+                replace_file(self.dir / RECORD,
                          lambda f: f.write(json.dumps(record, indent=1).encode()))
                 _sync_dir(self.dir)
             except OSError as e:
                 err = e
-        self._raise_any(err, new)
+        raise_any(comm, err, new)
         if comm.rank == 0:
             wanted = {RECORD} | _files(record)
             for f in self.dir.iterdir():
@@ -207,22 +257,6 @@ class Checkpoints:
                     f.unlink(missing_ok=True)
         self.record = record
         comm.barrier()
-
-    def _raise_any(self, err: OSError | None, remove: list[Path]) -> None:
-        """Raise (on every rank) the error of any rank, after removing this rank's new
-        files ``remove``: the previous checkpoint is then what the folder holds."""
-        errors = self.comm.allgather(None if err is None else (type(err), err.errno,
-                                                               err.strerror, err.filename))
-        first = next((e for e in errors if e is not None), None)
-        if first is None:
-            return
-        for f in remove:
-            try:
-                f.unlink(missing_ok=True)
-            except OSError:
-                pass
-        kind, errno, strerror, filename = first
-        raise kind(errno, strerror, filename)
 
     def read(self) -> tuple[dict, dict[str, np.ndarray], dict[str, np.ndarray]]:
         """The last checkpoint: (record, this rank's arrays, the shared arrays), each file

@@ -3,7 +3,9 @@
 Exit codes (:data:`EXIT`): 0 done; 1 an internal error (a traceback; under MPI all ranks
 end); 2 bad input (nothing written); 3 two disks came to overlap, 4 the solution blew up,
 5 stopped by SIGINT (Ctrl-C) or SIGTERM: in these three the output is valid up to the last
-step written, and a stopped run continues with ``--resume FOLDER``.
+step written, and a stopped run continues with ``--resume FOLDER``; 6 a file of the run could
+not be written (a full disk, a folder made read-only): one line names it, no temporary file is
+left, and the last checkpoint is intact (a run writes its first one at its first step).
 """
 
 from __future__ import annotations
@@ -14,11 +16,12 @@ import math
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from fdsusp import checkpoint, formfiles
 from fdsusp.laws import FORMULATIONS
-from fdsusp.parameters import FRAMES, Parameters, check_output
+from fdsusp.parameters import FRAMES, Parameters, check_environment, check_output, check_reach
 from fdsusp.particles import OverlapError
 from fdsusp.shear import PROTOCOLS, read_table
 from fdsusp.solvers import SOLVERS
@@ -26,7 +29,8 @@ from fdsusp.solvers import SOLVERS
 __all__ = ["EXIT", "Stop", "guard", "mesh_study", "parser", "parameters", "run"]
 
 #: The exit codes of the demos.
-EXIT = {"done": 0, "error": 1, "bad input": 2, "overlap": 3, "blow-up": 4, "stopped": 5}
+EXIT = {"done": 0, "error": 1, "bad input": 2, "overlap": 3, "blow-up": 4, "stopped": 5,
+        "write failed": checkpoint.WRITE_FAILED}
 #: Frames of ``--movie`` given without a strain between them: about this many over the run.
 MOVIE_FRAMES = 100
 
@@ -343,7 +347,8 @@ def _say(comm, msg: str, err: bool = False) -> None:
         print(msg, file=sys.stderr if err else sys.stdout, flush=True)
 
 
-def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, dict | None]:
+def run(name: str, P: Parameters, args: argparse.Namespace, comm,
+        plots: Callable[[Path], None] | None = None) -> tuple[int, dict | None]:
     """Check P, run it, and report refusals, stops and their causes (exit codes: module
     docstring).
 
@@ -352,6 +357,9 @@ def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, 
         P: The parameters.
         args: The demo's options (``no_progress``, ``resume``, ``overwrite``).
         comm: Communicator.
+        plots: Draws the demo's plots into the run folder (called on rank 0 after a run
+            that wrote a time series, the folder still locked: no other run can take it
+            before the last file is written).
 
     Returns:
         (exit code, last time-series row, None if none was written).
@@ -362,6 +370,8 @@ def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, 
     with Stop() as stop:
         try:
             P.check()
+            check_environment()
+            check_reach(P)
             check_output(P.output.folder)
             n = P.numerics.n
             if n**2 < comm.size:
@@ -372,7 +382,11 @@ def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, 
             _say(comm, f"{name}: error: {err}", err=True)
             return EXIT["bad input"], None
         try:
-            return _run(name, P, args, comm, resume, stop)
+            code, row = _run(name, P, args, comm, resume, stop)
+            if plots is not None and comm.rank == 0 and wrote(P) \
+                    and code not in (EXIT["bad input"], EXIT["write failed"]):
+                plots(Path(P.output.folder))
+            return code, row
         finally:
             lock.release(tidy=True)
 
@@ -383,6 +397,8 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
     from fdsusp.simulation import Simulation
 
     F, N, S, out = P.fluid, P.numerics, P.shear, P.output.folder
+    for warning in P.particles.warnings(N.L, N.H, N.n):
+        _say(comm, f"{name}: warning: {warning}", err=True)
     fluid = "Newtonian" if F.newtonian else f"{F.law}, We = {F.we:g}"
     disks = f", {len(P.particles.disks)} disks" if P.particles.disks else ""
     _say(comm, f"{name}: n = {N.n}, dt = {N.dt:g}, strain {S.strain:g} ({P.steps} steps), "
@@ -413,6 +429,11 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
         except KeyboardInterrupt:
             code = EXIT["stopped"]
             stop.append("SIGINT")
+        except OSError as err:                              # a full disk, a read-only folder
+            from fdsusp.runner import written
+
+            _say(comm, f"{name}: error: {written(err)}; {_last_checkpoint(out)}", err=True)
+            return EXIT["write failed"], None
         if comm.allreduce(len(stop)) and code == EXIT["done"]:
             code = EXIT["stopped"]
         steps, wall = sim.step - sim.start, time.perf_counter() - t0
@@ -432,6 +453,17 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
         return code, row
     finally:
         sim.close()
+
+
+def _last_checkpoint(folder) -> str:
+    """What a run that could not write its folder leaves to resume, in words."""
+    try:
+        rec = checkpoint.record(folder)
+    except ValueError:
+        return f"no checkpoint was written: nothing to resume in {folder}"
+    return (f"the last checkpoint (step {rec['step']}, strain {rec['info'].get('strain', 0):.4g})"
+            f" is intact: make room (or make the folder writable) and continue with --resume "
+            f"{folder}")
 
 
 def mesh_study(name: str, study: list[Parameters], args: argparse.Namespace,

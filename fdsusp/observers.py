@@ -161,8 +161,10 @@ class Progress(Observer):
 
 
 class Checkpointer(Observer):
-    """Checkpoints (:class:`fdsusp.checkpoint.Checkpoints`): every ``every`` steps (None:
-    about every :data:`CHECKPOINT_SECONDS` of work; 0: never), at the last step, and when a
+    """Checkpoints (:class:`fdsusp.checkpoint.Checkpoints`): at the first step of a new run
+    (so that a write error, a full disk, shows at once and a kill soon after leaves
+    something to resume), every ``every`` steps (None: about every
+    :data:`CHECKPOINT_SECONDS` of work; 0: never), at the last step, and when a
     signal asks the run to stop (``stop``, a list that signal handlers fill: then it raises
     :class:`Stopped` after writing it). It asks the other observers for their facts.
     """
@@ -172,6 +174,7 @@ class Checkpointer(Observer):
 
     def start(self, sim, end, resume):
         self.end, self.last = end, time.perf_counter()
+        self.first = resume is None                     # a new run: a checkpoint at once
 
     def row(self, sim, row):
         # a signal on any rank, and (without checkpoint_every) a checkpoint due
@@ -179,6 +182,7 @@ class Checkpointer(Observer):
         sim.comm.Allreduce(MPI.IN_PLACE, flags, op=MPI.MAX)
         halt = bool(flags[0])
         due = (sim.step % self.every == 0) if self.every else bool(flags[1])
+        due, self.first = due or self.first, False
         if self.every != 0 and (due or halt or sim.step == self.end):
             info, arrays = sim.state()
             for o in self.observers:

@@ -34,6 +34,7 @@ import ufl
 from dolfinx import fem
 
 from fdsusp import compat
+from fdsusp.checkpoint import replace_file, savez
 
 __all__ = ["CELLS", "COLUMNS", "MAY_BE_NAN", "RUN_FILES", "Film", "RunOutput", "claim", "trace_A"]
 
@@ -74,29 +75,41 @@ def claim(folder, comm, overwrite: bool = False, resume: bool = False):
             err = (f"--output {folder} already holds a run ({', '.join(held)}): pass "
                    "--overwrite to replace it, --resume to continue it, or another --output")
         else:
-            folder.mkdir(parents=True, exist_ok=True)
-            lock = open(folder / ".lock", "a+")
             try:
-                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                lock.seek(0)
-                pid = lock.read().strip()
-                lock.close()
-                lock = None
-                err = f"--output {folder} is in use by another run (pid {pid or '?'})"
-            else:
-                lock.seek(0)
-                lock.truncate()
-                lock.write(str(os.getpid()))
-                lock.flush()
-                if overwrite and not resume:
-                    for f in held + [f.name for f in folder.glob("trA_*.png")]:
-                        p = folder / f
-                        shutil.rmtree(p) if p.is_dir() else p.unlink()
+                old = held + [f.name for f in folder.glob("trA_*.png")]
+                lock, err = _lock(folder, old if overwrite and not resume else [])
+            except OSError as e:
+                err = f"--output {folder}: cannot write there ({e.strerror}: {e.filename})"
     err = comm.bcast(err, root=0)
     if err is not None:
         raise ValueError(err)
     return Lock(folder, lock, created)
+
+
+def _lock(folder: Path, remove: list[str]):
+    """(the locked file, None), or (None, why not): the lock of a run folder, taken (made if
+    need be) for this process, and then the files ``remove`` of the run it held deleted.
+
+    Raises:
+        OSError: the folder or its lock cannot be made or written.
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    lock = open(folder / ".lock", "a+")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        lock.seek(0)
+        pid = lock.read().strip()
+        lock.close()
+        return None, f"--output {folder} is in use by another run (pid {pid or '?'})"
+    lock.seek(0)
+    lock.truncate()
+    lock.write(str(os.getpid()))
+    lock.flush()
+    for f in remove:
+        p = folder / f
+        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    return lock, None
 
 
 class Lock:
@@ -115,6 +128,23 @@ class Lock:
         if tidy and self.created and [f.name for f in self.folder.iterdir()] == [lock.name]:
             lock.unlink()
             self.folder.rmdir()
+
+
+def kept_rows(path: Path, columns: list[str], rows: int) -> list[bytes]:
+    """The lines of a time series (``timeseries.csv``) as written, bytes and line ends
+    kept: the header and at least ``rows`` rows (a resumed run's).
+
+    Raises:
+        ValueError: it does not hold them (or has another header).
+    """
+    try:
+        lines = path.read_bytes().splitlines(keepends=True)
+    except OSError as err:
+        raise ValueError(f"--resume: {path} cannot be read ({err.strerror})") from None
+    if len(lines) < rows + 1 or lines[0].strip() != ",".join(columns).encode() \
+            or not lines[rows].endswith(b"\n"):
+        raise ValueError(f"--resume: {path} does not hold the {rows} rows of the checkpoint")
+    return lines
 
 
 class RunOutput:
@@ -138,18 +168,15 @@ class RunOutput:
             path = self.folder / "timeseries.csv"
             if keep_rows is None:
                 self._file = open(path, "w", newline="")
-                self._csv = csv.writer(self._file)
+                self._csv = csv.writer(self._file, lineterminator="\n")
                 self._csv.writerow(self.columns)
             else:
-                lines = path.read_text().splitlines(keepends=True)[:keep_rows + 1]
-                if len(lines) != keep_rows + 1 or lines[0].strip() != ",".join(self.columns):
-                    raise ValueError(f"--resume: {path} does not hold the {keep_rows} rows of "
-                                     "the checkpoint")
-                tmp = path.with_suffix(".csv.tmp")
-                tmp.write_text("".join(lines))
-                os.replace(tmp, path)
+                lines = kept_rows(path, self.columns, keep_rows)
+                if len(lines) > keep_rows + 1:             # cut back to the checkpoint
+                    replace_file(path, lambda f: f.write(b"".join(lines[:keep_rows + 1])))
+                end = b"\r\n" if lines[0].endswith(b"\r\n") else b"\n"   # as written
                 self._file = open(path, "a", newline="")
-                self._csv = csv.writer(self._file)
+                self._csv = csv.writer(self._file, lineterminator=end.decode())
             self._file.flush()
         self._parts: FieldParts | None = None
 
@@ -338,10 +365,8 @@ class FieldParts:
                               CollectionType="Temporal")
             c.extend(grids)
         ET.indent(root)
-        path = self.folder / "fields.xdmf"
-        tmp = path.with_suffix(".xdmf.tmp")
-        ET.ElementTree(root).write(tmp, encoding="unicode", xml_declaration=True)
-        os.replace(tmp, path)
+        replace_file(self.folder / "fields.xdmf", lambda f: ET.ElementTree(root).write(
+            f, encoding="utf-8", xml_declaration=True))
 
 
 class Film:
@@ -370,11 +395,9 @@ class Film:
         on ranks other than 0)."""
         if shot is None:
             return
-        tmp = self.dir / f".shot_{step:09d}.tmp"
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **{k: np.asarray(v, dtype=np.float16) if k == "values"
-                                      else v for k, v in shot.items() if v is not None})
-        os.replace(tmp, self.dir / f"shot_{step:09d}.npz")
+        arrays = {k: np.asarray(v, dtype=np.float16) if k == "values" else v
+                  for k, v in shot.items() if v is not None}
+        replace_file(self.dir / f"shot_{step:09d}.npz", lambda f: savez(f, arrays, True))
 
     def encode(self) -> None:
         """Write ``movie.mp4`` from the pictures kept (again: ``python -m fdsusp.pictures
@@ -443,8 +466,7 @@ def _points_grid(t: float, x: np.ndarray, disk: np.ndarray) -> str:
 
 def _write_xdmf(path: Path, name: str, grids: list[str]) -> None:
     """Write a temporal collection of grids, replacing the file atomically."""
-    tmp = path.with_suffix(".xdmf.tmp")
-    tmp.write_text('<?xml version="1.0"?>\n<Xdmf Version="3.0"><Domain>'
-                   f'<Grid Name="{name}" GridType="Collection" CollectionType="Temporal">\n'
-                   + "\n".join(grids) + "\n</Grid></Domain></Xdmf>\n")
-    os.replace(tmp, path)
+    text = ('<?xml version="1.0"?>\n<Xdmf Version="3.0"><Domain>'
+            f'<Grid Name="{name}" GridType="Collection" CollectionType="Temporal">\n'
+            + "\n".join(grids) + "\n</Grid></Domain></Xdmf>\n")
+    replace_file(path, lambda f: f.write(text.encode()))

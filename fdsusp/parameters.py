@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fdsusp.checkpoint import replace_file
 from fdsusp.formfiles import law as load_law
 from fdsusp.formfiles import path as law_path
 from fdsusp.frame import LeesEdwards
@@ -35,8 +36,8 @@ from fdsusp.shear import Protocol, protocol
 from fdsusp.solvers import SOLVERS
 
 __all__ = ["COURANT_MAX", "COURANT_MEASURED_MAX", "DT_COUPLING_MAX", "FLAT", "FRAMES", "Fluid",
-           "Numerics", "Output", "Parameters", "Particles", "Shear", "check_output",
-           "check_types"]
+           "Numerics", "Output", "Parameters", "Particles", "Shear", "check_environment",
+           "check_output", "check_reach", "check_types"]
 
 #: Largest Courant number |u|max dt / h of the explicit DG/AB2 stress update. The measured
 #: AB2 limit of the upwind DQ1 operator (benchmarks/dg_stability.py) is 0.179 in the shear
@@ -60,8 +61,27 @@ POINTS_MAX_FACTOR = 4
 #: Smallest eta_p / (eta_s + eta_p) of a polymer (0 is no polymer): below it lam / eta_p, which
 #: scales tr A, loses all precision or overflows.
 ETA_P_MIN = 1e-10
+#: Smallest radius of a disk in cells of the mesh (below it the mesh does not see it), and
+#: the radius below which a run is warned of as under-resolved (the paper's: 5 cells).
+RADIUS_CELLS_MIN = 0.25
+RADIUS_CELLS_WARN = 2
 #: Most frames of a movie (each is kept as a picture in the run folder).
 MOVIE_MAX = 2000
+#: Most bytes of one name in a path (Linux's NAME_MAX, that of every common file system).
+NAME_MAX = 255
+#: Bytes a whole path may have (Linux's PATH_MAX, with its closing zero).
+PATH_MAX = 4096
+#: Most steps of a run: beyond it the time series alone is tens of GB and the run days long.
+STEPS_MAX = 10**8
+#: Bytes of a time-series row (about; more with disks).
+ROW_BYTES = 350
+#: Least seconds of a step per cell of the mesh (measured: 1.5e-5 at n = 100, 2.7e-5 at
+#: n = 25; docs/results.md).
+SECONDS_PER_CELL_STEP = 1e-5
+#: Memory of a run: about this many bytes per cell (measured with demos/startup_shear.py:
+#: 124 MB at n = 8, 207 MB at n = 32, 484 MB at n = 64) above a base of BYTES_BASE.
+BYTES_PER_CELL = 9e4
+BYTES_BASE = 1.2e8
 #: Places no run writes into.
 SYSTEM_DIRS = ("/proc", "/sys")
 
@@ -70,8 +90,9 @@ def check_output(path) -> None:
     """Refuse an output folder that cannot be made or written, writing nothing.
 
     Refused, naming --output: an empty path, an existing file, a path under a file, a path
-    under /proc or /sys, and a folder whose nearest existing parent is not writable (a
-    read-only place, or no permission). ``os.devnull`` is accepted: a run that only steps
+    under /proc or /sys, a name longer than :data:`NAME_MAX` bytes, a dangling symbolic link
+    or a loop of them on the way, and a folder whose nearest existing parent is not writable
+    (a read-only place, or no permission). ``os.devnull`` is accepted: a run that only steps
     (:meth:`fdsusp.simulation.Simulation.advance`) writes nothing.
 
     Raises:
@@ -84,6 +105,18 @@ def check_output(path) -> None:
         refuse("give a folder")
     if str(path) == os.devnull:
         return
+    given = Path(os.path.abspath(path))
+    if len(os.fsencode(given)) >= PATH_MAX:
+        refuse(f"the path has {len(os.fsencode(given))} bytes, more than the {PATH_MAX - 1} "
+               "a path may have")
+    for part in given.parts:
+        if len(os.fsencode(part)) > NAME_MAX:
+            refuse(f"the name {part[:20]}... has {len(os.fsencode(part))} bytes, more than "
+                   f"the {NAME_MAX} a file name may have")
+    for a in (given, *given.parents):
+        if os.path.islink(a) and not os.path.exists(a):
+            refuse(f"{a} is a symbolic link to nothing or a loop of links "
+                   f"(-> {os.readlink(a)!r})")
     p = Path(os.path.realpath(path))
     for system in SYSTEM_DIRS:
         if p == Path(system) or Path(system) in p.parents:
@@ -97,6 +130,56 @@ def check_output(path) -> None:
         refuse(f"lies under the file {parent}")
     if not os.access(parent, os.W_OK | os.X_OK):
         refuse(f"cannot write in {parent} (read-only, or no permission)")
+
+
+def check_environment(environ=os.environ) -> None:
+    """Refuse environment variables of fdsusp with bad values, naming them as options are:
+    ``FDSUSP_SCHUR_GB``, the memory of the Schur solver's cache per rank in GB, must be a
+    finite number > 0.
+
+    Raises:
+        ValueError: For a bad value.
+    """
+    gb = environ.get("FDSUSP_SCHUR_GB")
+    if gb is None:
+        return
+    try:
+        ok = math.isfinite(float(gb)) and float(gb) > 0
+    except ValueError:
+        ok = False
+    _need(ok, f"FDSUSP_SCHUR_GB = {gb!r} (environment variable): the memory of the Schur "
+          "solver's cache per rank in GB, a number > 0 (e.g. FDSUSP_SCHUR_GB=2), or unset it "
+          "(a quarter of the machine's memory)")
+
+
+def check_reach(P: Parameters, memory: float | None = None) -> None:
+    """Refuse a run that cannot be made on this machine, with the estimate: more than
+    :data:`STEPS_MAX` steps (a tiny dt), or a mesh whose memory, about
+    :data:`BYTES_PER_CELL` per cell, exceeds the machine's.
+
+    Args:
+        P: The parameters (checked).
+        memory: The machine's memory in bytes (None: asked of the system).
+
+    Raises:
+        ValueError: naming dt or n, the estimate and what would fit.
+    """
+    N = P.numerics
+    days = P.steps * SECONDS_PER_CELL_STEP * N.n**2 / 86400
+    _need(P.steps <= STEPS_MAX,
+          f"dt = {N.dt:g} with strain = {P.shear.strain:g} (--dt, --strain) makes {P.steps:.3g} "
+          f"steps, more than {STEPS_MAX:.0e}: at least {days:.3g} days of work (at "
+          f"{SECONDS_PER_CELL_STEP:g} s per cell and step, measured) and "
+          f"{P.steps * ROW_BYTES / 1e9:.3g} GB of time series; give dt >= "
+          f"{P.shear.strain / (P.shear.rate * STEPS_MAX):.3g}")
+    if memory is None:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    need = BYTES_BASE + BYTES_PER_CELL * N.n**2
+    fits = math.isqrt(max(int((memory - BYTES_BASE) / BYTES_PER_CELL), 4))
+    _need(need <= memory,
+          f"n = {N.n} (--n): {N.n**2:.3g} cells need about {need / 1e9:.3g} GB of memory "
+          f"(about {BYTES_PER_CELL / 1e3:.0f} kB per cell, measured), more than the "
+          f"{memory / 1e9:.3g} GB of this machine; give n <= {fits}")
 
 
 def _what(hint, plural: bool = False) -> str:
@@ -293,6 +376,10 @@ class Particles:
         _need(self.points is None or np.size(self.points) in (1, len(d)),
               f"points = {self.points}: give one count, or one per disk ({len(d)})")
         h = min(L, H) / n
+        for i, r in enumerate(d[:, 2]):
+            _need(r >= RADIUS_CELLS_MIN * h, f"disk {i}: radius = {r:g} is under "
+                  f"{RADIUS_CELLS_MIN} of a cell (h = {h:.3g} at n = {n}): the mesh cannot "
+                  f"see it; give n >= {math.ceil(RADIUS_CELLS_MIN * min(L, H) / r)}")
         default = [default_points(r, h) for r in d[:, 2]]
         counts = default if self.points is None else \
             np.broadcast_to(np.array(self.points, dtype=object), (len(d),)).tolist()
@@ -306,6 +393,32 @@ class Particles:
         i, j = (int(k) for k in np.unravel_index(np.argmin(gaps), gaps.shape))
         _need(gaps[i, j] > 0, f"disks {min(i, j)} and {max(i, j)} overlap at the start (gap "
               f"{gaps[i, j]:.3g}, periodic and Lees-Edwards images included)")
+
+    def warnings(self, L: float, H: float, n: int) -> list[str]:
+        """What makes the run of checked disks of doubtful meaning, with the numbers: a
+        radius under :data:`RADIUS_CELLS_WARN` cells, fewer points than half the default
+        (points more than two elements apart), or a disk so close to the limit radius that
+        fewer than two cells lie between it and its own periodic image."""
+        d = np.array(self.disks, dtype=float).reshape(-1, 3)
+        h, out = min(L, H) / n, []
+        counts = np.broadcast_to(np.array(self.points if self.points is not None else 0),
+                                 (len(d),))
+        for i, (r, m) in enumerate(zip(d[:, 2], counts)):
+            if r < RADIUS_CELLS_WARN * h:
+                out.append(f"disk {i}: radius = {r:g} is only {r / h:.2g} cells (h = {h:.3g} "
+                           f"at n = {n}): under-resolved; n >= "
+                           f"{math.ceil(RADIUS_CELLS_WARN * min(L, H) / r)} gives "
+                           f"{RADIUS_CELLS_WARN} cells")
+            if m and m < default_points(r, h) / 2:
+                out.append(f"disk {i}: {m} collocation points, {2 * math.pi * r / m / h:.2g} "
+                           f"cells apart on the ring: under-resolved (the default is "
+                           f"{default_points(r, h)}, about one per element)")
+            gap = min(L, H) - 2 * r
+            if gap < 2 * h:
+                out.append(f"disk {i}: radius = {r:g} leaves {gap:.3g} ({gap / h:.2g} cells) "
+                           f"between the disk and its periodic image, near the limit "
+                           f"min(L, H)/2 = {min(L, H) / 2:g}: the gap is not resolved")
+        return out
 
     def bodies(self, h: float) -> Bodies:
         """The disks as bodies, with their collocation point counts on a mesh of width h (no
@@ -714,8 +827,9 @@ class Parameters:
         hashes of the code it runs (:meth:`code`) and the parameters it does not use
         (:meth:`unused`)."""
         unused = {"unused": self.unused()} if self.unused() else {}
-        Path(path).write_text(json.dumps({"parameters": asdict(self), **self.code(), **unused,
-                                          **extra}, indent=2) + "\n")
+        text = json.dumps({"parameters": asdict(self), **self.code(), **unused, **extra},
+                          indent=2) + "\n"
+        replace_file(Path(path), lambda f: f.write(text.encode()))
 
     @staticmethod
     def code_changes(recorded: dict, now: dict) -> list[str]:

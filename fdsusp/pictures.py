@@ -256,7 +256,7 @@ def _isolated(shots: Sequence[dict], path: Path, **options) -> None:
 
 
 def _run_isolated(folder: Path, path: Path, options: dict) -> None:
-    """``python -I -m fdsusp.pictures FOLDER PATH`` with ``options`` (see :func:`_main`)."""
+    """``python -I -m fdsusp.pictures FOLDER PATH`` with ``options`` (see :func:`main`)."""
     with tempfile.TemporaryDirectory() as tmp:
         np.savez(Path(tmp) / "options.npz", **options)
         # isolated (-I): neither the working folder nor PYTHON* variables reach sys.path, so a
@@ -264,10 +264,10 @@ def _run_isolated(folder: Path, path: Path, options: dict) -> None:
         # as installed, or else beside this file. Run in the temporary folder, with the paths
         # made absolute.
         code = ("import sys; sys.path.append(sys.argv.pop(1)); "
-                "from fdsusp.pictures import _main; _main(sys.argv[1:])")
+                "from fdsusp.pictures import main; sys.exit(main(sys.argv[1:]))")
         run = subprocess.run([sys.executable, "-I", "-c", code, str(_ROOT),
                               str(folder.absolute()), str(path.absolute()),
-                              str(Path(tmp) / "options.npz")],
+                              "--options", str(Path(tmp) / "options.npz")],
                              capture_output=True, text=True, cwd=tmp)
     if run.returncode:
         raise RuntimeError(f"the picture {path} failed:\n{run.stderr}")
@@ -278,12 +278,77 @@ def _load(npz_path) -> dict:
         return {k: npz[k].item() if npz[k].ndim == 0 else npz[k] for k in npz.files}
 
 
-def _main(argv: Sequence[str]) -> None:
-    """``python -m fdsusp.pictures FOLDER OUT [OPTIONS.npz]``: :func:`frames` of the shots
-    FOLDER/shot_*.npz into OUT (a PNG, or a movie .mp4 / .gif), with the keywords saved in
-    OPTIONS.npz (size, cmap, disk_color, fps)."""
-    movie(argv[0], argv[1], **(_load(argv[2]) if len(argv) > 2 else {}))
+#: What ``python -m fdsusp.pictures`` writes, by the suffix of OUT.
+SUFFIXES = (".png", ".mp4", ".gif")
+#: The keys every shot has (:func:`snapshot`).
+SHOT_KEYS = ("values", "L", "H", "centers", "radii", "shift")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m fdsusp.pictures FOLDER OUT``: :func:`frames` of the shots FOLDER/shot_*.npz
+    (a run's ``movie/``) into OUT, a PNG (the last shot) or a movie (.mp4, .gif).
+
+    Bad input (no such folder, no shots, a shot that cannot be read or lacks an array, an
+    unknown suffix, an OUT that cannot be written, a size or a rate out of range) is refused
+    with one line on stderr and exit code 2; nothing is written then.
+
+    Returns:
+        The exit code: 0 done, 2 bad input.
+    """
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m fdsusp.pictures", description="Draw the "
+                                 "pictures a run kept (RUN/movie/shot_*.npz) again, into a "
+                                 "PNG (the last one) or a movie (.mp4, .gif).")
+    ap.add_argument("folder", help="the folder of the pictures, RUN/movie")
+    ap.add_argument("out", help="what to write: OUT.png, OUT.mp4 or OUT.gif")
+    ap.add_argument("--fps", type=int, default=15, help="frames a second of a movie, 1 to "
+                    "120 (default 15)")
+    ap.add_argument("--size", type=int, nargs=2, default=(960, 800), metavar=("W", "H"),
+                    help="pixels, 16 to 8192 each (default 960 800)")
+    ap.add_argument("--options", help=argparse.SUPPRESS)     # keywords of _run_isolated
+    a = ap.parse_args(argv)
+    try:
+        options = _load(a.options) if a.options else {"fps": a.fps, "size": a.size}
+        shots = _shots(Path(a.folder), Path(a.out), options)
+        frames(shots, a.out, **options)
+    except ValueError as err:
+        print(f"{ap.prog}: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _shots(folder: Path, out: Path, options: dict) -> list[dict]:
+    """The shots of FOLDER for OUT, every input checked (ValueError, named)."""
+    fps, size = options.get("fps", 15), tuple(options.get("size", (960, 800)))
+    if not 1 <= int(fps) <= 120:
+        raise ValueError(f"--fps {fps}: give 1 to 120 frames a second")
+    if not all(16 <= int(v) <= 8192 for v in size):
+        raise ValueError(f"--size {size[0]} {size[1]}: give 16 to 8192 pixels each")
+    if out.suffix.lower() not in SUFFIXES:
+        raise ValueError(f"{out}: give a name ending in {', '.join(SUFFIXES)}")
+    if out.is_dir() or not out.parent.is_dir() or not os.access(out.parent, os.W_OK):
+        raise ValueError(f"{out}: cannot be written (is it a folder, or is its folder missing "
+                         "or read-only?)")
+    if not folder.is_dir():
+        raise ValueError(f"{folder}: no such folder (give RUN/movie of a run made with "
+                         "--movie)")
+    files = sorted(folder.glob("shot_*.npz"))
+    if not files:
+        raise ValueError(f"{folder}: no pictures (shot_*.npz) in it; a run made with --movie "
+                         "keeps them in RUN/movie")
+    shots = []
+    for f in files:
+        try:
+            shot = _load(f)
+        except Exception as err:        # numpy raises many kinds for a damaged file
+            raise ValueError(f"{f}: cannot be read ({type(err).__name__}: {err})") from None
+        missing = [k for k in SHOT_KEYS if k not in shot]
+        if missing:
+            raise ValueError(f"{f}: not a picture of a run: no {', '.join(missing)}")
+        shots.append(shot)
+    return shots
 
 
 if __name__ == "__main__":
-    _main(sys.argv[1:])
+    sys.exit(main())

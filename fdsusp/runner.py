@@ -18,9 +18,10 @@ from pathlib import Path
 
 import dolfinx
 
-from fdsusp.checkpoint import Checkpoints
+from fdsusp.checkpoint import WRITE_FAILED, Checkpoints, WriteError, raise_any
 from fdsusp.checks import BlowUpError
 from fdsusp.observers import Checkpointer, Files, Movie, Observer, Pictures, Progress, Stopped
+from fdsusp.output import kept_rows
 from fdsusp.parameters import Parameters, check_output
 from fdsusp.particles import OverlapError
 
@@ -29,13 +30,24 @@ __all__ = ["Runner", "abort"]
 
 def abort(comm) -> None:
     """Under MPI, print the exception being handled and end every rank (MPI_Abort), rather
-    than leave the others waiting in a collective call; serially, do nothing."""
+    than leave the others waiting in a collective call; serially, do nothing. A file that
+    could not be written (an OSError) is one line and the exit code
+    :data:`fdsusp.checkpoint.WRITE_FAILED`; anything else a traceback and 1."""
     if comm.size == 1:
         return
-    print(f"rank {comm.rank} of {comm.size}:", file=sys.stderr)
-    traceback.print_exc()
+    err = sys.exc_info()[1]
+    if isinstance(err, OSError):
+        print(f"rank {comm.rank} of {comm.size}: error: {written(err)}", file=sys.stderr)
+    else:
+        print(f"rank {comm.rank} of {comm.size}:", file=sys.stderr)
+        traceback.print_exc()
     sys.stderr.flush()
-    comm.Abort(1)
+    comm.Abort(WRITE_FAILED if isinstance(err, OSError) else 1)
+
+
+def written(err: OSError) -> str:
+    """A write error in one line: the file and the reason."""
+    return f"cannot write {err.filename or 'a file of the run'}: {err.strerror or err}"
 
 
 def _code_history(path, P, step: int) -> dict:
@@ -51,6 +63,38 @@ def _code_history(path, P, step: int) -> dict:
         history.append({"until_step": step, "law_hash": old.get("law_hash"),
                         "forms_hash": old.get("forms_hash")})
     return {"code_changed": history} if history else {}
+
+
+def _close(observers, sim, done: bool) -> None:
+    """Close every observer; a write error in one (a full disk) does not keep the others
+    open: the first is raised after all are closed."""
+    err = None
+    for o in observers:
+        try:
+            o.close(sim, done)
+        except OSError as e:
+            err = err or e
+    if err is not None and done:
+        raise err
+
+
+def _finished(path: Path, sim) -> dict | None:
+    """The last row of a time series that ends at the simulation's step (every rank), or None
+    if it goes on beyond it."""
+    row: dict | ValueError | None = None
+    if sim.comm.rank == 0:
+        try:
+            lines = kept_rows(path, sim.columns, sim.step + 1)
+        except ValueError as err:
+            row = err
+        else:
+            if len(lines) == sim.step + 2:
+                row = dict(zip(sim.columns, map(float, lines[-1].decode().split(","))))
+    row = sim.comm.bcast(row, root=0)
+    if isinstance(row, ValueError):
+        raise row
+    sim.start = sim.step
+    return row
 
 
 class Runner:
@@ -112,12 +156,22 @@ class Runner:
                                  "checkpoint_every != 0")
         end = sim.steps_to(until)
         folder = self.ckpt.dir.parent
+        if resume and sim.step == end:
+            row = _finished(folder / "timeseries.csv", sim)
+            if row is not None:                        # nothing to do: nothing rewritten
+                return row
+        err = None
         if comm.rank == 0:
-            folder.mkdir(parents=True, exist_ok=True)
-            facts = _code_history(folder / "parameters.json", P, sim.step) if resume else {}
-            P.extended(sim.strain_of(end)).save(
-                folder / "parameters.json", command=sys.argv, ranks=comm.size,
-                dolfinx=dolfinx.__version__, python=platform.python_version(), **facts)
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+                facts = _code_history(folder / "parameters.json", P, sim.step) if resume \
+                    else {}
+                P.extended(sim.strain_of(end)).save(
+                    folder / "parameters.json", command=sys.argv, ranks=comm.size,
+                    dolfinx=dolfinx.__version__, python=platform.python_version(), **facts)
+            except OSError as e:
+                err = e
+        raise_any(comm, err)
         observers = self.observers(progress, stop)
         files = observers[0]
         assert isinstance(files, Files)
@@ -129,7 +183,7 @@ class Runner:
             done = True
         except Stopped:
             done = True
-        except (OverlapError, BlowUpError):            # alike on every rank: close the files
+        except (OverlapError, BlowUpError, WriteError):  # alike on every rank: close the files
             raise
         except BaseException:                          # maybe on one rank only
             abort(comm)
@@ -137,6 +191,5 @@ class Runner:
         finally:
             if row is None and done:                   # resumed at the end
                 row = files.last_row()
-            for o in observers:
-                o.close(sim, done)
+            _close(observers, sim, done)
         return row

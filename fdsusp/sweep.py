@@ -26,6 +26,7 @@ into the sweep folder), each logging to ``logs/worker<j>.log`` there.
 
 from __future__ import annotations
 
+import argparse
 import fcntl
 import json
 import math
@@ -41,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from fdsusp.average import Periods, period_means, relative_changes, steady
-from fdsusp.parameters import Parameters
+from fdsusp.parameters import Parameters, check_environment, check_reach
 
 __all__ = ["DONE_FILE", "Case", "Monitor", "check", "done", "load", "plan", "run_case",
            "settings", "sweep", "work"]
@@ -156,6 +157,7 @@ def check(cases: list[Case], tol: float, max_strain: float, ranks: int,
     Raises:
         ValueError: Naming the option or the case.
     """
+    check_environment()
     if not cases:
         raise ValueError("the grid is empty: no case to run")
     folders = [c.folder.resolve() for c in cases]
@@ -177,6 +179,7 @@ def check(cases: list[Case], tol: float, max_strain: float, ranks: int,
         for strain in (T, _periods(max_strain, T) * T):
             try:
                 P.replace(strain=strain).check()
+                check_reach(P.replace(strain=strain))
             except ValueError as err:
                 raise ValueError(f"case {c.name}: {err}") from None
         if n**2 < ranks:
@@ -675,9 +678,20 @@ def _max_op():
 
 
 def load(path) -> tuple[list[Case], float, float]:
-    """The cases and settings of a sweep.json."""
-    d = json.loads(Path(path).read_text())
-    return [Case.from_dict(c) for c in d["cases"]], float(d["tol"]), float(d["max_strain"])
+    """The cases and settings of a sweep.json.
+
+    Raises:
+        ValueError: it cannot be read or is not the record of a sweep (named).
+    """
+    try:
+        d = json.loads(Path(path).read_text())
+        return [Case.from_dict(c) for c in d["cases"]], float(d["tol"]), float(d["max_strain"])
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: cannot be read ({getattr(err, 'strerror', None) or err})") \
+            from None
+    except (ValueError, KeyError, TypeError, AttributeError) as err:
+        raise ValueError(f"{path}: not the sweep.json of a sweep ({type(err).__name__}: "
+                         f"{err})") from None
 
 
 def main(argv=None) -> int:
@@ -686,12 +700,19 @@ def main(argv=None) -> int:
 
     from fdsusp.cli import Stop
 
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print("usage: python -m fdsusp.sweep SWEEP_JSON  (a worker of a sweep)",
-              file=sys.stderr)
+    ap = argparse.ArgumentParser(prog="python -m fdsusp.sweep", description="A worker of a "
+                                 "steady sweep (demos/steady_rheology.py starts them): it "
+                                 "takes the cases of SWEEP_JSON that no other worker has, one "
+                                 "after the other.")
+    ap.add_argument("sweep_json", metavar="SWEEP_JSON", help="the sweep.json in a sweep's "
+                    "folder")
+    a = ap.parse_args(argv)
+    try:
+        cases, tol, max_strain = load(a.sweep_json)
+    except ValueError as err:
+        if MPI.COMM_WORLD.rank == 0:
+            print(f"{ap.prog}: error: {err}", file=sys.stderr)
         return EXIT["bad input"]
-    cases, tol, max_strain = load(argv[0])
     with Stop() as stop:
         code = work(cases, tol, max_strain, MPI.COMM_WORLD, stop)
     print(f"worker {os.getpid()}: exit {code}", flush=True)

@@ -157,6 +157,13 @@ BAD = [
     (S, ["--output", "{tmp}/file"], ["--output", "existing file"]),
     (ONE, ["--output", "{tmp}/file/run"], ["--output", "under the file"]),
     (S, ["--output", "/proc/fdsusp-run"], ["--output", "/proc"]),
+    (S, ["--output", "{tmp}/loop1"], ["--output", "loop1 is a symbolic link to nothing or a loop"]),
+    (ONE, ["--output", "{tmp}/loop1/run"], ["--output", "loop of links (-> 'loop2')"]),
+    (S, ["--output", "{tmp}/dangling"], ["--output", "dangling is a symbolic link to nothing"]),
+    (TWO, ["--output", "{tmp}/dangling/run"], ["--output", "-> '/nonexistent/fdsusp'"]),
+    (S, ["--output", "{tmp}/" + "x" * 256], ["--output", "has 256 bytes", "255"]),
+    (SIX, ["--output", "{tmp}/a/" + "\u00e9" * 128 + "/b"], ["--output", "has 256 bytes"]),
+    (S, ["--output", "{tmp}/" + "/".join(["y" * 200] * 21)], ["--output", "more than the 4095"]),
     (TWO, ["--output", "/sys/fdsusp-run"], ["--output", "/sys"]),
     # --config files
     (S, ["--config", "{tmp}/none.json"], ["--config", "none.json", "no such file"]),
@@ -205,6 +212,12 @@ BAD = [
     (S, [*T, "{tab:huge}"], ["table: rates up to 1e+308", "strain beyond"]),
     (S, [*T, "{tab:huge}", "--allow-large-dt"], ["table: rates up to 1e+308", "strain beyond"]),
     (S, ["--table", "{tab:fast}"], ["'rates' is not an option of steady shear"]),
+    # runs out of reach, disks the mesh cannot see (issue 20)
+    (S, ["--dt", "1e-10"], ["makes 2e+09 steps", "more than 1e+08", "days", "give dt >="]),
+    (S, ["--n", "100000", "--dt", "1e-7", "--strain", "1e-7"], ["n = 100000 (--n)",
+                                                                "GB of memory", "give n <="]),
+    (ONE, ["--radius", "0.01"], ["disk 0: radius = 0.01", "under 0.25 of a cell",
+                                 "n >= 25"]),
     # the record of another demo
     (TWO, ["--config", "{cfg:single}"], ["single.json", "single_particle.py",
                                          "two_particles.py"]),
@@ -219,6 +232,9 @@ def files(tmp_path, monkeypatch):
     of an argument list; no bytecode is written beside the laws."""
     monkeypatch.setattr(sys, "dont_write_bytecode", True)
     (tmp_path / "file").write_text("a file, not a folder\n")
+    (tmp_path / "loop1").symlink_to("loop2")
+    (tmp_path / "loop2").symlink_to("loop1")
+    (tmp_path / "dangling").symlink_to("/nonexistent/fdsusp")
     for name, text in LAWS.items():
         (tmp_path / f"{name}.py").write_text(text)
     for name, record in CONFIGS.items():
@@ -376,3 +392,86 @@ def test_table_read_strictly(tmp_path):
     assert P.replace(strain=0.1).courant == pytest.approx(0.5 * 0.002 * 8)   # before it
     fast = P.replace(dt=0.02, allow_large_dt=True)
     assert fast.over_limits() == ["Courant number 0.8 > 0.125"]   # what a blow-up blames
+
+
+@pytest.mark.parametrize("value", ["abc", "-1", "0", "nan", "inf", ""])
+def test_environment_checked(value, files, capsys, monkeypatch):
+    """FDSUSP_SCHUR_GB is refused by name, as an option is, before anything is written."""
+    folder, _ = files
+    monkeypatch.setenv("FDSUSP_SCHUR_GB", value)
+    code, err = run_demo(ONE, [*BASE, "--output", str(folder / "never")], capsys)
+    assert code == 2 and f"FDSUSP_SCHUR_GB = {value!r} (environment variable)" in err, err
+    assert "Traceback" not in err and not (folder / "never").exists()
+
+
+def test_disks_warned_with_the_numbers():
+    """Disks the mesh or the points resolve poorly, or that nearly touch their own image, are
+    warned of with the numbers (worked out here by hand)."""
+    from fdsusp.parameters import Particles
+
+    assert Particles(disks=[[0.5, 0.5, 0.2]]).warnings(1, 1, 25) == []
+    small, = Particles(disks=[[0.5, 0.5, 0.1]]).warnings(1, 1, 8)          # 0.1 / 0.125
+    assert "radius = 0.1 is only 0.8 cells" in small and "n >= 20" in small
+    near = Particles(disks=[[0.5, 0.5, 0.45]]).warnings(1, 1, 8)[-1]      # 1 - 0.9 = 0.1
+    assert "leaves 0.1 (0.8 cells)" in near
+    sparse, = Particles(disks=[[0.5, 0.5, 0.2]], points=8).warnings(1, 1, 25)
+    assert "8 collocation points, 3.9 cells apart" in sparse and "default is 32" in sparse
+
+
+# python -m fdsusp.pictures and python -m fdsusp.sweep: (entry, argv, words) of bad input
+ENTRIES = [
+    ("pictures", [], ["required: folder, out"]),
+    ("pictures", ["{tmp}/none", "{tmp}/x.mp4"], ["none: no such folder"]),
+    ("pictures", ["{tmp}/shots", "{tmp}/x.avi"], ["x.avi", ".png, .mp4, .gif"]),
+    ("pictures", ["{tmp}/shots", "/nonexistent/x.mp4"], ["x.mp4: cannot be written"]),
+    ("pictures", ["{tmp}/shots", "{tmp}"], ["give a name ending in"]),
+    ("pictures", ["{tmp}", "{tmp}/x.mp4"], ["no pictures (shot_*.npz)"]),
+    ("pictures", ["{tmp}/damaged", "{tmp}/x.gif"], ["shot_000001.npz: cannot be read"]),
+    ("pictures", ["{tmp}/nokeys", "{tmp}/x.png"], ["not a picture of a run: no L, H"]),
+    ("pictures", ["{tmp}/shots", "{tmp}/x.mp4", "--fps", "0"], ["--fps 0", "1 to 120"]),
+    ("pictures", ["{tmp}/shots", "{tmp}/x.mp4", "--size", "8", "8"], ["--size 8 8"]),
+    ("pictures", ["{tmp}/shots", "{tmp}/x.mp4", "--fps", "x"], ["--fps", "invalid int"]),
+    ("sweep", [], ["required: SWEEP_JSON"]),
+    ("sweep", ["{tmp}/none.json"], ["none.json: cannot be read"]),
+    ("sweep", ["{cfg:list}"], ["list.json: not the sweep.json of a sweep"]),
+    ("sweep", ["{cfg:single}"], ["single.json: not the sweep.json of a sweep"]),
+]
+
+
+@pytest.mark.parametrize("entry, args, words", ENTRIES,
+                         ids=[f"{e}:{' '.join(a)}" for e, a, _ in ENTRIES])
+def test_entry_points_refuse(entry, args, words, files, capsys):
+    """Exit 2 and one line naming the problem; no traceback, nothing written."""
+    import importlib
+
+    folder, fill = files
+    shots = folder / "shots"
+    for name, arrays in (("shots", {"values": np.ones((2, 2)), "L": 1.0, "H": 1.0,
+                                    "centers": np.zeros((0, 2)), "radii": np.zeros(0),
+                                    "shift": 0.0}), ("nokeys", {"values": np.ones((2, 2))})):
+        (folder / name).mkdir()
+        np.savez(folder / name / "shot_000001.npz", **arrays)
+    (folder / "damaged").mkdir()
+    (folder / "damaged" / "shot_000001.npz").write_bytes(b"PK\x03\x04 not a zip")
+    before = listing(folder)
+    main = importlib.import_module(f"fdsusp.{entry}").main
+    capsys.readouterr()
+    try:
+        code = main(fill(args))
+    except SystemExit as stop:
+        code = stop.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    for w in words:
+        assert w in " ".join(err.split()), err
+    assert "Traceback" not in err and len(err.strip().splitlines()) <= 2, err
+    assert listing(folder) == before and shots.is_dir()
+
+
+@pytest.mark.parametrize("entry", ["pictures", "sweep", "average"])
+def test_entry_points_help(entry, capsys):
+    import importlib
+
+    with pytest.raises(SystemExit) as stop:
+        importlib.import_module(f"fdsusp.{entry}").main(["--help"])
+    assert stop.value.code == 0 and f"python -m fdsusp.{entry}" in capsys.readouterr().out

@@ -135,7 +135,7 @@ SMALL = ["--n", "8", "--dt", "0.02", "--write-every", "2", "--no-progress"]
 @pytest.mark.serial
 def test_kill_then_resume(tmp_path):
     """SIGKILL in the middle of a run: the fields up to the checkpoint stay readable, and
-    --resume gives the uninterrupted run's time series bitwise."""
+    --resume gives the uninterrupted run's time series byte for byte."""
     whole, cut = tmp_path / "whole", tmp_path / "cut"
     args = [*SMALL, "--center", "0.9", "0.95"]
     p = _demo("single_particle.py", *args, "--strain", "1000", "--checkpoint-every", "10",
@@ -154,7 +154,7 @@ def test_kill_then_resume(tmp_path):
     p = _demo("single_particle.py", *args, "--strain", end, "--output", str(whole))
     _, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
-    assert np.array_equal(_series(whole), _series(cut))
+    assert (whole / "timeseries.csv").read_bytes() == (cut / "timeseries.csv").read_bytes()
     assert _field_times(whole) == _field_times(cut)
 
 
@@ -456,3 +456,194 @@ def test_resume_with_a_changed_law_is_recorded(finished, tmp_path):
     rec = json.loads((copy / "run" / "parameters.json").read_text())
     assert rec["law_hash"] == hashlib.sha256(law.read_bytes()).hexdigest()
     assert [(c["until_step"], c["law_hash"]) for c in rec["code_changed"]] == [(10, first)]
+
+
+# I/O faults (issue 20): a full disk, a folder made read-only, a kill during a checkpoint
+# write. Each ends with one line and exit code 6, leaves no *.tmp, keeps the last checkpoint
+# resumable, and the resumed time series equals the uninterrupted run's byte for byte (cmp).
+STARTUP = ["--n", "8", "--dt", "0.02", "--strain", "1", "--write-every", "1",
+           "--checkpoint-every", "5", "--no-progress"]
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    """mount(size): a small tmpfs in tmp_path (root only; skipped where it cannot be made)."""
+    made = []
+
+    def mount(size):
+        where = tmp_path / f"disk{len(made)}"
+        where.mkdir()
+        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip() or r.returncode}")
+        made.append(where)
+        return where
+
+    yield mount
+    for where in made:
+        subprocess.run(["umount", "-l", str(where)], capture_output=True)
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """The time series (bytes) of the startup run to strain 1 that went through."""
+    out = tmp_path_factory.mktemp("whole") / "run"
+    p = _demo("startup_shear.py", *STARTUP, "--output", str(out))
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    return (out / "timeseries.csv").read_bytes()
+
+
+def _failed_cleanly(p, folder, words):
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 6, err
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+    lines = [line for line in err.splitlines() if "error:" in line]
+    assert len(lines) == 1, err
+    for w in words:
+        assert w in lines[0], err
+    assert not list(folder.rglob("*.tmp"))
+    return lines[0]
+
+
+def _resumed_equals(folder, whole):
+    p = _demo("startup_shear.py", "--resume", str(folder), "--no-progress")
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert (folder / "timeseries.csv").read_bytes() == whole
+
+
+@pytest.mark.serial
+def test_full_disk(tmpfs, uninterrupted):
+    """The disk fills mid-run: exit 6 naming the file and the last checkpoint; with room made,
+    --resume ends as the uninterrupted run."""
+    disk = tmpfs("1m")
+    out = disk / "run"
+    line = _failed_cleanly(_demo("startup_shear.py", *STARTUP, "--output", str(out)), out,
+                           ["cannot write", "No space left on device", "the last checkpoint",
+                            "--resume"])
+    step = _checkpoint_step(out)
+    assert 0 < step < 50 and f"(step {step}," in line
+    subprocess.run(["mount", "-o", "remount,size=8m", str(disk)], check=True)
+    _resumed_equals(out, uninterrupted)
+
+
+@pytest.mark.serial
+def test_first_checkpoint_fails(tmpfs):
+    """A disk too small for the first checkpoint (written at the first step): exit 6 saying
+    there is nothing to resume, and --resume is refused as such."""
+    out = tmpfs("120k") / "run"
+    _failed_cleanly(_demo("startup_shear.py", *STARTUP, "--output", str(out)), out,
+                    ["cannot write", "No space left on device", "no checkpoint was written"])
+    assert not (out / "checkpoint" / "checkpoint.json").exists()
+    p = _demo("startup_shear.py", "--resume", str(out), "--no-progress")
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 2 and "no checkpoint there" in err and "Traceback" not in err
+
+
+# The `at`-th file a checkpoint writes (counted over the run's checkpoints: at steps 0, 5, 10,
+# rank, shared, record; then rank, record): "kill" sends SIGKILL half-way through it;
+# "read-only" refuses it and every file after, as a folder made read-only for the user does
+# (root ignores permissions, and a remount read-only with files open is refused)
+PATCH_CHECKPOINT_FILE = """
+import errno, os, runpy, signal, sys
+mode, at, demo = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+sys.argv = [demo, *sys.argv[4:]]
+from fdsusp import checkpoint
+orig, calls = checkpoint.replace_file, []
+def half(f):
+    f.write(b"PK\\x03\\x04 half a file")
+    f.flush()
+    os.kill(os.getpid(), signal.SIGKILL)
+def replace_file(path, write):
+    calls.append(path.parent.name == "checkpoint")
+    if mode == "read-only" and sum(calls) >= at:
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(path) + ".tmp")
+    if mode == "kill" and sum(calls) == at and calls[-1]:
+        write = half
+    return orig(path, write)
+checkpoint.replace_file = replace_file
+runpy.run_path(demo, run_name="__main__")
+"""
+
+
+def _patched(mode, at, out):
+    return subprocess.Popen([sys.executable, "-c", PATCH_CHECKPOINT_FILE, mode, str(at),
+                             str(DEMOS / "startup_shear.py"), *STARTUP, "--output", str(out)],
+                            cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+@pytest.mark.serial
+def test_read_only_mid_run(tmp_path, uninterrupted):
+    """The folder turns read-only at the third checkpoint (step 10): exit 6, the checkpoint of
+    step 5 intact; made writable again, --resume ends as the uninterrupted run."""
+    out = tmp_path / "run"
+    _failed_cleanly(_patched("read-only", 6, out), out, ["cannot write", "Permission denied",
+                                                         "(step 5,"])
+    _resumed_equals(out, uninterrupted)
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("at", [4, 5, 7], ids=["rank file", "record", "a later record"])
+def test_kill_during_a_checkpoint_write(tmp_path, uninterrupted, at):
+    """SIGKILL while a checkpoint's rank file or record is half written: the checkpoint
+    before stays whole, and --resume gives the uninterrupted time series byte for byte."""
+    out = tmp_path / "run"
+    p = _patched("kill", at, out)
+    p.communicate(timeout=300)
+    assert p.returncode == -signal.SIGKILL
+    assert _checkpoint_step(out) == {4: 0, 5: 0, 7: 5}[at]
+    _resumed_equals(out, uninterrupted)
+
+
+
+@pytest.mark.serial
+def test_resume_of_a_finished_run_writes_nothing(finished, tmp_path):
+    """--resume of a run that has reached its strain leaves every file byte-equal."""
+    copy = _copy(finished, tmp_path)
+    before = _bytes(copy)
+    code, err = _main("startup_shear", "--resume", str(copy / "run"), "--law",
+                      str(copy / "law.py"), "--no-progress")
+    assert code == 0, err
+    assert _bytes(copy) == before
+
+
+@pytest.mark.serial
+def test_resume_keeps_the_line_ends(finished, tmp_path):
+    """A time series written with CRLF line ends (before issue 20) goes on with CRLF: one line
+    end throughout, as a fresh run's (LF) is."""
+    copy = _copy(finished, tmp_path)
+    series = copy / "run" / "timeseries.csv"
+    assert b"\r" not in series.read_bytes()
+    series.write_bytes(series.read_bytes().replace(b"\n", b"\r\n"))
+    code, err = _resume(copy)
+    assert code == 0, err
+    lines = series.read_bytes().splitlines(keepends=True)
+    assert len(lines) == 17 and all(line.endswith(b"\r\n") for line in lines)
+    assert b"\r" not in b"".join(line[:-2] for line in lines)
+
+
+@pytest.mark.serial
+def test_lock_held_until_the_plots_are_drawn(tmp_path, monkeypatch):
+    """The run folder stays locked while the demo draws its plots (a second lock of .lock,
+    taken here, fails then)."""
+    import fcntl
+
+    from support import demo
+
+    one, seen = demo("single_particle"), []
+
+    def plot(runs, out, *a):
+        with open(out / ".lock") as f:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                seen.append("free")
+            except BlockingIOError:
+                seen.append("locked")
+
+    monkeypatch.setattr(one, "plot_rheology", plot)
+    code, err = _main("single_particle", "--n", "8", "--dt", "0.02", "--strain", "0.04",
+                      "--no-progress", "--output", str(tmp_path / "run"))
+    assert code == 0, err
+    assert seen == ["locked"]
