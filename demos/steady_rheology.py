@@ -393,8 +393,20 @@ def main(argv=None) -> int:
         err = comm.bcast(err, root=0)
         if err is not None:
             raise ValueError(err)
+        queue = sweep.hold(a.output, comm)
     except ValueError as err:
         return _refuse(comm, str(err))
+    try:
+        return _sweep(a, cases, info, comm)
+    finally:
+        if queue is not None:
+            queue.close()
+
+
+def _sweep(a, cases: list[sweep.Case], info: dict, comm) -> int:
+    """Run the checked sweep in its held folder; write the table and the figures of every
+    case done there; the exit code."""
+    k = a.ranks_per_case
     out = Path(a.output)
     groups = comm.size // k
     if comm.rank == 0:
@@ -411,16 +423,22 @@ def main(argv=None) -> int:
                                     ranks_per_case=k, progress=not a.no_progress,
                                     overwrite=a.overwrite, stop=stop)
     if comm.rank == 0:
-        rows = table(cases, records)
+        names = {c.name for c in cases}                 # and the cases done before, kept
+        earlier = [(c, rec) for c, rec in sweep.finished(out) if c.name not in names]
+        every = cases + [c for c, _ in earlier]
+        rows = table(every, records + [rec for _, rec in earlier])
         write_table(rows, out / "steady.csv")
-        figures(cases, rows, out)
+        figures(every, rows, out)
         checks = paper_checks(rows)
         (out / "paper_checks.txt").write_text("".join(line + "\n" for line in checks))
         for line in checks:
             print(f"{NAME}: {line}", flush=True)
         left = [c.name for c, rec in zip(cases, records) if rec is None]
-        print(f"{NAME}: {len(cases) - len(left)} of {len(cases)} cases done; steady.csv and "
-              f"the figures in {out}", flush=True)
+        kept = f" (and {len(earlier)} done before, kept)" if earlier else ""
+        print(f"{NAME}: {len(cases) - len(left)} of {len(cases)} cases done{kept}; steady.csv "
+              f"and the figures in {out}", flush=True)
+        if left and code == cli.EXIT["done"]:
+            code = cli.EXIT["stopped"]
         if left:
             why = "stopped" if code == cli.EXIT["stopped"] else "not done"
             print(f"{NAME}: {why}: {', '.join(left)}; rerun the same command to finish them "

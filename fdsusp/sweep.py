@@ -44,8 +44,8 @@ import numpy as np
 from fdsusp.average import Periods, period_means, relative_changes, steady
 from fdsusp.parameters import Parameters, check_environment, check_reach
 
-__all__ = ["DONE_FILE", "Case", "Monitor", "check", "done", "load", "plan", "run_case",
-           "settings", "sweep", "work"]
+__all__ = ["DONE_FILE", "Case", "Monitor", "check", "done", "finished", "hold", "load", "plan",
+           "run_case", "settings", "sweep", "work"]
 
 #: The file that marks a case done, with its results.
 DONE_FILE = "steady.json"
@@ -53,6 +53,8 @@ DONE_FILE = "steady.json"
 CLAIM = ".sweep.lock"
 #: The sweep's record of its cases, read by the worker processes.
 SWEEP_FILE = "sweep.json"
+#: The lock of a sweep folder (holds the pid of the sweep using it): :func:`hold`.
+QUEUE = ".sweep-queue.lock"
 #: Periods run before the first comparison.
 FIRST = 2
 #: Most periods in one stretch between decisions.
@@ -412,26 +414,75 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
         lock.release()
 
 
+def _take(path: Path):
+    """The file ``path`` (made if need be) open and locked for this process, its pid written
+    in it; None if another process holds it (flock, released by the system at its end)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    f = open(path, "a+")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.close()
+        return None
+    f.seek(0)
+    f.truncate()
+    f.write(str(os.getpid()))
+    f.flush()
+    return f
+
+
+def hold(folder, comm):
+    """The lock of a sweep folder for this sweep (rank 0 holds the file, the other ranks
+    None; close it at the end): a second sweep into a folder in use is refused, rather than
+    sharing its queue and leaving its table without the cases the first one runs.
+
+    Raises:
+        ValueError: (every rank) another sweep holds it, naming its pid.
+    """
+    f, err = None, None
+    if comm.rank == 0:
+        path = Path(folder) / QUEUE
+        f = _take(path)
+        if f is None:
+            try:
+                pid = path.read_text().strip()
+            except OSError:
+                pid = ""
+            err = (f"--output {folder} is in use by another sweep (pid {pid or '?'}); wait "
+                   "for it to end, or give another --output")
+    err = comm.bcast(err, root=0)
+    if err is not None:
+        raise ValueError(err)
+    return f
+
+
+def finished(folder) -> list[tuple[Case, dict]]:
+    """Every case done in a sweep folder, of this sweep or of an earlier one (whose grid may
+    have held other cases): each case folder whose steady.json agrees with its run by its own
+    settings (:func:`done`), with that record, in name order."""
+    out = []
+    for d in sorted(Path(folder).iterdir()) if Path(folder).is_dir() else []:
+        try:
+            rec = json.loads((d / DONE_FILE).read_text())
+            got = rec["settings"]
+            P = Parameters.from_file(d / "parameters.json").replace(output=str(d))
+            case = Case(d.name, P, float(got["period"]), list(got["columns"]))
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        rec = done(case, got["tol"], got["max_strain"])
+        if rec is not None:
+            out.append((case, rec))
+    return out
+
+
 class _Claim:
     """The queue lock of a case (rank 0 of the group holds it)."""
 
     def __init__(self, case: Case, comm):
         self.file, self.comm = None, comm
-        got = False
         if comm.rank == 0:
-            case.folder.mkdir(parents=True, exist_ok=True)
-            f = open(case.folder / CLAIM, "a+")
-            try:
-                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                f.close()
-            else:
-                f.seek(0)
-                f.truncate()
-                f.write(str(os.getpid()))
-                f.flush()
-                self.file, got = f, True
-        self.held = comm.bcast(got, root=0)
+            self.file = _take(case.folder / CLAIM)
+        self.held = comm.bcast(self.file is not None, root=0)
 
     def release(self):
         if self.file is not None:

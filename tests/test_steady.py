@@ -199,7 +199,8 @@ def test_outputs(reference, comm):
 
 def test_rerun_skips_and_refuses_other_parameters(reference, comm, shared_tmp):
     """Rerunning the same sweep runs nothing and writes the same table; other parameters
-    into the same folder are refused (nothing run), and --overwrite redoes a case."""
+    into the same folder are refused (nothing run), and --overwrite redoes a case, the
+    cases done before that its grid lacks kept in steady.csv."""
     import shutil
     from pathlib import Path
 
@@ -223,7 +224,12 @@ def test_rerun_skips_and_refuses_other_parameters(reference, comm, shared_tmp):
     assert code == 0, stderr
     if comm.rank == 0:
         assert "r0.15_newtonian: 2 periods, converged" in stdout
-    assert list(steady_csv(out)) == ["r0.15_newtonian"]
+        assert "(and 3 done before, kept)" in stdout
+    table = steady_csv(out)                              # a subset rerun adds, never drops
+    assert sorted(table) == NAMES and table["r0.15_newtonian"]["periods"] == "2"
+    same_tables({k: v for k, v in steady_csv(Path(reference[0])).items()
+                 if k != "r0.15_newtonian"},
+                {k: v for k, v in table.items() if k != "r0.15_newtonian"}, tol=0)
 
 
 @pytest.mark.parametrize("args, words", [
@@ -293,6 +299,28 @@ def test_jobs_and_mpi_groups_equal_serial(reference, tmp_path):
                 "shared": "1 group(s) of 2 rank(s)"}[name] in r.stdout
         same_tables(ref, steady_csv(out))
     assert (tmp_path / "jobs" / "logs" / "worker1.log").is_file()
+
+
+@pytest.mark.serial
+def test_second_sweep_into_a_folder_in_use_refused(tmp_path):
+    """While a sweep runs in a folder, a second one into it is refused (exit 2, the first's
+    pid named), and the first goes on."""
+    out = tmp_path / "sweep"
+    p = subprocess.Popen([sys.executable, str(DEMO), *SMALL, "--output", str(out)], cwd=ROOT,
+                         text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        t0 = time.time()
+        while not (out / ".sweep-queue.lock").is_file() or \
+                not (out / ".sweep-queue.lock").read_text():
+            assert time.time() - t0 < 120 and p.poll() is None, p.communicate()
+            time.sleep(0.02)
+        code, _, err = call(*SMALL, "--output", out)
+        assert code == 2 and f"in use by another sweep (pid {p.pid})" in err, err
+        assert p.poll() is None
+    finally:
+        p.send_signal(signal.SIGTERM)
+        p.communicate(timeout=120)
+    assert p.returncode == 5
 
 
 @pytest.mark.serial
