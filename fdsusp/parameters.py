@@ -327,6 +327,11 @@ class Fluid:
               f"formulation = 'log' (--formulation): law {self.law!r} has no "
               "conformation_source(A, lam, ...), the equation of its conformation that the "
               "log formulation needs (forms/law_template.py)")
+        _need(self.eta_s > 0 or self.eta_p == 0,
+              f"eta_s = 0 with a polymer (--eta-s): the explicit stress update needs a "
+              f"solvent viscosity (the flow answers the stress at the rate |tau_p| / eta_s; "
+              f"the run blows up at once); give eta_s > 0, or --newtonian for a fluid of "
+              f"viscosity eta_p = {self.eta_p:g}")
         _need(self.eta_p == 0 or self.eta_p >= ETA_P_MIN * self.eta0,
               f"eta_p = {self.eta_p}: a polymer viscosity must be 0 or >= {ETA_P_MIN:g} "
               f"(eta_s + eta_p) = {ETA_P_MIN * self.eta0:.3g} (lam / eta_p scales tr A)")

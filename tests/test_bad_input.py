@@ -212,6 +212,8 @@ BAD = [
     (S, [*T, "{tab:huge}"], ["table: rates up to 1e+308", "strain beyond"]),
     (S, [*T, "{tab:huge}", "--allow-large-dt"], ["table: rates up to 1e+308", "strain beyond"]),
     (S, ["--table", "{tab:fast}"], ["'rates' is not an option of steady shear"]),
+    (S, ["--eta-s", "0"], ["eta_s = 0 with a polymer (--eta-s)", "give eta_s > 0"]),
+    (ONE, ["--eta-s", "0", "--allow-large-dt"], ["eta_s = 0 with a polymer"]),
     # runs out of reach, disks the mesh cannot see (issue 20)
     (S, ["--dt", "1e-10"], ["makes 2e+09 steps", "more than 1e+08", "days", "give dt >="]),
     (S, ["--n", "100000", "--dt", "1e-7", "--strain", "1e-7"], ["n = 100000 (--n)",
