@@ -75,7 +75,8 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
         ap.add_argument("--newtonian", action="store_true", default=None,
                         help="Newtonian fluid of viscosity eta_s + eta_p (no polymer stress)")
         ap.add_argument("--points", type=int, help="collocation points per disk, >= 8 "
-                        "(default: about one per element along the ring)")
+                        "(default " + ("about one per element along the ring)"
+                                       if D["points"] is None else f"{D['points']})"))
         ap.add_argument("--snapshots", type=float, nargs="+", metavar="STRAIN",
                         help="write PNG pictures of tr A with the disks at these strains")
         ap.add_argument("--movie", type=_movie_strain, nargs="?", const="auto",
@@ -108,7 +109,7 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     help="replace the run already in --output (refused otherwise)")
     ap.add_argument("--checkpoint-every", type=int, dest="checkpoint_every", metavar="STEPS",
                     help="write a checkpoint every this many steps, 0 for none (default: "
-                    "about every five minutes of work, and at the end)")
+                    "at the first step, about every five minutes of work, and at the end)")
     ap.add_argument("--resume", metavar="FOLDER", help="continue the run in FOLDER from its "
                     "last checkpoint (its parameters; --strain may extend it)")
     ap.add_argument("--allow-changed-forms", action="store_true", default=None,

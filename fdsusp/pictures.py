@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pyvista as pv
 
+from fdsusp.checkpoint import WRITE_FAILED
 from fdsusp.frame import LeesEdwards
 
 #: The folder that holds the fdsusp package.
@@ -172,7 +173,27 @@ def frames(shots: Sequence[dict], path: str | os.PathLike, size: Sequence[int] =
                 plotter.screenshot(str(path))
     finally:
         plotter.close()
+    if path.suffix.lower() == ".mp4":
+        _whole(path, len(shots))
     return path
+
+
+def _whole(path: Path, count: int) -> None:
+    """Check that ffmpeg wrote the movie whole (it reports a full disk on its own stderr
+    only, and the file is left without its index).
+
+    Raises:
+        OSError: the movie cannot be read back, or has another number of frames.
+    """
+    import imageio_ffmpeg
+
+    try:
+        frames_read, _ = imageio_ffmpeg.count_frames_and_secs(str(path))
+    except (RuntimeError, OSError):
+        frames_read = None
+    if frames_read != count:
+        raise OSError(None, f"the movie was not written whole ({frames_read} of {count} "
+                      "frames readable; a full disk?)", str(path))
 
 
 def layout(L: float, H: float, w: int, h: int) -> tuple[float, float, float]:
@@ -269,6 +290,8 @@ def _run_isolated(folder: Path, path: Path, options: dict) -> None:
                               str(folder.absolute()), str(path.absolute()),
                               "--options", str(Path(tmp) / "options.npz")],
                              capture_output=True, text=True, cwd=tmp)
+    if run.returncode == WRITE_FAILED:                  # a full disk: as a write error here
+        raise OSError(None, run.stderr.strip().splitlines()[-1].split(": ")[-1], str(path))
     if run.returncode:
         raise RuntimeError(f"the picture {path} failed:\n{run.stderr}")
 
@@ -293,7 +316,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     with one line on stderr and exit code 2; nothing is written then.
 
     Returns:
-        The exit code: 0 done, 2 bad input.
+        The exit code: 0 done, 2 bad input, 6 OUT could not be written (a full disk).
     """
     import argparse
 
@@ -315,6 +338,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as err:
         print(f"{ap.prog}: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:                              # a full disk, a read-only folder
+        print(f"{ap.prog}: error: cannot write {err.filename or a.out}: "
+              f"{err.strerror or err}", file=sys.stderr)
+        return WRITE_FAILED
     return 0
 
 

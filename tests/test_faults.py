@@ -647,3 +647,21 @@ def test_lock_held_until_the_plots_are_drawn(tmp_path, monkeypatch):
                       "--no-progress", "--output", str(tmp_path / "run"))
     assert code == 0, err
     assert seen == ["locked"]
+
+
+@pytest.mark.serial
+def test_movie_on_a_full_disk(tmpfs, tmp_path, capsys):
+    """python -m fdsusp.pictures into a full disk: ffmpeg says so only on its own stderr, so
+    the movie is read back: exit 6 and one line, instead of a movie without its index."""
+    from fdsusp import pictures
+
+    shots = tmp_path / "shots"
+    shots.mkdir()
+    for i in range(3):
+        np.savez(shots / f"shot_{i:09d}.npz", values=np.random.default_rng(i).random((32, 32)),
+                 L=1.0, H=1.0, centers=np.zeros((0, 2)), radii=np.zeros(0), shift=0.0)
+    capsys.readouterr()
+    code = pictures.main([str(shots), str(tmpfs("20k") / "x.mp4"), "--size", "320", "240"])
+    err = capsys.readouterr().err
+    assert code == 6, err
+    assert "cannot write" in err and "not written whole" in err and "Traceback" not in err
