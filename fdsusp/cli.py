@@ -3,7 +3,9 @@
 Exit codes (:data:`EXIT`): 0 done; 1 an internal error (a traceback; under MPI all ranks
 end); 2 bad input (nothing written); 3 two disks came to overlap, 4 the solution blew up,
 5 stopped by SIGINT (Ctrl-C) or SIGTERM: in these three the output is valid up to the last
-step written, and a stopped run continues with ``--resume FOLDER``.
+step written, and a stopped run continues with ``--resume FOLDER``; 6 a file of the run could
+not be written (a full disk, a folder made read-only): one line names it, no temporary file is
+left, and the last checkpoint is intact (a run writes its first one at its first step).
 """
 
 from __future__ import annotations
@@ -14,11 +16,12 @@ import math
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
-from fdsusp import formfiles
+from fdsusp import checkpoint, formfiles
 from fdsusp.laws import FORMULATIONS
-from fdsusp.parameters import FRAMES, Parameters, check_output
+from fdsusp.parameters import FRAMES, Parameters, check_environment, check_output, check_reach
 from fdsusp.particles import OverlapError
 from fdsusp.shear import PROTOCOLS, read_table
 from fdsusp.solvers import SOLVERS
@@ -26,7 +29,8 @@ from fdsusp.solvers import SOLVERS
 __all__ = ["EXIT", "Stop", "guard", "mesh_study", "parser", "parameters", "run"]
 
 #: The exit codes of the demos.
-EXIT = {"done": 0, "error": 1, "bad input": 2, "overlap": 3, "blow-up": 4, "stopped": 5}
+EXIT = {"done": 0, "error": 1, "bad input": 2, "overlap": 3, "blow-up": 4, "stopped": 5,
+        "write failed": checkpoint.WRITE_FAILED}
 #: Frames of ``--movie`` given without a strain between them: about this many over the run.
 MOVIE_FRAMES = 100
 
@@ -54,7 +58,7 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     f"(start-up), reversal, oscillatory or table ({D['shear']})")
     for opt, (default, text) in SHEAR_FLAGS.items():
         ap.add_argument("--" + opt.replace("_", "-"), type=float, dest=opt,
-                        help=f"{text} (default {default})")
+                        help=text if default is None else f"{text} (default {default})")
     ap.add_argument("--table", metavar="FILE.csv", help="table shear: piecewise-constant "
                     "rates, a CSV with the header time,shear_rate (each rate from its time on)")
     ap.add_argument("--eta-s", type=float, dest="eta_s", help=f"solvent viscosity ({D['eta_s']})")
@@ -71,10 +75,12 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
         ap.add_argument("--newtonian", action="store_true", default=None,
                         help="Newtonian fluid of viscosity eta_s + eta_p (no polymer stress)")
         ap.add_argument("--points", type=int, help="collocation points per disk, >= 8 "
-                        "(default: about one per element along the ring)")
+                        "(default " + ("about one per element along the ring)"
+                                       if D["points"] is None else f"{D['points']})"))
         ap.add_argument("--snapshots", type=float, nargs="+", metavar="STRAIN",
                         help="write PNG pictures of tr A with the disks at these strains")
-        ap.add_argument("--movie", type=float, nargs="?", const="auto", metavar="STRAIN",
+        ap.add_argument("--movie", type=_movie_strain, nargs="?", const="auto",
+                        metavar="STRAIN",
                         help="write movie.mp4, an animation of tr A with the disks over the "
                         "run, a frame every STRAIN (if not given: about "
                         f"{MOVIE_FRAMES} frames)")
@@ -103,10 +109,27 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     help="replace the run already in --output (refused otherwise)")
     ap.add_argument("--checkpoint-every", type=int, dest="checkpoint_every", metavar="STEPS",
                     help="write a checkpoint every this many steps, 0 for none (default: "
-                    "about every five minutes of work, and at the end)")
+                    "at the first step, about every five minutes of work, and at the end)")
     ap.add_argument("--resume", metavar="FOLDER", help="continue the run in FOLDER from its "
                     "last checkpoint (its parameters; --strain may extend it)")
+    ap.add_argument("--allow-changed-forms", action="store_true", default=None,
+                    dest="allow_changed_forms",
+                    help="with --resume: continue although the law file or a form module of "
+                    "forms/ changed since the run was made (refused otherwise; the change is "
+                    "recorded in parameters.json)")
     return ap
+
+
+def _movie_strain(text: str) -> float | str:
+    """The value of ``--movie``: a strain, or "auto" (the option alone: the argparse of
+    Debian 12's Python 3.11 passes the const through the type too, that of Debian 13's
+    Python does not)."""
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid float value: {text!r}") from None
 
 
 def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None = None,
@@ -139,6 +162,9 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
                                  f"continue it with demos/{P.demo}")
             return P
         base = defaults
+        if getattr(args, "allow_changed_forms", None):
+            raise ValueError("--allow-changed-forms goes with --resume (it lets a resumed run "
+                             "go on with changed law or form files)")
         if args.config is not None:
             try:
                 base = Parameters.from_file(args.config, demo=demo)
@@ -150,6 +176,14 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
                                  f"command line names it: add --law {base.fluid.law}")
         law_params, options = law_params_given(args), _shear_options(args)
         petsc = petsc_options_given(args)
+        newtonian = getattr(args, "newtonian", None)
+        if newtonian or (newtonian is None and base.fluid.newtonian):
+            polymer = [o for o, v in (("--law", args.law), ("--law-param", law_params),
+                                      ("--formulation", args.formulation)) if v]
+            if polymer:
+                raise ValueError(f"{' and '.join(polymer)} with --newtonian: a Newtonian "
+                                 "fluid has no polymer, so no law; drop "
+                                 f"{'them' if len(polymer) > 1 else 'it'} or --newtonian")
     except ValueError as err:
         from mpi4py import MPI
 
@@ -157,7 +191,7 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
             print(f"{demo or Path(sys.argv[0]).name}: error: {err}", file=sys.stderr)
         raise SystemExit(EXIT["bad input"]) from None
     skip = {"config", "no_progress", "overwrite", "resume", "table", "law_param",
-            "petsc_option", *SHEAR_FLAGS} | set(extra)
+            "petsc_option", "allow_changed_forms", *SHEAR_FLAGS} | set(extra)
     given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
     F, S = base.fluid, base.shear
     if law_params:
@@ -238,19 +272,25 @@ RESUME_OPTIONS = ("strain", "checkpoint_every", "write_every")
 
 
 def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
-    """The recorded parameters of the run in ``--resume``, with the options that may change."""
+    """The recorded parameters of the run in ``--resume``, with the options that may change.
+
+    The record is believed only as far as it agrees with what the folder holds: the
+    checkpoint record with itself (:func:`fdsusp.checkpoint.record`), the law file and the
+    form modules with their recorded hashes (unless ``--allow-changed-forms``), the
+    checkpoint's time with its step.
+    """
     folder = Path(args.resume)
-    if not (folder / "checkpoint" / "checkpoint.json").is_file():
-        raise ValueError(f"--resume {folder}: no checkpoint there (a run writes one every "
-                         "--checkpoint-every steps, when it is stopped, and at its end)")
-    P = Parameters.from_file(folder / "parameters.json")
+    ck = checkpoint.record(folder)
+    path = folder / "parameters.json"
+    P = Parameters.from_file(path)
     law = getattr(args, "law", None)
     recorded = P.fluid.law
     if not formfiles.is_shipped(recorded) and (law is None or not _same_file(law, recorded)):
         raise ValueError(f"--resume {folder}: law = {recorded!r} is not a law of forms/; "
                          "fdsusp imports a law file only when the command line names it: add "
                          f"--law {recorded}")
-    skip = {"config", "no_progress", "resume", "overwrite", "law", *RESUME_OPTIONS}
+    skip = {"config", "no_progress", "resume", "overwrite", "law", "allow_changed_forms",
+            *RESUME_OPTIONS}
     given = sorted(k for k, v in [*vars(args).items(), *extra.items()]
                    if v not in (None, False) and k not in skip)
     if law is not None and not _same_file(law, recorded):
@@ -259,13 +299,24 @@ def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
         raise ValueError(f"--resume {folder} continues the recorded run; only "
                          f"{', '.join('--' + o.replace('_', '-') for o in RESUME_OPTIONS)} may "
                          f"change (given: {', '.join('--' + g.replace('_', '-') for g in given)})")
+    changes = Parameters.code_changes(json.loads(path.read_text()), P.code())
+    if changes and not getattr(args, "allow_changed_forms", False):
+        raise ValueError(f"--resume {folder}: {'; '.join(changes)} since the run was made: "
+                         "its first part ran other equations; start it again, or pass "
+                         "--allow-changed-forms to continue with the files as they are now")
     new = {k: getattr(args, k) for k in RESUME_OPTIONS if getattr(args, k, None) is not None}
     # a reversal stays where it was, whatever --strain
     P = P.extended(new.pop("strain", P.shear.strain)).replace(output=str(folder), **new)
-    step = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["step"]
+    step, dt = ck["step"], P.numerics.dt
+    t = ck["info"].get("time")
+    if not (isinstance(t, (int, float)) and math.isclose(t, step * dt, rel_tol=1e-12,
+                                                          abs_tol=1e-12 * dt)):
+        raise ValueError(f"--resume {folder}: the checkpoint says step {step} at time {t!r}, "
+                         f"but step {step} of dt = {dt:g} is at time {step * dt:.10g}: the "
+                         "record was edited or belongs to another run")
     if P.steps < step:
         raise ValueError(f"--strain {P.shear.strain:g}: the checkpoint in {folder} is at strain "
-                         f"{step * P.numerics.dt * P.shear.rate:.6g}; give a larger one")
+                         f"{step * dt * P.shear.rate:.6g}; give a larger one")
     return P
 
 
@@ -297,7 +348,8 @@ def _say(comm, msg: str, err: bool = False) -> None:
         print(msg, file=sys.stderr if err else sys.stdout, flush=True)
 
 
-def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, dict | None]:
+def run(name: str, P: Parameters, args: argparse.Namespace, comm,
+        plots: Callable[[Path], None] | None = None) -> tuple[int, dict | None]:
     """Check P, run it, and report refusals, stops and their causes (exit codes: module
     docstring).
 
@@ -306,6 +358,9 @@ def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, 
         P: The parameters.
         args: The demo's options (``no_progress``, ``resume``, ``overwrite``).
         comm: Communicator.
+        plots: Draws the demo's plots into the run folder (called on rank 0 after a run
+            that wrote a time series, the folder still locked: no other run can take it
+            before the last file is written).
 
     Returns:
         (exit code, last time-series row, None if none was written).
@@ -316,6 +371,8 @@ def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, 
     with Stop() as stop:
         try:
             P.check()
+            check_environment()
+            check_reach(P)
             check_output(P.output.folder)
             n = P.numerics.n
             if n**2 < comm.size:
@@ -326,7 +383,11 @@ def run(name: str, P: Parameters, args: argparse.Namespace, comm) -> tuple[int, 
             _say(comm, f"{name}: error: {err}", err=True)
             return EXIT["bad input"], None
         try:
-            return _run(name, P, args, comm, resume, stop)
+            code, row = _run(name, P, args, comm, resume, stop)
+            if plots is not None and comm.rank == 0 and wrote(P) \
+                    and code not in (EXIT["bad input"], EXIT["write failed"]):
+                plots(Path(P.output.folder))
+            return code, row
         finally:
             lock.release(tidy=True)
 
@@ -337,6 +398,8 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
     from fdsusp.simulation import Simulation
 
     F, N, S, out = P.fluid, P.numerics, P.shear, P.output.folder
+    for warning in P.particles.warnings(N.L, N.H, N.n):
+        _say(comm, f"{name}: warning: {warning}", err=True)
     fluid = "Newtonian" if F.newtonian else f"{F.law}, We = {F.we:g}"
     disks = f", {len(P.particles.disks)} disks" if P.particles.disks else ""
     _say(comm, f"{name}: n = {N.n}, dt = {N.dt:g}, strain {S.strain:g} ({P.steps} steps), "
@@ -367,6 +430,11 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
         except KeyboardInterrupt:
             code = EXIT["stopped"]
             stop.append("SIGINT")
+        except OSError as err:                              # a full disk, a read-only folder
+            from fdsusp.runner import written
+
+            _say(comm, f"{name}: error: {written(err)}; {_last_checkpoint(out)}", err=True)
+            return EXIT["write failed"], None
         if comm.allreduce(len(stop)) and code == EXIT["done"]:
             code = EXIT["stopped"]
         steps, wall = sim.step - sim.start, time.perf_counter() - t0
@@ -386,6 +454,17 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
         return code, row
     finally:
         sim.close()
+
+
+def _last_checkpoint(folder) -> str:
+    """What a run that could not write its folder leaves to resume, in words."""
+    try:
+        rec = checkpoint.record(folder)
+    except ValueError:
+        return f"no checkpoint was written: nothing to resume in {folder}"
+    return (f"the last checkpoint (step {rec['step']}, strain {rec['info'].get('strain', 0):.4g})"
+            f" is intact: make room (or make the folder writable) and continue with --resume "
+            f"{folder}")
 
 
 def mesh_study(name: str, study: list[Parameters], args: argparse.Namespace,

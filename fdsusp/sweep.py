@@ -26,6 +26,7 @@ into the sweep folder), each logging to ``logs/worker<j>.log`` there.
 
 from __future__ import annotations
 
+import argparse
 import fcntl
 import json
 import math
@@ -41,10 +42,10 @@ from pathlib import Path
 import numpy as np
 
 from fdsusp.average import Periods, period_means, relative_changes, steady
-from fdsusp.parameters import Parameters
+from fdsusp.parameters import Parameters, check_environment, check_reach
 
-__all__ = ["DONE_FILE", "Case", "Monitor", "check", "done", "load", "plan", "run_case",
-           "settings", "sweep", "work"]
+__all__ = ["DONE_FILE", "Case", "Monitor", "check", "done", "finished", "hold", "load", "plan",
+           "run_case", "settings", "sweep", "work"]
 
 #: The file that marks a case done, with its results.
 DONE_FILE = "steady.json"
@@ -52,6 +53,8 @@ DONE_FILE = "steady.json"
 CLAIM = ".sweep.lock"
 #: The sweep's record of its cases, read by the worker processes.
 SWEEP_FILE = "sweep.json"
+#: The lock of a sweep folder (holds the pid of the sweep using it): :func:`hold`.
+QUEUE = ".sweep-queue.lock"
 #: Periods run before the first comparison.
 FIRST = 2
 #: Most periods in one stretch between decisions.
@@ -156,6 +159,7 @@ def check(cases: list[Case], tol: float, max_strain: float, ranks: int,
     Raises:
         ValueError: Naming the option or the case.
     """
+    check_environment()
     if not cases:
         raise ValueError("the grid is empty: no case to run")
     folders = [c.folder.resolve() for c in cases]
@@ -177,6 +181,7 @@ def check(cases: list[Case], tol: float, max_strain: float, ranks: int,
         for strain in (T, _periods(max_strain, T) * T):
             try:
                 P.replace(strain=strain).check()
+                check_reach(P.replace(strain=strain))
             except ValueError as err:
                 raise ValueError(f"case {c.name}: {err}") from None
         if n**2 < ranks:
@@ -409,26 +414,75 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
         lock.release()
 
 
+def _take(path: Path):
+    """The file ``path`` (made if need be) open and locked for this process, its pid written
+    in it; None if another process holds it (flock, released by the system at its end)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    f = open(path, "a+")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.close()
+        return None
+    f.seek(0)
+    f.truncate()
+    f.write(str(os.getpid()))
+    f.flush()
+    return f
+
+
+def hold(folder, comm):
+    """The lock of a sweep folder for this sweep (rank 0 holds the file, the other ranks
+    None; close it at the end): a second sweep into a folder in use is refused, rather than
+    sharing its queue and leaving its table without the cases the first one runs.
+
+    Raises:
+        ValueError: (every rank) another sweep holds it, naming its pid.
+    """
+    f, err = None, None
+    if comm.rank == 0:
+        path = Path(folder) / QUEUE
+        f = _take(path)
+        if f is None:
+            try:
+                pid = path.read_text().strip()
+            except OSError:
+                pid = ""
+            err = (f"--output {folder} is in use by another sweep (pid {pid or '?'}); wait "
+                   "for it to end, or give another --output")
+    err = comm.bcast(err, root=0)
+    if err is not None:
+        raise ValueError(err)
+    return f
+
+
+def finished(folder) -> list[tuple[Case, dict]]:
+    """Every case done in a sweep folder, of this sweep or of an earlier one (whose grid may
+    have held other cases): each case folder whose steady.json agrees with its run by its own
+    settings (:func:`done`), with that record, in name order."""
+    out = []
+    for d in sorted(Path(folder).iterdir()) if Path(folder).is_dir() else []:
+        try:
+            rec = json.loads((d / DONE_FILE).read_text())
+            got = rec["settings"]
+            P = Parameters.from_file(d / "parameters.json").replace(output=str(d))
+            case = Case(d.name, P, float(got["period"]), list(got["columns"]))
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        rec = done(case, got["tol"], got["max_strain"])
+        if rec is not None:
+            out.append((case, rec))
+    return out
+
+
 class _Claim:
     """The queue lock of a case (rank 0 of the group holds it)."""
 
     def __init__(self, case: Case, comm):
         self.file, self.comm = None, comm
-        got = False
         if comm.rank == 0:
-            case.folder.mkdir(parents=True, exist_ok=True)
-            f = open(case.folder / CLAIM, "a+")
-            try:
-                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                f.close()
-            else:
-                f.seek(0)
-                f.truncate()
-                f.write(str(os.getpid()))
-                f.flush()
-                self.file, got = f, True
-        self.held = comm.bcast(got, root=0)
+            self.file = _take(case.folder / CLAIM)
+        self.held = comm.bcast(self.file is not None, root=0)
 
     def release(self):
         if self.file is not None:
@@ -675,9 +729,20 @@ def _max_op():
 
 
 def load(path) -> tuple[list[Case], float, float]:
-    """The cases and settings of a sweep.json."""
-    d = json.loads(Path(path).read_text())
-    return [Case.from_dict(c) for c in d["cases"]], float(d["tol"]), float(d["max_strain"])
+    """The cases and settings of a sweep.json.
+
+    Raises:
+        ValueError: it cannot be read or is not the record of a sweep (named).
+    """
+    try:
+        d = json.loads(Path(path).read_text())
+        return [Case.from_dict(c) for c in d["cases"]], float(d["tol"]), float(d["max_strain"])
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: cannot be read ({getattr(err, 'strerror', None) or err})") \
+            from None
+    except (ValueError, KeyError, TypeError, AttributeError) as err:
+        raise ValueError(f"{path}: not the sweep.json of a sweep ({type(err).__name__}: "
+                         f"{err})") from None
 
 
 def main(argv=None) -> int:
@@ -686,12 +751,19 @@ def main(argv=None) -> int:
 
     from fdsusp.cli import Stop
 
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print("usage: python -m fdsusp.sweep SWEEP_JSON  (a worker of a sweep)",
-              file=sys.stderr)
+    ap = argparse.ArgumentParser(prog="python -m fdsusp.sweep", description="A worker of a "
+                                 "steady sweep (demos/steady_rheology.py starts them): it "
+                                 "takes the cases of SWEEP_JSON that no other worker has, one "
+                                 "after the other.")
+    ap.add_argument("sweep_json", metavar="SWEEP_JSON", help="the sweep.json in a sweep's "
+                    "folder")
+    a = ap.parse_args(argv)
+    try:
+        cases, tol, max_strain = load(a.sweep_json)
+    except ValueError as err:
+        if MPI.COMM_WORLD.rank == 0:
+            print(f"{ap.prog}: error: {err}", file=sys.stderr)
         return EXIT["bad input"]
-    cases, tol, max_strain = load(argv[0])
     with Stop() as stop:
         code = work(cases, tol, max_strain, MPI.COMM_WORLD, stop)
     print(f"worker {os.getpid()}: exit {code}", flush=True)

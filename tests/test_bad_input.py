@@ -76,6 +76,20 @@ CONFIGS = {
     "single": {"parameters": {"demo": "single_particle.py", "n": 8}},
     "startup": {"parameters": {"demo": "startup_shear.py", "n": 8}},
 }
+# Tables for --shear table ({tab:NAME}), as bytes
+TABLES = {
+    "three_cells": b"time,shear_rate\n0,1,5\n",
+    "one_cell": b"time,shear_rate\n0,1\n0.1\n",
+    "words": b"time,shear_rate\n0,abc\n",
+    "inf": b"time,shear_rate\n0,inf\n",
+    "nohead": b"0,1\n",
+    "empty": b"time,shear_rate\n",
+    "latin1": b"time,shear_rate\n0,\xe9\n",
+    "unordered": b"time,shear_rate\n0,1\n0.1,2\n0.05,1\n",
+    "fast": b"time,shear_rate\n0,1\n0.1,10\n",
+    "huge": b"\xef\xbb\xbftime,shear_rate\n0,1e308\n",
+}
+T = ["--shear", "table", "--table"]
 
 BAD = [
     # not finite where a finite number is meant
@@ -143,6 +157,13 @@ BAD = [
     (S, ["--output", "{tmp}/file"], ["--output", "existing file"]),
     (ONE, ["--output", "{tmp}/file/run"], ["--output", "under the file"]),
     (S, ["--output", "/proc/fdsusp-run"], ["--output", "/proc"]),
+    (S, ["--output", "{tmp}/loop1"], ["--output", "loop1 is a symbolic link to nothing or a loop"]),
+    (ONE, ["--output", "{tmp}/loop1/run"], ["--output", "loop of links (-> 'loop2')"]),
+    (S, ["--output", "{tmp}/dangling"], ["--output", "dangling is a symbolic link to nothing"]),
+    (TWO, ["--output", "{tmp}/dangling/run"], ["--output", "-> '/nonexistent/fdsusp'"]),
+    (S, ["--output", "{tmp}/" + "x" * 256], ["--output", "has 256 bytes", "255"]),
+    (SIX, ["--output", "{tmp}/a/" + "\u00e9" * 128 + "/b"], ["--output", "has 256 bytes"]),
+    (S, ["--output", "{tmp}/" + "/".join(["y" * 200] * 21)], ["--output", "more than the 4095"]),
     (TWO, ["--output", "/sys/fdsusp-run"], ["--output", "/sys"]),
     # --config files
     (S, ["--config", "{tmp}/none.json"], ["--config", "none.json", "no such file"]),
@@ -171,6 +192,34 @@ BAD = [
     (S, ["--config", "{cfg:we_inf}"], ["we = inf", "finite"]),
     # no code from data: a law outside forms/ in a record, not named by --law
     (S, ["--config", "{cfg:law_outside}"], ["--config", "transport_only.py", "--law"]),
+    # options that a choice makes meaningless (issue 20)
+    (ONE, ["--newtonian", "--law", "giesekus"], ["--law with --newtonian", "no polymer"]),
+    (TWO, ["--newtonian", "--law-param", "alpha=0.1"], ["--law-param with --newtonian"]),
+    (SIX, ["--newtonian", "--formulation", "log"], ["--formulation with --newtonian"]),
+    (S, ["--allow-changed-forms"], ["--allow-changed-forms goes with --resume"]),
+    (ONE, ["--movie", "abc"], ["--movie", "invalid float value: 'abc'"]),
+    # tables: every line checked, the limits at the largest rate (issue 20)
+    (S, [*T, "{tab:three_cells}"], ["three_cells.csv", "line 2 has 3 cells", "'0,1,5'"]),
+    (S, [*T, "{tab:one_cell}"], ["one_cell.csv", "line 3 has 1 cells"]),
+    (S, [*T, "{tab:words}"], ["words.csv", "line 2", "not two numbers"]),
+    (S, [*T, "{tab:inf}"], ["inf.csv", "line 2", "finite"]),
+    (S, [*T, "{tab:nohead}"], ["nohead.csv", "header time,shear_rate"]),
+    (S, [*T, "{tab:empty}"], ["empty.csv", "no rows"]),
+    (S, [*T, "{tab:latin1}"], ["latin1.csv", "cannot be read"]),
+    (S, [*T, "{tab:unordered}"], ["times", "must start at 0 and increase"]),
+    (S, [*T, "{tab:fast}"], ["Courant number 0.8 > 0.125", "largest rate 10 of the table"]),
+    (ONE, [*T, "{tab:fast}"], ["Courant number 0.8 > 0.125", "largest rate 10 of the table"]),
+    (S, [*T, "{tab:huge}"], ["table: rates up to 1e+308", "strain beyond"]),
+    (S, [*T, "{tab:huge}", "--allow-large-dt"], ["table: rates up to 1e+308", "strain beyond"]),
+    (S, ["--table", "{tab:fast}"], ["'rates' is not an option of steady shear"]),
+    (S, ["--eta-s", "0"], ["eta_s = 0 with a polymer (--eta-s)", "give eta_s > 0"]),
+    (ONE, ["--eta-s", "0", "--allow-large-dt"], ["eta_s = 0 with a polymer"]),
+    # runs out of reach, disks the mesh cannot see (issue 20)
+    (S, ["--dt", "1e-10"], ["makes 2e+09 steps", "more than 1e+08", "days", "give dt >="]),
+    (S, ["--n", "100000", "--dt", "1e-7", "--strain", "1e-7"], ["n = 100000 (--n)",
+                                                                "GB of memory", "give n <="]),
+    (ONE, ["--radius", "0.01"], ["disk 0: radius = 0.01", "under 0.25 of a cell",
+                                 "n >= 25"]),
     # the record of another demo
     (TWO, ["--config", "{cfg:single}"], ["single.json", "single_particle.py",
                                          "two_particles.py"]),
@@ -185,16 +234,21 @@ def files(tmp_path, monkeypatch):
     of an argument list; no bytecode is written beside the laws."""
     monkeypatch.setattr(sys, "dont_write_bytecode", True)
     (tmp_path / "file").write_text("a file, not a folder\n")
+    (tmp_path / "loop1").symlink_to("loop2")
+    (tmp_path / "loop2").symlink_to("loop1")
+    (tmp_path / "dangling").symlink_to("/nonexistent/fdsusp")
     for name, text in LAWS.items():
         (tmp_path / f"{name}.py").write_text(text)
     for name, record in CONFIGS.items():
         text = record if isinstance(record, str) else json.dumps(record)
         (tmp_path / f"{name}.json").write_text(text)
+    for name, data in TABLES.items():
+        (tmp_path / f"{name}.csv").write_bytes(data)
 
     def fill(args):
         out = []
         for a in args:
-            for kind, ext in (("law", ".py"), ("cfg", ".json")):
+            for kind, ext in (("law", ".py"), ("cfg", ".json"), ("tab", ".csv")):
                 if a.startswith("{" + kind + ":"):
                     a = str(tmp_path / (a[len(kind) + 2:-1] + ext))
             out.append(a.replace("{tmp}", str(tmp_path)))
@@ -301,3 +355,125 @@ def test_pictures_ignore_the_working_folder(tmp_path, monkeypatch):
     assert (tmp_path / "picture.png").read_bytes()[:4] == b"\x89PNG" and png.name == \
         "picture.png"
     assert not marker.exists()
+
+
+def test_help_names_true_defaults(capsys):
+    """--help names the folder a demo writes by default, and no default that is not one."""
+    with pytest.raises(SystemExit):
+        demo(SIX).arguments(["--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "(default results/six_particles_<radii>)" in out
+    assert "results/startup_shear" not in out and "default None" not in out
+    P, _ = demo(SIX).arguments(["--radii", "unequal"])
+    assert P.output.folder == "results/six_particles_unequal"
+
+
+def test_movie_alone_and_unused_parameters(tmp_path):
+    """--movie alone (Debian 12's argparse passes its const through the type) gives about 100
+    frames; a Newtonian run records the polymer's parameters as unused."""
+    P, _ = demo(ONE).arguments(["--movie", "--strain", "2", "--dt", "0.01"])
+    assert P.output.movie == pytest.approx(0.02)        # 200 steps / 100 frames
+    P, _ = demo(ONE).arguments(["--newtonian"])
+    P.save(tmp_path / "parameters.json")
+    rec = json.loads((tmp_path / "parameters.json").read_text())
+    assert rec["unused"] == ["we", "law", "law_params", "formulation"]
+
+
+def test_table_read_strictly(tmp_path):
+    """A table with a UTF-8 byte-order mark and blank lines is read as written; its largest
+    rate, not the nominal one, sets the Courant number (10 * H/2 * dt / h by hand)."""
+    from fdsusp.shear import read_table
+
+    path = tmp_path / "t.csv"
+    path.write_bytes(b"\xef\xbb\xbftime,shear_rate\r\n0,1\r\n\r\n0.1, -10\r\n\n")
+    options = read_table(path)
+    assert options == {"times": [0.0, 0.1], "rates": [1.0, -10.0]}
+    P = Parameters.of(n=8, dt=0.002, strain=0.2, shear="table", shear_options=options)
+    P.check()
+    assert P.courant == pytest.approx(10 * 0.5 * 0.002 * 8)
+    assert P.replace(strain=0.1).courant == pytest.approx(0.5 * 0.002 * 8)   # before it
+    fast = P.replace(dt=0.02, allow_large_dt=True)
+    assert fast.over_limits() == ["Courant number 0.8 > 0.125"]   # what a blow-up blames
+
+
+@pytest.mark.parametrize("value", ["abc", "-1", "0", "nan", "inf", ""])
+def test_environment_checked(value, files, capsys, monkeypatch):
+    """FDSUSP_SCHUR_GB is refused by name, as an option is, before anything is written."""
+    folder, _ = files
+    monkeypatch.setenv("FDSUSP_SCHUR_GB", value)
+    code, err = run_demo(ONE, [*BASE, "--output", str(folder / "never")], capsys)
+    assert code == 2 and f"FDSUSP_SCHUR_GB = {value!r} (environment variable)" in err, err
+    assert "Traceback" not in err and not (folder / "never").exists()
+
+
+def test_disks_warned_with_the_numbers():
+    """Disks the mesh or the points resolve poorly, or that nearly touch their own image, are
+    warned of with the numbers (worked out here by hand)."""
+    from fdsusp.parameters import Particles
+
+    assert Particles(disks=[[0.5, 0.5, 0.2]]).warnings(1, 1, 25) == []
+    small, = Particles(disks=[[0.5, 0.5, 0.1]]).warnings(1, 1, 8)          # 0.1 / 0.125
+    assert "radius = 0.1 is only 0.8 cells" in small and "n >= 20" in small
+    near = Particles(disks=[[0.5, 0.5, 0.45]]).warnings(1, 1, 8)[-1]      # 1 - 0.9 = 0.1
+    assert "leaves 0.1 (0.8 cells)" in near
+    sparse, = Particles(disks=[[0.5, 0.5, 0.2]], points=8).warnings(1, 1, 25)
+    assert "8 collocation points, 3.9 cells apart" in sparse and "default is 32" in sparse
+
+
+# python -m fdsusp.pictures and python -m fdsusp.sweep: (entry, argv, words) of bad input
+ENTRIES = [
+    ("pictures", [], ["required: folder, out"]),
+    ("pictures", ["{tmp}/none", "{tmp}/x.mp4"], ["none: no such folder"]),
+    ("pictures", ["{tmp}/shots", "{tmp}/x.avi"], ["x.avi", ".png, .mp4, .gif"]),
+    ("pictures", ["{tmp}/shots", "/nonexistent/x.mp4"], ["x.mp4: cannot be written"]),
+    ("pictures", ["{tmp}/shots", "{tmp}"], ["give a name ending in"]),
+    ("pictures", ["{tmp}", "{tmp}/x.mp4"], ["no pictures (shot_*.npz)"]),
+    ("pictures", ["{tmp}/damaged", "{tmp}/x.gif"], ["shot_000001.npz: cannot be read"]),
+    ("pictures", ["{tmp}/nokeys", "{tmp}/x.png"], ["not a picture of a run: no L, H"]),
+    ("pictures", ["{tmp}/shots", "{tmp}/x.mp4", "--fps", "0"], ["--fps 0", "1 to 120"]),
+    ("pictures", ["{tmp}/shots", "{tmp}/x.mp4", "--size", "8", "8"], ["--size 8 8"]),
+    ("pictures", ["{tmp}/shots", "{tmp}/x.mp4", "--fps", "x"], ["--fps", "invalid int"]),
+    ("sweep", [], ["required: SWEEP_JSON"]),
+    ("sweep", ["{tmp}/none.json"], ["none.json: cannot be read"]),
+    ("sweep", ["{cfg:list}"], ["list.json: not the sweep.json of a sweep"]),
+    ("sweep", ["{cfg:single}"], ["single.json: not the sweep.json of a sweep"]),
+]
+
+
+@pytest.mark.parametrize("entry, args, words", ENTRIES,
+                         ids=[f"{e}:{' '.join(a)}" for e, a, _ in ENTRIES])
+def test_entry_points_refuse(entry, args, words, files, capsys):
+    """Exit 2 and one line naming the problem; no traceback, nothing written."""
+    import importlib
+
+    folder, fill = files
+    shots = folder / "shots"
+    for name, arrays in (("shots", {"values": np.ones((2, 2)), "L": 1.0, "H": 1.0,
+                                    "centers": np.zeros((0, 2)), "radii": np.zeros(0),
+                                    "shift": 0.0}), ("nokeys", {"values": np.ones((2, 2))})):
+        (folder / name).mkdir()
+        np.savez(folder / name / "shot_000001.npz", **arrays)
+    (folder / "damaged").mkdir()
+    (folder / "damaged" / "shot_000001.npz").write_bytes(b"PK\x03\x04 not a zip")
+    before = listing(folder)
+    main = importlib.import_module(f"fdsusp.{entry}").main
+    capsys.readouterr()
+    try:
+        code = main(fill(args))
+    except SystemExit as stop:
+        code = stop.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    for w in words:
+        assert w in " ".join(err.split()), err
+    assert "Traceback" not in err and len(err.strip().splitlines()) <= 2, err
+    assert listing(folder) == before and shots.is_dir()
+
+
+@pytest.mark.parametrize("entry", ["pictures", "sweep", "average"])
+def test_entry_points_help(entry, capsys):
+    import importlib
+
+    with pytest.raises(SystemExit) as stop:
+        importlib.import_module(f"fdsusp.{entry}").main(["--help"])
+    assert stop.value.code == 0 and f"python -m fdsusp.{entry}" in capsys.readouterr().out

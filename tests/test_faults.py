@@ -135,7 +135,7 @@ SMALL = ["--n", "8", "--dt", "0.02", "--write-every", "2", "--no-progress"]
 @pytest.mark.serial
 def test_kill_then_resume(tmp_path):
     """SIGKILL in the middle of a run: the fields up to the checkpoint stay readable, and
-    --resume gives the uninterrupted run's time series bitwise."""
+    --resume gives the uninterrupted run's time series byte for byte."""
     whole, cut = tmp_path / "whole", tmp_path / "cut"
     args = [*SMALL, "--center", "0.9", "0.95"]
     p = _demo("single_particle.py", *args, "--strain", "1000", "--checkpoint-every", "10",
@@ -154,7 +154,7 @@ def test_kill_then_resume(tmp_path):
     p = _demo("single_particle.py", *args, "--strain", end, "--output", str(whole))
     _, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
-    assert np.array_equal(_series(whole), _series(cut))
+    assert (whole / "timeseries.csv").read_bytes() == (cut / "timeseries.csv").read_bytes()
     assert _field_times(whole) == _field_times(cut)
 
 
@@ -360,3 +360,350 @@ def test_coupling_number_beyond_its_limit_warns_and_is_named(comm):
         assert len(said) == 1
         assert abs(float(said[0].split(":")[0].split()[1]) - first) <= 2 * dt + 1e-9
     assert "likely cause: the coupling number" in str(err.value)
+
+
+# Records that cannot lie (issue 20): a resume believes the folder only as far as the record
+# agrees with its files. Each tamper edits a copy of one tiny finished run; the resume is
+# refused (exit 2, the difference named, no traceback) and leaves every file byte-equal.
+def _edit_json(path, change):
+    data = json.loads(path.read_text())
+    change(data)
+    path.write_text(json.dumps(data))
+
+
+def _relabel(folder, step):
+    """The checkpoint of step 10 relabelled `step` everywhere in its record and file names."""
+    ck = folder / "checkpoint"
+    rec = json.loads((ck / "checkpoint.json").read_text())
+    old, new = rec["name"], f"step{step:09d}"
+    for f in ck.glob(old + ".*"):
+        f.rename(ck / f.name.replace(old, new))
+    rec.update(step=step, name=new, shared=rec["shared"].replace(old, new),
+               sizes={k.replace(old, new): v for k, v in rec["sizes"].items()})
+    rec["info"].update(step=step, time=step * 0.02, strain=step * 0.02)
+    (ck / "checkpoint.json").write_text(json.dumps(rec))
+
+
+def _truncate(path, size=1000):
+    with open(path, "r+b") as f:
+        f.truncate(size)
+
+
+RANK0 = "run/checkpoint/step000000010.rank0.npz"
+RECORD = "run/checkpoint/checkpoint.json"
+TAMPER = {
+    "law file edited": (lambda d: (d / "law.py").write_text((d / "law.py").read_text()
+                                                            + "# edited\n"),
+                        ["the law file changed", "--allow-changed-forms"]),
+    "form module changed": (lambda d: _edit_json(d / "run/parameters.json", lambda r: r[
+        "forms_hash"].update(transport="0" * 64)), ["forms/transport.py changed"]),
+    "step relabelled": (lambda d: _edit_json(d / RECORD, lambda r:
+                                             r.update(step=7)), ["step = 7", "facts say step 10"]),
+    "facts of another step": (lambda d: _edit_json(d / RECORD, lambda r:
+                                                   r["info"].update(step=7)),
+                              ["step = 10", "facts say step 7"]),
+    "relabelled throughout": (lambda d: _relabel(d / "run", 7), ["says step 7", "holds step 10"]),
+    "time edited": (lambda d: _edit_json(d / RECORD, lambda r:
+                                         r["info"].update(time=0.25)),
+                    ["step 10 at time 0.25", "at time 0.2"]),
+    "file outside the folder": (lambda d: _edit_json(d / RECORD,
+                                                     lambda r: r.update(shared="../../x.npz")),
+                                ["'../../x.npz'", "not a file of its folder"]),
+    "record not JSON": (lambda d: (d / RECORD).write_text("{"),
+                        ["checkpoint.json", "cannot be read"]),
+    "npz truncated": (lambda d: _truncate(d / RANK0), ["step000000010.rank0.npz",
+                                                        "has 1000 bytes"]),
+    "npz truncated, size edited": (lambda d: (_truncate(d / RANK0), _edit_json(
+        d / RECORD, lambda r: r["sizes"].update(
+            {RANK0.split("/")[-1]: 1000}))), ["step000000010.rank0.npz", "cannot be read"]),
+    "npz deleted": (lambda d: (d / RANK0).unlink(), ["step000000010.rank0.npz", "missing"]),
+}
+
+
+def _bytes(folder):
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and p.name != ".lock"}
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """A finished tiny run (n = 8, 10 steps) of a law file beside it: its folder."""
+    folder = tmp_path_factory.mktemp("finished")
+    (folder / "law.py").write_text((ROOT / "forms" / "oldroyd_b.py").read_text())
+    code, err = _main("startup_shear", "--n", "8", "--dt", "0.02", "--strain", "0.2",
+                      "--no-progress", "--law", str(folder / "law.py"), "--output",
+                      str(folder / "run"))
+    assert code == 0, err
+    return folder
+
+
+def _main(name, *argv):
+    """(exit code, stderr) of a demo's main in this process."""
+    import contextlib
+    import io
+
+    from support import demo
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            code = demo(name).main(list(argv))
+        except SystemExit as stop:
+            code = stop.code
+    return code, err.getvalue()
+
+
+def _copy(finished, tmp_path):
+    """A copy of the finished run and its law, its record naming the copy of the law."""
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(finished, copy)
+    _edit_json(copy / "run" / "parameters.json",
+               lambda r: r["parameters"]["fluid"].update(law=str(copy / "law.py")))
+    return copy
+
+
+def _resume(folder, *extra):
+    return _main("startup_shear", "--resume", str(folder / "run"), "--law",
+                 str(folder / "law.py"), "--strain", "0.3", "--no-progress", *extra)
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("tamper, words", TAMPER.values(), ids=TAMPER)
+def test_resume_refuses_a_record_that_lies(finished, tmp_path, tamper, words):
+    copy = _copy(finished, tmp_path)
+    tamper(copy)
+    before = _bytes(copy)
+    code, err = _resume(copy)
+    assert code == 2, err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err, err
+    assert _bytes(copy) == before
+
+
+@pytest.mark.serial
+def test_resume_with_a_changed_law_is_recorded(finished, tmp_path):
+    """--allow-changed-forms goes on with the edited law, and parameters.json keeps the hash
+    of the file that ran up to the checkpoint (computed here from the file's bytes)."""
+    import hashlib
+
+    copy = _copy(finished, tmp_path)
+    law = copy / "law.py"
+    first = hashlib.sha256(law.read_bytes()).hexdigest()
+    law.write_text(law.read_text() + "# edited\n")
+    code, err = _resume(copy, "--allow-changed-forms")
+    assert code == 0, err
+    rec = json.loads((copy / "run" / "parameters.json").read_text())
+    assert rec["law_hash"] == hashlib.sha256(law.read_bytes()).hexdigest()
+    assert [(c["until_step"], c["law_hash"]) for c in rec["code_changed"]] == [(10, first)]
+
+
+# I/O faults (issue 20): a full disk, a folder made read-only, a kill during a checkpoint
+# write. Each ends with one line and exit code 6, leaves no *.tmp, keeps the last checkpoint
+# resumable, and the resumed time series equals the uninterrupted run's byte for byte (cmp).
+STARTUP = ["--n", "8", "--dt", "0.02", "--strain", "1", "--write-every", "1",
+           "--checkpoint-every", "5", "--no-progress"]
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    """mount(size): a small tmpfs in tmp_path (root only; skipped where it cannot be made)."""
+    made = []
+
+    def mount(size):
+        where = tmp_path / f"disk{len(made)}"
+        where.mkdir()
+        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip() or r.returncode}")
+        made.append(where)
+        return where
+
+    yield mount
+    for where in made:
+        subprocess.run(["umount", "-l", str(where)], capture_output=True)
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """The time series (bytes) of the startup run to strain 1 that went through."""
+    out = tmp_path_factory.mktemp("whole") / "run"
+    p = _demo("startup_shear.py", *STARTUP, "--output", str(out))
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    return (out / "timeseries.csv").read_bytes()
+
+
+def _failed_cleanly(p, folder, words):
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 6, err
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+    lines = [line for line in err.splitlines() if "error:" in line]
+    assert len(lines) == 1, err
+    for w in words:
+        assert w in lines[0], err
+    assert not list(folder.rglob("*.tmp"))
+    return lines[0]
+
+
+def _resumed_equals(folder, whole):
+    p = _demo("startup_shear.py", "--resume", str(folder), "--no-progress")
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert (folder / "timeseries.csv").read_bytes() == whole
+
+
+@pytest.mark.serial
+def test_full_disk(tmpfs, uninterrupted):
+    """The disk fills mid-run: exit 6 naming the file and the last checkpoint; with room made,
+    --resume ends as the uninterrupted run."""
+    disk = tmpfs("1m")
+    out = disk / "run"
+    line = _failed_cleanly(_demo("startup_shear.py", *STARTUP, "--output", str(out)), out,
+                           ["cannot write", "No space left on device", "the last checkpoint",
+                            "--resume"])
+    step = _checkpoint_step(out)
+    assert 0 < step < 50 and f"(step {step}," in line
+    subprocess.run(["mount", "-o", "remount,size=8m", str(disk)], check=True)
+    _resumed_equals(out, uninterrupted)
+
+
+@pytest.mark.serial
+def test_first_checkpoint_fails(tmpfs):
+    """A disk too small for the first checkpoint (written at the first step): exit 6 saying
+    there is nothing to resume, and --resume is refused as such."""
+    out = tmpfs("120k") / "run"
+    _failed_cleanly(_demo("startup_shear.py", *STARTUP, "--output", str(out)), out,
+                    ["cannot write", "No space left on device", "no checkpoint was written"])
+    assert not (out / "checkpoint" / "checkpoint.json").exists()
+    p = _demo("startup_shear.py", "--resume", str(out), "--no-progress")
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 2 and "no checkpoint there" in err and "Traceback" not in err
+
+
+# The `at`-th file a checkpoint writes (counted over the run's checkpoints: at steps 0, 5, 10,
+# rank, shared, record; then rank, record): "kill" sends SIGKILL half-way through it;
+# "read-only" refuses it and every file after, as a folder made read-only for the user does
+# (root ignores permissions, and a remount read-only with files open is refused)
+PATCH_CHECKPOINT_FILE = """
+import errno, os, runpy, signal, sys
+mode, at, demo = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+sys.argv = [demo, *sys.argv[4:]]
+from fdsusp import checkpoint
+orig, calls = checkpoint.replace_file, []
+def half(f):
+    f.write(b"PK\\x03\\x04 half a file")
+    f.flush()
+    os.kill(os.getpid(), signal.SIGKILL)
+def replace_file(path, write):
+    calls.append(path.parent.name == "checkpoint")
+    if mode == "read-only" and sum(calls) >= at:
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(path) + ".tmp")
+    if mode == "kill" and sum(calls) == at and calls[-1]:
+        write = half
+    return orig(path, write)
+checkpoint.replace_file = replace_file
+runpy.run_path(demo, run_name="__main__")
+"""
+
+
+def _patched(mode, at, out):
+    return subprocess.Popen([sys.executable, "-c", PATCH_CHECKPOINT_FILE, mode, str(at),
+                             str(DEMOS / "startup_shear.py"), *STARTUP, "--output", str(out)],
+                            cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+@pytest.mark.serial
+def test_read_only_mid_run(tmp_path, uninterrupted):
+    """The folder turns read-only at the third checkpoint (step 10): exit 6, the checkpoint of
+    step 5 intact; made writable again, --resume ends as the uninterrupted run."""
+    out = tmp_path / "run"
+    _failed_cleanly(_patched("read-only", 6, out), out, ["cannot write", "Permission denied",
+                                                         "(step 5,"])
+    _resumed_equals(out, uninterrupted)
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("at", [4, 5, 7], ids=["rank file", "record", "a later record"])
+def test_kill_during_a_checkpoint_write(tmp_path, uninterrupted, at):
+    """SIGKILL while a checkpoint's rank file or record is half written: the checkpoint
+    before stays whole, and --resume gives the uninterrupted time series byte for byte."""
+    out = tmp_path / "run"
+    p = _patched("kill", at, out)
+    p.communicate(timeout=300)
+    assert p.returncode == -signal.SIGKILL
+    assert _checkpoint_step(out) == {4: 0, 5: 0, 7: 5}[at]
+    _resumed_equals(out, uninterrupted)
+
+
+
+@pytest.mark.serial
+def test_resume_of_a_finished_run_writes_nothing(finished, tmp_path):
+    """--resume of a run that has reached its strain leaves every file byte-equal."""
+    copy = _copy(finished, tmp_path)
+    before = _bytes(copy)
+    code, err = _main("startup_shear", "--resume", str(copy / "run"), "--law",
+                      str(copy / "law.py"), "--no-progress")
+    assert code == 0, err
+    assert _bytes(copy) == before
+
+
+@pytest.mark.serial
+def test_resume_keeps_the_line_ends(finished, tmp_path):
+    """A time series written with CRLF line ends (before issue 20) goes on with CRLF: one line
+    end throughout, as a fresh run's (LF) is."""
+    copy = _copy(finished, tmp_path)
+    series = copy / "run" / "timeseries.csv"
+    assert b"\r" not in series.read_bytes()
+    series.write_bytes(series.read_bytes().replace(b"\n", b"\r\n"))
+    code, err = _resume(copy)
+    assert code == 0, err
+    lines = series.read_bytes().splitlines(keepends=True)
+    assert len(lines) == 17 and all(line.endswith(b"\r\n") for line in lines)
+    assert b"\r" not in b"".join(line[:-2] for line in lines)
+
+
+@pytest.mark.serial
+def test_lock_held_until_the_plots_are_drawn(tmp_path, monkeypatch):
+    """The run folder stays locked while the demo draws its plots (a second lock of .lock,
+    taken here, fails then)."""
+    import fcntl
+
+    from support import demo
+
+    one, seen = demo("single_particle"), []
+
+    def plot(runs, out, *a):
+        with open(out / ".lock") as f:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                seen.append("free")
+            except BlockingIOError:
+                seen.append("locked")
+
+    monkeypatch.setattr(one, "plot_rheology", plot)
+    code, err = _main("single_particle", "--n", "8", "--dt", "0.02", "--strain", "0.04",
+                      "--no-progress", "--output", str(tmp_path / "run"))
+    assert code == 0, err
+    assert seen == ["locked"]
+
+
+@pytest.mark.serial
+def test_movie_on_a_full_disk(tmpfs, tmp_path, capsys):
+    """python -m fdsusp.pictures into a full disk: ffmpeg says so only on its own stderr, so
+    the movie is read back: exit 6 and one line, instead of a movie without its index."""
+    from fdsusp import pictures
+
+    shots = tmp_path / "shots"
+    shots.mkdir()
+    for i in range(3):
+        np.savez(shots / f"shot_{i:09d}.npz", values=np.random.default_rng(i).random((32, 32)),
+                 L=1.0, H=1.0, centers=np.zeros((0, 2)), radii=np.zeros(0), shift=0.0)
+    capsys.readouterr()
+    code = pictures.main([str(shots), str(tmpfs("20k") / "x.mp4"), "--size", "320", "240"])
+    err = capsys.readouterr().err
+    assert code == 6, err
+    assert "cannot write" in err and "not written whole" in err and "Traceback" not in err
