@@ -61,8 +61,8 @@ COURANT_MEASURED_MAX = 0.167
 #: answers a change of it at the rate |tau_p| / eta_s, through the stretch L.tau + tau.L^T,
 #: and the explicit update of the two goes unstable (docs/blowups.md: twin runs from saved
 #: states, benchmarks/coupled_modes.py). COUPLING_SAFE is the value that the advice aims at.
-COUPLING_MEASURED_MAX = 1.0
-COUPLING_SAFE = 0.5
+COUPLING_MEASURED_MAX = 0.75
+COUPLING_SAFE = 0.4
 #: Most collocation points per disk, as a multiple of the default (about one per element).
 POINTS_MAX_FACTOR = 4
 #: Smallest eta_p / (eta_s + eta_p) of a polymer (0 is no polymer): below it lam / eta_p, which

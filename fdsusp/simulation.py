@@ -162,7 +162,10 @@ class Simulation:
         value over the cell; nan for a Newtonian fluid): the explicit update of a stress that
         the flow answers goes unstable beyond about
         :data:`fdsusp.parameters.COUPLING_MEASURED_MAX` (docs/blowups.md)."""
-        return self.params.numerics.dt * self.polymer.largest() / self.params.fluid.eta_s
+        largest, eta_s = self.polymer.largest(), self.params.fluid.eta_s
+        if math.isnan(largest):
+            return math.nan
+        return self.params.numerics.dt * largest / eta_s if eta_s > 0 else math.inf
 
     def _balance(self, U: np.ndarray) -> np.ndarray:
         """Move the solution into the balanced frame (:class:`fdsusp.parameters.Numerics`):
