@@ -212,7 +212,7 @@ def _known_period(folder: Path) -> float | None:
         P = Parameters.from_file(folder / "parameters.json")
     except ValueError:
         return None
-    if P.shear.protocol == "steady" and len(P.particles.disks) <= 1:
+    if P.shear.protocol == "steady" and P.particles.count <= 1:
         return P.numerics.L / P.numerics.H
     return None
 

@@ -338,7 +338,7 @@ def _run(name, P, args, comm, resume, stop) -> tuple[int, dict | None]:
 
     F, N, S, out = P.fluid, P.numerics, P.shear, P.output.folder
     fluid = "Newtonian" if F.newtonian else f"{F.law}, We = {F.we:g}"
-    disks = f", {len(P.particles.disks)} disks" if P.particles.disks else ""
+    disks = f", {P.particles.count} bodies" if P.particles.count else ""
     _say(comm, f"{name}: n = {N.n}, dt = {N.dt:g}, strain {S.strain:g} ({P.steps} steps), "
          f"{S.protocol} shear, {fluid}{disks}, {comm.size} rank(s) -> {out}"
          + (" (resumed)" if resume else ""))

@@ -146,11 +146,13 @@ class Flow:
     def band(self, disks: Bodies, frame: LeesEdwards, width: float = 2.0) -> np.ndarray:
         """Velocity unknowns of the cells within ``width`` cells of a ring, images included:
         what the ring rows touch until a body has moved about that far (an annulus around
-        each body's reach: its ring for a disk)."""
+        each body from its inner distance to its reach: its ring for a disk, all the boundary
+        sweeps as it turns for another shape)."""
         h = self.cell.h
         pts = []
-        for X, r in zip(disks.centers, disks.reach):
-            for rho in np.linspace(max(r - width * h, 0.0), r + width * h, 4 * int(width) + 1):
+        for X, s in zip(disks.centers, disks.shapes):
+            num = 4 * int(width) + 1 + int(np.ceil(2 * (s.reach - s.inner) / h))
+            for rho in np.linspace(max(s.inner - width * h, 0.0), s.reach + width * h, num):
                 k = max(8, int(np.ceil(4 * np.pi * rho / h)))
                 th = 2 * np.pi * np.arange(k) / k
                 pts.append(X + rho * np.column_stack([np.cos(th), np.sin(th)]))

@@ -85,14 +85,27 @@ class LeesEdwards:
                 best = dx
         return best
 
-    def within(self, x: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
-        """Mask of the points x (rows) closer than r to c or one of its images."""
+    def within(self, x: np.ndarray, c: np.ndarray, r: float, inside=None) -> np.ndarray:
+        """Mask of the points x (rows) closer than r to c or one of its images; with
+        ``inside`` (a mask function of offsets from a centre, for a body of reach below
+        L/2) the points that it takes, about c or an image."""
         hit = np.zeros(len(x), dtype=bool)
         for off in self.row_offsets():
             d = x - (c + off)
             d[:, 0] -= self.L * np.round(d[:, 0] / self.L)
-            hit |= np.hypot(d[:, 0], d[:, 1]) < r
+            hit |= np.hypot(d[:, 0], d[:, 1]) < r if inside is None else inside(d)
         return hit
+
+    def candidates(self, d: np.ndarray) -> list[np.ndarray]:
+        """The separations d = a - b (one vector) to the images of b that can be nearest to
+        a body at a for bodies of reach below L/2: the three nearest along x in each of
+        the three rows."""
+        out = []
+        for off in self.row_offsets():
+            dx = d - off
+            dx[0] -= self.L * np.round(dx[0] / self.L)
+            out += [dx + [k * self.L, 0.0] for k in (-1, 0, 1)]
+        return out
 
     def images_near_cell(self, c: np.ndarray, r: float):
         """Centres of the images of a disk (c, r), the disk itself included, that reach into

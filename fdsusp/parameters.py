@@ -30,7 +30,8 @@ from fdsusp.formfiles import law as load_law
 from fdsusp.formfiles import path as law_path
 from fdsusp.frame import LeesEdwards
 from fdsusp.laws import DT_LAM_MAX, FORMULATIONS, dt_limit, file_hash, has_log_form, resolve
-from fdsusp.particles import Bodies, default_points
+from fdsusp.particles import Bodies
+from fdsusp.shapes import SHAPES, default_count, shape_of
 from fdsusp.shear import Protocol, protocol
 from fdsusp.solvers import SOLVERS
 
@@ -259,27 +260,42 @@ class Fluid:
 
 @dataclass
 class Particles:
-    """The rigid disks and the optional contact force between them.
+    """The rigid bodies and the optional contact force between them.
 
     Attributes:
         disks: Disks as [x, y, radius] each.
-        points: Collocation points per disk (one number for all, a list, or None for about
-            one per element along the ring).
-        repulsion: Strength F0 of the optional short-range repulsion between disks (0: off,
+        bodies: Bodies of any shape (:data:`fdsusp.shapes.SHAPES`), after the disks, as
+            ``{"shape": "ellipse", "center": [x, y], "axes": [a, b], "angle": phi}`` (or
+            ``{"shape": "circle", "center": [x, y], "radius": r}``); angle in radians,
+            counter-clockwise from the flow direction, 0 if not given.
+        points: Collocation points per body (one number for all, a list, or None for about
+            one per element along the boundary).
+        repulsion: Strength F0 of the optional short-range repulsion between bodies (0: off,
             as in the paper): F_i = sum_j F0 (1 - gap_ij / repulsion_range)^2 e_ij over the
-            pairs closer than repulsion_range, e_ij the unit vector between the centres.
+            pairs closer than repulsion_range, e_ij the unit normal between them at the gap.
         repulsion_range: Gap below which the repulsion acts.
     """
 
     disks: list[list[float]] = field(default_factory=list)
+    bodies: list[dict] = field(default_factory=list)
     points: int | list[int] | None = None
     repulsion: float = 0.0
     repulsion_range: float = 0.0
 
+    @property
+    def count(self) -> int:
+        """The number of bodies, disks included."""
+        return len(self.disks) + len(self.bodies)
+
+    def records(self) -> list[dict]:
+        """Every body as a record, the disks first."""
+        return [{"shape": "circle", "center": [x, y], "radius": r} for x, y, r in self.disks] \
+            + list(self.bodies)
+
     def check(self, L: float, H: float, n: int) -> None:
-        """Refuse bad disks in the cell [0, L) x [0, H) meshed n x n: a radius outside
+        """Refuse bad bodies in the cell [0, L) x [0, H) meshed n x n: a size outside
         (0, min(L, H)/2), a centre outside the cell, too few or too many collocation points,
-        disks that overlap (images included), a repulsion half given."""
+        bodies that overlap (images included), a repulsion half given."""
         _finite(self)
         for name in ("repulsion", "repulsion_range"):
             v = getattr(self, name)
@@ -287,43 +303,74 @@ class Particles:
         _need((self.repulsion > 0) == (self.repulsion_range > 0), "repulsion and "
               "repulsion_range: give both > 0 to switch the repulsion on, or neither")
         d = np.array(self.disks, dtype=float)
-        if d.size == 0:
-            return
-        _need(d.ndim == 2 and d.shape[1] == 3, f"disks = {self.disks}: each disk is [x, y, radius]")
+        _need(d.size == 0 or d.ndim == 2 and d.shape[1] == 3,
+              f"disks = {self.disks}: each disk is [x, y, radius]")
         rmax = min(L, H) / 2
-        for i, (x, y, r) in enumerate(d):
+        for i, (x, y, r) in enumerate(d.reshape(-1, 3)):
             _need(0 < r < rmax, f"disk {i}: radius = {r:g} must be in (0, {rmax:g}) "
                   "(0 < r < min(L, H)/2)")
             _need(0 <= x < L and 0 <= y < H, f"disk {i}: centre ({x:g}, {y:g}) must lie in "
                   f"[0, L) x [0, H) = [0, {L:g}) x [0, {H:g})")
-        _need(self.points is None or np.size(self.points) in (1, len(d)),
-              f"points = {self.points}: give one count, or one per disk ({len(d)})")
+        for i, rec in enumerate(self.bodies):
+            _check_body(i, rec, L, H)
+        if not self.count:
+            return
+        word = "disk" if not self.bodies else "body"
+        _need(self.points is None or np.size(self.points) in (1, self.count),
+              f"points = {self.points}: give one count, or one per {word} ({self.count})")
         h = min(L, H) / n
-        default = [default_points(r, h) for r in d[:, 2]]
+        default = self.default_points(h)
         counts = default if self.points is None else \
-            np.broadcast_to(np.array(self.points, dtype=object), (len(d),)).tolist()
-        _need(min(counts) >= 8, f"points = {counts}: each disk needs >= 8 collocation points")
+            np.broadcast_to(np.array(self.points, dtype=object), (self.count,)).tolist()
+        _need(min(counts) >= 8, f"points = {counts}: each {word} needs >= 8 collocation points")
         for i, (m, m0) in enumerate(zip(counts, default)):
             _need(m <= POINTS_MAX_FACTOR * m0,
-                  f"points = {m} for disk {i}: at most {POINTS_MAX_FACTOR * m0} "
+                  f"points = {m} for {word} {i}: at most {POINTS_MAX_FACTOR * m0} "
                   f"({POINTS_MAX_FACTOR} x the default {m0}, about one per element along the "
                   f"ring at n = {n})")
-        gaps = self.bodies(h).gaps(LeesEdwards(L, H))
+        gaps = self.build(h).gaps(LeesEdwards(L, H))
         i, j = (int(k) for k in np.unravel_index(np.argmin(gaps), gaps.shape))
-        _need(gaps[i, j] > 0, f"disks {min(i, j)} and {max(i, j)} overlap at the start (gap "
-              f"{gaps[i, j]:.3g}, periodic and Lees-Edwards images included)")
+        _need(gaps[i, j] > 0, f"{'bodies' if self.bodies else 'disks'} {min(i, j)} and "
+              f"{max(i, j)} overlap at the start (gap {gaps[i, j]:.3g}, periodic and "
+              "Lees-Edwards images included)")
 
-    def bodies(self, h: float) -> Bodies:
-        """The disks as bodies, with their collocation point counts on a mesh of width h (no
-        bodies for none)."""
-        d = np.array(self.disks, dtype=float).reshape(-1, 3)
-        if not len(d):
+    def default_points(self, h: float) -> list[int]:
+        """About one collocation point per element along each body's boundary
+        (:func:`fdsusp.shapes.default_count`)."""
+        return [default_count(shape_of(r).perimeter, h) for r in self.records()]
+
+    def build(self, h: float) -> Bodies:
+        """The bodies, with their collocation point counts on a mesh of width h (no bodies
+        for none)."""
+        records = self.records()
+        if not records:
             return Bodies.none()
         if self.points is None:
-            pts = np.array([default_points(r, h) for r in d[:, 2]], dtype=int)
+            pts = np.array(self.default_points(h))
         else:
-            pts = np.broadcast_to(np.asarray(self.points, dtype=int), (len(d),)).copy()
-        return Bodies.disks(d[:, :2], d[:, 2], pts)
+            pts = np.broadcast_to(np.asarray(self.points, dtype=int), (len(records),)).copy()
+        return Bodies.of(records, pts)
+
+
+def _check_body(i: int, rec, L: float, H: float) -> None:
+    """Refuse a bad record of body i (:attr:`Particles.bodies`)."""
+    what = f"bodies[{i}] = {rec}"
+    _need(isinstance(rec, dict) and rec.get("shape") in SHAPES,
+          f"{what}: give {{\"shape\": one of {', '.join(SHAPES)}, \"center\": [x, y], ...}}")
+    _need(not _not_finite(list(rec.values())), f"{what}: must be finite (no inf or nan)")
+    cls = SHAPES[rec["shape"]]
+    keys = {"shape", "center", "angle", *cls.KEYS}
+    _need(set(rec) <= keys and set(cls.KEYS) | {"center"} <= set(rec),
+          f"{what}: the keys of shape {rec['shape']!r} are {', '.join(sorted(keys))} "
+          "(angle optional)")
+    c = np.asarray(rec["center"], dtype=float)
+    _need(c.shape == (2,) and 0 <= c[0] < L and 0 <= c[1] < H,
+          f"{what}: centre must be [x, y] in [0, L) x [0, H) = [0, {L:g}) x [0, {H:g})")
+    _need(isinstance(rec.get("angle", 0.0), numbers.Real), f"{what}: angle must be a number")
+    try:
+        cls.read(rec).check(min(L, H) / 2)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{what}: {err}") from None
 
 
 @dataclass
@@ -593,7 +640,7 @@ class Parameters:
             if self.numerics.dt > limit:
                 over.append(f"dt > {limit:g}, the limit of law {self.fluid.law!r} (We = "
                             f"{self.fluid.we:g})")
-            if self.particles.disks and self.numerics.dt > self.dt_coupling:
+            if self.particles.count and self.numerics.dt > self.dt_coupling:
                 over.append(f"dt > {DT_COUPLING_MAX} lam / (1 + eta_p/eta_s) = "
                             f"{self.dt_coupling:.4g} with disks")
         return over
@@ -668,7 +715,7 @@ class Parameters:
         _need(N.dt <= limit,
               f"dt = {N.dt} > {limit:g}, the limit of law {F.law!r} for the explicit "
               "stress update; or pass allow_large_dt (--allow-large-dt)")
-        _need(not self.particles.disks or N.dt <= self.dt_coupling,
+        _need(not self.particles.count or N.dt <= self.dt_coupling,
               f"dt = {N.dt} > {DT_COUPLING_MAX} lam / (1 + eta_p/eta_s) = "
               f"{self.dt_coupling:.4g}: with disks the explicit stress and the flow it "
               "drives need it (benchmarks/dt_relaxation.py); or pass allow_large_dt "
@@ -676,7 +723,7 @@ class Parameters:
 
     def bodies(self) -> Bodies:
         """The disks of the run as bodies, with their collocation point counts."""
-        return self.particles.bodies(self.numerics.h)
+        return self.particles.build(self.numerics.h)
 
     def save(self, path: Path, **extra) -> None:
         """Write the parameters, in groups (and extra facts of the run), as JSON, with

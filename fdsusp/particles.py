@@ -15,57 +15,20 @@ import numpy as np
 
 from fdsusp.ab2 import AB2
 from fdsusp.frame import LeesEdwards
+from fdsusp.shapes import Circle, default_count, shape_of
 
 __all__ = ["Bodies", "Circle", "OverlapError", "default_points"]
 
 
 class OverlapError(RuntimeError):
-    """Two disks overlap (the scheme has no collision model)."""
+    """Two bodies overlap (the scheme has no collision model)."""
 
 
 def default_points(radius: float, h: float) -> int:
-    """About one collocation point per element along the ring, a multiple of 4 and at least 8
-    (32, 64, 128 for r = 0.2 on h = 1/25, 1/50, 1/100)."""
-    return max(8, int(4 * np.ceil(2 * np.pi * radius / (4 * h))))
-
-
-class Circle:
-    """The shape of a disk of radius r: what a body's shape gives (:class:`Bodies`).
-
-    A new shape (an ellipse, say) is a class with the same methods; the orientation angle,
-    which a circle does not need, is passed to all of them.
-    """
-
-    def __init__(self, radius: float):
-        self.radius = float(radius)
-
-    @property
-    def area(self) -> float:
-        return float(np.pi * self.radius**2)
-
-    def boundary(self, center: np.ndarray, angle: float, count: int) -> np.ndarray:
-        """(count, 2) collocation points on the ring, equally spaced from angle 0."""
-        th = 2 * np.pi * np.arange(count) / count
-        return center + self.radius * np.column_stack([np.cos(th), np.sin(th)])
-
-    @property
-    def reach(self) -> float:
-        """The largest distance of the shape's points from its centre."""
-        return self.radius
-
-    def outline(self, angle: float, count: int) -> np.ndarray:
-        """(count, 2) outline relative to the centre, for pictures."""
-        t = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
-        return self.radius * np.column_stack([np.cos(t), np.sin(t)])
-
-    def contains(self, x: np.ndarray, center: np.ndarray, angle: float,
-                 frame: LeesEdwards) -> np.ndarray:
-        """Mask of the points x (rows) inside the disk or one of its images."""
-        return frame.within(x, center, self.radius)
-
-    def gap(self, separation: np.ndarray, other: Circle) -> float:
-        """Surface gap to another circle whose centre lies at -separation."""
-        return float(np.hypot(*separation) - (self.radius + other.radius))
+    """About one collocation point per element along the ring of a disk, a multiple of 4 and
+    at least 8 (32, 64, 128 for r = 0.2 on h = 1/25, 1/50, 1/100; any shape:
+    :func:`fdsusp.shapes.default_count` of its perimeter)."""
+    return default_count(2 * np.pi * radius, h)
 
 
 @dataclass
@@ -73,10 +36,11 @@ class Bodies:
     """Rigid bodies: their shapes, and the state that the scheme advances, owned here.
 
     Attributes:
-        shapes: (N,) shape of each body (:class:`Circle` for a disk).
+        shapes: (N,) shape of each body (:mod:`fdsusp.shapes`; :class:`Circle` for a disk).
         centers: (N, 2) centres, kept inside the cell by relocation.
         points: (N,) collocation points per body.
-        angles: (N,) orientations, advanced by AB2 from the spins.
+        angles: (N,) orientations (radians, counter-clockwise from the flow direction x),
+            advanced by AB2 from the spins.
         U: (N, 2) translational velocities; omega: (N,) spins (last solve, :meth:`take`).
         history: AB2 history of the centres: the velocities of the step before, in the frame
             of the current centre; spin_history: that of the orientations.
@@ -109,6 +73,14 @@ class Bodies:
         """Disks of the given radii: bodies whose shapes are :class:`Circle`."""
         radii = np.array(radii, dtype=float).reshape(-1)
         return cls([Circle(r) for r in radii], centers, points, **state)
+
+    @classmethod
+    def of(cls, records: list[dict], points, **state) -> Bodies:
+        """Bodies of records ``{"shape": name, "center": [x, y], ..., "angle": phi}``
+        (:func:`fdsusp.shapes.shape_of`; angle 0 if not given)."""
+        return cls([shape_of(r) for r in records], np.array([r["center"] for r in records]),
+                   points, angles=np.array([r.get("angle", 0.0) for r in records], float),
+                   **state)
 
     @classmethod
     def none(cls) -> Bodies:
@@ -170,42 +142,41 @@ class Bodies:
         x = np.concatenate([self.ring(i) for i in range(len(self))])
         return frame.relocate(x)[0], np.repeat(np.arange(len(self)), self.points)
 
-    def separations(self, frame: LeesEdwards) -> np.ndarray:
-        """(N, N, 2) vectors X_i - X_j' to the nearest periodic or Lees-Edwards image j' of
-        every other disk (zero on the diagonal)."""
+    def contacts(self, frame: LeesEdwards) -> tuple[np.ndarray, np.ndarray]:
+        """Smallest signed surface gap of every pair over its periodic and Lees-Edwards
+        images (:meth:`fdsusp.shapes.Shape.contact`), as an (N, N) array (inf on the
+        diagonal), and the (N, N, 2) unit normals from j to i at it."""
         n = len(self)
-        sep = np.zeros((n, n, 2))
+        g, e = np.full((n, n), np.inf), np.zeros((n, n, 2))
         for i in range(n):
             for j in range(n):
-                if i != j:
-                    sep[i, j] = frame.nearest(self.centers[i] - self.centers[j])
-        return sep
+                if i == j:
+                    continue
+                reach = self.shapes[i].reach + self.shapes[j].reach
+                for s in frame.candidates(self.centers[i] - self.centers[j]):
+                    if np.hypot(*s) - reach < g[i, j]:
+                        gap, normal = self.shapes[i].contact(s, self.angles[i], self.shapes[j],
+                                                             self.angles[j])
+                        if gap < g[i, j]:
+                            g[i, j], e[i, j] = gap, normal
+        return g, e
 
     def gaps(self, frame: LeesEdwards) -> np.ndarray:
-        """Smallest surface gap of every pair over its periodic and Lees-Edwards images,
-        as an (N, N) array (inf on the diagonal)."""
-        sep = self.separations(frame)
-        n = len(self)
-        g = np.full((n, n), np.inf)
-        for i in range(n):
-            for j in range(n):
-                if i != j:
-                    g[i, j] = self.shapes[i].gap(sep[i, j], self.shapes[j])
-        return g
+        """Smallest signed surface gap of every pair over its periodic and Lees-Edwards
+        images, as an (N, N) array (inf on the diagonal; :meth:`contacts`)."""
+        return self.contacts(frame)[0]
 
     def repulsion(self, frame: LeesEdwards, strength: float, reach: float) -> np.ndarray:
         """(N, 2) short-range repulsive forces F_i = sum_j strength (1 - gap_ij/reach)^2 e_ij
-        over the pairs (nearest images) closer than ``reach``, e_ij the unit vector from j to
-        i; zero when strength or reach is zero."""
+        over the pairs (nearest images) closer than ``reach``, e_ij the unit normal from j
+        to i at the gap (along the line of centres for disks); zero when strength or reach
+        is zero."""
         F = np.zeros((len(self), 2))
         if strength == 0 or reach == 0 or len(self) < 2:
             return F
-        sep = self.separations(frame)
-        dist = np.hypot(sep[..., 0], sep[..., 1])
-        gap = dist - self.radii[:, None] - self.radii[None, :]
-        near = (gap < reach) & ~np.eye(len(self), dtype=bool)
-        mag = np.where(near, strength * (1 - np.clip(gap, 0, None) / reach) ** 2, 0.0)
-        return np.einsum("ij,ijc->ic", mag / np.where(dist > 0, dist, 1.0), sep)
+        gap, e = self.contacts(frame)
+        mag = np.where(gap < reach, strength * (1 - np.clip(gap, 0, None) / reach) ** 2, 0.0)
+        return np.einsum("ij,ijc->ic", mag, e)
 
     def inside(self, x: np.ndarray, frame: LeesEdwards) -> np.ndarray:
         """Mask of the points x (rows) inside a body or one of its images."""

@@ -84,9 +84,10 @@ class Simulation:
 
     @property
     def columns(self) -> list[str]:
-        """Time-series columns: the bulk rheology, then x, y, u, v, omega of each body."""
+        """Time-series columns: the bulk rheology, then x, y, u, v, omega and angle (radians,
+        counter-clockwise from the flow direction) of each body."""
         return COLUMNS + [f"{c}_{i}" for i in range(len(self.bodies))
-                          for c in ("x", "y", "u", "v", "omega")]
+                          for c in ("x", "y", "u", "v", "omega", "angle")]
 
     @property
     def time(self) -> float:
@@ -142,7 +143,8 @@ class Simulation:
                "courant": self.courant(), "coupling": self.coupling()}
         for i in range(len(b)):
             row.update({f"x_{i}": b.centers[i, 0], f"y_{i}": b.centers[i, 1],
-                        f"u_{i}": b.U[i, 0], f"v_{i}": b.U[i, 1], f"omega_{i}": b.omega[i]})
+                        f"u_{i}": b.U[i, 0], f"v_{i}": b.U[i, 1], f"omega_{i}": b.omega[i],
+                        f"angle_{i}": b.angles[i]})
         for c in self.checks:
             c.row(self, row)
         self.solved = True

@@ -10,8 +10,8 @@ from support import ROOT
 
 #: The layers, lowest first (docs/model.md).
 LAYERS = [
-    ["frame", "overlap", "ab2", "shear", "laws", "solvers", "particles", "configurations",
-     "formfiles", "checkpoint", "plots", "pictures"],
+    ["frame", "overlap", "ab2", "shear", "laws", "solvers", "shapes", "particles",
+     "configurations", "formfiles", "checkpoint", "plots", "pictures"],
     ["parameters", "average"],
     ["compat", "cell", "boundary", "numbering", "constraints", "collocation", "saddle", "schur",
      "flow", "polymer", "bulk", "output"],

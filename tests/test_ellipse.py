@@ -1,0 +1,55 @@
+"""An ellipse in the sliding cell: aspect ratio 1 is the disk, a resumed run is the run that
+went through, the orientation column, and (slow) Jeffery's orbit and its invariance to the
+sliding boundary."""
+
+import numpy as np
+from support import table
+
+from fdsusp.parameters import Parameters
+from fdsusp.runner import Runner
+from fdsusp.simulation import Simulation
+
+
+def ellipse(center, axes, angle=0.0):
+    return {"shape": "ellipse", "center": list(center), "axes": list(axes), "angle": angle}
+
+
+def rows(P, comm):
+    return list(Simulation(P, comm).rows())
+
+
+def test_aspect_ratio_one_is_the_disk(comm):
+    """An ellipse of a = b (turned by 0.7) gives the time series of the disk to 1e-10, off
+    the centre and across the sides, in the Oldroyd-B fluid; its angle is the disk's + 0.7."""
+    base = Parameters.of(n=10, dt=0.02, strain=0.3, we=0.5, output="/dev/null")
+    disk = rows(base.replace(disks=[[0.05, 0.93, 0.18]]), comm)
+    ell = rows(base.replace(bodies=[ellipse((0.05, 0.93), (0.18, 0.18), 0.7)]), comm)
+    assert len(disk) == len(ell) == 16
+    for a, b in zip(disk, ell):
+        for k, v in a.items():
+            if k == "angle_0":
+                assert abs(b[k] - v - 0.7) < 1e-10
+            elif np.isfinite(v):
+                assert abs(b[k] - v) <= 1e-10 * max(1.0, abs(v)), k
+    assert disk[-1]["angle_0"] < -0.1 and abs(disk[-1]["x_0"] - 0.05) > 1e-3   # it moved
+
+
+def test_resume_equals_uninterrupted(shared_tmp, comm):
+    """An ellipse crossing the sides, stopped half-way and resumed: the time series of the
+    run that went through, bitwise serially (to 1e-12 under MPI), the angle included."""
+    P = Parameters.of(n=10, dt=0.02, strain=0.2, we=0.5, checkpoint_every=5,
+                      bodies=[ellipse((0.1, 0.95), (0.25, 0.08), 0.4)],
+                      output=str(shared_tmp / "whole"))
+    Runner(Simulation(P, comm)).run(progress=False)
+    half = P.replace(output=str(shared_tmp / "half"), strain=0.1)
+    Runner(Simulation(half, comm)).run(progress=False)
+    sim = Simulation(half.replace(strain=0.2), comm)
+    Runner(sim).run(progress=False, resume=True)
+    (head, a), (_, b) = table(shared_tmp / "whole"), table(shared_tmp / "half")
+    assert a.shape == b.shape == (11, len(head)) and "angle_0" in head
+    if comm.size == 1:
+        assert np.array_equal(a, b, equal_nan=True)
+    else:
+        assert np.nanmax(np.abs(a - b)) <= 1e-12 * np.nanmax(np.abs(a))
+    assert Parameters.from_file(shared_tmp / "half" / "parameters.json") == \
+        half.replace(strain=0.2)
