@@ -19,6 +19,9 @@ DEMOS = {
     "two_particles": (["--distance", "0.05", "--snapshots", "0.1"],
                       ["orbit.png", "eta_r.png", "psi1_r.png", "trA_0.1.png"]),
     "six_particles": (["--radii", "unequal", "--n", "10", "--newtonian"], ["eta_r.png"]),
+    "ellipse": (["--axes", "0.25", "0.1", "--center", "0.45", "0.9", "--angle", "0.5",
+                 "--snapshots", "0.1"],
+                ["angle.png", "omega.png", "eta_r.png", "psi1_r.png", "trA_0.1.png"]),
 }
 
 

@@ -3,7 +3,8 @@ went through, the orientation column, and (slow) Jeffery's orbit and its invaria
 sliding boundary."""
 
 import numpy as np
-from support import table
+import pytest
+from support import demo, table
 
 from fdsusp.parameters import Parameters
 from fdsusp.runner import Runner
@@ -53,3 +54,21 @@ def test_resume_equals_uninterrupted(shared_tmp, comm):
         assert np.nanmax(np.abs(a - b)) <= 1e-12 * np.nanmax(np.abs(a))
     assert Parameters.from_file(shared_tmp / "half" / "parameters.json") == \
         half.replace(strain=0.2)
+
+
+def test_jeffery_closed_form_and_period():
+    """The demo's closed form solves Jeffery's equation (against scipy's integrator, from
+    three starts), its half turns come T_J/2 apart, and :func:`period` reads T_J back."""
+    from scipy.integrate import solve_ivp
+
+    E = demo("ellipse")
+    a, b, rate = 0.3, 0.1, 2.0
+    TJ = E.jeffery_period(a, b, rate)
+    t = np.linspace(0, 1.3 * TJ, 4001)
+    for phi0 in (0.0, 1.0, -2.0):
+        ode = solve_ivp(lambda _, p: -rate * (a**2 * np.sin(p)**2 + b**2 * np.cos(p)**2)
+                        / (a**2 + b**2), (0, t[-1]), [phi0], t_eval=t, rtol=1e-11, atol=1e-12)
+        phi = E.jeffery(t, a, b, phi0, rate)
+        assert np.abs(phi - ode.y[0]).max() < 1e-8
+        assert np.diff(E.half_turns(t, phi)) == pytest.approx([TJ / 2] * 1, rel=1e-6)
+        assert E.period(t, phi) == pytest.approx(TJ, rel=1e-6)
