@@ -72,3 +72,57 @@ def test_jeffery_closed_form_and_period():
         assert np.abs(phi - ode.y[0]).max() < 1e-8
         assert np.diff(E.half_turns(t, phi)) == pytest.approx([TJ / 2] * 1, rel=1e-6)
         assert E.period(t, phi) == pytest.approx(TJ, rel=1e-6)
+
+
+def orbit(comm, n, L, points, center=None, strain=None, a=0.1, b=0.05, dt=0.05):
+    """t and phi of a Newtonian ellipse from phi = 0 over a whole Jeffery period (or
+    ``strain``), at the centre of an L x L cell (or ``center``)."""
+    steps = round((strain or 2 * np.pi * (a / b + b / a)) / dt)
+    P = Parameters.of(n=n, L=L, H=L, dt=dt, strain=steps * dt, newtonian=True, points=points,
+                      output="/dev/null", bodies=[ellipse(center or (L / 2, L / 2), (a, b))])
+    r = rows(P, comm)
+    return np.array([x["time"] for x in r]), np.array([x["angle_0"] for x in r])
+
+
+def test_jeffery_orbit(comm):
+    """Newtonian, a/L = 0.1, aspect ratio 2 (n = 30, 32 points): the period from the angle
+    within 1 % of T_J = 2 pi (a/b + b/a); phi(t) against Jeffery's closed form over the whole
+    period within 0.1 rad, and within 0.02 rad on the time scaled by the measured period (the
+    shape of the orbit). Measured: T/T_J - 1 = -0.84 %, 0.079 rad and 0.0097 rad; the period
+    error falls with h as about h^0.5 (-1.34 %, -0.84 %, -0.50 % at n = 15, 30, 60 with about
+    one point per element), the confinement adds < 0.2 % (:func:`test_cell_size`)."""
+    E = demo("ellipse")
+    t, phi = orbit(comm, 30, 1.0, 32)
+    T, TJ = E.period(t, phi), E.jeffery_period(0.1, 0.05)
+    err = np.abs(phi - E.jeffery(t, 0.1, 0.05)).max()
+    shape = np.abs(phi - E.jeffery(t * TJ / T, 0.1, 0.05)).max()
+    print(f"T/T_J - 1 = {T / TJ - 1:.4e}, max |phi - phi_J| = {err:.3e}, scaled {shape:.3e}")
+    assert len(E.half_turns(t, phi)) == 2 and abs(T / TJ - 1) < 0.01
+    assert err < 0.1 and shape < 0.02
+
+
+def test_orbit_across_the_sliding_boundary(comm):
+    """An ellipse whose centre starts at (0.03, 0.97), crossing all four sides, turns as one at
+    the centre of the cell (Lees-Edwards invariance) to the discretisation error, which the
+    difference between n = 20 and n = 30 at the centre sets."""
+    kw = dict(strain=4.0, a=0.15, b=0.06, dt=0.04)
+    _, far = orbit(comm, 20, 1.0, 24, center=(0.03, 0.97), **kw)
+    _, mid = orbit(comm, 20, 1.0, 24, **kw)
+    _, fine = orbit(comm, 30, 1.0, 36, **kw)
+    scale = np.abs(mid - fine).max()
+    print(f"max |far - centre| = {np.abs(far - mid).max():.3e}, n = 20 vs 30: {scale:.3e}")
+    assert mid[-1] < -1.0 and np.abs(far - mid).max() < scale
+
+
+@pytest.mark.slow
+def test_cell_size(comm):
+    """The same ellipse on the same local mesh (h = 1/30, 32 points) in cells L = 1 and 2
+    (a/L = 0.1, 0.05): the periods differ by less than 0.2 % of T_J, so a/L = 0.1 is dilute
+    to well within the 1 % of :func:`test_jeffery_orbit` and the error left there is the
+    mesh's. Measured (half periods): -0.81 % at L = 1, -0.92 % at L = 2."""
+    E = demo("ellipse")
+    TJ = E.jeffery_period(0.1, 0.05)
+    err = [E.period(*orbit(comm, n, L, 32, strain=0.55 * TJ)) / TJ - 1
+           for n, L in ((30, 1.0), (60, 2.0))]
+    print(f"T/T_J - 1 at a/L = 0.1, 0.05: {err}")
+    assert max(abs(e) for e in err) < 0.01 and abs(err[0] - err[1]) < 0.002

@@ -163,3 +163,20 @@ def test_records_and_old_disks():
         assert all(w in str(err.value) for w in words), str(err.value)
     with pytest.raises(ValueError, match="bodies 0 and 1 overlap"):
         Parameters.of(n=10, bodies=[rec, {**rec, "angle": 2.0}]).check()
+
+
+def test_repulsion_along_the_gap():
+    """The repulsion of two ellipses acts along the shortest vector between the outlines (not
+    the line of centres), equally and oppositely, with the magnitude of the gap."""
+    b = Bodies([Ellipse(0.2, 0.05), Ellipse(0.2, 0.05)], [[0.4, 0.5], [0.5, 0.615]], [8, 8],
+               angles=[0.0, 0.1])
+    F = b.repulsion(LeesEdwards(1.0, 1.0), 2.0, 0.05)
+    p, q = outline(0.2, 0.05, 0.0, (0.4, 0.5), 4000), outline(0.2, 0.05, 0.1, (0.5, 0.615), 4000)
+    d, k = cKDTree(q).query(p)
+    i = int(np.argmin(d))
+    e = (p[i] - q[k[i]]) / d[i]
+    assert np.allclose(F[0], -F[1]) and np.hypot(*F[0]) == pytest.approx(
+        2.0 * (1 - d[i] / 0.05) ** 2, rel=1e-3)
+    assert abs(F[0, 0] * e[1] - F[0, 1] * e[0]) < 1e-2 * np.hypot(*F[0]) and F[0] @ e > 0
+    centres = b.centers[0] - b.centers[1]
+    assert abs(np.cross(F[0], centres)) > 0.1 * np.hypot(*F[0]) * np.hypot(*centres)
