@@ -205,14 +205,15 @@ def find_period(strain, values, start: float = 0.0, threshold: float = 0.1,
 # --- the command ---------------------------------------------------------------------------
 
 def _known_period(folder: Path) -> float | None:
-    """T = L / H for a run with at most one disk under steady shear (its parameters.json)."""
+    """T = L / H for a run with at most one disk under steady shear (its parameters.json);
+    none for other shapes (an ellipse turns with its own period)."""
     from fdsusp.parameters import Parameters
 
     try:
         P = Parameters.from_file(folder / "parameters.json")
     except ValueError:
         return None
-    if P.shear.protocol == "steady" and P.particles.count <= 1:
+    if P.shear.protocol == "steady" and len(P.particles.disks) <= 1 and not P.particles.bodies:
         return P.numerics.L / P.numerics.H
     return None
 
