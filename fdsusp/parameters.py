@@ -408,7 +408,7 @@ class Particles:
         _need(self.points is None or np.size(self.points) in (1, self.count),
               f"points = {self.points}: give one count, or one per {word} ({self.count})")
         h = min(L, H) / n
-        for i, r in enumerate(d[:, 2]):
+        for i, r in enumerate(d.reshape(-1, 3)[:, 2]):
             _need(r >= RADIUS_CELLS_MIN * h, f"disk {i}: radius = {r:g} is under "
                   f"{RADIUS_CELLS_MIN} of a cell (h = {h:.3g} at n = {n}): the mesh cannot "
                   f"see it; give n >= {math.ceil(RADIUS_CELLS_MIN * min(L, H) / r)}")
@@ -435,7 +435,7 @@ class Particles:
         d = np.array(self.disks, dtype=float).reshape(-1, 3)
         h, out = min(L, H) / n, []
         counts = np.broadcast_to(np.array(self.points if self.points is not None else 0),
-                                 (len(d),))
+                                 (self.count,))[:len(d)]            # the disks come first
         for i, (r, m) in enumerate(zip(d[:, 2], counts)):
             if r < RADIUS_CELLS_WARN * h:
                 out.append(f"disk {i}: radius = {r:g} is only {r / h:.2g} cells (h = {h:.3g} "

@@ -163,6 +163,11 @@ def test_records_and_old_disks():
         assert all(w in str(err.value) for w in words), str(err.value)
     with pytest.raises(ValueError, match="bodies 0 and 1 overlap"):
         Parameters.of(n=10, bodies=[rec, {**rec, "angle": 2.0}]).check()
+    # bodies alone, and bodies with disks and a count per body: checked and warned about
+    for disks, points in (([], None), ([], [24]), ([[0.75, 0.75, 0.1]], [32, 24])):
+        P = Parameters.of(n=10, disks=disks, bodies=[rec], points=points)
+        P.check()
+        assert isinstance(P.particles.warnings(1.0, 1.0, 10), list)
 
 
 def test_repulsion_along_the_gap():
