@@ -115,6 +115,7 @@ def test_orbit_across_the_sliding_boundary(comm):
 
 
 @pytest.mark.slow
+@pytest.mark.serial          # a study of the cell size; test_jeffery_orbit runs on 2 ranks too
 def test_cell_size(comm):
     """The same ellipse on the same local mesh (h = 1/30, 32 points) in cells L = 1 and 2
     (a/L = 0.1, 0.05): the periods differ by less than 0.2 % of T_J, so a/L = 0.1 is dilute
