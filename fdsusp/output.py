@@ -142,8 +142,15 @@ def kept_rows(path: Path, columns: list[str], rows: int) -> list[bytes]:
         lines = path.read_bytes().splitlines(keepends=True)
     except OSError as err:
         raise ValueError(f"--resume: {path} cannot be read ({err.strerror})") from None
-    if len(lines) < rows + 1 or lines[0].strip() != ",".join(columns).encode() \
-            or not lines[rows].endswith(b"\n"):
+    header = lines[0].strip().decode(errors="replace").split(",") if lines else []
+    if lines and header != columns:
+        missing = [c for c in columns if c not in header]
+        extra = [c for c in header if c not in columns]
+        raise ValueError(f"--resume: {path} has the columns of another version of fdsusp "
+                         f"(missing: {', '.join(missing) or 'none'}; not written now: "
+                         f"{', '.join(extra) or 'none'}; or in another order): resume the run "
+                         "with the version that started it")
+    if len(lines) < rows + 1 or not lines[rows].endswith(b"\n"):
         raise ValueError(f"--resume: {path} does not hold the {rows} rows of the checkpoint")
     return lines
 

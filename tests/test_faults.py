@@ -707,3 +707,21 @@ def test_movie_on_a_full_disk(tmpfs, tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 6, err
     assert "cannot write" in err and "not written whole" in err and "Traceback" not in err
+
+
+def test_resume_of_a_time_series_with_other_columns_names_them(tmp_path):
+    """A timeseries.csv written by another version (here without the coupling column, as
+    before it existed) is refused naming the columns, not as missing rows; the same file
+    with today's header is kept byte for byte."""
+    from fdsusp.output import COLUMNS, kept_rows
+
+    rows = [",".join(["1"] * (len(COLUMNS) - 1)) + "\n"] * 3
+    old = tmp_path / "old.csv"
+    old.write_text(",".join(c for c in COLUMNS if c != "coupling") + "\n" + "".join(rows))
+    with pytest.raises(ValueError, match="missing: coupling; not written now: none"):
+        kept_rows(old, COLUMNS, 2)
+    new = tmp_path / "new.csv"
+    new.write_bytes(b",".join(c.encode() for c in COLUMNS) + b"\r\n" + b"1\n2\n")
+    assert kept_rows(new, COLUMNS, 2) == [",".join(COLUMNS).encode() + b"\r\n", b"1\n", b"2\n"]
+    with pytest.raises(ValueError, match="does not hold the 3 rows"):
+        kept_rows(new, COLUMNS, 3)
