@@ -184,4 +184,5 @@ def test_repulsion_along_the_gap():
         2.0 * (1 - d[i] / 0.05) ** 2, rel=1e-3)
     assert abs(F[0, 0] * e[1] - F[0, 1] * e[0]) < 1e-2 * np.hypot(*F[0]) and F[0] @ e > 0
     centres = b.centers[0] - b.centers[1]
-    assert abs(np.cross(F[0], centres)) > 0.1 * np.hypot(*F[0]) * np.hypot(*centres)
+    cross = F[0][0] * centres[1] - F[0][1] * centres[0]              # the 2-D cross product
+    assert abs(cross) > 0.1 * np.hypot(*F[0]) * np.hypot(*centres)
