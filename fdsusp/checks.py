@@ -57,10 +57,13 @@ class BlowUp(Observer):
         # the first step beyond each limit, (strain, value, step), and the largest healthy value
         self.first: dict[str, tuple[float, float, int]] = {}
         self.peak = {"courant": 0.0, "coupling": 0.0}
+        self.within: bool | None = None                    # dt passed its checks (once)
 
     def row(self, sim, row: dict) -> None:
         P = sim.params
-        if not P.over_limits():
+        if self.within is None:
+            self.within = not P.over_limits()
+        if self.within:
             for key in self.peak:
                 self._watch(sim, key, row.get(key, math.nan))
         rate, size = P.shear.rate, max(P.numerics.L, P.numerics.H)
