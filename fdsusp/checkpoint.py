@@ -7,7 +7,8 @@ which names them with their sizes in bytes. Each file is written under a tempora
 synced and renamed; the record is renamed last, and only then are the files of the
 checkpoint before it deleted. A write that fails (a full disk, a folder made read-only)
 removes its temporary files and leaves the previous checkpoint as it was. A run resumes only
-on the number of ranks that wrote it, since the arrays follow its partition of the mesh.
+on the number of ranks that wrote it, since the arrays follow its partition of the mesh (the
+same on every run: :func:`fdsusp.cell.strips`).
 
 A record is believed only as far as it agrees with itself and with its files
 (:func:`record`, :meth:`Checkpoints.read`): its step, its name and the step kept inside the

@@ -206,6 +206,31 @@ def broken_mesh(msh, name: str = "cells"):
     return b
 
 
+def rectangle(comm, corners, n: list[int], destinations):
+    """A quadrilateral mesh of a rectangle, its cells sent where ``destinations`` says.
+
+    ``destinations(cells, parts)`` takes every rank's cells (their vertex numbers, in the
+    input order) and returns, for each, its rank followed by the ranks that ghost it. 0.5 calls
+    the partitioner with (comm, parts, tdim, cells, ghost mode), 0.9 with (comm, parts, cell
+    types, [cells]).
+    """
+    from dolfinx import graph, mesh
+
+    adjacency = getattr(graph, "adjacencylist", None) or graph.create_adjacencylist
+
+    def partition(comm, parts, kind, local, *ghost_mode):
+        mine = np.asarray(local.array if LEGACY else local[0], dtype=np.int64).reshape(-1, 4)
+        every = comm.allgather(mine)
+        first = sum(len(c) for c in every[:comm.rank])
+        dest = destinations(np.concatenate(every), parts)[first:first + len(mine)]
+        offsets = np.cumsum([0] + [len(d) for d in dest], dtype=np.int32)
+        data = np.concatenate([np.zeros(0, np.int32)] + [np.asarray(d, np.int32) for d in dest])
+        return adjacency(data, offsets)
+
+    return mesh.create_rectangle(comm, [np.asarray(c, dtype=float) for c in corners], n,
+                                 cell_type=mesh.CellType.quadrilateral, partitioner=partition)
+
+
 def xdmf_file(comm, path: str) -> io.XDMFFile:
     """An XDMF file opened for writing (Q1 and DG0 fields write right on every version)."""
     return io.XDMFFile(comm, path, "w")
