@@ -22,6 +22,8 @@ MPIRUN   := mpirun -n $(NP) --oversubscribe
 export OMPI_ALLOW_RUN_AS_ROOT := 1
 export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
 export OMPI_MCA_rmaps_base_oversubscribe := 1
+# ranks that wait give the core away (CI runs two suites at once)
+export OMPI_MCA_mpi_yield_when_idle := 1
 export PYTHONUNBUFFERED := 1
 
 .PHONY: demo test test-serial test-mpi setup apt paraview _apt lint benchmark clean

@@ -187,6 +187,7 @@ def test_newtonian_mirror_symmetry(comm):
 
 
 @pytest.mark.slow
+@pytest.mark.serial   # n = 80: under MPI the Schur refill (dense RHS) is 3.5x slower
 def test_dilute_limit(comm):
     """omega/(-shear_rate) -> 1/2 and (eta_r - 1)/phi -> 2 as r -> 0 (Newtonian, Delta = 1/2).
     Each radius is extrapolated in h from n = 40, 80 (second order, the rate is checked), then
@@ -212,6 +213,7 @@ def test_dilute_limit(comm):
 
 
 @pytest.mark.slow
+@pytest.mark.serial   # as above; the solves under MPI: test_schur, test_rigid_ring_and_free_disk
 def test_mesh_convergence(comm):
     """omega and eta_r at strain 1/4 (Newtonian, r = 0.2, about one point per element)
     converge as h falls (n = 20, 40, 80); the observed rate is reported and must exceed 1."""
