@@ -167,8 +167,11 @@ class Overlap(Observer):
         if len(b) < 2:
             return
         gaps = b.gaps(sim.frame)
-        i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+        i, j = sorted(int(k) for k in np.unravel_index(np.argmin(gaps), gaps.shape))
         if gaps[i, j] <= 0:
-            raise OverlapError(f"disks {min(i, j)} and {max(i, j)} overlap at strain "
+            names = {b.shapes[k].name for k in (i, j)}
+            pair = f"disks {i} and {j}" if names == {"circle"} else \
+                f"bodies {i} ({b.shapes[i].name}) and {j} ({b.shapes[j].name})"
+            raise OverlapError(f"{pair} overlap at strain "
                                f"{sim.strain:.4g} (step {sim.step}, gap {gaps[i, j]:.3g}); the "
                                "run stops here")

@@ -150,16 +150,27 @@ class Bodies:
         g, e = np.full((n, n), np.inf), np.zeros((n, n, 2))
         for i in range(n):
             for j in range(n):
-                if i == j:
-                    continue
-                reach = self.shapes[i].reach + self.shapes[j].reach
-                for s in frame.candidates(self.centers[i] - self.centers[j]):
-                    if np.hypot(*s) - reach < g[i, j]:
-                        gap, normal = self.shapes[i].contact(s, self.angles[i], self.shapes[j],
-                                                             self.angles[j])
-                        if gap < g[i, j]:
-                            g[i, j], e[i, j] = gap, normal
+                if i != j:
+                    g[i, j], e[i, j] = self._contact(i, j, frame)
         return g, e
+
+    def _contact(self, i: int, j: int, frame: LeesEdwards) -> tuple[float, np.ndarray]:
+        """The smallest signed gap of bodies i and j over the images of j, and the unit
+        normal from j to i at it."""
+        g, e = np.inf, np.zeros(2)
+        reach = self.shapes[i].reach + self.shapes[j].reach
+        for s in frame.candidates(self.centers[i] - self.centers[j]):
+            if np.hypot(*s) - reach < g:
+                gap, normal = self.shapes[i].contact(s, self.angles[i], self.shapes[j],
+                                                     self.angles[j])
+                if gap < g:
+                    g, e = gap, normal
+        return g, e
+
+    def gaps_to(self, i: int, frame: LeesEdwards) -> np.ndarray:
+        """(N,) gaps of body i to every body (as a row of :meth:`gaps`; inf at i)."""
+        return np.array([self._contact(i, j, frame)[0] if j != i else np.inf
+                         for j in range(len(self))])
 
     def gaps(self, frame: LeesEdwards) -> np.ndarray:
         """Smallest signed surface gap of every pair over its periodic and Lees-Edwards

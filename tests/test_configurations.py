@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from fdsusp.configurations import random_disks
+from fdsusp.configurations import random_disks, random_ellipses
 
 
 def brute_gaps(disks, L=1.0, H=1.0):
@@ -41,3 +41,46 @@ def test_random_disks_refuses():
         random_disks(3, 0.2, ratios=[1, 2])
     with pytest.raises(ValueError, match="no room"):
         random_disks(30, 0.7, min_gap=0.05, tries=50)
+
+
+def outline(e, count=1000):
+    """Points of an ellipse record's boundary, sampled by hand."""
+    t = np.linspace(0, 2 * np.pi, count, endpoint=False)
+    (a, b), phi = e["axes"], e["angle"]
+    x, y = a * np.cos(t), b * np.sin(t)
+    return np.array(e["center"]) + np.c_[x * np.cos(phi) - y * np.sin(phi),
+                                         x * np.sin(phi) + y * np.cos(phi)]
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_random_ellipses(seed):
+    """Six ellipses a/b = 3 at phi = 0.3: the exact area fraction and aspect, every gap
+    (between finely sampled outlines, 5 x 5 periodic images) at least min_gap, closer than
+    circles about them would allow (the gap is the ellipses'), seeded; a given angle is kept."""
+    phi, gap = 0.3, 0.01
+    es = random_ellipses(6, phi, 3.0, min_gap=gap, seed=seed)
+    ab = np.array([e["axes"] for e in es])
+    assert abs(np.pi * np.sum(ab[:, 0] * ab[:, 1]) - phi) < 1e-12
+    assert np.allclose(ab[:, 0] / ab[:, 1], 3.0, rtol=1e-14)
+    rings = [outline(e) for e in es]
+    least, reach = np.inf, np.inf
+    for i, j in itertools.combinations(range(6), 2):
+        for k, m in itertools.product(range(-2, 3), repeat=2):
+            c = np.subtract(es[i]["center"], np.add(es[j]["center"], [k, m]))
+            reach = min(reach, np.hypot(*c) - ab[i, 0] - ab[j, 0])
+            if np.hypot(*c) - ab[i, 0] - ab[j, 0] < gap:      # else their circles are apart
+                d = rings[i][:, None] - (rings[j] + [k, m])[None]
+                least = min(least, np.sqrt((d**2).sum(axis=2)).min())
+    assert least >= gap and reach < 0
+    assert all(0 <= e["center"][0] < 1 and 0 <= e["center"][1] < 1 for e in es)
+    assert random_ellipses(6, phi, 3.0, min_gap=gap, seed=seed) == es
+    assert {e["angle"] for e in random_ellipses(3, 0.1, 2.0, angle=0.4, seed=seed)} == {0.4}
+
+
+def test_random_ellipses_refuses():
+    with pytest.raises(ValueError, match="aspect"):
+        random_ellipses(3, 0.2, 0.5)
+    with pytest.raises(ValueError, match="phi"):
+        random_ellipses(3, 0.9, 2.0)
+    with pytest.raises(ValueError, match="no room for ellipse"):
+        random_ellipses(30, 0.6, 2.0, min_gap=0.05, tries=50)

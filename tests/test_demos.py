@@ -20,7 +20,7 @@ DEMOS = {
                       ["orbit.png", "eta_r.png", "psi1_r.png", "trA_0.1.png"]),
     "six_particles": (["--radii", "unequal", "--n", "10", "--newtonian"], ["eta_r.png"]),
     "ellipse": (["--axes", "0.25", "0.1", "--center", "0.45", "0.9", "--angle", "0.5",
-                 "--snapshots", "0.1"],
+                 "--snapshots", "0.1", "--movie"],
                 ["angle.png", "omega.png", "eta_r.png", "psi1_r.png", "trA_0.1.png"]),
 }
 
@@ -37,6 +37,10 @@ def test_demo_serial_and_mpi(python, tmp_path, name):
         for png in pngs:
             assert (out / png).read_bytes()[:4] == b"\x89PNG", png
         assert (out / "fields.xdmf").exists() and (out / "parameters.json").exists()
+        if "--movie" in args:
+            import imageio.v3 as iio
+
+            assert iio.imread(out / "movie.mp4", index=None).shape[0] == 6   # a frame a step
         tables.append(table(out))
     (head, s), (_, p) = tables
     assert s.shape == p.shape and s.shape[0] == 6

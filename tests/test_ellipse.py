@@ -127,3 +127,19 @@ def test_cell_size(comm):
            for n, L in ((30, 1.0), (60, 2.0))]
     print(f"T/T_J - 1 at a/L = 0.1, 0.05: {err}")
     assert max(abs(e) for e in err) < 0.01 and abs(err[0] - err[1]) < 0.002
+
+
+def test_overlap_of_two_ellipses_names_them(comm, shared_tmp):
+    """Two nearly touching ellipses (gap 0.006) on a coarse mesh with a large step come to
+    overlap in the shear (as the disks of test_particle_demo): the run stops with an overlap
+    of the bodies named by their shapes, after the first step."""
+    from fdsusp.particles import OverlapError
+
+    P = Parameters.of(n=8, dt=0.1, strain=5.0, newtonian=True, output=str(shared_tmp / "o"),
+                      bodies=[ellipse((0.3, 0.52), (0.1, 0.08)),
+                              ellipse((0.5, 0.48), (0.1, 0.08))])
+    with pytest.raises(OverlapError, match=r"bodies 0 \(ellipse\) and 1 \(ellipse\) "
+                                           r"overlap at strain .* \(step (\d+),") as err:
+        for _ in Simulation(P, comm).rows():
+            pass
+    assert int(str(err.value).split("(step ")[1].split(",")[0]) > 1

@@ -19,13 +19,15 @@ SIZE = (600, 400)
 CENTERS = [[0.5, 0.55], [1.45, 0.3], [1.3, 0.05]]
 RADII = [0.15, 0.12, 0.1]
 POINTS = [[0.9, 0.8], [0.2, 0.15]]   # marked points, away from the disks
+# an ellipse (semi-axes 0.3, 0.08, axis at 0.5 rad) crossing the left side, its outline by hand
+ELLIPSE = (np.array([0.1, 0.6]), 0.3, 0.08, 0.5)
 
 SCRIPT = textwrap.dedent("""
     import os, sys
     import numpy as np
     assert not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY")
     from fdsusp.pictures import snapshot
-    L, H, shift, size, centers, radii, points = {args}
+    L, H, shift, size, centers, radii, points, (c, a, b, phi) = {args}
     nx, ny = 45, 30
     x = (np.arange(nx) + 0.5) * L / nx
     y = (np.arange(ny) + 0.5) * H / ny
@@ -36,6 +38,11 @@ SCRIPT = textwrap.dedent("""
     snapshot(values, L, H, centers, radii, shift, "titled.png", size=(320, 240),
              clim=(0, 2), title="strain 1", cmap="magma")
     snapshot(values, L, H, centers, radii, shift, "points.png", size=size, points=points)
+    t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    R = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
+    ring = (R @ np.array([a * np.cos(t), b * np.sin(t)])).T
+    snapshot(values, L, H, np.array([c]), [a], shift, "ellipse.png", size=size,
+             outlines=ring[None])
     # a movie of three uniform fields 1, 2, 3 (one colour scale: dark purple to yellow)
     from fdsusp.pictures import frames
     shots = [dict(values=np.full((3, 3), v), L=L, H=H, centers=centers, radii=radii,
@@ -55,12 +62,13 @@ def pictures(tmp_path_factory):
     folder = tmp_path_factory.mktemp("pictures")
     env = {k: v for k, v in os.environ.items()
            if k not in ("DISPLAY", "WAYLAND_DISPLAY", "VTK_DEFAULT_OPENGL_WINDOW")}
-    args = repr((L, H, SHIFT, SIZE, CENTERS, RADII, POINTS))
+    c, a, b, phi = ELLIPSE
+    args = repr((L, H, SHIFT, SIZE, CENTERS, RADII, POINTS, (list(c), a, b, phi)))
     run = subprocess.run([sys.executable, "-c", SCRIPT.format(args=args)], cwd=folder,
                          env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
     images = {name: matplotlib.image.imread(folder / f"{name}.png")[..., :3]
-              for name in ("disks", "field", "titled", "after_dolfinx", "points")}
+              for name in ("disks", "field", "titled", "after_dolfinx", "points", "ellipse")}
     images["movie"] = np.load(folder / "movie.npy") / 255.0
     images["gif"] = np.load(folder / "gif.npy")[..., :3] / 255.0
     return images
@@ -112,6 +120,20 @@ def test_after_dolfinx(pictures):
 ])
 def test_disks_drawn_white(pictures, x, y):
     assert white(pixel(pictures["disks"], x, y))
+    assert not white(pixel(pictures["field"], x, y))
+
+
+@pytest.mark.parametrize("along, inside", [
+    (0.8, True), (-0.8, True),                 # towards the tips, the one across x = 0 too
+    (0.8j, False), (-0.8j, False),             # as far along the minor axis: outside
+    (0.9j * 0.08 / 0.3, True)])                # inside, close to the side
+def test_ellipse_drawn_by_its_outline(pictures, along, inside):
+    """The ellipse is filled white inside its own outline, not inside the circle of its
+    reach; the part across the left side comes back at the right (x + L)."""
+    c, a, b, phi = ELLIPSE
+    z = complex(*c) + along * a * np.exp(1j * phi)
+    x, y = z.real % L, z.imag
+    assert white(pixel(pictures["ellipse"], x, y)) == inside, (x, y)
     assert not white(pixel(pictures["field"], x, y))
 
 

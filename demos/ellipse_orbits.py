@@ -1,0 +1,209 @@
+"""What the polymer does to a tumbling ellipse: the orbit period T(We)/T_J and the time spent
+near the flow direction, for several aspect ratios.
+
+Each case is one ellipse of semi-axes a = ``--major`` (default 0.2) and b = a/ratio
+(``--ratios``, default 2 4), centred in the sliding bi-periodic cell, its axis along the flow at
+the start, in the fluid of ``fdsusp`` (eta_s = eta_p = 0.5, Oldroyd-B; We = 0 is the
+Newtonian fluid) at each ``--we-list`` value (default 0 0.25 0.5 1 2), run to ``--periods``
+Jeffery periods T_J = 2 pi (a/b + b/a) (default 2.5; strain, shear rate 1). The usual run
+options (``--n``, ``--dt``, ``--formulation``, ``--frame``, ...) apply to every case.
+
+From the angle phi of each case (:func:`orbit`):
+- T, the time between the last two turns by pi, times two (:func:`ellipse.period`), against
+  T_J and against the Newtonian case's T_0 on the same mesh (the confinement of the cell
+  lengthens both alike);
+- ``near``: the fraction of the last half period (a turn by pi) spent within ``--near``
+  (default pi/8) of the flow direction, beside Jeffery's (2/pi) atan((a/b) tan(near));
+- a case that stops turning (no turn by pi in its last T_J, the angle changing by less than
+  1e-3 rad per unit strain at the end) is reported ``settled`` with its final angle.
+
+Output (``--output``, default results/ellipse_orbits): one run folder per case
+(``ar<ratio>_We<We>``, resumed from its checkpoint when the study is run again, and skipped
+once it reached its strain), ``orbits.csv``, ``orbits.png`` (T/T_J and near against We) and
+``angles.png`` (phi against the strain, one panel per aspect ratio).
+
+Run:  python3 demos/ellipse_orbits.py [--ratios 2 4] [--we-list 0 0.5 1 2] [--n 50]
+      python3 demos/ellipse_orbits.py --n 25 --dt 0.01 --ratios 2 --we-list 0 1
+"""
+
+import csv
+import math
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fdsusp import cli
+from fdsusp.parameters import Parameters
+from fdsusp.plots import read_series
+from fdsusp.runner import Runner
+from fdsusp.simulation import Simulation
+
+sys.path.insert(0, str(Path(__file__).parent))
+import ellipse as E  # noqa: E402
+
+MAJOR, RATIOS, WES, PERIODS, NEAR = 0.2, (2.0, 4.0), (0.0, 0.25, 0.5, 1.0, 2.0), 2.5, math.pi / 8
+DEFAULTS = Parameters.of(n=50, dt=0.005, output="results/ellipse_orbits", checkpoint_every=400)
+COLUMNS = ["ratio", "we", "n", "strain", "turns", "T", "T_over_TJ", "T_over_T0", "near",
+           "near_jeffery", "settled", "final_angle"]
+
+
+def jeffery_near(ratio: float, near: float) -> float:
+    """The fraction of Jeffery's orbit with |phi| < near (mod pi): psi turns uniformly and
+    tan phi = tan(psi) / ratio, so |phi| < near while |psi| < atan(ratio tan(near))."""
+    return 2 / math.pi * math.atan(ratio * math.tan(near))
+
+
+def orbit(t: np.ndarray, phi: np.ndarray, TJ: float, near: float) -> dict:
+    """Turns, period, time near the flow direction and whether the angle settled.
+
+    Args:
+        t: Strain (shear rate 1: the time).
+        phi: The angle, continuous.
+        TJ: Jeffery's period.
+        near: Half-width of the band about the flow direction.
+    """
+    h = E.half_turns(t, phi)
+    T = E.period(t, phi) if len(h) >= 2 else math.nan
+    frac = math.nan
+    if len(h) >= 2:                       # the last half period (a turn by pi) alike
+        m = (t >= h[-2]) & (t <= h[-1])
+        wrapped = (phi[m] + math.pi / 2) % math.pi - math.pi / 2
+        frac = float(np.mean(np.abs(wrapped) < near))
+    end = t >= t[-1] - 0.1 * TJ
+    rate = abs(np.polyfit(t[end], phi[end], 1)[0]) if end.sum() > 2 else math.nan
+    last_turn = h[-1] if len(h) else t[0]
+    settled = bool(t[-1] - last_turn > TJ and rate < 1e-3)
+    return {"turns": len(h), "T": T, "near": frac, "settled": settled,
+            "final_angle": float((phi[-1] + math.pi / 2) % math.pi - math.pi / 2)}
+
+
+def case(P: Parameters, ratio: float, we: float, major: float, periods: float,
+         folder: Path) -> Parameters:
+    """The parameters of one case: ``periods`` Jeffery periods, in whole steps."""
+    body = {"shape": "ellipse", "center": [0.5, 0.5], "axes": [major, major / ratio],
+            "angle": 0.0}
+    TJ = E.jeffery_period(major, major / ratio)
+    kw = {"newtonian": True} if we == 0 else {"newtonian": False, "we": we}
+    return P.replace(bodies=[body], strain=round(P.numerics.dt * math.ceil(
+        periods * TJ / P.numerics.dt), 12), output=str(folder / f"ar{ratio:g}_We{we:g}"),
+        **kw)
+
+
+def run(P: Parameters, comm) -> None:
+    """Run a case, or resume it from its checkpoint (nothing is run once it is at its end)."""
+    resume = (Path(P.output.folder) / "checkpoint" / "checkpoint.json").exists()
+    Runner(Simulation(P, comm)).run(progress=False, resume=resume)
+
+
+def figures(rows: list[dict], series: dict, out: Path) -> None:
+    """orbits.png and angles.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ratios = sorted({r["ratio"] for r in rows})
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.6), dpi=120)
+    for ratio in ratios:
+        rs = sorted((r for r in rows if r["ratio"] == ratio), key=lambda r: r["we"])
+        we = [r["we"] for r in rs]
+        a1.plot(we, [r["T_over_TJ"] for r in rs], "o-", label=f"a/b = {ratio:g}")
+        line, = a2.plot(we, [r["near"] for r in rs], "o-", label=f"a/b = {ratio:g}")
+        a2.axhline(rs[0]["near_jeffery"], ls="--", color=line.get_color(), lw=0.8)
+    a1.set_xlabel("We")
+    a1.set_ylabel(r"$T/T_J$")
+    a2.set_xlabel("We")
+    a2.set_ylabel(r"fraction of the period near the flow direction")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+        a.legend()
+    fig.tight_layout()
+    fig.savefig(out / "orbits.png")
+    plt.close(fig)
+    fig, axes = plt.subplots(1, len(ratios), figsize=(4.5 * len(ratios), 3.6), dpi=120,
+                             squeeze=False)
+    for ax, ratio in zip(axes[0], ratios):
+        for (rt, we), (t, phi) in sorted(series.items()):
+            if rt == ratio:
+                ax.plot(t, phi, label=f"We = {we:g}")
+        ax.set_title(f"a/b = {ratio:g}")
+        ax.set_xlabel(r"$\dot\gamma t$")
+        ax.set_ylabel(r"$\phi$ (rad)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "angles.png")
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    comm = MPI.COMM_WORLD
+    ap = cli.parser(__doc__, DEFAULTS)
+    ap.add_argument("--ratios", type=float, nargs="+", default=list(RATIOS),
+                    help="aspect ratios a/b >= 1 (default 2 4)")
+    ap.add_argument("--we-list", type=float, nargs="+", default=list(WES),
+                    help="Weissenberg numbers, 0 for the Newtonian fluid (default "
+                         "0 0.25 0.5 1 2)")
+    ap.add_argument("--major", type=float, default=MAJOR,
+                    help=f"semi-axis a, 0 < a < 1/2 (default {MAJOR})")
+    ap.add_argument("--periods", type=float, default=PERIODS,
+                    help=f"Jeffery periods to run, > 1 (default {PERIODS})")
+    ap.add_argument("--near", type=float, default=NEAR,
+                    help="half-width (rad) of the band about the flow direction, in (0, pi/2) "
+                         "(default pi/8)")
+    a = ap.parse_args(argv)
+    for name, ok, rule in (("--ratios", all(r >= 1 for r in a.ratios), ">= 1"),
+                           ("--we-list", all(w >= 0 for w in a.we_list), ">= 0"),
+                           ("--major", 0 < a.major < 0.5, "in (0, 1/2)"),
+                           ("--periods", a.periods > 1, "> 1"),
+                           ("--near", 0 < a.near < math.pi / 2, "in (0, pi/2)")):
+        if not ok:
+            print(f"ellipse_orbits.py: error: {name} must be {rule}", file=sys.stderr)
+            return cli.EXIT["bad input"]
+    P0 = cli.parameters(a, DEFAULTS, demo="ellipse_orbits.py", ratios=None, we_list=None,
+                        major=None, periods=None, near=None)
+    out = Path(P0.output.folder)
+    params = {(r, w): case(P0, r, w, a.major, a.periods, out) for r in a.ratios for w in a.we_list}
+    for P in params.values():
+        P.check()
+    for (r, w), P in params.items():
+        if comm.rank == 0:
+            print(f"ellipse_orbits.py: a/b = {r:g}, We = {w:g}, n = {P.numerics.n}, "
+                  f"to strain {P.shear.strain:g} -> {P.output.folder}", flush=True)
+        run(P, comm)
+    if comm.rank != 0:
+        return 0
+    rows, series, T0 = [], {}, {}
+    for (r, w), P in sorted(params.items()):
+        s = read_series(Path(P.output.folder))
+        b = a.major / r
+        TJ = E.jeffery_period(a.major, b)
+        o = orbit(s["strain"], s["angle_0"], TJ, a.near)
+        if w == 0:
+            T0[r] = o["T"]
+        series[r, w] = (s["strain"], s["angle_0"])
+        rows.append({"ratio": r, "we": w, "n": P.numerics.n, "strain": s["strain"][-1],
+                     **o, "T_over_TJ": o["T"] / TJ, "near_jeffery": jeffery_near(r, a.near)})
+    for row in rows:
+        row["T_over_T0"] = row["T"] / T0.get(row["ratio"], math.nan)
+    with open(out / "orbits.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: row[k] for k in COLUMNS})
+    figures(rows, series, out)
+    for row in rows:
+        print(f"ellipse_orbits.py: a/b = {row['ratio']:g}, We = {row['we']:g}: "
+              f"{row['turns']} half turns, T/T_J = {row['T_over_TJ']:.4f}, "
+              f"T/T_0 = {row['T_over_T0']:.4f}, near = {row['near']:.3f} "
+              f"(Jeffery {row['near_jeffery']:.3f})"
+              + (f", settled at {row['final_angle']:.4f} rad" if row["settled"] else ""))
+    print(f"ellipse_orbits.py: orbits.csv, orbits.png, angles.png in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(cli.guard(main))
