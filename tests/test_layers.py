@@ -11,7 +11,8 @@ from support import ROOT
 #: The layers, lowest first (docs/model.md).
 LAYERS = [
     ["frame", "overlap", "ab2", "shear", "laws", "solvers", "shapes", "particles",
-     "configurations", "formfiles", "checkpoint", "plots", "pictures"],
+     "configurations", "formfiles", "checkpoint", "plots", "pictures", "intervals",
+     "microstructure"],
     ["parameters", "average"],
     ["compat", "cell", "boundary", "numbering", "constraints", "collocation", "saddle", "schur",
      "flow", "polymer", "bulk", "output"],
