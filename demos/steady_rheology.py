@@ -381,6 +381,8 @@ def main(argv=None) -> int:
         if k < 1 or comm.size % k:
             raise ValueError(f"--ranks-per-case {k}: must be >= 1 and divide the {comm.size} "
                              "rank(s)")
+        if not a.tol > 0:
+            raise ValueError(f"--tol {a.tol}: must be a number > 0")
         if a.max_strain is not None and not math.isfinite(a.max_strain):
             raise ValueError(f"--max-strain {a.max_strain}: must be finite")
         cases, info = grid(a)

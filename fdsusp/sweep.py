@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from fdsusp.average import Periods, period_means, relative_changes, steady
+from fdsusp.cli import EXIT
 from fdsusp.parameters import Parameters, check_environment, check_reach
 
 __all__ = ["DONE_FILE", "Case", "Monitor", "check", "done", "finished", "hold", "load", "plan",
@@ -64,8 +65,6 @@ NOT_RESULTS = ("strain", "output", "write_every", "checkpoint_every", "snapshots
                "demo")
 #: Time-series columns that are positions and times, not responses (no statistics kept).
 KINEMATIC = ("time", "strain", "shift", "shear_rate")
-#: Exit codes, as the demos' (fdsusp.cli.EXIT).
-EXIT = {"done": 0, "error": 1, "bad input": 2, "overlap": 3, "blow-up": 4, "stopped": 5}
 
 
 @dataclass
@@ -150,7 +149,8 @@ def check(cases: list[Case], tol: float, max_strain: float, ranks: int,
           overwrite: bool = False) -> None:
     """Refuse a sweep before anything runs.
 
-    Refused: no cases, two cases with one folder, tol <= 0, a max strain below FIRST
+    Refused: no cases, two cases with one folder, tol < 0 (0: every case runs to the max
+    strain), a max strain below FIRST
     periods, parameters that :meth:`Parameters.check` refuses (at one period and at the max
     strain), a period that is not a whole number of steps, a case folder that holds a run of
     other parameters (unless ``overwrite``), and an unfinished case whose checkpoint was
@@ -165,8 +165,8 @@ def check(cases: list[Case], tol: float, max_strain: float, ranks: int,
     folders = [c.folder.resolve() for c in cases]
     if len(set(folders)) < len(folders):
         raise ValueError("two cases share a folder (a radius or We given twice?)")
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise ValueError(f"--tol {tol}: must be a number > 0")
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol >= 0):
+        raise ValueError(f"--tol {tol}: must be a number >= 0 (0: run to the max strain)")
     for c in cases:
         P, T = c.params, c.period
         if not (math.isfinite(max_strain) and max_strain >= FIRST * T - 1e-9 * T):
@@ -227,7 +227,7 @@ def plan(means: dict[str, np.ndarray], tol: float, k_max: int) -> tuple[bool, in
     Args:
         means: Column -> the means of the whole periods run (equal lengths; all-NaN columns
             are left out).
-        tol: Relative tolerance.
+        tol: Relative tolerance; 0 runs every case to k_max (an ensemble of long runs).
         k_max: Most periods.
 
     Returns:
@@ -241,7 +241,7 @@ def plan(means: dict[str, np.ndarray], tol: float, k_max: int) -> tuple[bool, in
         if k > available:
             return False, k
         part = {c: _periods_of(m[:k]) for c, m in means.items()}
-        converged, _ = steady(part, tol)
+        converged = tol > 0 and steady(part, tol)[0]
         if converged or k >= k_max:
             return True, k
         k = min(k + _stretch({c: m[:k] for c, m in means.items()}, tol), k_max)
@@ -252,7 +252,10 @@ def _periods_of(m: np.ndarray) -> Periods:
 
 
 def _stretch(means: dict[str, np.ndarray], tol: float) -> int:
-    """Periods to run before the next decision (:func:`plan`)."""
+    """Periods to run before the next decision (:func:`plan`); with tol = 0 (run to the
+    max strain) the longest stretch."""
+    if tol == 0:
+        return STRETCH_MAX
     need = 1
     for m in means.values():
         if len(m) < 3:

@@ -248,3 +248,20 @@ def test_module_runs(tmp_path):
                         "4"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "whole periods of strain 1" in r.stdout
+
+
+def test_plan_with_tol_zero_runs_to_the_max():
+    """tol = 0: never converged before k_max, whatever the data (exactly constant means
+    included), in stretches of STRETCH_MAX periods after the first FIRST."""
+    k_max = 3 * sweep.STRETCH_MAX
+    for m in (_means(60), {"eta_r": np.ones(60)}):
+        have, targets = 0, []
+        while True:
+            done, k = sweep.plan({c: v[:have] for c, v in m.items()}, 0.0, k_max)
+            targets.append(k)
+            if done:
+                break
+            have = k
+        assert done and targets[-1] == k_max
+        assert targets[:3] == [sweep.FIRST, sweep.FIRST + sweep.STRETCH_MAX,
+                               sweep.FIRST + 2 * sweep.STRETCH_MAX]

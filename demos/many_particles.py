@@ -1,0 +1,291 @@
+"""Many disks in the sliding cell for long times: the bulk rheology with 95 % confidence
+intervals, and the microstructure.
+
+The paper stops at six disks and strain 10 with "too much fluctuations in our data"
+(section 4.3). Here ``--disks`` N disks (default 24) of equal radii, or radii spread by
+``--polydisperse S`` (relative radii uniform in [1 - S, 1 + S], from the seed), at area
+fraction ``--phi`` (0.3), start from a seeded random configuration
+(:func:`fdsusp.configurations.random_disks`, least gap ``--min-gap`` 0.02), in the sliding
+bi-periodic cell L = H = 1 at shear rate 1, eta_s = eta_p = 0.5, Oldroyd-B at ``--we`` (1;
+``--newtonian``, ``--law giesekus --law-param alpha=0.2`` and the other run options apply),
+n = 50, dt = 0.005, to strain ``--strain`` (50).
+
+Contact: the scheme has no collision model, and without one disks overlap in long runs (six
+equal disks by strain 4.7 at n = 50). The demo therefore turns on the short-range repulsion
+by default, ``--repulsion 10 --repulsion-range 0.02``: for a gap g below the range, the force
+strength (1 - g/range)^2 along the normal, on both disks (docs/model.md).
+
+One run per seed: ``--seeds S...`` (default 1), each a case of :mod:`fdsusp.sweep` in the
+folder ``seed<S>``, run to the final strain; ``--jobs J`` runs J at once, and under mpirun
+the ranks form groups of ``--ranks-per-case``. Rerunning the command resumes the stopped ones
+and skips the done ones.
+
+After the start-up (from strain ``--from-strain``, 10):
+- eta_r, Psi1r and N1: the mean of the seeds' window means, with two 95 % intervals
+  (:func:`fdsusp.intervals.ensemble`): ``ci95`` by Student's t across the seeds' means (two
+  seeds or more), ``ci95_batch`` from the batch means of every seed pooled (``--batches``
+  10 contiguous batches per seed; the only one with one seed);
+- the microstructure of the centres in the time series every ``--sample`` strain (0.5): the
+  pair distribution g(r, theta) in the sheared frame, the nearest-neighbour bond angles, and
+  the fraction of disks in flow-aligned chains (:func:`fdsusp.microstructure.chain_fraction`:
+  disks closer than half the mean radius whose bond lies within pi/8 of the flow direction,
+  linked into clusters of three or more), with intervals as for the rheology.
+
+Output (``--output``, default results/many_particles): the run folders, ``ensemble.csv``
+(one row per quantity: its mean, the half-widths ``ci95`` and ``ci95_batch``, the seeds),
+``rheology.png``, ``pair_distribution.png``, ``bond_angles.png``, ``chains.png``;
+``--movie`` adds a movie to each run folder.
+
+Run:  python3 demos/many_particles.py [--disks 24] [--phi 0.3] [--seeds 1 2 3 4] [--jobs 2]
+      python3 demos/many_particles.py --disks 48 --n 100 --dt 0.0025 --we 2 --formulation log
+"""
+
+import csv
+import math
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fdsusp import cli, sweep
+from fdsusp.configurations import random_disks
+from fdsusp.intervals import ensemble
+from fdsusp.microstructure import bond_angles, chain_fraction, pair_distribution
+from fdsusp.parameters import Parameters
+from fdsusp.plots import read_series
+
+# Parameters (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
+DISKS, PHI, MIN_GAP, SEEDS = 24, 0.3, 0.02, [1]
+FROM_STRAIN, SAMPLE, BATCHES = 10.0, 0.5, 10
+DEFAULTS = Parameters.of(n=50, dt=0.005, we=1.0, strain=50.0, repulsion=10.0,
+                         repulsion_range=0.02, checkpoint_every=400,
+                         output="results/many_particles")
+QUANTITIES = ["eta_r", "psi1_r", "N1", "chain_fraction"]
+NAME = "many_particles.py"
+
+
+def arguments(argv=None):
+    """(Parameters without disks, options); bad options exit with code 2."""
+    ap = cli.parser(__doc__, DEFAULTS)
+    ap.add_argument("--disks", type=int, default=DISKS, help=f"number of disks (default "
+                    f"{DISKS})")
+    ap.add_argument("--phi", type=float, default=PHI, help=f"area fraction in (0, pi/4) "
+                    f"(default {PHI})")
+    ap.add_argument("--min-gap", type=float, default=MIN_GAP, dest="min_gap",
+                    help=f"least gap of the start, >= 0 (default {MIN_GAP})")
+    ap.add_argument("--polydisperse", type=float, default=0.0, metavar="S",
+                    help="relative radii uniform in [1 - S, 1 + S], 0 <= S < 1 (default 0)")
+    ap.add_argument("--seeds", type=int, nargs="+", default=SEEDS,
+                    help="one run per seed >= 0 (default 1)")
+    ap.add_argument("--from-strain", type=float, default=FROM_STRAIN, dest="from_strain",
+                    help=f"the averages start here (default {FROM_STRAIN})")
+    ap.add_argument("--sample", type=float, default=SAMPLE, help="strain between the "
+                    f"configurations of the microstructure (default {SAMPLE})")
+    ap.add_argument("--batches", type=int, default=BATCHES, help="batches of the batch "
+                    f"means, >= 2 (default {BATCHES})")
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once (serial; default 1)")
+    ap.add_argument("--ranks-per-case", type=int, default=1, dest="ranks_per_case",
+                    help="ranks per run under mpirun (default 1)")
+    a = ap.parse_args(argv)
+    P = cli.parameters(a, DEFAULTS, demo=NAME, disks=None, phi=None, min_gap=None,
+                       polydisperse=None, seeds=None, from_strain=None, sample=None,
+                       batches=None, jobs=None, ranks_per_case=None)
+    rules = [("--disks", a.disks >= 1, ">= 1"), ("--min-gap", a.min_gap >= 0, ">= 0"),
+             ("--polydisperse", 0 <= a.polydisperse < 1, "in [0, 1)"),
+             ("--seeds", min(a.seeds) >= 0 and len(set(a.seeds)) == len(a.seeds),
+              "integers >= 0, each once"),
+             ("--from-strain", 0 <= a.from_strain < P.shear.strain,
+              f"in [0, --strain {P.shear.strain:g})"),
+             ("--sample", a.sample > 0 and abs(P.shear.strain / a.sample
+                                                - round(P.shear.strain / a.sample)) < 1e-9,
+              f"> 0 and divide --strain {P.shear.strain:g}"),
+             ("--batches", a.batches >= 2, ">= 2"),
+             ("--jobs", a.jobs >= 1, ">= 1"), ("--ranks-per-case", a.ranks_per_case >= 1,
+                                              ">= 1")]
+    for name, ok, rule in rules:
+        if not ok:
+            ap.error(f"argument {name}: must be {rule}")
+    return P, a
+
+
+def configuration(a, seed: int) -> list[list[float]]:
+    """The disks of one seed."""
+    ratios = None
+    if a.polydisperse > 0:
+        rng = np.random.default_rng([seed, 1])
+        ratios = rng.uniform(1 - a.polydisperse, 1 + a.polydisperse, a.disks)
+    return random_disks(a.disks, a.phi, ratios, a.min_gap, seed)
+
+
+def cases(P: Parameters, a) -> list[sweep.Case]:
+    """One sweep case per seed, run to the final strain (tol 0) in stretches of whole
+    samples (its "period")."""
+    out = Path(P.output.folder)
+    return [sweep.Case(f"seed{s}", P.replace(disks=configuration(a, s),
+                                             output=str(out / f"seed{s}")),
+                       period=a.sample, columns=["eta_r", "psi1_r"]) for s in a.seeds]
+
+
+def measure(folder: Path, P: Parameters, a) -> dict:
+    """The window's series and statistics of one run (:data:`QUANTITIES`, g, bond angles)."""
+    s = read_series(folder)
+    d = np.array(P.particles.disks)
+    L, H = P.numerics.L, P.numerics.H
+    win = s["strain"] >= a.from_strain - 1e-9
+    out = {"strain": s["strain"], "series": {q: s[q] for q in QUANTITIES[:3]}}
+    out["window"] = {q: s[q][win] for q in QUANTITIES[:3]}
+    at = np.arange(a.from_strain, s["strain"][-1] + 1e-9, a.sample)
+    rows = np.unique([int(np.argmin(np.abs(s["strain"] - t))) for t in at])
+    frames = [np.c_[[s[f"x_{i}"][k] for i in range(len(d))],
+                    [s[f"y_{i}"][k] for i in range(len(d))]] for k in rows]
+    shifts = s["shift"][rows]
+    out["frames"], out["shifts"] = frames, shifts
+    chains = np.array([chain_fraction(c, d[:, 2], L, H, sh) for c, sh in zip(frames, shifts)])
+    out["series"]["chain_fraction"] = (s["strain"][rows], chains)
+    out["window"]["chain_fraction"] = chains
+    out["angles"] = np.concatenate([bond_angles(c, L, H, sh) for c, sh in zip(frames, shifts)])
+    return out
+
+
+def table(runs: dict[int, dict], batches: int) -> list[dict]:
+    """The rows of ensemble.csv (:func:`fdsusp.intervals.ensemble` of each quantity; the
+    chain fraction, sampled every --sample, in at most as many batches as samples)."""
+    rows = []
+    for q in QUANTITIES:
+        series = [r["window"][q] for r in runs.values()]
+        if not all(np.isfinite(x).all() for x in series):        # Psi1r, N1: Newtonian
+            e = {"mean": math.nan, "ci": math.nan, "ci_batch": math.nan}
+        else:
+            e = ensemble(series, min(batches, min(len(x) for x in series)))
+        rows.append({"quantity": q, "mean": e["mean"],
+                     "ci95": e["ci"] if len(series) >= 2 else e["ci_batch"],
+                     "ci95_batch": e["ci_batch"], "seeds": " ".join(str(k) for k in runs)})
+    return rows
+
+
+def figures(runs: dict[int, dict], rows: list[dict], P: Parameters, a, out: Path) -> None:
+    """rheology.png, pair_distribution.png, bond_angles.png, chains.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    stats = {r["quantity"]: r for r in rows}
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), dpi=120)
+    for ax, q, label in zip(axes, ["eta_r", "psi1_r"], [r"$\eta_r$", r"$\Psi_{1r}$"]):
+        for seed, r in runs.items():
+            ax.plot(r["strain"], r["series"][q], lw=0.7, label=f"seed {seed}")
+        m, ci = stats[q]["mean"], stats[q]["ci95"]
+        if np.isfinite(m):
+            ax.axhspan(m - ci, m + ci, color="k", alpha=0.15, label="mean, 95 %")
+        ax.axvline(a.from_strain, color="k", ls=":", lw=0.8)
+        ax.set_xlabel(r"$\dot\gamma t$")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "rheology.png")
+    plt.close(fig)
+
+    L, H = P.numerics.L, P.numerics.H
+    r_mean = float(np.mean([d[2] for d in P.particles.disks]))
+    r_edges = np.linspace(0, min(L, H) / 2, 41)
+    t_edges = np.linspace(0, 2 * np.pi, 37)
+    g = np.mean([pair_distribution(r["frames"], L, H, r["shifts"], r_edges, t_edges)
+                 for r in runs.values()], axis=0)
+    fig = plt.figure(figsize=(5, 4.4), dpi=120)
+    ax = fig.add_subplot(projection="polar")
+    mesh = ax.pcolormesh(t_edges, r_edges / r_mean, g, cmap="viridis", shading="flat")
+    fig.colorbar(mesh, ax=ax, label=r"$g(r, \theta)$")
+    ax.set_title(r"pair distribution, $r$ in mean radii", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / "pair_distribution.png")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+    angles = np.concatenate([r["angles"] for r in runs.values()])
+    ax.hist(np.degrees(angles), bins=36, range=(0, 180), density=True)
+    ax.axhline(1 / 180, color="k", ls="--", lw=0.8, label="isotropic")
+    ax.set_xlabel("nearest-neighbour bond angle (degrees from the flow direction)")
+    ax.set_ylabel("density")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "bond_angles.png")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+    for seed, r in runs.items():
+        ax.plot(*r["series"]["chain_fraction"], lw=0.8, label=f"seed {seed}")
+    ax.set_xlabel(r"$\dot\gamma t$")
+    ax.set_ylabel("fraction of disks in flow-aligned chains")
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "chains.png")
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    comm = MPI.COMM_WORLD
+    P, a = arguments(argv)
+    out = Path(P.output.folder)
+    try:
+        if a.jobs > 1 and comm.size > 1:
+            raise ValueError(f"--jobs {a.jobs} under mpirun: use --ranks-per-case")
+        if comm.size % a.ranks_per_case:
+            raise ValueError(f"--ranks-per-case {a.ranks_per_case}: must divide the "
+                             f"{comm.size} rank(s)")
+        todo = cases(P, a)
+        err = None
+        if comm.rank == 0:
+            try:
+                sweep.check(todo, 0.0, P.shear.strain, a.ranks_per_case, a.overwrite)
+            except ValueError as e:
+                err = str(e)
+        err = comm.bcast(err, root=0)
+        if err is not None:
+            raise ValueError(err)
+        queue = sweep.hold(out, comm)
+    except ValueError as err:
+        if comm.rank == 0:
+            print(f"{NAME}: error: {err}", file=sys.stderr, flush=True)
+        return cli.EXIT["bad input"]
+    try:
+        if comm.rank == 0:
+            print(f"{NAME}: {a.disks} disks, phi = {a.phi:g}, seeds "
+                  f"{' '.join(map(str, a.seeds))}, n = {P.numerics.n}, dt = {P.numerics.dt:g},"
+                  f" to strain {P.shear.strain:g} -> {out}", flush=True)
+        with cli.Stop() as stop:
+            code, records = sweep.sweep(todo, out, 0.0, P.shear.strain, comm, jobs=a.jobs,
+                                        ranks_per_case=a.ranks_per_case,
+                                        progress=not a.no_progress, overwrite=a.overwrite,
+                                        stop=stop)
+    finally:
+        if queue is not None:
+            queue.close()
+    if comm.rank != 0:
+        return code
+    done = {int(c.name[4:]): c for c, rec in zip(todo, records)
+            if rec is not None and rec["status"] not in ("blow-up", "overlap")}
+    if not done:
+        print(f"{NAME}: no run finished; rerun the command to go on", file=sys.stderr)
+        return code
+    runs = {s: measure(c.folder, c.params, a) for s, c in done.items()}
+    rows = table(runs, a.batches)
+    with open(out / "ensemble.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["quantity", "mean", "ci95", "ci95_batch", "seeds"])
+        w.writeheader()
+        w.writerows(rows)
+    figures(runs, rows, next(iter(done.values())).params, a, out)
+    for r in rows:
+        print(f"{NAME}: {r['quantity']:<15} {r['mean']:.5g} +- {r['ci95']:.3g} (95 %; "
+              f"batch means {r['ci95_batch']:.3g}; seeds {r['seeds']})")
+    print(f"{NAME}: ensemble.csv and the figures in {out}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(cli.guard(main))

@@ -1,0 +1,88 @@
+"""Many disks: an ensemble over seeds through the sweep (files, intervals, rerun), and a long
+run with repulsion stopped and resumed equal to the uninterrupted one."""
+
+import csv
+import shutil
+
+import numpy as np
+import pytest
+from support import ROOT, demo, run, table
+
+from fdsusp.intervals import ensemble
+from fdsusp.parameters import Parameters
+from fdsusp.runner import Runner
+from fdsusp.simulation import Simulation
+
+SMALL = ["--disks", "4", "--phi", "0.2", "--n", "10", "--dt", "0.02", "--strain", "1.2",
+         "--from-strain", "0.4", "--sample", "0.1", "--batches", "4", "--no-progress"]
+
+
+@pytest.mark.serial
+@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
+def test_ensemble_of_two_seeds(python, tmp_path):
+    """Two seeds in two jobs: each run reaches the final strain with its own configuration
+    (the generator's, from its seed); ensemble.csv holds the intervals of the window's eta_r
+    as fdsusp.intervals gives them from the time series read here; the figures are written;
+    a rerun runs nothing and writes the same table."""
+    out = tmp_path / "ens"
+    r = run(python, *SMALL, "--seeds", "3", "7", "--jobs", "2", "--output", str(out),
+            demo=ROOT / "demos" / "many_particles.py")
+    assert r.returncode == 0, r.stderr
+    M = demo("many_particles")
+    windows = []
+    for seed in (3, 7):
+        head, t = table(out / f"seed{seed}")
+        assert t[-1, head.index("strain")] == pytest.approx(1.2)
+        disks = Parameters.from_file(out / f"seed{seed}" / "parameters.json").particles.disks
+        assert [list(d) for d in disks] == M.random_disks(4, 0.2, None, 0.02, seed)
+        win = t[:, head.index("strain")] >= 0.4 - 1e-9
+        windows.append(t[win, head.index("eta_r")])
+    with open(out / "ensemble.csv") as f:
+        rows = {row["quantity"]: row for row in csv.DictReader(f)}
+    assert set(rows) == {"eta_r", "psi1_r", "N1", "chain_fraction"}
+    e = ensemble(windows, 4)
+    for key, col in (("mean", "mean"), ("ci", "ci95"), ("ci_batch", "ci95_batch")):
+        assert float(rows["eta_r"][col]) == pytest.approx(e[key], rel=1e-12), col
+    assert 0 <= float(rows["chain_fraction"]["mean"]) <= 1
+    for png in ("rheology.png", "pair_distribution.png", "bond_angles.png", "chains.png"):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG", png
+    before = (out / "ensemble.csv").read_bytes()
+    series = (out / "seed3" / "timeseries.csv").read_bytes()
+    r = run(python, *SMALL, "--seeds", "3", "7", "--output", str(out),
+            demo=ROOT / "demos" / "many_particles.py")
+    assert r.returncode == 0, r.stderr
+    assert (out / "ensemble.csv").read_bytes() == before
+    assert (out / "seed3" / "timeseries.csv").read_bytes() == series
+
+
+@pytest.mark.serial
+def test_refusals_name_the_option(python, tmp_path):
+    for args, words in ((["--disks", "0"], "--disks"), (["--seeds", "1", "1"], "--seeds"),
+                        (["--from-strain", "5"], "--from-strain"),
+                        (["--polydisperse", "1"], "--polydisperse"),
+                        (["--phi", "0.9"], "phi")):
+        r = run(python, *SMALL, *args, "--output", str(tmp_path / "x"),
+                demo=ROOT / "demos" / "many_particles.py")
+        assert r.returncode == 2 and words in r.stderr, (args, r.stderr)
+        assert not (tmp_path / "x" / "seed1" / "timeseries.csv").exists()
+
+
+def test_long_run_with_repulsion_resumes_bitwise(comm, shared_tmp):
+    """Six disks close together with the repulsion on, stopped at its checkpoint and resumed:
+    the time series of the run that went through, bitwise serially (1e-12 under MPI)."""
+    from fdsusp.configurations import random_disks
+
+    disks = random_disks(6, 0.3, None, 0.005, 11)
+    P = Parameters.of(n=10, dt=0.02, strain=0.4, we=1.0, disks=disks, repulsion=10.0,
+                      repulsion_range=0.05, checkpoint_every=10,
+                      output=str(shared_tmp / "whole"))
+    Runner(Simulation(P, comm)).run(progress=False)
+    half = P.replace(output=str(shared_tmp / "half"), strain=0.2)
+    Runner(Simulation(half, comm)).run(progress=False)
+    Runner(Simulation(half.replace(strain=0.4), comm)).run(progress=False, resume=True)
+    (head, a), (_, b) = table(shared_tmp / "whole"), table(shared_tmp / "half")
+    assert a.shape == b.shape == (21, len(head))
+    if comm.size == 1:
+        assert np.array_equal(a, b, equal_nan=True)
+    else:
+        assert np.nanmax(np.abs(a - b)) <= 1e-12 * np.nanmax(np.abs(a))
