@@ -143,3 +143,46 @@ def test_overlap_of_two_ellipses_names_them(comm, shared_tmp):
         for _ in Simulation(P, comm).rows():
             pass
     assert int(str(err.value).split("(step ")[1].split(",")[0]) > 1
+
+
+def test_orbit_analysis_of_jeffery_and_of_a_settling_angle():
+    """demos/ellipse_orbits.py's reading of an angle series: on Jeffery's closed form the
+    period is T_J and the time near the flow direction is the closed-form fraction (counted
+    here on a fine grid of the orbit); an angle that relaxes to a constant is settled there."""
+    E, O = demo("ellipse"), demo("ellipse_orbits")
+    a, b, near = 0.2, 0.05, np.pi / 8
+    TJ = E.jeffery_period(a, b)
+    t = np.linspace(0, 2.5 * TJ, 20001)
+    o = O.orbit(t, E.jeffery(t, a, b), TJ, near)
+    assert abs(o["T"] / TJ - 1) < 1e-4 and not o["settled"] and o["turns"] == 5
+    fine = np.linspace(0, TJ / 2, 200001)
+    wrapped = (E.jeffery(fine, a, b) + np.pi / 2) % np.pi - np.pi / 2
+    assert abs(O.jeffery_near(a / b, near) - np.mean(np.abs(wrapped) < near)) < 1e-4
+    assert abs(o["near"] - O.jeffery_near(a / b, near)) < 1e-3
+    settle = -0.3 + 0.5 * np.exp(-t / 5)
+    s = O.orbit(t, settle, TJ, near)
+    assert s["settled"] and s["turns"] == 0 and abs(s["final_angle"] + 0.3) < 1e-6
+
+
+@pytest.mark.serial                  # starts the demo itself
+def test_orbit_study_runs_and_skips_done_cases(python, tmp_path):
+    """The study at a tiny size (Newtonian, n = 8): orbits.csv with T/T_0 = 1 for the
+    Newtonian case, T/T_J near 1 (the coarse mesh's error), the figures; a rerun runs
+    nothing (the time series is left as it was)."""
+    import csv
+
+    from support import ROOT, run
+
+    args = ["--n", "8", "--dt", "0.04", "--ratios", "2", "--we-list", "0", "--periods", "1.1",
+            "--output", str(tmp_path / "o")]
+    r = run(python, *args, demo=ROOT / "demos" / "ellipse_orbits.py")
+    assert r.returncode == 0, r.stderr
+    with open(tmp_path / "o" / "orbits.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert float(row["T_over_T0"]) == 1.0 and abs(float(row["T_over_TJ"]) - 1) < 0.1
+    for png in ("orbits.png", "angles.png"):
+        assert (tmp_path / "o" / png).read_bytes()[:4] == b"\x89PNG"
+    series = (tmp_path / "o" / "ar2_We0" / "timeseries.csv").read_bytes()
+    r = run(python, *args, demo=ROOT / "demos" / "ellipse_orbits.py")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "o" / "ar2_We0" / "timeseries.csv").read_bytes() == series
