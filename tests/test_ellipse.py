@@ -149,18 +149,18 @@ def test_orbit_analysis_of_jeffery_and_of_a_settling_angle():
     """demos/ellipse_orbits.py's reading of an angle series: on Jeffery's closed form the
     period is T_J and the time near the flow direction is the closed-form fraction (counted
     here on a fine grid of the orbit); an angle that relaxes to a constant is settled there."""
-    E, O = demo("ellipse"), demo("ellipse_orbits")
+    E, S = demo("ellipse"), demo("ellipse_orbits")
     a, b, near = 0.2, 0.05, np.pi / 8
     TJ = E.jeffery_period(a, b)
     t = np.linspace(0, 2.5 * TJ, 20001)
-    o = O.orbit(t, E.jeffery(t, a, b), TJ, near)
+    o = S.orbit(t, E.jeffery(t, a, b), TJ, near)
     assert abs(o["T"] / TJ - 1) < 1e-4 and not o["settled"] and o["turns"] == 5
     fine = np.linspace(0, TJ / 2, 200001)
     wrapped = (E.jeffery(fine, a, b) + np.pi / 2) % np.pi - np.pi / 2
-    assert abs(O.jeffery_near(a / b, near) - np.mean(np.abs(wrapped) < near)) < 1e-4
-    assert abs(o["near"] - O.jeffery_near(a / b, near)) < 1e-3
+    assert abs(S.jeffery_near(a / b, near) - np.mean(np.abs(wrapped) < near)) < 1e-4
+    assert abs(o["near"] - S.jeffery_near(a / b, near)) < 1e-3
     settle = -0.3 + 0.5 * np.exp(-t / 5)
-    s = O.orbit(t, settle, TJ, near)
+    s = S.orbit(t, settle, TJ, near)
     assert s["settled"] and s["turns"] == 0 and abs(s["final_angle"] + 0.3) < 1e-6
 
 
