@@ -7,6 +7,7 @@ import numpy as np
 
 from fdsusp.frame import LeesEdwards
 from fdsusp.particles import Bodies
+from fdsusp.shapes import shape_of
 
 __all__ = ["random_disks", "random_ellipses"]
 
@@ -100,7 +101,7 @@ def _place(records: list[dict], min_gap: float, seed: int, L: float, H: float, t
     its gaps to those placed, periodic and Lees-Edwards images included (Delta = 0), are at
     least min_gap."""
     rng = np.random.default_rng(seed)
-    reach = [Bodies.of([r], [8]).reach[0] for r in records]
+    reach = [shape_of(r).reach for r in records]
     order = np.argsort(-np.array(reach), kind="stable")
     out = [dict(r) for r in records]
     for k, i in enumerate(order):

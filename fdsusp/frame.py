@@ -97,13 +97,13 @@ class LeesEdwards:
         return hit
 
     def candidates(self, d: np.ndarray) -> list[np.ndarray]:
-        """The separations d = a - b (one vector) to the images of b that can be nearest to
-        a body at a for bodies of reach below L/2: the three nearest along x in each of
-        the three rows."""
+        """The separations d = a - b (a vector, or an array of them in its last axis) to the
+        images of b that can be nearest to a body at a for bodies of reach below L/2: the
+        three nearest along x in each of the three rows (the nearest one of a row second)."""
         out = []
         for off in self.row_offsets():
             dx = d - off
-            dx[0] -= self.L * np.round(dx[0] / self.L)
+            dx[..., 0] -= self.L * np.round(dx[..., 0] / self.L)
             out += [dx + [k * self.L, 0.0] for k in (-1, 0, 1)]
         return out
 

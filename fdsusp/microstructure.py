@@ -28,16 +28,6 @@ def _centres(centers, L: float, H: float, shift: float) -> tuple[np.ndarray, Lee
     return frame.relocate(c)[0] if len(c) else c, frame
 
 
-def _rows(c: np.ndarray, frame: LeesEdwards):
-    """Per row of images m = -1, 0, 1: the (N, N, 2) separations d_ij = c_i - (image of c_j)
-    with the image nearest along x in that row."""
-    d = c[:, None, :] - c[None, :, :]
-    for off in frame.row_offsets():
-        dx = d - off
-        dx[..., 0] -= frame.L * np.round(dx[..., 0] / frame.L)
-        yield dx
-
-
 def separations(centers, L: float, H: float, shift: float) -> np.ndarray:
     """The (N, N, 2) separations d_ij = c_i - c_j to the nearest image of c_j (the shortest
     over the rows m = -1, 0, 1, each nearest along x; the diagonal is 0).
@@ -47,7 +37,7 @@ def separations(centers, L: float, H: float, shift: float) -> np.ndarray:
     """
     c, frame = _centres(centers, L, H, shift)
     best = None
-    for dx in _rows(c, frame):
+    for dx in frame.candidates(c[:, None, :] - c[None, :, :])[1::3]:   # each row's nearest
         if best is None:
             best = dx
         else:
@@ -170,12 +160,10 @@ def chain_fraction(centers, radii, L: float, H: float, shift: float, gap: float 
         raise ValueError(f"least = {least} must be an integer >= 2")
     reach = r[:, None] + r[None, :] + gap
     bonded = np.zeros((len(c), len(c)), dtype=bool)
-    for row in _rows(c, frame):
-        for k in (-1, 0, 1):          # reaches up to L: the three nearest along x
-            d = row + [k * frame.L, 0.0]
-            theta = np.mod(np.arctan2(d[..., 1], d[..., 0]), np.pi)
-            bonded |= (np.hypot(d[..., 0], d[..., 1]) < reach) & \
-                ((theta < angle) | (theta > np.pi - angle))
+    for d in frame.candidates(c[:, None, :] - c[None, :, :]):   # reaches up to L
+        theta = np.mod(np.arctan2(d[..., 1], d[..., 0]), np.pi)
+        bonded |= (np.hypot(d[..., 0], d[..., 1]) < reach) & \
+            ((theta < angle) | (theta > np.pi - angle))
     np.fill_diagonal(bonded, False)
     _, label = connected_components(csr_matrix(bonded), directed=False)
     size = np.bincount(label)
