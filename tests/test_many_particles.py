@@ -56,6 +56,36 @@ def test_ensemble_of_two_seeds(python, tmp_path):
 
 
 @pytest.mark.serial
+def test_movie_of_a_run(python, tmp_path):
+    """--movie gives each run a movie with a frame at every movie strain; each frame's disks
+    sit at the centres of the time series at its strain, drawn as circles of their radii
+    (the outlines are kept relative to the centres)."""
+    import imageio.v3 as iio
+
+    out = tmp_path / "movie"
+    args = {"1.2": "0.4", "0.4": "0.1", "4": "2"}      # strain, start of the window, batches
+    small = [args.get(a, a) if k and SMALL[k - 1] in ("--strain", "--from-strain", "--batches")
+             else a for k, a in enumerate(SMALL)]
+    r = run(python, *small, "--seeds", "2", "--movie", "0.1", "--output", str(out),
+            demo=ROOT / "demos" / "many_particles.py")
+    assert r.returncode == 0, r.stderr
+    run_dir = out / "seed2"
+    assert len(iio.imread(run_dir / "movie.mp4", index=None)) == 5      # strains 0 .. 0.4
+    head, t = table(run_dir)
+    radii = [d[2] for d in Parameters.from_file(run_dir / "parameters.json").particles.disks]
+    shots = sorted((run_dir / "movie").glob("shot_*.npz"))
+    assert len(shots) == 5
+    for k, shot in enumerate(shots):
+        d = np.load(shot)
+        row = np.flatnonzero(np.isclose(t[:, head.index("strain")], 0.1 * k))[0]
+        xy = np.array([[t[row, head.index(f"x_{i}")], t[row, head.index(f"y_{i}")]]
+                       for i in range(4)])
+        assert np.allclose(d["centers"], xy, atol=1e-12)
+        dist = np.linalg.norm(d["outlines"], axis=2)          # relative to the centres
+        assert np.allclose(dist, np.array(radii)[:, None], rtol=1e-9)
+
+
+@pytest.mark.serial
 def test_refusals_name_the_option(python, tmp_path):
     for args, words in ((["--disks", "0"], "--disks"), (["--seeds", "1", "1"], "--seeds"),
                         (["--from-strain", "5"], "--from-strain"),
