@@ -19,12 +19,17 @@ from fdsusp.runner import Runner
 from fdsusp.simulation import Simulation
 
 
-def rss_mb() -> float:
+def status_kb(key: str) -> float:
+    """A field of /proc/self/status in kB (VmRSS: resident now, VmHWM: its peak)."""
     with open("/proc/self/status") as f:
         for line in f:
-            if line.startswith("VmRSS"):
-                return int(line.split()[1]) / 1024
+            if line.startswith(key):
+                return float(line.split()[1])
     return float("nan")
+
+
+def rss_mb() -> float:
+    return status_kb("VmRSS") / 1024
 
 
 def main() -> None:

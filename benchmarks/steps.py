@@ -82,7 +82,9 @@ def measure(P: Parameters, steps: int, comm) -> dict:
     out["other"] = wall - sum(out[k] for k in PARTS[:-1])
     out.update(setup=setup, step=wall, unknowns=sim.flow.K.getSize()[0],
                disks=len(sim.bodies))
-    out["columns"] = getattr(sim.flow.solver, "stats", {}).get("columns", 0)
+    stats = getattr(sim.flow.solver, "stats", {})
+    out["columns"] = stats.get("columns", 0)
+    out["iterations"] = stats.get("iterations", 0) / max(stats.get("solves", 0), 1)
     out["write"] = write_time(sim, comm)
     return out
 

@@ -97,7 +97,8 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     "+-shear_rate H/2 on average; keeps the explicit transport stable when a "
                     f"disk is near them) (default {D['frame']})")
     ap.add_argument("--solver", choices=list(SOLVERS), help="saddle solver: schur (factor "
-                    "once, fast) or direct (factor every step, the reference) "
+                    "once, fast), invariant (factor once, K0^-1 looked up: for many disks) or "
+                    "direct (factor every step, the reference) "
                     f"(default {D['solver']})")
     ap.add_argument("--petsc-option", action="append", dest="petsc_option",
                     metavar="KEY=VALUE", help="a PETSc option of the saddle solve, without "

@@ -79,7 +79,7 @@ class Flow:
             spaces.append(E)
             self.fields.append(self.e_h)
         self.a, self.F = compat.form(a), compat.form(F)
-        K = self.K = compat.block_matrix(self.a)
+        self.K = compat.block_matrix(self.a)
         self.b = compat.block_vector(self.F)
         self.numbering = block_indices(spaces, cell.comm)   # monolithic row of every dof
         self.nodes = {k: SideNodes.build(V, self.numbering[0], s, cell.comm)
@@ -89,15 +89,19 @@ class Flow:
         self.solver_options = solver_options
         c0 = self.constraint_rows(LeesEdwards(cell.L, cell.H))
         self.B_fixed = c0.B[c0.fixed]
-        self.solver: Solver = make(K, cell.comm, self.B_fixed, solver_options)
+        self.solver: Solver = self._make(make)
         self.constraints: Constraints | None = None
         self.multipliers: np.ndarray | None = None
 
     def use_solver(self, name: str) -> None:
         """Go on with another saddle solver (a name of :data:`fdsusp.solvers.SOLVERS`)."""
         self.solver.destroy()
-        self.solver = solver_class(name)(self.K, self.cell.comm, self.B_fixed,
-                                         self.solver_options)
+        self.solver = self._make(solver_class(name))
+
+    def _make(self, make: type) -> Solver:
+        """A saddle solver of the class ``make`` (given the flow if it needs it)."""
+        extra = {"flow": self} if getattr(make, "needs_flow", False) else {}
+        return make(self.K, self.cell.comm, self.B_fixed, self.solver_options, **extra)
 
     def state(self) -> dict[str, np.ndarray]:
         """The arrays of u, p, e (this rank's) and of the solver, for a checkpoint."""

@@ -537,8 +537,10 @@ class Numerics:
         dt: Time step.
         solver: Saddle solver, a name of :data:`fdsusp.solvers.SOLVERS`: "schur" factors the
             fixed part of (44) once and solves each step through the Schur complement of the
-            moving rows (:mod:`fdsusp.schur`); "direct" factors the whole system at every step
-            (the reference, slow).
+            moving rows (:mod:`fdsusp.schur`); "invariant" does the same with K0^-1 looked up
+            from the cell's invariance under shifts instead of solved for (:mod:
+            `fdsusp.invariant`, for many disks); "direct" factors the whole system at every
+            step (the reference, slow).
         petsc_options: Extra PETSc options of the saddle solve, {key: value} without the
             prefix ``fdsusp_saddle_`` (``--petsc-option KEY=VALUE``), e.g.
             ``{"mat_mumps_icntl_14": "200"}``; they replace the defaults.

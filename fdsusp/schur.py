@@ -57,10 +57,13 @@ class Slots:
 
     Args:
         N: Number of unknowns (keys are 0 <= key < N).
+        budget: Bytes M may take (:class:`fdsusp.solvers.CacheFull` beyond).
+        spare: Slots allocated per slot needed when M grows.
     """
 
-    def __init__(self, N: int, budget: float = np.inf):
+    def __init__(self, N: int, budget: float = np.inf, spare: float = 1.25):
         self.budget = budget                           # bytes M may take
+        self.spare = spare                             # slots grown per slot needed
         self.slot = np.full(N, -1, dtype=np.int64)     # slot of each unknown, -1: not held
         self.key = np.zeros(0, dtype=np.int64)         # unknown in each slot, -1: free
         self.M = np.zeros((0, 0))
@@ -98,9 +101,9 @@ class Slots:
         if not len(new):
             return 0
         free = np.flatnonzero(self.key < 0)
-        if len(free) < len(new):                       # grow, with a quarter to spare
+        if len(free) < len(new):                       # grow, with some to spare
             held = np.flatnonzero(self.key >= 0)
-            cap = int(1.25 * max(len(held) + len(new), len(self.key)))
+            cap = int(self.spare * max(len(held) + len(new), len(self.key)))
             if 8.0 * (cap**2 + len(self.key)**2) > self.budget:   # new and old at once
                 cap = len(held) + len(new)
                 if 8.0 * (cap**2 + len(self.key)**2) > self.budget:
@@ -210,21 +213,36 @@ class SchurSolver(Solver):
         self.moving = np.setdiff1d(np.arange(m), self.fixed)
         Bm = B[self.moving].tocsr()
         used = np.unique(Bm.indices)                    # touched unknowns
+        self._hold(used, band)
+        self.used = used
+        # Bm with its columns at the slots of Gu
+        self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
+                                shape=(len(self.moving), len(self.Gu.M)))
+        S = -self.product(self.Bc, self.Gu.M)
+        if D is not None:
+            S += D[self.moving][:, self.moving].toarray()
+        self.lu = sla.lu_factor(S)
+
+    @staticmethod
+    def product(B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
+        """B M B^T for a sparse B and a dense M, by blocks of ``rows`` rows of B M (whose
+        transpose, as a whole, would be copied at once: 1 s of the 3 s of a 48-disk step
+        at n = 100)."""
+        m = B.shape[0]
+        S = np.empty((m, m))
+        for i in range(0, m, rows):
+            BM = B[i:i + rows] @ M
+            S[:, i:i + rows] = B @ np.ascontiguousarray(BM.T)
+        return S
+
+    def _hold(self, used: np.ndarray, band: Callable[[], np.ndarray] | None) -> None:
+        """Hold (K0^-1)[used, used] in Gu, from the cache G (refilled when needed)."""
         if not self.G.has(used).all():
             self._refill(used if band is None else np.union1d(used, band()), used)
         # the touched unknowns change only when a ring point enters another cell
         self.Gu.keep(used)
         G = self.G
         self.Gu.add(used, lambda rows, cols: G.M[np.ix_(G.slot[rows], G.slot[cols])])
-        self.used = used
-        # Bm with its columns at the slots of Gu
-        self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
-                                shape=(len(self.moving), len(self.Gu.M)))
-        BG = self.Bc @ self.Gu.M                        # (mm, slots)
-        S = -(self.Bc @ BG.T).T
-        if D is not None:
-            S += D[self.moving][:, self.moving].toarray()
-        self.lu = sla.lu_factor(S)
 
     def _fits(self, want: np.ndarray, used: np.ndarray) -> bool:
         """Whether caching ``want`` keeps G (during its growth, old and new) and Gu within
@@ -258,29 +276,37 @@ class SchurSolver(Solver):
         self.stats["seconds"] += time.perf_counter() - t0
 
     def inverse_columns(self, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """(K0^-1)[rows, cols] by one multi-RHS solve (every rank gets all of it).
+        """(K0^-1)[rows, cols] by one multi-RHS solve (every rank gets all of it)."""
+        k = len(cols)
+        E = sp.csr_matrix((np.ones(k), cols, np.arange(k + 1)), shape=(k, self.N))
+        return self.solve_columns(E, rows)
 
-        Serially the unit right-hand sides go to MUMPS as a sparse matrix (ICNTL(20) = 1),
-        which prunes the forward solve (2.4 times faster at n = 50); MUMPS refuses that
-        under MPI here, where they go dense.
+    def solve_columns(self, R: sp.csr_matrix, rows: np.ndarray) -> np.ndarray:
+        """(K0^-1 R^T)[rows, :] by one multi-RHS solve, R (k, N) the right-hand sides as rows
+        (every rank holds all of R, and gets all of the result).
+
+        Serially the right-hand sides go to MUMPS as a sparse matrix (ICNTL(20) = 1), which
+        prunes the forward solve (2.4 times faster at n = 50 for unit columns); MUMPS refuses
+        that under MPI here, where they go dense.
         """
-        k, comm = len(cols), self.comm
+        k, comm = R.shape[0], self.comm
+        R = R.tocsr()
+        R.sort_indices()
+        R = sp.csr_matrix((R.data, R.indices, R.indptr), shape=(k, self.K0.A.getSize()[0]))
         X = PETSc.Mat().createDense(((self.hi - self.lo, PETSc.DECIDE), (PETSc.DECIDE, k)),
                                     comm=comm)
         X.setUp()
         if comm.size == 1:
-            Et = PETSc.Mat().createAIJ((k, self.hi), nnz=1, comm=comm)
-            Et.setValuesCSR(np.arange(k + 1, dtype=PETSc.IntType), cols.astype(PETSc.IntType),
-                            np.ones(k))
+            Et = PETSc.Mat().createAIJ((k, self.hi), comm=comm,
+                                       csr=(R.indptr.astype(PETSc.IntType),
+                                            R.indices.astype(PETSc.IntType), R.data))
             Et.assemble()
             E = PETSc.Mat().createTranspose(Et)
         else:
             Et = None
             E = X.duplicate()
             arr = E.getDenseArray()
-            arr[:] = 0.0
-            mine = np.flatnonzero((cols >= self.lo) & (cols < self.hi))
-            arr[cols[mine] - self.lo, mine] = 1.0
+            arr[:] = R[:, self.lo:self.hi].T.toarray()
             E.assemble()
         self.K0.factor_matrix().matSolve(E, X)
         x = X.getDenseArray()

@@ -7,6 +7,7 @@ loads neither PETSc nor DOLFINx. The class gives:
 - ``__init__(K, comm, B_fixed, options)``: K the assembled (u, p, e) block matrix, B_fixed
   the constraint rows that never change (lambda_h and the reference velocity), options the
   extra PETSc options of the run (``--petsc-option KEY=VALUE``, prefix ``fdsusp_saddle_``);
+  a class with ``needs_flow = True`` also gets ``flow=`` the :class:`fdsusp.flow.Flow`;
 - ``set_rows(B, D, fixed, band)``: the constraint rows of this step (:class:`Solver`);
 - ``solve(b, g)``: (this rank's owned x, all multipliers);
 - ``state()``, ``shared_state()``, ``restore(arrays)``: what a checkpoint keeps of it;
@@ -20,10 +21,12 @@ import importlib
 
 __all__ = ["SOLVERS", "CacheFull", "Solver", "solver_class"]
 
-#: The saddle solvers: factor once and solve through the Schur complement of the moving rows
-#: (:mod:`fdsusp.schur`), or factor the whole system at every step, the reference
-#: (:mod:`fdsusp.saddle`).
-SOLVERS = {"schur": "fdsusp.schur:SchurSolver", "direct": "fdsusp.saddle:SaddleSolver"}
+#: The saddle solvers: factor once and solve through the Schur complement of the moving rows,
+#: K0^-1 cached by columns (:mod:`fdsusp.schur`) or looked up from the cell's invariance
+#: under shifts (:mod:`fdsusp.invariant`), or factor the whole system at every step, the
+#: reference (:mod:`fdsusp.saddle`).
+SOLVERS = {"schur": "fdsusp.schur:SchurSolver", "invariant": "fdsusp.invariant:InvariantSolver",
+           "direct": "fdsusp.saddle:SaddleSolver"}
 
 
 class CacheFull(MemoryError):

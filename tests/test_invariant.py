@@ -1,0 +1,184 @@
+"""The Schur solver with K0^-1 looked up from the cell's invariance under shifts
+(fdsusp.invariant) against K0 solves and against the direct solve of the whole system
+(fdsusp.saddle), the reference: the same time series over runs whose rings move into other
+cells and across the sides, with 1, 2, 6 and 24 disks, on any number of ranks; resumed
+equal to uninterrupted; chosen by name; a cell that is not invariant refused."""
+
+import json
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+from support import run, table
+
+from fdsusp.configurations import random_disks
+from fdsusp.parameters import Parameters
+from fdsusp.runner import Runner
+from fdsusp.simulation import Simulation
+from fdsusp.solvers import solver_class
+
+BASE = Parameters.of(n=16, dt=0.0125, output="/dev/null")
+# two disks whose rings cross the sliding top/bottom and the left/right sides (test_schur.py)
+CROSSING = BASE.replace(strain=1.0, points=16, disks=[[0.85, 0.9, 0.15], [0.15, 0.1, 0.15]])
+CASES = {
+    "1 disk": BASE.replace(strain=0.25, disks=[[0.5, 0.93, 0.2]]),
+    "2 crossing": CROSSING,
+    "6 disks": BASE.replace(strain=0.1, disks=random_disks(6, 0.3, min_gap=0.02, seed=1)),
+    "24 disks": BASE.replace(n=25, dt=0.01, strain=0.05,
+                             disks=random_disks(24, 0.3, min_gap=0.02, seed=2)),
+}
+
+
+def series(P, solver, comm=MPI.COMM_WORLD):
+    sim = Simulation(P.replace(solver=solver), comm)
+    rows = np.array([[r[c] for c in sim.columns] for r in sim.rows()])
+    return rows, sim
+
+
+def close(got, ref):
+    """The largest difference relative to max(1, |ref|), over the finite columns."""
+    keep = np.isfinite(ref).all(axis=0)
+    return np.abs((got[:, keep] - ref[:, keep]) / np.maximum(1.0, np.abs(ref[:, keep]))).max()
+
+
+@pytest.mark.parametrize("newtonian", [False, True])
+def test_lookup_is_the_inverse(newtonian):
+    """Every entry of the velocity block of K0^-1, looked up, against K0 solves of every unit
+    column (the oracle: the factorisation itself, not the invariance), to 1e-11."""
+    P = Parameters.of(n=6, dt=0.02, strain=0.02, output="/dev/null", solver="invariant",
+                      newtonian=newtonian)
+    sim = Simulation(P, MPI.COMM_WORLD)
+    s = sim.flow.solver
+    allv = np.arange(len(s.vel))
+    exact = s.inverse_columns(s.vel, s.vel)
+    looked = s.lookup(allv, allv)
+    assert np.abs(looked - exact).max() <= 1e-11 * np.abs(exact).max()
+    # the invariance is the cell's, not the lookup's: K0^-1 itself is not invariant
+    shift = s.at[(s.gx + 2) % (2 * s.n), s.gy, s.gc]
+    assert np.abs(exact[np.ix_(shift, shift)] - exact).max() > 1e-3 * np.abs(exact).max()
+    sim.close()
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_invariant_equals_direct(case):
+    """Every column of the time series (bulk stress, rheology, disk motion) to 1e-10
+    relative, as rings move into other cells (new unknowns looked up, old ones dropped). The
+    reference is the direct solve on one rank (each rank's own): under MPI the direct solve
+    differs from itself in serial by up to 3.4e-10 (6 disks), this solver by 2.3e-12."""
+    P = CASES[case]
+    ref, _ = series(P, "direct", MPI.COMM_SELF)
+    got, sim = series(P, "invariant")
+    # sigma11 and sigma22 carry the pressure level, the worst-conditioned direction (set by
+    # one collocation row): 24 disks at n = 25 give 5e-11 there serially, 1.2e-10 on two
+    # ranks, while N1 = sigma11 - sigma22 and every other column agree to 4e-12
+    level = [sim.columns.index(c) for c in ("sigma11", "sigma22")]
+    rest = [k for k in range(len(sim.columns)) if k not in level]
+    assert close(got[:, rest], ref[:, rest]) < 1e-10
+    assert close(got[:, level], ref[:, level]) < 1e-9
+    stats = sim.flow.solver.stats
+    assert stats["refills"] >= 2, stats
+    if case == "2 crossing":               # some ring point was relocated
+        y = got[:, [sim.columns.index(f"y_{i}") for i in range(2)]]
+        assert ((y + 0.15 > 1) | (y - 0.15 < 0)).any()
+
+
+def test_particle_free():
+    """Without disks only the mortar moves: start-up shear equals the direct solve."""
+    P = BASE.replace(n=8, dt=0.025, strain=0.25)
+    ref, _ = series(P, "direct")
+    got, _ = series(P, "invariant")
+    assert close(got, ref) < 1e-12
+
+
+def test_resume_equals_uninterrupted(shared_tmp, comm):
+    """A run stopped half-way and resumed gives the time series of the run that went
+    through: byte for byte serially, to 1e-12 under MPI (where two identical runs already
+    differ by MUMPS's parallel factorisation, test_faults.py)."""
+    P = CROSSING.replace(n=8, dt=0.02, strain=0.4, solver="invariant", write_every=3,
+                         checkpoint_every=7, output=str(shared_tmp / "whole"))
+    Runner(Simulation(P, comm)).run(progress=False)
+    half = P.replace(output=str(shared_tmp / "half"), strain=0.2)
+    Runner(Simulation(half, comm)).run(progress=False)
+    sim = Simulation(half.replace(strain=P.shear.strain), comm)
+    Runner(sim).run(progress=False, resume=True)
+    assert sim.step == P.steps and sim.flow.solver.name == "invariant"
+    a, b = table(shared_tmp / "whole")[1], table(shared_tmp / "half")[1]
+    assert a.shape == b.shape and a.shape[0] == P.steps + 1
+    if comm.size == 1:
+        whole = (shared_tmp / "whole" / "timeseries.csv").read_bytes()
+        assert (shared_tmp / "half" / "timeseries.csv").read_bytes() == whole
+    else:
+        assert np.nanmax(np.abs(a - b)) <= 1e-12 * np.nanmax(np.abs(a))
+
+
+SCRIPT = """
+import json, sys
+from mpi4py import MPI
+import numpy as np
+from fdsusp.parameters import Parameters
+from fdsusp.simulation import Simulation
+P = Parameters.of(**json.loads(sys.argv[1]))
+sim = Simulation(P, MPI.COMM_WORLD)
+rows = np.array([[r[c] for c in sim.columns] for r in sim.rows()])
+if MPI.COMM_WORLD.rank == 0:
+    np.save(sys.argv[2], rows)
+"""
+
+
+@pytest.mark.serial
+def test_serial_equals_two_ranks(tmp_path, python):
+    """The 6-disk case on one rank and under ``mpirun -n 2``: the same time series to 1e-8."""
+    script = tmp_path / "series.py"
+    script.write_text(SCRIPT)
+    spec = json.dumps(CASES["6 disks"].replace(solver="invariant").flat())
+    out = {}
+    for mpi in (0, 2):
+        out[mpi] = tmp_path / f"rows{mpi}.npy"
+        r = run(python, spec, str(out[mpi]), mpi=mpi, demo=script)
+        assert r.returncode == 0, r.stderr
+    assert close(np.load(out[2]), np.load(out[0])) < 1e-8
+
+
+def test_chosen_by_name_and_refused_where_not_invariant(monkeypatch):
+    """``solver="invariant"`` reaches the flow; on a cell whose K0^-1 is not invariant (one
+    node moved) the solver refuses to start, naming the other solver."""
+    P = BASE.replace(n=4, strain=0.0125, disks=[[0.5, 0.5, 0.2]], solver="invariant")
+    sim = Simulation(P, MPI.COMM_WORLD)
+    sim.solve()
+    assert type(sim.flow.solver) is solver_class("invariant")
+    assert "looked up" in sim.flow.solver.report()
+    sim.close()
+    from fdsusp import invariant
+
+    real = invariant.InvariantSolver.lookup
+
+    def skewed(self, A, B):                 # as if one node's column were another's
+        out = real(self, A, B)
+        return out * (1 + 1e-3 * (A[:, None] == 5))
+
+    monkeypatch.setattr(invariant.InvariantSolver, "lookup", skewed)
+    with pytest.raises(RuntimeError, match="not invariant.*schur"):
+        Simulation(P, MPI.COMM_WORLD)
+
+
+@pytest.mark.serial
+def test_solver_benchmark_writes_every_solver(tmp_path, python):
+    """benchmarks/solvers.py at toy size: a row per solver, without error, and the plot (the
+    times themselves are not asserted)."""
+    import csv
+    import subprocess
+
+    from support import ROOT
+
+    from fdsusp.solvers import SOLVERS
+
+    r = subprocess.run([python, str(ROOT / "benchmarks" / "solvers.py"), "--disks", "2",
+                        "--n", "8", "--ranks", "1", "--steps", "2", "--output", str(tmp_path)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    with open(tmp_path / "solvers.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert sorted(row["solver"] for row in rows) == sorted(SOLVERS)
+    assert all(not row["error"] and float(row["step_s"]) > 0 for row in rows), rows
+    assert (tmp_path / "solvers.png").read_bytes()[:4] == b"\x89PNG"
