@@ -102,15 +102,32 @@ def plot(rows: list[dict], png: Path) -> None:
     fig.savefig(png, dpi=120)
 
 
+def at_least(low: float, kind=int):
+    """An argparse type: a number of ``kind`` >= low."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not value >= low:                  # NaN too
+            raise argparse.ArgumentTypeError(f"{text} is below {low}")
+        return value
+    return parse
+
+
 def main() -> None:
+    from fdsusp.solvers import SOLVERS
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--disks", type=int, nargs="+", default=[1, 6, 24, 48, 96])
-    ap.add_argument("--n", type=int, nargs="+", default=[50, 100])
-    ap.add_argument("--solvers", nargs="+", default=None, help="default: every solver")
-    ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--steps", type=int, default=10, help="timed steps per case")
-    ap.add_argument("--phi", type=float, default=0.3)
-    ap.add_argument("--gap", type=float, default=0.02, help="smallest gap at the start")
+    ap.add_argument("--disks", type=at_least(0), nargs="+", default=[1, 6, 24, 48, 96])
+    ap.add_argument("--n", type=at_least(2), nargs="+", default=[50, 100])
+    ap.add_argument("--solvers", nargs="+", choices=list(SOLVERS), default=None,
+                    help="default: every solver")
+    ap.add_argument("--ranks", type=at_least(1), nargs="+", default=[1, 2])
+    ap.add_argument("--steps", type=at_least(1), default=10, help="timed steps per case")
+    ap.add_argument("--phi", type=at_least(0.0, float), default=0.3, help="area fraction")
+    ap.add_argument("--gap", type=at_least(0.0, float), default=0.02,
+                    help="smallest gap at the start")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--output", default="benchmarks/solvers_out")
     ap.add_argument("--child", help=argparse.SUPPRESS)
@@ -118,8 +135,8 @@ def main() -> None:
     if a.child:
         child(json.loads(a.child))
         return
-    from fdsusp.solvers import SOLVERS
-
+    if not a.phi < 0.7:
+        ap.error(f"--phi {a.phi}: give an area fraction in [0, 0.7)")
     solvers = a.solvers or list(SOLVERS)
     out = Path(a.output)
     out.mkdir(parents=True, exist_ok=True)

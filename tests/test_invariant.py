@@ -182,3 +182,20 @@ def test_solver_benchmark_writes_every_solver(tmp_path, python):
     assert sorted(row["solver"] for row in rows) == sorted(SOLVERS)
     assert all(not row["error"] and float(row["step_s"]) > 0 for row in rows), rows
     assert (tmp_path / "solvers.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("args, words", [(["--solvers", "bogus"], "invalid choice"),
+                                         (["--disks", "-1"], "--disks"),
+                                         (["--steps", "0"], "--steps"),
+                                         (["--phi", "0.9"], "--phi")])
+def test_solver_benchmark_refuses_bad_input(tmp_path, python, args, words):
+    """Bad options: exit 2, a message naming the option, nothing written."""
+    import subprocess
+
+    from support import ROOT
+
+    r = subprocess.run([python, str(ROOT / "benchmarks" / "solvers.py"), *args, "--output",
+                        str(tmp_path / "out")], capture_output=True, text=True)
+    assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
