@@ -16,6 +16,8 @@ import tempfile
 
 from mpi4py import MPI
 
+from options import at_least
+
 from fdsusp.checks import BlowUpError
 from fdsusp.parameters import COURANT_MAX, Parameters
 from fdsusp.runner import Runner
@@ -36,10 +38,10 @@ def stable(P: Parameters) -> bool:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=25)
-    ap.add_argument("--we", type=float, default=0.02)
-    ap.add_argument("--strain", type=float, default=1.0)
-    ap.add_argument("--radius", type=float, default=0.2)
+    ap.add_argument("--n", type=at_least(2), default=25)
+    ap.add_argument("--we", type=at_least(1e-12, float), default=0.02)
+    ap.add_argument("--strain", type=at_least(1e-12, float), default=1.0)
+    ap.add_argument("--radius", type=at_least(1e-12, float, 0.5), default=0.2)
     a = ap.parse_args()
     print(f"n = {a.n}, We = {a.we}, r = {a.radius}, strain {a.strain}")
     print("eta_p/eta_s | largest stable dt/lam | first unstable | estimate 1/(1 + eta_p/eta_s)")

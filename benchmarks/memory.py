@@ -14,6 +14,8 @@ import tempfile
 
 from mpi4py import MPI
 
+from options import at_least
+
 from fdsusp.parameters import Parameters
 from fdsusp.runner import Runner
 from fdsusp.simulation import Simulation
@@ -34,8 +36,8 @@ def rss_mb() -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=24)
-    ap.add_argument("--runs", type=int, default=6)
+    ap.add_argument("--n", type=at_least(2), default=24)
+    ap.add_argument("--runs", type=at_least(1), default=6)
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         for close in (True, False):

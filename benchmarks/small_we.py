@@ -24,6 +24,8 @@ def main() -> None:
     flux = "upwind"
     if "--flux" in argv:
         i = argv.index("--flux")
+        if i + 1 == len(argv):
+            sys.exit("small_we.py: --flux needs a value: upwind or central")
         flux = argv[i + 1]
         del argv[i:i + 2]
     if flux not in ("upwind", "central"):

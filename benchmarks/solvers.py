@@ -102,20 +102,9 @@ def plot(rows: list[dict], png: Path) -> None:
     fig.savefig(png, dpi=120)
 
 
-def at_least(low: float, kind=int):
-    """An argparse type: a number of ``kind`` >= low."""
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-        if not value >= low:                  # NaN too
-            raise argparse.ArgumentTypeError(f"{text} is below {low}")
-        return value
-    return parse
-
-
 def main() -> None:
+    from options import at_least
+
     from fdsusp.solvers import SOLVERS
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -125,7 +114,8 @@ def main() -> None:
                     help="default: every solver")
     ap.add_argument("--ranks", type=at_least(1), nargs="+", default=[1, 2])
     ap.add_argument("--steps", type=at_least(1), default=10, help="timed steps per case")
-    ap.add_argument("--phi", type=at_least(0.0, float), default=0.3, help="area fraction")
+    ap.add_argument("--phi", type=at_least(0.0, float, 0.7), default=0.3,
+                    help="area fraction")
     ap.add_argument("--gap", type=at_least(0.0, float), default=0.02,
                     help="smallest gap at the start")
     ap.add_argument("--seed", type=int, default=1)
@@ -135,8 +125,6 @@ def main() -> None:
     if a.child:
         child(json.loads(a.child))
         return
-    if not a.phi < 0.7:
-        ap.error(f"--phi {a.phi}: give an area fraction in [0, 0.7)")
     solvers = a.solvers or list(SOLVERS)
     out = Path(a.output)
     out.mkdir(parents=True, exist_ok=True)

@@ -29,6 +29,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+from options import at_least
+
 from fdsusp.configurations import random_disks
 from fdsusp.output import RunOutput
 from fdsusp.parameters import Parameters
@@ -140,12 +142,13 @@ def cases(ns, many):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--n", type=int, nargs="+", default=[25, 50, 100])
-    ap.add_argument("--disks", type=int, nargs="*", default=[1, 2, 6, 12, 24],
+    ap.add_argument("--n", type=at_least(2), nargs="+", default=[25, 50, 100])
+    ap.add_argument("--disks", type=at_least(0), nargs="*", default=[1, 2, 6, 12, 24],
                     help="disk counts at phi = 0.3, n = 50")
-    ap.add_argument("--steps", type=int, default=20, help="steps per Schur case")
-    ap.add_argument("--direct-steps", type=int, default=3, help="steps per direct case")
-    ap.add_argument("--paper-steps", type=int, default=10000)
+    ap.add_argument("--steps", type=at_least(1), default=20, help="steps per Schur case")
+    ap.add_argument("--direct-steps", type=at_least(1), default=3,
+                    help="steps per direct case")
+    ap.add_argument("--paper-steps", type=at_least(1), default=10000)
     ap.add_argument("--quick", action="store_true", help="n = 16, 32 and 1, 6 disks")
     ap.add_argument("--no-before", action="store_true", help="skip the direct solver as "
                     "before (reference BLAS, automatic MUMPS ordering; serial only)")
