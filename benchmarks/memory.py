@@ -37,7 +37,8 @@ def rss_mb() -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=at_least(2), default=24)
-    ap.add_argument("--runs", type=at_least(1), default=6)
+    ap.add_argument("--runs", type=at_least(3), default=6,
+                    help="runs (>= 3: the growth is measured from the second to the last)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         for close in (True, False):
