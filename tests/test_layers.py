@@ -15,7 +15,7 @@ LAYERS = [
      "microstructure"],
     ["parameters", "average"],
     ["compat", "cell", "boundary", "numbering", "constraints", "collocation", "saddle", "schur",
-     "flow", "polymer", "bulk", "output"],
+     "invariant", "flow", "polymer", "bulk", "output"],
     ["simulation", "checks", "observers"],
     ["runner", "cli", "sweep", "verify"],
 ]
