@@ -18,7 +18,8 @@ the nodes), so any entry of G is a lookup and a rank-|R| correction. The solver 
 against K0 solves when it starts and refuses a cell that is not invariant (a non-uniform
 mesh, say). The moving rows' block Gu = G[used, used] is then filled by lookups as rings
 enter other cells, without solves (checkpoints keep Gu as for "schur", so that a resumed
-run goes on bitwise). Memory: Gu (dense on the unknowns the rows touch), K# (16 n^3 numbers) and U.
+run goes on bitwise). Memory: Gu (dense on the unknowns the rows touch), K# (64 n^3
+numbers: 0.5 GB at n = 100), U and U W (2 (3n + 4) numbers a velocity unknown).
 """
 
 from __future__ import annotations
