@@ -17,9 +17,10 @@ cells. K# is kept for the unknowns b of the first column of cells (8 n + 4 colum
 the nodes), so any entry of G is a lookup and a rank-|R| correction. The solver checks this
 against K0 solves when it starts and refuses a cell that is not invariant (a non-uniform
 mesh, say). The moving rows' block Gu = G[used, used] is then filled by lookups as rings
-enter other cells, without solves (checkpoints keep Gu as for "schur", so that a resumed
-run goes on bitwise). Memory: Gu (dense on the unknowns the rows touch), K# (64 n^3
-numbers: 0.5 GB at n = 100), U and U W (2 (3n + 4) numbers a velocity unknown).
+enter other cells, without solves (checkpoints keep Gu as for "schur", and under MPI the
+tables once, so that a resumed run goes on as if it had not stopped). Memory: Gu (dense on
+the unknowns the rows touch), K# (64 n^3 numbers: 0.5 GB at n = 100), U and U W (2 (3n + 4)
+numbers a velocity unknown).
 """
 
 from __future__ import annotations
@@ -208,9 +209,28 @@ class InvariantSolver(SchurSolver):
         self.stats["columns"] += new
         self.stats["refills"] += int(new > 0)
 
+    TABLES = ("Kref", "U", "UW")
+
     def shared_state(self) -> dict[str, np.ndarray] | None:
-        """None: there is no cache G (Gu, in :meth:`state`, is saved as by "schur")."""
-        return None
+        """Under MPI, once: the tables K#, U and U W (rank 0's; {} on the others), so that a
+        resumed run looks up the same entries (they come from MUMPS's parallel factorisation,
+        which differs from run to run in the last bits). Serially None: the tables are the
+        same at every start. Gu is in :meth:`state`, as for "schur"."""
+        if self.comm.size == 1 or getattr(self, "_tables_saved", False):
+            return None
+        self._tables_saved = True
+        if self.comm.rank != 0:
+            return {}
+        return {f"invariant_{k}": getattr(self, k) for k in self.TABLES}
+
+    def restore(self, cache: dict[str, np.ndarray]) -> None:
+        """Take Gu (:meth:`fdsusp.schur.SchurSolver.restore`) and the tables, if saved."""
+        super().restore(cache)
+        if all(f"invariant_{k}" in cache for k in self.TABLES):
+            for k in self.TABLES:
+                setattr(self, k, cache[f"invariant_{k}"].copy())
+            self.Kref_flat = self.Kref.reshape(-1)
+            self._tables_saved = True
 
     def report(self) -> str:
         s = self.stats
