@@ -93,7 +93,7 @@ def test_particle_free():
 
 def test_resume_equals_uninterrupted(shared_tmp, comm):
     """A run stopped half-way and resumed gives the time series of the run that went
-    through: byte for byte serially, to 1e-12 under MPI (where two identical runs already
+    through: byte for byte serially, to 1e-11 under MPI (where two identical runs already
     differ by MUMPS's parallel factorisation, test_faults.py)."""
     P = CROSSING.replace(n=8, dt=0.02, strain=0.4, solver="invariant", write_every=3,
                          checkpoint_every=7, output=str(shared_tmp / "whole"))
@@ -108,8 +108,9 @@ def test_resume_equals_uninterrupted(shared_tmp, comm):
     if comm.size == 1:
         whole = (shared_tmp / "whole" / "timeseries.csv").read_bytes()
         assert (shared_tmp / "half" / "timeseries.csv").read_bytes() == whole
-    else:
-        assert np.nanmax(np.abs(a - b)) <= 1e-12 * np.nanmax(np.abs(a))
+    else:   # on Debian 13 two identical runs on 2 ranks already differ by 3.2e-12 of max |a|
+        # from the first row (MUMPS's parallel factorisation; measured in CI)
+        assert np.nanmax(np.abs(a - b)) <= 1e-11 * np.nanmax(np.abs(a))
 
 
 SCRIPT = """
