@@ -93,8 +93,8 @@ def test_particle_free():
 
 def test_resume_equals_uninterrupted(shared_tmp, comm):
     """A run stopped half-way and resumed gives the time series of the run that went
-    through: byte for byte serially, to 1e-11 under MPI (where two identical runs already
-    differ by MUMPS's parallel factorisation, test_faults.py)."""
+    through: byte for byte serially; under MPI within 1e-12 plus twice the difference between
+    two uninterrupted runs (MUMPS's parallel factorisation, test_faults.py)."""
     P = CROSSING.replace(n=8, dt=0.02, strain=0.4, solver="invariant", write_every=3,
                          checkpoint_every=7, output=str(shared_tmp / "whole"))
     Runner(Simulation(P, comm)).run(progress=False)
@@ -108,9 +108,12 @@ def test_resume_equals_uninterrupted(shared_tmp, comm):
     if comm.size == 1:
         whole = (shared_tmp / "whole" / "timeseries.csv").read_bytes()
         assert (shared_tmp / "half" / "timeseries.csv").read_bytes() == whole
-    else:   # on Debian 13 two identical runs on 2 ranks already differ by 3.2e-12 of max |a|
-        # from the first row (MUMPS's parallel factorisation; measured in CI)
-        assert np.nanmax(np.abs(a - b)) <= 1e-11 * np.nanmax(np.abs(a))
+    else:   # the oracle: a second uninterrupted run, for the run-to-run noise of MUMPS's
+        # parallel factorisation (none on Debian 12; 3.2e-12 of max |a| on Debian 13)
+        Runner(Simulation(P.replace(output=str(shared_tmp / "again")), comm)).run(
+            progress=False)
+        noise = np.nanmax(np.abs(a - table(shared_tmp / "again")[1]))
+        assert np.nanmax(np.abs(a - b)) <= 2 * noise + 1e-12 * np.nanmax(np.abs(a))
 
 
 SCRIPT = """
