@@ -19,19 +19,25 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 
+def _refuse(message: str) -> None:
+    """Bad input: the message and exit code 2, as the demos."""
+    print(f"small_we.py: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
 def main() -> None:
     argv = sys.argv[1:]
     flux = "upwind"
     if "--flux" in argv:
         i = argv.index("--flux")
         if i + 1 == len(argv):
-            sys.exit("small_we.py: --flux needs a value: upwind or central")
+            _refuse("--flux needs a value: upwind or central")
         flux = argv[i + 1]
         del argv[i:i + 2]
     if flux not in ("upwind", "central"):
-        sys.exit(f"small_we.py: --flux must be upwind or central, not {flux!r}")
+        _refuse(f"--flux must be upwind or central, not {flux!r}")
     if any(a.startswith("--jobs") for a in argv):
-        sys.exit("small_we.py: --jobs would run the cases in other processes, without the flux")
+        _refuse("--jobs would run the cases in other processes, without the flux")
     if flux == "central":
         from fdsusp import polymer
         original = polymer.load
@@ -41,7 +47,10 @@ def main() -> None:
             return original(central if name == "transport" else name)
 
         polymer.load = load
-    sys.argv = ["steady_rheology.py", *argv]
+    if "-h" in argv or "--help" in argv:
+        print(f"small_we.py [--flux upwind|central] [the options below]\n\n{__doc__}\n"
+              "The options of demos/steady_rheology.py:\n")
+    sys.argv = ["small_we.py", *argv]             # its usage and errors name this script
     runpy.run_path(str(ROOT / "demos" / "steady_rheology.py"), run_name="__main__")
 
 

@@ -79,6 +79,8 @@ def arguments(argv=None):
                     help="relative radii uniform in [1 - S, 1 + S], 0 <= S < 1 (default 0)")
     ap.add_argument("--seeds", type=int, nargs="+", default=SEEDS,
                     help="one run per seed >= 0 (default 1)")
+    ap.add_argument("--seed", type=int, nargs=1, dest="seeds", metavar="S",
+                    help="one run, of this seed (as --seeds S)")
     ap.add_argument("--from-strain", type=float, default=FROM_STRAIN, dest="from_strain",
                     help=f"the averages start here (default {FROM_STRAIN})")
     ap.add_argument("--sample", type=float, default=SAMPLE, help="strain between the "
@@ -92,9 +94,10 @@ def arguments(argv=None):
     P = cli.parameters(a, DEFAULTS, demo=NAME, disks=None, phi=None, min_gap=None,
                        polydisperse=None, seeds=None, from_strain=None, sample=None,
                        batches=None, jobs=None, ranks_per_case=None)
-    rules = [("--disks", a.disks >= 1, ">= 1"), ("--min-gap", a.min_gap >= 0, ">= 0"),
+    rules = [("--strain", P.shear.strain > 0, "> 0"), ("--disks", a.disks >= 1, ">= 1"),
+             ("--min-gap", a.min_gap >= 0, ">= 0"),
              ("--polydisperse", 0 <= a.polydisperse < 1, "in [0, 1)"),
-             ("--seeds", min(a.seeds) >= 0 and len(set(a.seeds)) == len(a.seeds),
+             ("--seed/--seeds", min(a.seeds) >= 0 and len(set(a.seeds)) == len(a.seeds),
               "integers >= 0, each once"),
              ("--from-strain", 0 <= a.from_strain < P.shear.strain,
               f"in [0, --strain {P.shear.strain:g})"),

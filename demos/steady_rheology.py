@@ -385,6 +385,8 @@ def main(argv=None) -> int:
             raise ValueError(f"--tol {a.tol}: must be a number > 0")
         if a.max_strain is not None and not math.isfinite(a.max_strain):
             raise ValueError(f"--max-strain {a.max_strain}: must be finite")
+        if a.dt is not None and not (math.isfinite(a.dt) and a.dt > 0):
+            raise ValueError(f"--dt {a.dt}: must be a finite number > 0")
         cases, info = grid(a)
         err = None
         if comm.rank == 0:

@@ -306,6 +306,10 @@ def main(argv=None) -> int:
     if not (folder / "timeseries.csv").is_file():
         print(f"{ap.prog}: error: {folder}: no timeseries.csv there", file=sys.stderr)
         return 2
+    if not (math.isfinite(a.from_strain) and a.from_strain >= 0):
+        print(f"{ap.prog}: error: --from-strain {a.from_strain:g}: a finite strain >= 0",
+              file=sys.stderr)
+        return 2
     period: float | str | None = a.period
     if a.period not in (None, "auto"):
         try:

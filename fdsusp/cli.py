@@ -175,6 +175,9 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
                 raise ValueError(f"--config {args.config}: law = {base.fluid.law!r} is not a "
                                  "law of forms/; fdsusp imports a law file only when the "
                                  f"command line names it: add --law {base.fluid.law}")
+        shear = getattr(args, "shear", None) or base.shear.protocol
+        if getattr(args, "table", None) is not None and shear != "table":
+            raise ValueError(f"--table goes with --shear table (the shear here is {shear})")
         law_params, options = law_params_given(args), _shear_options(args)
         petsc = petsc_options_given(args)
         newtonian = getattr(args, "newtonian", None)

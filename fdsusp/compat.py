@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import logging
 import sys
+import warnings
+from pathlib import Path
 
 from petsc4py import PETSc
 
@@ -49,6 +51,22 @@ class _CompilerLog(logging.Filter):
 
 
 logging.getLogger().addFilter(_CompilerLog())
+
+#: The folder of fdsusp's own modules, whose warnings are printed as one line.
+PACKAGE = Path(__file__).resolve().parent
+_formatwarning = warnings.formatwarning
+
+
+def _one_line(message, category, filename, lineno, line=None) -> str:
+    """fdsusp's warnings as ``fdsusp: warning: ...``, without the file, line and source line
+    that make them look like a traceback; others as Python prints them."""
+    if Path(filename).resolve().is_relative_to(PACKAGE):
+        return f"fdsusp: warning: {message}\n"
+    return _formatwarning(message, category, filename, lineno, line)
+
+
+logging.captureWarnings(False)       # FFCx sends warnings to the root logger: print them again
+warnings.formatwarning = _one_line
 
 #: DOLFINx before the ``functionspace`` API (0.5.x): old element classes, symmetric-tensor
 #: interpolation bug, ``jit_params`` keywords.

@@ -11,6 +11,10 @@ from fdsusp.shapes import shape_of
 
 __all__ = ["random_disks", "random_ellipses"]
 
+#: The area fraction at which random sequential addition of equal disks jams (many disks:
+#: 0.5472, Hinrichsen, Feder & Jossang, J. Stat. Phys. 44 (1986) 793).
+RSA_JAMMING = 0.547
+
 
 def random_disks(count: int, phi: float, ratios=None, min_gap: float = 0.0, seed: int = 0,
                  L: float = 1.0, H: float = 1.0, tries: int = 100000) -> list[list[float]]:
@@ -32,13 +36,20 @@ def random_disks(count: int, phi: float, ratios=None, min_gap: float = 0.0, seed
         [x, y, radius] per disk, as ``Parameters.disks`` takes them.
 
     Raises:
-        ValueError: Bad arguments, or no room found for a disk in ``tries`` attempts.
+        ValueError: Bad arguments, equal disks that grown by min_gap/2 would pass
+            :data:`RSA_JAMMING`, or no room found for a disk in ``tries`` attempts.
     """
     w = _weights(count, phi, ratios, "ratios", "radii")
     radii = w * np.sqrt(phi * L * H / (np.pi * np.sum(w**2)))
     if 2 * radii.max() + min_gap >= min(L, H):
         raise ValueError(f"phi = {phi}: the largest disk (r = {radii.max():.4g}) does not fit "
                          f"its own images with min_gap = {min_gap}")
+    grown = np.pi * np.sum((radii + min_gap / 2) ** 2) / (L * H)
+    if np.ptp(radii) == 0 and grown >= RSA_JAMMING:
+        raise ValueError(f"phi = {phi} with min_gap = {min_gap}: the disks grown by min_gap/2 "
+                         f"would cover {grown:.3g} of the cell, beyond {RSA_JAMMING}, where "
+                         "random sequential addition of equal disks jams; lower phi or "
+                         "min_gap")
     bodies = _place([{"shape": "circle", "center": [0.0, 0.0], "radius": float(r)}
                      for r in radii], min_gap, seed, L, H, tries, "disk")
     return [[*b["center"], b["radius"]] for b in bodies]
@@ -101,15 +112,28 @@ def _place(records: list[dict], min_gap: float, seed: int, L: float, H: float, t
     its gaps to those placed, periodic and Lees-Edwards images included (Delta = 0), are at
     least min_gap."""
     rng = np.random.default_rng(seed)
-    reach = [shape_of(r).reach for r in records]
-    order = np.argsort(-np.array(reach), kind="stable")
+    reach = np.array([shape_of(r).reach for r in records])
+    circle = np.array([r["shape"] == "circle" for r in records])
+    order = np.argsort(-reach, kind="stable")
     out = [dict(r) for r in records]
+    centers = np.zeros((len(records), 2))
     for k, i in enumerate(order):
-        placed = [out[j] for j in order[:k]]
+        placed = order[:k]
         for _ in range(tries):
-            out[i]["center"] = [float(x) for x in rng.uniform([0.0, 0.0], [L, H])]
-            b = Bodies.of(placed + [out[i]], np.full(k + 1, 8))
-            if k == 0 or b.gaps_to(k, LeesEdwards(L, H))[:-1].min() >= min_gap:
+            centers[i] = rng.uniform([0.0, 0.0], [L, H])
+            out[i]["center"] = [float(x) for x in centers[i]]
+            # bounding circles first (nearest periodic images: Delta = 0): apart, the gaps
+            # are at least this clearance; for two circles it is the gap
+            d = centers[i] - centers[placed]
+            d -= np.array([L, H]) * np.round(d / np.array([L, H]))
+            clear = np.hypot(d[:, 0], d[:, 1]) - reach[placed] - reach[i]
+            near = clear < min_gap
+            if not near.any():
+                break
+            if circle[i] and circle[placed[near]].all():
+                continue
+            b = Bodies.of([out[j] for j in placed] + [out[i]], np.full(k + 1, 8))
+            if b.gaps_to(k, LeesEdwards(L, H))[:-1].min() >= min_gap:
                 break
         else:
             raise ValueError(f"no room for {what} {k + 1} of {len(records)} with "

@@ -842,9 +842,11 @@ class Parameters:
             _need(N.dt <= limit,
                   f"dt = {N.dt} > {DT_LAM_MAX} lam = {limit:g}: the explicit stress "
                   "update needs dt <= lam/2; or pass allow_large_dt (--allow-large-dt)")
+        given = "".join(f", {k} = {v!r}" for k, v in law_params.items())
         _need(N.dt <= limit,
-              f"dt = {N.dt} > {limit:g}, the limit of law {F.law!r} for the explicit "
-              "stress update; or pass allow_large_dt (--allow-large-dt)")
+              f"dt = {N.dt} > {limit:.6g}, the limit of law {F.law!r} (lam = {self.lam:g}"
+              f"{given}) for the explicit stress update; or pass allow_large_dt "
+              "(--allow-large-dt)")
         _need(not self.particles.count or N.dt <= self.dt_coupling,
               f"dt = {N.dt} > {DT_COUPLING_MAX} lam / (1 + eta_p/eta_s) = "
               f"{self.dt_coupling:.4g}: with disks the explicit stress and the flow it "

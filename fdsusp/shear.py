@@ -177,6 +177,9 @@ class Table(Protocol):
         if T[0] != 0 or (np.diff(T) <= 0).any():
             raise ValueError(f"table: times = {T.tolist()} must start at 0 and increase "
                              "(--table)")
+        if self.max_rate(t_end) == 0:
+            raise ValueError(f"table: every rate before the end of the run (time {t_end:g}) "
+                             "is 0: nothing would move (--table)")
         with np.errstate(all="ignore"):
             strain = np.float64(self.max_rate(t_end)) * np.float64(t_end)
         if not strain < STRAIN_MAX:

@@ -40,3 +40,9 @@ def check(eta_p, lam, L2=100.0):
         raise ValueError(f"relaxation time lam = {lam} must be > 0 for FENE-CR")
     if not eta_p > 0:
         raise ValueError(f"polymer viscosity eta_p = {eta_p} must be > 0 for FENE-CR")
+
+
+def dt_limit(lam, L2=100.0):
+    """AB2 relaxation at the rest state's rate f / lam = a / lam: dt <= lam / (2 a),
+    a = L2 / (L2 - 2): lam/2 as L2 -> inf, and small near L2 = 2."""
+    return lam * (L2 - 2) / (2 * L2)

@@ -55,3 +55,11 @@ def check(eta_p, lam, L2=100.0):
         raise ValueError(f"relaxation time lam = {lam} must be > 0 for FENE-P")
     if not eta_p > 0:
         raise ValueError(f"polymer viscosity eta_p = {eta_p} must be > 0 for FENE-P")
+
+
+def dt_limit(lam, L2=100.0):
+    """AB2 relaxation at the rest state's fastest rate: the trace of B = a I + lam/eta_p tau
+    relaxes at a^2 / lam (f = a there, and X adds 2a/L2 = a - 1 times it), so
+    dt <= lam / (2 a^2), a = L2 / (L2 - 2): lam/2 as L2 -> inf, and small near L2 = 2."""
+    a = L2 / (L2 - 2)
+    return lam / (2 * a * a)

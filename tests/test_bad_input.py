@@ -88,6 +88,7 @@ TABLES = {
     "unordered": b"time,shear_rate\n0,1\n0.1,2\n0.05,1\n",
     "fast": b"time,shear_rate\n0,1\n0.1,10\n",
     "huge": b"\xef\xbb\xbftime,shear_rate\n0,1e308\n",
+    "zero": b"time,shear_rate\n0,0\n0.1,0\n",
 }
 T = ["--shear", "table", "--table"]
 
@@ -211,7 +212,8 @@ BAD = [
     (ONE, [*T, "{tab:fast}"], ["Courant number 0.8 > 0.125", "largest rate 10 of the table"]),
     (S, [*T, "{tab:huge}"], ["table: rates up to 1e+308", "strain beyond"]),
     (S, [*T, "{tab:huge}", "--allow-large-dt"], ["table: rates up to 1e+308", "strain beyond"]),
-    (S, ["--table", "{tab:fast}"], ["'rates' is not an option of steady shear"]),
+    (S, ["--table", "{tab:fast}"], ["--table goes with --shear table", "here is steady"]),
+    (S, [*T, "{tab:zero}"], ["table: every rate", "is 0", "nothing would move"]),
     (S, ["--eta-s", "0"], ["eta_s = 0 with a polymer (--eta-s)", "give eta_s > 0"]),
     (ONE, ["--eta-s", "0", "--allow-large-dt"], ["eta_s = 0 with a polymer"]),
     # runs out of reach, disks the mesh cannot see (issue 20)
@@ -433,6 +435,15 @@ ENTRIES = [
     ("pictures", ["{tmp}/shots", "{tmp}/x.mp4", "--fps", "0"], ["--fps 0", "1 to 120"]),
     ("pictures", ["{tmp}/shots", "{tmp}/x.mp4", "--size", "8", "8"], ["--size 8 8"]),
     ("pictures", ["{tmp}/shots", "{tmp}/x.mp4", "--fps", "x"], ["--fps", "invalid int"]),
+    ("average", [], ["required: folder"]),
+    ("average", ["{tmp}/none"], ["none: no timeseries.csv there"]),
+    ("average", ["{tmp}/run", "--from-strain", "-1"], ["--from-strain -1", "finite strain >= 0"]),
+    ("average", ["{tmp}/run", "--from-strain", "nan"], ["--from-strain nan", "finite strain"]),
+    ("average", ["{tmp}/run", "--from-strain", "5"], ["no rows after it", "ends at strain 0.2"]),
+    ("average", ["{tmp}/run", "--period", "0"], ["--period 0", "a number > 0 or 'auto'"]),
+    ("average", ["{tmp}/run", "--period", "abc"], ["--period abc"]),
+    ("average", ["{tmp}/run", "--columns", "nope"], ["--columns nope", "not in"]),
+    ("average", ["{tmp}/run", "--batches", "3"], ["unrecognized arguments: --batches"]),
     ("sweep", [], ["required: SWEEP_JSON"]),
     ("sweep", ["{tmp}/none.json"], ["none.json: cannot be read"]),
     ("sweep", ["{cfg:list}"], ["list.json: not the sweep.json of a sweep"]),
@@ -443,7 +454,8 @@ ENTRIES = [
 @pytest.mark.parametrize("entry, args, words", ENTRIES,
                          ids=[f"{e}:{' '.join(a)}" for e, a, _ in ENTRIES])
 def test_entry_points_refuse(entry, args, words, files, capsys):
-    """Exit 2 and one line naming the problem; no traceback, nothing written."""
+    """Exit 2 and a line naming the problem (after argparse's usage); no traceback, nothing
+    written."""
     import importlib
 
     folder, fill = files
@@ -453,6 +465,10 @@ def test_entry_points_refuse(entry, args, words, files, capsys):
                                     "shift": 0.0}), ("nokeys", {"values": np.ones((2, 2))})):
         (folder / name).mkdir()
         np.savez(folder / name / "shot_000001.npz", **arrays)
+    (folder / "run").mkdir()
+    (folder / "run" / "timeseries.csv").write_text(
+        "time,strain,sigma12,N1,eta_r,psi1_r\n" + "".join(f"{t:g},{t:g},1.1,0.5,1.1,0.5\n"
+                                                          for t in (0.0, 0.1, 0.2)))
     (folder / "damaged").mkdir()
     (folder / "damaged" / "shot_000001.npz").write_bytes(b"PK\x03\x04 not a zip")
     before = listing(folder)
@@ -466,7 +482,8 @@ def test_entry_points_refuse(entry, args, words, files, capsys):
     assert code == 2, err
     for w in words:
         assert w in " ".join(err.split()), err
-    assert "Traceback" not in err and len(err.strip().splitlines()) <= 2, err
+    said = [line for line in err.strip().splitlines() if not line.startswith(("usage:", " "))]
+    assert "Traceback" not in err and len(said) <= 2, err       # beside argparse's usage
     assert listing(folder) == before and shots.is_dir()
 
 
@@ -477,3 +494,84 @@ def test_entry_points_help(entry, capsys):
     with pytest.raises(SystemExit) as stop:
         importlib.import_module(f"fdsusp.{entry}").main(["--help"])
     assert stop.value.code == 0 and f"python -m fdsusp.{entry}" in capsys.readouterr().out
+
+
+# The other demos and the benchmarks: (kind, name, argv, words); each refuses before it runs
+# (the demos with --output in the test's folder, the benchmarks from the test's folder)
+OTHERS = [
+    ("demo", "steady_rheology", ["--radii", "-0.1"], ["--radii -0.1", "in (0, 0.5)"]),
+    ("demo", "steady_rheology", ["--radii", "0.6"], ["--radii 0.6", "in (0, 0.5)"]),
+    ("demo", "steady_rheology", ["--we", "0"], ["--we 0", "must be > 0"]),
+    ("demo", "steady_rheology", ["--tol", "0"], ["--tol 0", "> 0"]),
+    ("demo", "steady_rheology", ["--max-strain", "-1"], ["--max-strain -1", "2 periods"]),
+    ("demo", "steady_rheology", ["--jobs", "0"], ["--jobs 0", ">= 1"]),
+    ("demo", "steady_rheology", ["--n", "1"], ["n = 1", ">= 2"]),
+    ("demo", "steady_rheology", ["--dt", "nan"], ["--dt nan", "finite number > 0"]),
+    ("demo", "steady_rheology", ["--ranks-per-case", "0"], ["--ranks-per-case 0"]),
+    ("demo", "many_particles", ["--disks", "0"], ["--disks", ">= 1"]),
+    ("demo", "many_particles", ["--phi", "0.95"], ["phi = 0.95", "(0, pi/4)"]),
+    ("demo", "many_particles", ["--phi", "0"], ["phi = 0.0", "(0, pi/4)"]),
+    ("demo", "many_particles", ["--phi", "0.6"], ["phi = 0.6", "random sequential addition"]),
+    ("demo", "many_particles", ["--seeds", "1", "1"], ["--seed/--seeds", "each once"]),
+    ("demo", "many_particles", ["--seed", "-1"], ["--seed/--seeds", ">= 0"]),
+    ("demo", "many_particles", ["--seed", "1", "2"], ["unrecognized arguments: 2"]),
+    ("demo", "many_particles", ["--strain", "-1"], ["--strain", "> 0"]),
+    ("demo", "many_particles", ["--from-strain", "60"], ["--from-strain", "[0, --strain 50)"]),
+    ("demo", "many_particles", ["--sample", "0.3"], ["--sample", "divide --strain 50"]),
+    ("demo", "many_particles", ["--batches", "1"], ["--batches", ">= 2"]),
+    ("demo", "many_particles", ["--polydisperse", "1"], ["--polydisperse", "[0, 1)"]),
+    ("demo", "many_particles", ["--min-gap", "-0.1"], ["--min-gap", ">= 0"]),
+    ("demo", "ellipse", ["--axes", "0.1", "0.2"], ["axes = [0.1, 0.2]", "0 < b <= a < 0.5"]),
+    ("demo", "ellipse", ["--axes", "0.6", "0.1"], ["axes = [0.6, 0.1]", "0 < b <= a < 0.5"]),
+    ("demo", "ellipse", ["--axes", "0", "0"], ["0 < b <= a < 0.5"]),
+    ("demo", "ellipse", ["--axes", "0.2"], ["--axes", "expected 2 arguments"]),
+    ("demo", "ellipse", ["--angle", "nan"], ["must be finite"]),
+    ("demo", "ellipse", ["--we", "-1"], ["we = -1.0", "must be > 0"]),
+    ("demo", "ellipse_orbits", ["--ratios", "0.5"], ["--ratios", ">= 1"]),
+    ("demo", "ellipse_orbits", ["--periods", "0"], ["--periods", "> 1"]),
+    ("demo", "ellipse_orbits", ["--near", "0"], ["--near", "(0, pi/2)"]),
+    ("demo", "ellipse_orbits", ["--major", "0.6"], ["--major", "(0, 1/2)"]),
+    ("demo", "ellipse_orbits", ["--we-list", "-1"], ["--we-list", ">= 0"]),
+    ("bench", "small_we", ["--flux", "sideways"], ["--flux", "not 'sideways'"]),
+    ("bench", "small_we", ["--flux"], ["--flux needs a value"]),
+    ("bench", "small_we", ["--jobs", "2"], ["--jobs", "without the flux"]),
+    ("bench", "small_we", ["--radii", "9"], ["--radii 9", "in (0, 0.5)"]),
+    ("bench", "steps", ["--disks", "-1"], ["--disks", "give at least 0"]),
+    ("bench", "steps", ["--steps", "0"], ["--steps", "give at least 1"]),
+    ("bench", "solvers", ["--solvers", "nope"], ["--solvers", "invalid choice: 'nope'"]),
+    ("bench", "memory", ["--runs", "2"], ["--runs", "give at least 3"]),
+]
+
+
+def _bench(name):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(f"fdsusp_bench_{name}",
+                                                  os.path.join(ROOT, "benchmarks", name + ".py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("kind, name, args, words", OTHERS,
+                         ids=[f"{n}:{' '.join(a)}" for _, n, a, _ in OTHERS])
+def test_others_refuse(kind, name, args, words, tmp_path, capsys, monkeypatch):
+    """Exit 2, the problem named on stderr, no traceback, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "never"
+    capsys.readouterr()
+    try:
+        if kind == "demo":
+            code = demo(name).main([*args, "--output", str(out)])
+        else:
+            monkeypatch.syspath_prepend(os.path.join(ROOT, "benchmarks"))
+            monkeypatch.setattr(sys, "argv", [f"{name}.py", *args])
+            code = _bench(name).main()
+    except SystemExit as stop:
+        code = stop.code
+    err = " ".join(capsys.readouterr().err.split())
+    assert code == 2, err
+    for w in words:
+        assert w in err, err
+    assert "Traceback" not in err
+    assert listing(tmp_path) == []

@@ -40,7 +40,18 @@ def test_random_disks_refuses():
     with pytest.raises(ValueError, match="ratios"):
         random_disks(3, 0.2, ratios=[1, 2])
     with pytest.raises(ValueError, match="no room"):
-        random_disks(30, 0.7, min_gap=0.05, tries=50)
+        random_disks(30, 0.7, ratios=np.linspace(1, 1.5, 30), min_gap=0.05, tries=50)
+
+
+def test_random_disks_refused_beyond_jamming():
+    """Equal disks grown by min_gap/2 to an area fraction past random sequential addition's
+    jamming (0.547) are refused at once; by hand: 24 disks at phi = 0.5 have r = 0.08142, and
+    grown by 0.01 they cover 0.5 (1 + 0.01/r)^2 = 0.630."""
+    r = np.sqrt(0.5 / (24 * np.pi))
+    with pytest.raises(ValueError, match=f"cover {0.5 * (1 + 0.01 / r) ** 2:.3g} of the cell"):
+        random_disks(24, 0.5, min_gap=0.02)
+    assert 0.5 * (1 + 0.001 / r) ** 2 < 0.547
+    assert len(random_disks(24, 0.5, min_gap=0.002, seed=1)) == 24
 
 
 def outline(e, count=1000):

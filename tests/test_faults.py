@@ -177,6 +177,20 @@ def test_blow_up_stops_with_its_code(tmp_path):
     assert _field_times(out) == pytest.approx(0.02 * np.arange(0, step, 2))
 
 
+@pytest.mark.serial
+def test_run_warnings_are_one_line(tmp_path):
+    """A measured-limit warning (a disk near the sliding side at the checked Courant limit:
+    the flow there is faster than the rate H/2 the check assumes) reads as fdsusp's own
+    line, not as Python's file:line and source echo that look like a traceback."""
+    p = _demo("single_particle.py", "--n", "8", "--dt", "0.03125", "--strain", "0.25",
+              "--center", "0.5", "0.8", "--no-progress", "--output", str(tmp_path / "run"))
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    said = [line for line in err.splitlines() if "measured Courant number" in line]
+    assert said and all(line.startswith("fdsusp: warning: strain ") for line in said), err
+    assert "RuntimeWarning" not in err and "return self" not in err and "simulation.py" not in err
+
+
 # Each phase's function sends the signal to its own process: at the end of the set-up (the
 # flow's factorisation), in the first solve and in the 5th stress update.
 SELF_SIGNAL = """

@@ -305,3 +305,31 @@ def test_single_disk_serial_equals_parallel(law, python, tmp_path):
     assert h0 == h2 and a0.shape == a2.shape
     assert np.abs(a0 - a2).max() < 1e-8 * max(1.0, np.abs(a0).max())
     assert (out[0] / "trA_0.06.png").is_file()
+
+
+@pytest.mark.parametrize("law, rest_rate", [("fene_p", lambda a: a * a),
+                                            ("fene_cr", lambda a: a)])
+def test_fene_dt_limit_near_the_bound(law, rest_rate, tmp_path, comm):
+    """Near L2 = 2 the rest state relaxes fast: at k = a^2/lam (FENE-P: the trace of
+    B = a I + lam/eta_p tau) or a/lam (FENE-CR), a = L2/(L2 - 2) = 21 for L2 = 2.1. AB2 on
+    y' = -k y is stable for k dt < 1, and the law's dt_limit is 1/(2k), as lam/2 is for
+    Oldroyd-B: a run at the limit follows the law's ODE, one at 2.2 times it (k dt = 1.1,
+    only with allow_large_dt) blows up, and one just beyond it is refused, naming the law."""
+    from fdsusp.checks import BlowUpError
+
+    L2, dt = 2.1, 0.001
+    a = L2 / (L2 - 2)
+    we = 2 * rest_rate(a) * dt * (1 + 1e-9)            # the law's limit is (just above) dt
+    make = CASES[law][1]
+    P, t, s12, n1 = startup(law, {"L2": L2}, we, dt, 0.3, tmp_path, comm)
+    e12, en1 = verify.homogeneous_ode(make(P), P, t)
+    late = t > 0.1                                       # after the first transient
+    err = [max(np.abs(s12 - e12)[m].max(), np.abs(n1 - en1)[m].max()) / np.abs(e12).max()
+           for m in (t >= 0, late)]
+    print(f"{law}: at the limit dt = {dt}, We = {we:.4g}: max error / scale {err}")
+    assert err[1] < 1e-4          # (the first steps, k dt = 1/2 on the fast mode: a few %)
+    fast = P.replace(dt=2.2 * dt, strain=0.3 * 2.2, allow_large_dt=True)
+    with pytest.raises(BlowUpError):
+        verify.startup(fast, comm)
+    with pytest.raises(ValueError, match=f"the limit of law '{law}'"):
+        P.replace(dt=1.01 * dt, strain=0.303).check()
