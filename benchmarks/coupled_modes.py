@@ -32,6 +32,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from options import at_least, checked  # noqa: E402
+
 from fdsusp.checks import BlowUpError  # noqa: E402
 from fdsusp.parameters import Parameters  # noqa: E402
 from fdsusp.simulation import Simulation  # noqa: E402
@@ -99,17 +101,18 @@ def homogeneous(eta_s: float, we: float, n: int, ks: list[float]) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
-    ap.add_argument("--we", type=float, default=2.5)
-    ap.add_argument("--radius", type=float, default=0.4)
-    ap.add_argument("--n", type=int, default=25)
-    ap.add_argument("--dt", type=float, default=0.01)
+    ap.add_argument("--we", type=at_least(1e-12, float), default=2.5)
+    ap.add_argument("--radius", type=at_least(1e-12, float, 0.5), default=0.4)
+    ap.add_argument("--n", type=at_least(2), default=25)
+    ap.add_argument("--dt", type=at_least(1e-12, float), default=0.01)
     ap.add_argument("--formulation", choices=["stress", "log"], default="stress")
     ap.add_argument("--frame", choices=["point", "balanced"], default="point")
-    ap.add_argument("--at", type=float, nargs="+")
-    ap.add_argument("--homogeneous", type=float, metavar="ETA_S")
-    ap.add_argument("--ks", type=float, nargs="+", default=[0.8, 0.9, 1.0, 1.1, 1.2, 1.4])
-    ap.add_argument("--dts", type=float, nargs="+")
-    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--at", type=at_least(0.0, float), nargs="+")
+    ap.add_argument("--homogeneous", type=at_least(1e-12, float, 1.0), metavar="ETA_S")
+    ap.add_argument("--ks", type=at_least(1e-12, float), nargs="+",
+                    default=[0.8, 0.9, 1.0, 1.1, 1.2, 1.4])
+    ap.add_argument("--dts", type=at_least(1e-12, float), nargs="+")
+    ap.add_argument("--steps", type=at_least(2), default=30)
     ap.add_argument("--frozen", action="store_true")
     a = ap.parse_args()
     if a.homogeneous is not None:
@@ -119,7 +122,7 @@ def main() -> None:
     P = Parameters.of(disks=[[0.5, 0.5, a.radius]], we=a.we, n=a.n, dt=a.dt,
                       strain=max(a.at) + 1, formulation=a.formulation, frame=a.frame,
                       output="/tmp/coupled_modes")
-    sim = Simulation(P, MPI.COMM_SELF)
+    sim = Simulation(checked(ap, P), MPI.COMM_SELF)
     rng = np.random.default_rng(0)
     rows = sim.rows()
     for target in sorted(a.at):

@@ -15,6 +15,7 @@ from mpi4py import MPI
 
 import numpy as np
 from dolfinx import fem
+from options import at_least
 
 from fdsusp import compat
 from fdsusp.cell import Cell
@@ -56,9 +57,13 @@ def limit(n: int, flow) -> float:
     return lo * umax / cell.h
 
 
-if __name__ == "__main__":
+def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--n", type=int, default=6)
+    ap.add_argument("--n", type=at_least(2), default=6)
     n = ap.parse_args().n
     for name, flow in FLOWS.items():
         print(f"{name:24s} AB2 Courant limit |u|max dt/h = {limit(n, flow):.3f}")
+
+
+if __name__ == "__main__":
+    main()

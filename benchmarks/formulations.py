@@ -14,6 +14,8 @@ import time
 
 from mpi4py import MPI
 
+from options import at_least, checked
+
 from fdsusp.parameters import Parameters
 from fdsusp.simulation import Simulation
 
@@ -46,18 +48,20 @@ def measure(P: Parameters, steps: int, comm) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--n", type=int, nargs="+", default=[50, 100])
-    ap.add_argument("--steps", type=int, default=10)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--n", type=at_least(2), nargs="+", default=[50, 100])
+    ap.add_argument("--steps", type=at_least(1), default=10)
+    ap.add_argument("--repeat", type=at_least(1), default=3)
     a = ap.parse_args()
+    bases = {n: checked(ap, Parameters.of(n=n, dt=DT.get(n, 0.25 / n), we=0.5,
+                                          disks=[[0.5, 0.5, 0.2]], output="/dev/null"))
+             for n in a.n}
     comm = MPI.COMM_WORLD
     say = print if comm.rank == 0 else (lambda *x, **k: None)
     say(f"ranks {comm.size}; one disk r = 0.2, We = 0.5; medians of {a.repeat} alternate runs")
     say(f"{'n':>4} {'DG stress':>10} {'DG log':>10} {'ratio':>6} {'step stress':>12} "
         f"{'step log':>10} {'ratio':>6}")
     for n in a.n:
-        base = Parameters.of(n=n, dt=DT.get(n, 0.25 / n), we=0.5, disks=[[0.5, 0.5, 0.2]],
-                             output="/dev/null")
+        base = bases[n]
         for f in ("stress", "log"):                  # compile the forms of this mesh's spaces
             measure(base.replace(formulation=f), 1, comm)
         got = {"stress": [], "log": []}

@@ -2,6 +2,7 @@
 naming the option, before anything runs."""
 
 import argparse
+import math
 
 
 def at_least(low: float, kind=int, below: float | None = None):
@@ -11,8 +12,19 @@ def at_least(low: float, kind=int, below: float | None = None):
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-        if not value >= low or (below is not None and not value < below):   # NaN too
+        if not (math.isfinite(value) and value >= low) or (below is not None
+                                                           and not value < below):
             top = "" if below is None else f" and below {below}"
-            raise argparse.ArgumentTypeError(f"{text}: give at least {low}{top}")
+            finite = "" if math.isfinite(value) else "a finite number "
+            raise argparse.ArgumentTypeError(f"{text}: give {finite}at least {low}{top}")
         return value
     return parse
+
+
+def checked(ap: argparse.ArgumentParser, P):
+    """P after its own check (as a run makes it), or argparse's exit 2 naming the problem."""
+    try:
+        P.check()
+    except ValueError as err:
+        ap.error(str(err))
+    return P

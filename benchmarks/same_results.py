@@ -54,6 +54,10 @@ def main() -> int:
     ap.add_argument("--against", required=True, help="the commit to compare with")
     ap.add_argument("--demos", nargs="+", default=DEMOS, choices=DEMOS)
     a = ap.parse_args()
+    known = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet",
+                            f"{a.against}^{{commit}}"], capture_output=True)
+    if known.returncode:
+        ap.error(f"--against {a.against}: not a commit of {ROOT}")
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp) / "old"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "-q", "--detach", str(old),

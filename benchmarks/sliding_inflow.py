@@ -33,6 +33,8 @@ from dolfinx import fem
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from options import at_least  # noqa: E402
+
 from fdsusp import compat  # noqa: E402
 from fdsusp.cell import Cell  # noqa: E402
 from fdsusp.frame import LeesEdwards  # noqa: E402
@@ -148,17 +150,23 @@ def spectrum(a):
                   f"{lo * umax * a.n:.3f}", flush=True)
 
 
-if __name__ == "__main__":
+def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("what", choices=["march", "spectrum"])
-    ap.add_argument("--n", type=int, default=20)
-    ap.add_argument("--dt", type=float, default=0.00625)
-    ap.add_argument("--steps", type=int, default=4000)
-    ap.add_argument("--cross", type=float, default=0.25, help="c of the flow (y - 1/2, c)")
-    ap.add_argument("--radius", type=float, default=0.4)
-    ap.add_argument("--resolve-every", type=int, default=1,
+    ap.add_argument("--n", type=at_least(2), default=20)
+    ap.add_argument("--dt", type=at_least(1e-12, float), default=0.00625)
+    ap.add_argument("--steps", type=at_least(1), default=4000)
+    ap.add_argument("--cross", type=at_least(-1e300, float), default=0.25,
+                    help="c of the flow (y - 1/2, c)")
+    ap.add_argument("--radius", type=at_least(1e-12, float, 0.5), default=0.4)
+    ap.add_argument("--resolve-every", type=at_least(1), default=1,
                     help="disk flow: solve it again every this many steps")
-    ap.add_argument("--shifts", type=float, nargs="*", default=[0.0, 0.013, 0.25, 0.537])
+    ap.add_argument("--shifts", type=at_least(0.0, float), nargs="*",
+                    default=[0.0, 0.013, 0.25, 0.537])
     ap.add_argument("--output", default=str(ROOT / "results" / "sliding_inflow"))
     a = ap.parse_args()
     march(a) if a.what == "march" else spectrum(a)
+
+
+if __name__ == "__main__":
+    main()

@@ -540,6 +540,21 @@ OTHERS = [
     ("bench", "steps", ["--steps", "0"], ["--steps", "give at least 1"]),
     ("bench", "solvers", ["--solvers", "nope"], ["--solvers", "invalid choice: 'nope'"]),
     ("bench", "memory", ["--runs", "2"], ["--runs", "give at least 3"]),
+    ("bench", "memory", ["--n", "x"], ["--n", "not a number: 'x'"]),
+    ("bench", "dt_relaxation", ["--we", "inf"], ["--we", "give a finite number at least"]),
+    ("bench", "dt_relaxation", ["--radius", "0.6"], ["--radius", "below 0.5"]),
+    ("bench", "coupled_modes", ["--we", "-1"], ["--we", "give at least 1e-12"]),
+    ("bench", "coupled_modes", ["--homogeneous", "1"], ["--homogeneous", "below 1.0"]),
+    ("bench", "coupled_modes", [], ["--at is needed"]),
+    ("bench", "coupled_modes", ["--at", "0.123"], ["112.3 steps", "whole number of steps"]),
+    ("bench", "coupled_modes", ["--at", "0.1", "--radius", "0.7"], ["--radius", "below 0.5"]),
+    ("bench", "formulations", ["--n", "1"], ["--n", "give at least 2"]),
+    ("bench", "formulations", ["--repeat", "0"], ["--repeat", "give at least 1"]),
+    ("bench", "sliding_inflow", ["nope"], ["invalid choice: 'nope'"]),
+    ("bench", "sliding_inflow", ["march", "--dt", "nan"], ["--dt", "finite number"]),
+    ("bench", "sliding_inflow", ["spectrum", "--radius", "0.7"], ["--radius", "below 0.5"]),
+    ("bench", "same_results", ["--against", "no-such-commit"], ["not a commit of"]),
+    ("bench", "dg_stability", ["--n", "1"], ["--n", "give at least 2"]),
 ]
 
 
@@ -574,4 +589,20 @@ def test_others_refuse(kind, name, args, words, tmp_path, capsys, monkeypatch):
     for w in words:
         assert w in err, err
     assert "Traceback" not in err
+    assert listing(tmp_path) == []
+
+
+BENCHMARKS = sorted(f[:-3] for f in os.listdir(os.path.join(ROOT, "benchmarks"))
+                    if f.endswith(".py") and f != "options.py")
+
+
+@pytest.mark.parametrize("name", BENCHMARKS)
+def test_benchmarks_help(name, capsys, monkeypatch, tmp_path):
+    """Every benchmark has --help (exit 0, its usage) and writes nothing for it."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(os.path.join(ROOT, "benchmarks"))
+    monkeypatch.setattr(sys, "argv", [f"{name}.py", "--help"])
+    with pytest.raises(SystemExit) as stop:
+        _bench(name).main()
+    assert stop.value.code == 0 and "usage:" in capsys.readouterr().out
     assert listing(tmp_path) == []
