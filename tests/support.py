@@ -47,3 +47,17 @@ def demo(name: str):
         spec.loader.exec_module(module)
         _DEMOS[name] = module
     return _DEMOS[name]
+
+
+def series(P, solver: str, comm=None):
+    """(the time series of P run with ``solver`` as an array of rows, the simulation), on
+    ``comm`` (default all ranks)."""
+    from mpi4py import MPI
+
+    import numpy as np
+
+    from fdsusp.simulation import Simulation
+
+    sim = Simulation(P.replace(solver=solver), comm or MPI.COMM_WORLD)
+    rows = np.array([[r[c] for c in sim.columns] for r in sim.rows()])
+    return rows, sim

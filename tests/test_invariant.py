@@ -10,7 +10,7 @@ from mpi4py import MPI
 
 import numpy as np
 import pytest
-from support import run, table
+from support import run, series, table
 
 from fdsusp.configurations import random_disks
 from fdsusp.parameters import Parameters
@@ -28,12 +28,6 @@ CASES = {
     "24 disks": BASE.replace(n=25, dt=0.01, strain=0.05,
                              disks=random_disks(24, 0.3, min_gap=0.02, seed=2)),
 }
-
-
-def series(P, solver, comm=MPI.COMM_WORLD):
-    sim = Simulation(P.replace(solver=solver), comm)
-    rows = np.array([[r[c] for c in sim.columns] for r in sim.rows()])
-    return rows, sim
 
 
 def close(got, ref):

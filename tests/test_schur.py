@@ -7,6 +7,7 @@ from mpi4py import MPI
 
 import numpy as np
 import pytest
+from support import series
 
 from fdsusp.parameters import Parameters
 from fdsusp.schur import Slots
@@ -16,12 +17,6 @@ from fdsusp.simulation import Simulation
 # moving far enough (in cells) for the cache of K0^-1 to be refilled and pruned
 CROSSING = Parameters.of(n=16, dt=0.0125, strain=1.5, points=16, output="/dev/null",
                       disks=[[0.85, 0.9, 0.15], [0.15, 0.1, 0.15]])
-
-
-def series(P, solver):
-    sim = Simulation(P.replace(solver=solver), MPI.COMM_WORLD)
-    rows = np.array([[r[c] for c in sim.columns] for r in sim.rows()])
-    return rows, sim
 
 
 @pytest.mark.parametrize("newtonian", [False, True])
