@@ -82,15 +82,21 @@ def plot(rows: list[dict], png: Path) -> None:
 
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     keys = sorted({(r["solver"], r["n"], r["ranks"]) for r in rows})
+    # colour: the solver; line: the mesh; marker: the ranks
+    solvers = sorted({k[0] for k in keys})
+    meshes, ranks_all = sorted({k[1] for k in keys}), sorted({k[2] for k in keys})
     for solver, n, ranks in keys:
+        style = {"color": f"C{solvers.index(solver)}",
+                 "ls": ("-", "--", ":", "-.")[meshes.index(n) % 4],
+                 "marker": ("o", "s", "^", "D")[ranks_all.index(ranks) % 4]}
         sel = sorted((r for r in rows if (r["solver"], r["n"], r["ranks"]) == (solver, n, ranks)
                       and not r.get("error")), key=lambda r: r["disks"])
         if not sel:
             continue
         x = [r["disks"] for r in sel]
         label = f"{solver}, n = {n}, {ranks} rank{'s' if ranks > 1 else ''}"
-        ax[0].plot(x, [r["step_s"] for r in sel], "o-", label=label)
-        ax[1].plot(x, [r["peak_gb"] for r in sel], "o-", label=label)
+        ax[0].plot(x, [r["step_s"] for r in sel], label=label, **style)
+        ax[1].plot(x, [r["peak_gb"] for r in sel], label=label, **style)
     for a, y in zip(ax, ("seconds per step", "peak memory (GB, all ranks)")):
         a.set_xlabel("disks (phi = 0.3)")
         a.set_ylabel(y)
