@@ -497,7 +497,8 @@ def test_entry_points_help(entry, capsys):
 
 
 # The other demos and the benchmarks: (kind, name, argv, words); each refuses before it runs
-# (the demos with --output in the test's folder, the benchmarks from the test's folder)
+# (the demos with --output in the test's folder, given first: Python 3.13 takes an option after
+# "--axes 0.2" as its missing value; the benchmarks from the test's folder)
 OTHERS = [
     ("demo", "steady_rheology", ["--radii", "-0.1"], ["--radii -0.1", "in (0, 0.5)"]),
     ("demo", "steady_rheology", ["--radii", "0.6"], ["--radii 0.6", "in (0, 0.5)"]),
@@ -577,7 +578,7 @@ def test_others_refuse(kind, name, args, words, tmp_path, capsys, monkeypatch):
     capsys.readouterr()
     try:
         if kind == "demo":
-            code = demo(name).main([*args, "--output", str(out)])
+            code = demo(name).main(["--output", str(out), *args])
         else:
             monkeypatch.syspath_prepend(os.path.join(ROOT, "benchmarks"))
             monkeypatch.setattr(sys, "argv", [f"{name}.py", *args])
