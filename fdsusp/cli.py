@@ -84,12 +84,15 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                         help="write movie.mp4, an animation of tr A with the disks over the "
                         "run, a frame every STRAIN (if not given: about "
                         f"{MOVIE_FRAMES} frames)")
+        off = D["repulsion"] == 0
         ap.add_argument("--repulsion", type=float, metavar="F0", help="strength of the "
-                        "short-range repulsion between disks (default 0: off, as in the paper)")
+                        "short-range repulsion between disks (default "
+                        + ("0: off, as in the paper)" if off else f"{D['repulsion']:g})"))
         ap.add_argument("--repulsion-range", type=float, dest="repulsion_range",
-                        help="gap below which the repulsion acts")
+                        help="gap below which the repulsion acts"
+                        + ("" if off else f" (default {D['repulsion_range']:g})"))
     ap.add_argument("--write-every", type=int, dest="write_every",
-                    help=f"write fields every this many steps ({D['write_every']})")
+                    help=f"write fields every this many steps (default {D['write_every']})")
     ap.add_argument("--allow-large-dt", action="store_true", default=None,
                     dest="allow_large_dt", help="skip the explicit-stability checks on dt")
     ap.add_argument("--frame", choices=list(FRAMES), help="velocity reference: point "
@@ -110,7 +113,9 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     help="replace the run already in --output (refused otherwise)")
     ap.add_argument("--checkpoint-every", type=int, dest="checkpoint_every", metavar="STEPS",
                     help="write a checkpoint every this many steps, 0 for none (default: "
-                    "at the first step, about every five minutes of work, and at the end)")
+                    + ("at the first step, about every five minutes of work, and at the end)"
+                       if D["checkpoint_every"] is None else
+                       f"{D['checkpoint_every']}, and at the first step and the end)"))
     ap.add_argument("--resume", metavar="FOLDER", help="continue the run in FOLDER from its "
                     "last checkpoint (its parameters; --strain may extend it)")
     ap.add_argument("--allow-changed-forms", action="store_true", default=None,

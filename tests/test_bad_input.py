@@ -368,6 +368,15 @@ def test_help_names_true_defaults(capsys):
     assert "results/startup_shear" not in out and "default None" not in out
     P, _ = demo(SIX).arguments(["--radii", "unequal"])
     assert P.output.folder == "results/six_particles_unequal"
+    many = demo("many_particles")
+    with pytest.raises(SystemExit):
+        many.arguments(["--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    D = many.DEFAULTS.flat()                            # the demo's own, not the paper's
+    assert D["repulsion"] > 0 and "as in the paper" not in out
+    assert f"between disks (default {D['repulsion']:g})" in out
+    assert f"acts (default {D['repulsion_range']:g})" in out
+    assert f"(default: {D['checkpoint_every']}, and at the first step" in out
 
 
 def test_movie_alone_and_unused_parameters(tmp_path):
