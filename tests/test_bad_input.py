@@ -549,6 +549,8 @@ OTHERS = [
     ("bench", "steps", ["--disks", "-1"], ["--disks", "give at least 0"]),
     ("bench", "steps", ["--steps", "0"], ["--steps", "give at least 1"]),
     ("bench", "solvers", ["--solvers", "nope"], ["--solvers", "invalid choice: 'nope'"]),
+    ("bench", "schur_krylov", ["--disks", "0"], ["--disks", "at least 1"]),
+    ("bench", "schur_krylov", ["--rtol", "2"], ["--rtol", "below 1.0"]),
     ("bench", "memory", ["--runs", "2"], ["--runs", "give at least 3"]),
     ("bench", "memory", ["--n", "x"], ["--n", "not a number: 'x'"]),
     ("bench", "dt_relaxation", ["--we", "inf"], ["--we", "give a finite number at least"]),
