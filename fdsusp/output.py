@@ -26,6 +26,7 @@ import fcntl
 import os
 import shutil
 import sys
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -310,20 +311,28 @@ class FieldParts:
         # rank 0: the mesh grids of the first part and each function's time grids so far
         self._meshes: list[ET.Element] = []
         self._series: dict[str, list[ET.Element]] = {}
+        kept = list(parts or [])
         if comm.rank == 0:
             if parts is None and self.dir.exists():
                 shutil.rmtree(self.dir)
             self.dir.mkdir(exist_ok=True)
-            keep = {f"{n}.{e}" for n in parts or [] for e in ("xdmf", "h5")}
+            # parts deleted since (to make room): the fields go on without them
+            kept = [n for n in kept if all((self.dir / f"{n}.{e}").is_file()
+                                           for e in ("xdmf", "h5"))]
+            if len(kept) < len(parts or []):
+                warnings.warn(f"{len(parts or []) - len(kept)} of the {len(parts or [])} "
+                              f"parts of {self.dir} are missing: fields.xdmf holds the other "
+                              "parts and what the run writes from now on", stacklevel=2)
+            keep = {f"{n}.{e}" for n in kept for e in ("xdmf", "h5")}
             for f in self.dir.iterdir():
                 if f.name not in keep:
                     f.unlink()
-            for name in parts or []:
+            for name in kept:
                 self._take(name)
             self._write_index()
-        self.closed = list(parts or [])
+        self.closed = comm.bcast(kept, root=0)
         comm.barrier()
-        self.next = 1 + max((int(n.split("_")[1]) for n in self.closed), default=-1)
+        self.next = 1 + max((int(n.split("_")[1]) for n in parts or []), default=-1)
 
     def file(self, meshes):
         """The part under way (opened, with the meshes, on first use)."""

@@ -739,3 +739,24 @@ def test_resume_of_a_time_series_with_other_columns_names_them(tmp_path):
     assert kept_rows(new, COLUMNS, 2) == [",".join(COLUMNS).encode() + b"\r\n", b"1\n", b"2\n"]
     with pytest.raises(ValueError, match="does not hold the 3 rows"):
         kept_rows(new, COLUMNS, 3)
+
+
+@pytest.mark.serial
+def test_resume_after_the_fields_were_deleted(finished, tmp_path):
+    """Fields deleted to make room: the resume goes on with one warning, its time series
+    equal to the intact copy's resume byte for byte (cmp), and fields.xdmf holds the times
+    the intact one holds after the checkpoint."""
+    import shutil
+
+    intact, gone = _copy(finished, tmp_path / "a"), _copy(finished, tmp_path / "b")
+    shutil.rmtree(gone / "run" / "fields")
+    code, err = _resume(intact)
+    assert code == 0, err
+    with pytest.warns(UserWarning, match="2 of the 2 parts of .* are missing") as caught:
+        code, err = _resume(gone)
+    assert code == 0 and "Traceback" not in err, err
+    assert len(caught) == 1
+    a, b = (c / "run" / "timeseries.csv" for c in (intact, gone))
+    assert a.read_bytes() == b.read_bytes()
+    end = 0.2 + 1e-9                                     # the checkpoint's time
+    assert _field_times(gone / "run") == [t for t in _field_times(intact / "run") if t > end]
