@@ -200,6 +200,7 @@ def figures(runs: dict[int, dict], rows: list[dict], P: Parameters, a, out: Path
                  for r in runs.values()], axis=0)
     fig = plt.figure(figsize=(5, 4.4), dpi=120)
     ax = fig.add_subplot(projection="polar")
+    ax.grid(False)                           # pcolormesh over a grid is deprecated (mpl 3.5)
     mesh = ax.pcolormesh(t_edges, r_edges / r_mean, g, cmap="viridis", shading="flat")
     fig.colorbar(mesh, ax=ax, label=r"$g(r, \theta)$")
     ax.set_title(r"pair distribution, $r$ in mean radii", fontsize=9)
