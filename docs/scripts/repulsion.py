@@ -28,11 +28,14 @@ from fdsusp.plots import read_series
 SAMPLE, BATCHES = 0.5, 10
 
 
-def gaps(s: dict, k: int, radii: np.ndarray, L: float, H: float) -> np.ndarray:
-    """The surface gaps of the pairs of disks (nearest images) at row k of the series."""
-    c = np.c_[[s[f"x_{i}"][k] for i in range(len(radii))],
-              [s[f"y_{i}"][k] for i in range(len(radii))]]
-    d = np.hypot(*np.moveaxis(separations(c, L, H, s["shift"][k]), -1, 0))
+def centres(s: dict, k: int, count: int) -> np.ndarray:
+    """The (count, 2) centres at row k of the series."""
+    return np.c_[[s[f"x_{i}"][k] for i in range(count)], [s[f"y_{i}"][k] for i in range(count)]]
+
+
+def gaps(c: np.ndarray, radii: np.ndarray, L: float, H: float, shift: float) -> np.ndarray:
+    """The surface gaps of the pairs of disks at centres c (nearest images)."""
+    d = np.hypot(*np.moveaxis(separations(c, L, H, shift), -1, 0))
     gap = d - radii[:, None] - radii[None, :]
     return gap[np.triu_indices(len(radii), 1)]
 
@@ -49,10 +52,9 @@ def measure(folder: Path, start: float, stop: float) -> dict:
     win = (s["strain"] >= start - 1e-9) & (s["strain"] <= stop + 1e-9)
     rows = np.unique([int(np.argmin(np.abs(s["strain"] - t)))
                       for t in np.arange(start, stop + 1e-9, SAMPLE)])
-    chains = [chain_fraction(np.c_[[s[f"x_{i}"][k] for i in range(len(radii))],
-                                   [s[f"y_{i}"][k] for i in range(len(radii))]],
-                             radii, L, H, s["shift"][k]) for k in rows]
-    g = np.array([gaps(s, k, radii, L, H) for k in rows])
+    frames = [(centres(s, k, len(radii)), s["shift"][k]) for k in rows]
+    chains = [chain_fraction(c, radii, L, H, shift) for c, shift in frames]
+    g = np.array([gaps(c, radii, L, H, shift) for c, shift in frames])
     least = g.min(axis=1)
     out = {"run": folder.parent.name, "repulsion": F, "repulsion_range": rng,
            "from": start, "to": stop}
