@@ -1,0 +1,157 @@
+"""The a/b = 4 orbit across meshes: the period against We near the arrest, and where it stops.
+
+Reads the ``orbits.csv`` of ``demos/ellipse_orbits.py`` studies, or run folders of it (a case
+stopped once past its last needed half turn: its row is made by the demo's ``orbit``); any
+number, on any meshes, at the default collocation points; the Newtonian row of a mesh gives
+its T_0 and, for one aspect ratio, fits on each mesh with at
+least three turning cases of We >= ``FROM`` the saddle-node law of a period near the onset of
+arrest,
+
+    T / T_J = A + B / sqrt(We_c - We),
+
+(a turn slowed by the ghost of the fixed point that appears at We_c); through three cases
+the fit is exact, with four or more its residual is the check. Writes CSV (a row per
+mesh and We: T/T_J, T/T_0, near, settled and the fit's value) and FIGURE (T/T_J against We, a
+panel per mesh's data and fit, and the fit's dT/dWe), and prints each mesh's A, B, We_c, the
+largest residual and the slope dT/dWe (in T_J) at We = 0.5 and 1. The README's table:
+
+    python docs/scripts/ellipse_onset.py docs/ellipse_onset_ar4.csv \
+        docs/figures/ellipse_onset_ar4.png docs/ellipse_arrest_n25.csv \
+        docs/ellipse_orbits_n50.csv docs/ellipse_orbits_n100.csv results/conv/n25/orbits.csv \
+        results/conv/n25a/orbits.csv results/conv/n25_long/orbits.csv \
+        results/conv/n50/orbits.csv results/conv/n50b/orbits.csv results/conv/n50c/orbits.csv \
+        results/conv/n100/orbits.csv results/conv/n100b/ar4_We0.75
+
+with the studies (``demos/ellipse_orbits.py --formulation log --ratios 4 --output
+results/conv/NAME``): n25 ``--n 25 --dt 0.01 --we-list 0.75 0.875``, n25a ``... --we-list 0.25
+0.5``, n25_long ``... --we-list 1.125 --periods 4``; n50 ``--n 50 --dt 0.005 --we-list 0.5 0.75
+--periods 1.6``, n50b ``... --we-list 0.875 --periods 1.9``, n50c ``... --we-list 1.125 --periods
+2.8``; n100 ``--n 100 --dt 0.0025 --solver invariant --we-list 0.5 --periods 1.4``, n100b ``...
+--we-list 0.75 --periods 1.45`` (stopped at strain 35.3, past its second half turn).
+"""
+
+import csv
+import math
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import OptimizeWarning, curve_fit
+
+from fdsusp.parameters import Parameters
+from fdsusp.plots import read_series
+
+sys.path.insert(0, str(Path(__file__).parents[2] / "demos"))
+import ellipse as E  # noqa: E402
+from ellipse_orbits import NEAR, orbit  # noqa: E402
+
+RATIO, FROM = 4.0, 0.5
+
+
+def law(we, A, B, we_c):
+    """The saddle-node period T/T_J = A + B / sqrt(We_c - We)."""
+    return A + B / np.sqrt(np.maximum(we_c - we, 1e-12))
+
+
+def folder_row(folder: Path) -> dict:
+    """The ``orbits.csv`` row of one run folder of the demo."""
+    P = Parameters.from_file(folder / "parameters.json", demo="ellipse_orbits.py")
+    (a, b), s = P.particles.bodies[0]["axes"], read_series(folder)
+    t, phi = np.asarray(s["strain"]), np.asarray(s["angle_0"])
+    o = orbit(t, phi, E.jeffery_period(a, b), NEAR)
+    return {"ratio": a / b, "we": 0.0 if P.fluid.newtonian else P.fluid.we, "n": P.numerics.n,
+            "turns": o["turns"], "T_over_TJ": o["T"] / E.jeffery_period(a, b),
+            "near": o["near"], "settled": str(o["settled"]), "final_angle": o["final_angle"]}
+
+
+def rows(paths: list[str]) -> list[dict]:
+    """The rows of aspect ratio RATIO, numbers as floats, the last one of a (n, We) kept."""
+    out = {}
+    for path in paths:
+        if Path(path).is_dir():
+            found = [folder_row(Path(path))]
+        else:
+            with open(path, newline="") as f:
+                found = list(csv.DictReader(f))
+        for r in found:
+            if float(r["ratio"]) == RATIO:
+                out[int(r["n"]), float(r["we"])] = {
+                    "n": int(r["n"]), "we": float(r["we"]), "turns": int(r["turns"]),
+                    "T_over_TJ": float(r["T_over_TJ"]), "near": float(r["near"]),
+                    "settled": str(r["settled"]) == "True",
+                    "final_angle": float(r["final_angle"])}
+    return [out[k] for k in sorted(out)]
+
+
+def fit(data: list[dict]) -> tuple[np.ndarray, float] | None:
+    """(A, B, We_c) and the largest residual of a mesh's turning cases of We >= FROM."""
+    pts = [(r["we"], r["T_over_TJ"]) for r in data
+           if r["we"] >= FROM and r["turns"] >= 2 and math.isfinite(r["T_over_TJ"])]
+    if len(pts) < 3:
+        return None
+    we, T = np.array(pts).T
+    with warnings.catch_warnings():          # no covariance through three points
+        warnings.simplefilter("ignore", OptimizeWarning)
+        p, _ = curve_fit(law, we, T, p0=[0.1, 0.9, we.max() + 0.2])
+    return p, float(np.abs(law(we, *p) - T).max())
+
+
+def main(out_csv: str, figure: str, *paths: str) -> None:
+    data = rows(list(paths))
+    meshes = sorted({r["n"] for r in data})
+    fits = {}
+    for n in meshes:
+        mine = [r for r in data if r["n"] == n]
+        T0 = next((r["T_over_TJ"] for r in mine if r["we"] == 0), math.nan)
+        for r in mine:
+            r["T_over_T0"] = r["T_over_TJ"] / T0
+        fits[n] = fit(mine)
+        turns = [r["we"] for r in mine if r["turns"] >= 1 or not r["settled"]]
+        stops = [r["we"] for r in mine if r["settled"]]
+        line = f"n = {n}: turns up to We = {max(turns):g}"
+        line += f", settled from {min(stops):g}" if stops else ""
+        if fits[n]:
+            (A, B, wc), res = fits[n]
+            slope = [B / 2 * (wc - w) ** -1.5 for w in (0.5, 1.0)]
+            line += (f"; fit A = {A:.4f}, B = {B:.4f}, We_c = {wc:.4f}, residual {res:.1e}, "
+                     f"dT/dWe (T_J) {slope[0]:.3f} at We 0.5, {slope[1]:.3f} at 1")
+        print(line)
+    with open(out_csv, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["n", "we", "turns", "T_over_TJ", "T_over_T0", "near", "settled",
+                    "final_angle", "fit"])
+        for r in data:
+            p = fits[r["n"]]
+            value = law(r["we"], *p[0]) if p and r["we"] >= FROM and r["we"] < p[0][2] else ""
+            w.writerow([r["n"], r["we"], r["turns"], f"{r['T_over_TJ']:.6g}",
+                        f"{r['T_over_T0']:.6g}", f"{r['near']:.6g}", r["settled"],
+                        f"{r['final_angle']:.6g}", f"{value:.6g}" if value != "" else ""])
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.8), dpi=120)
+    for n in meshes:
+        mine = [r for r in data if r["n"] == n and math.isfinite(r["T_over_TJ"])]
+        line, = ax.plot([r["we"] for r in mine], [r["T_over_TJ"] for r in mine], "o",
+                        label=f"n = {n}")
+        if fits[n]:
+            p = fits[n][0]
+            we = np.linspace(0, p[2] - 0.01, 200)
+            ax.plot(we[we >= FROM], law(we[we >= FROM], *p), "-", color=line.get_color(),
+                    lw=0.8, label=f"fit, We_c = {p[2]:.3f}")
+            ax.axvline(p[2], ls=":", color=line.get_color(), lw=0.8)
+    ax.set_ylim(0.8, 3.5)
+    ax.set_xlabel("We")
+    ax.set_ylabel(r"$T/T_J$")
+    ax.set_title(f"a/b = {RATIO:g}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(figure)
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])
