@@ -3,16 +3,15 @@
 Reads the ``orbits.csv`` of ``demos/ellipse_orbits.py`` studies, or run folders of it (a case
 stopped once past its last needed half turn: its row is made by the demo's ``orbit``); any
 number, on any meshes, at the default collocation points; the Newtonian row of a mesh gives
-its T_0 and, for one aspect ratio, fits on each mesh with at
-least three turning cases of We >= ``FROM`` the saddle-node law of a period near the onset of
-arrest,
+its T_0. For one aspect ratio it fits, on each mesh with at least three turning cases of
+We >= ``FROM``, the saddle-node law of a period near the onset of arrest,
 
     T / T_J = A + B / sqrt(We_c - We),
 
 (a turn slowed by the ghost of the fixed point that appears at We_c); through three cases
-the fit is exact, with four or more its residual is the check. Writes CSV (a row per
-mesh and We: T/T_J, T/T_0, near, settled and the fit's value) and FIGURE (T/T_J against We, a
-panel per mesh's data and fit, and the fit's dT/dWe), and prints each mesh's A, B, We_c, the
+the fit is exact, with four or more its residual is the check. Writes CSV (a row per mesh and
+We: T/T_J, T/T_0, near, settled and the fit's value) and FIGURE (T/T_J against We, each
+mesh's cases and fit), and prints each mesh's A, B, We_c, the
 largest residual and the slope dT/dWe (in T_J) at We = 0.5 and 1. The README's table:
 
     python docs/scripts/ellipse_onset.py docs/ellipse_onset_ar4.csv \
@@ -58,10 +57,10 @@ def folder_row(folder: Path) -> dict:
     """The ``orbits.csv`` row of one run folder of the demo."""
     P = Parameters.from_file(folder / "parameters.json", demo="ellipse_orbits.py")
     (a, b), s = P.particles.bodies[0]["axes"], read_series(folder)
-    t, phi = np.asarray(s["strain"]), np.asarray(s["angle_0"])
-    o = orbit(t, phi, E.jeffery_period(a, b), NEAR)
+    TJ = E.jeffery_period(a, b)
+    o = orbit(np.asarray(s["strain"]), np.asarray(s["angle_0"]), TJ, NEAR)
     return {"ratio": a / b, "we": 0.0 if P.fluid.newtonian else P.fluid.we, "n": P.numerics.n,
-            "turns": o["turns"], "T_over_TJ": o["T"] / E.jeffery_period(a, b),
+            "turns": o["turns"], "T_over_TJ": o["T"] / TJ,
             "near": o["near"], "settled": str(o["settled"]), "final_angle": o["final_angle"]}
 
 
@@ -123,10 +122,11 @@ def main(out_csv: str, figure: str, *paths: str) -> None:
                     "final_angle", "fit"])
         for r in data:
             p = fits[r["n"]]
-            value = law(r["we"], *p[0]) if p and r["we"] >= FROM and r["we"] < p[0][2] else ""
+            value = (f"{law(r['we'], *p[0]):.6g}"
+                     if p and FROM <= r["we"] < p[0][2] else "")
             w.writerow([r["n"], r["we"], r["turns"], f"{r['T_over_TJ']:.6g}",
                         f"{r['T_over_T0']:.6g}", f"{r['near']:.6g}", r["settled"],
-                        f"{r['final_angle']:.6g}", f"{value:.6g}" if value != "" else ""])
+                        f"{r['final_angle']:.6g}", value])
     import matplotlib
 
     matplotlib.use("Agg")
