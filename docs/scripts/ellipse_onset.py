@@ -80,7 +80,7 @@ def default_points(ratio: float, n: int) -> int:
     """The default points of the demo's ellipse on mesh n (no run folder to read)."""
     body = {"shape": "ellipse", "center": [0.5, 0.5], "axes": [MAJOR, MAJOR / ratio],
             "angle": 0.0}
-    return Parameters.of(bodies=[body], n=n).particles.default_points(1 / n)[0]
+    return ring_points(Parameters.of(bodies=[body], n=n))
 
 
 def folder_row(folder: Path) -> dict:
@@ -136,10 +136,11 @@ def fit(data: list[dict]) -> tuple[np.ndarray, float] | None:
 
 def main(out_csv: str, figure: str, *paths: str) -> None:
     data = rows(list(paths))
-    rings = sorted({(r["n"], r["points"]) for r in data})
+    rings: dict[tuple[int, int], list[dict]] = {}
+    for r in data:
+        rings.setdefault((r["n"], r["points"]), []).append(r)
     fits = {}
-    for n, m in rings:
-        mine = [r for r in data if (r["n"], r["points"]) == (n, m)]
+    for (n, m), mine in rings.items():
         T0 = next((r["T_over_TJ"] for r in mine if r["we"] == 0), math.nan)
         for r in mine:
             r["T_over_T0"] = r["T_over_TJ"] / T0
@@ -171,12 +172,11 @@ def main(out_csv: str, figure: str, *paths: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5.5, 3.8), dpi=120)
-    for k, (n, m) in enumerate(rings):
-        mine = [r for r in data if (r["n"], r["points"]) == (n, m)
-                and math.isfinite(r["T_over_TJ"])]
+    for k, ((n, m), ring) in enumerate(rings.items()):
+        mine = [r for r in ring if math.isfinite(r["T_over_TJ"])]
         line, = ax.plot([r["we"] for r in mine], [r["T_over_TJ"] for r in mine], "o",
                         label=f"n = {n}, {m} points")
-        stops = [r["we"] for r in data if (r["n"], r["points"]) == (n, m) and r["settled"]]
+        stops = [r["we"] for r in ring if r["settled"]]
         ax.plot(stops, [0.78 - 0.03 * k] * len(stops), "x", color=line.get_color())
         if fits[n, m]:
             p = fits[n, m][0]
