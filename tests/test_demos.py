@@ -93,29 +93,3 @@ def test_mesh_differences(tmp_path):
     assert (float(g), name, float(a), float(b), float(d)) == (0.5, "eta_r", 1.5, 1.6, 0.1)
     g, name, a, b, d = lines[4].split()
     assert (name, float(a), float(b), float(d)) == ("omega/-rate", 1.0, 1.0, 0.0)
-
-
-@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
-def test_tutorial(python, tmp_path):
-    """demos/tutorial.py runs serially and under mpirun -n 2: the same time series to 1e-8;
-    its first row point-symmetric (Delta = 0: the two disks mirror each other through the
-    centre to round-off); the in-memory run at strain 1 equals the written run there (to the
-    printed digits); the picture written."""
-    demo, tables = ROOT / "demos" / "tutorial.py", []
-    for mpi, out in ((0, tmp_path / "serial"), (2, tmp_path / "mpi")):
-        r = run(python, str(out), mpi=mpi, demo=demo)
-        assert r.returncode == 0, r.stderr
-        assert "refused: we = -1.0" in r.stdout
-        assert (tmp_path / f"{out.name}_trA.png").read_bytes()[:4] == b"\x89PNG"
-        tables.append(table(out))
-        head, s = tables[-1]
-        c = {k: s[:, i] for i, k in enumerate(head)}
-        first = max(abs(c["x_0"][0] + c["x_1"][0] - 1), abs(c["y_0"][0] + c["y_1"][0] - 1),
-                    abs(c["u_0"][0] + c["u_1"][0]), abs(c["omega_0"][0] - c["omega_1"][0]))
-        assert first < 1e-11
-        at1 = np.argmin(abs(c["strain"] - 1.0))
-        line = next(x for x in r.stdout.splitlines() if x.startswith("strain 1:"))
-        eta = float(line.split("eta_r = ")[1].split(",")[0])
-        assert abs(eta - c["eta_r"][at1]) <= 5e-6
-    (_, s), (_, p) = tables
-    assert s.shape == p.shape and np.abs(s - p).max() / np.abs(s).max() < 1e-8

@@ -136,8 +136,10 @@ def _is_symmetric(V) -> bool:
     return len(shape) == 2 and V.dofmap.index_map_bs == shape[0] * (shape[0] + 1) // 2
 
 
-def interpolate_expr(u: fem.Function, expr) -> None:
-    """Interpolate a UFL expression into ``u``, right for symmetric tensor spaces too.
+def interpolate_expr(u: fem.Function, expr):
+    """Interpolate a UFL expression into ``u``, right for symmetric tensor spaces too; returns
+    a function without arguments that interpolates it again (the expression compiled once:
+    building an Expression costs a JIT-cache lookup, several ms).
 
     DOLFINx 0.5 stores rows 0, 1, 2 of the evaluated 2x2 tensor for a symmetric space and so
     loses s11; it is fed [[s00, s01], [s11, s11]] instead.
@@ -148,7 +150,12 @@ def interpolate_expr(u: fem.Function, expr) -> None:
     expr = expr + fem.Constant(V.mesh, np.zeros(shape, dtype=PETSc.ScalarType))
     if LEGACY and _is_symmetric(V):
         expr = ufl.as_matrix([[expr[0, 0], expr[0, 1]], [expr[1, 1], expr[1, 1]]])
-    u.interpolate(fem.Expression(expr, interpolation_points(V)))
+    e = fem.Expression(expr, interpolation_points(V))
+
+    def again() -> None:
+        u.interpolate(e)
+    again()
+    return again
 
 
 def broken_mesh(msh, name: str = "cells"):

@@ -133,6 +133,7 @@ class PolymerStress:
                        for k, side in cell.sides.items()}
         self.history = AB2()
         self._health: tuple | None = None
+        self._tau_again = None          # tau(Psi) interpolated again (log formulation)
 
     def conformation(self, tau=None):
         """The law's conformation A of ``tau`` (default the stress) as UFL, with this stress's
@@ -155,9 +156,12 @@ class PolymerStress:
         S, comm = self.S, self.cell.comm
         if self._health is None:
             X = S.tabulate_dof_coordinates()[:, :2]
-            self._health = (fem.Function(S), np.round(X / (1e-9 * self.cell.h)))
-        A, key = self._health
-        compat.interpolate_expr(A, self.conformation())
+            A = fem.Function(S)
+            self._health = (A, compat.interpolate_expr(A, self.conformation()),
+                            np.round(X / (1e-9 * self.cell.h)))
+        else:
+            self._health[1]()
+        A, _, key = self._health
         own = S.dofmap.index_map.size_local
         a, b, c = A.x.array.reshape(-1, 3)[:own].T       # symmetric storage s00, s01, s11
         low = (a + c) / 2 - np.hypot((a - c) / 2, b)
@@ -209,7 +213,10 @@ class PolymerStress:
     def _update_tau(self) -> None:
         """In the log formulation, tau of Psi at the DQ1 nodes."""
         if self.formulation == "log":
-            compat.interpolate_expr(self.tau, self._tau_of_psi)
+            if self._tau_again is None:
+                self._tau_again = compat.interpolate_expr(self.tau, self._tau_of_psi)
+            else:
+                self._tau_again()
 
     def update_images(self, frame: LeesEdwards) -> None:
         """Set the exterior stress on every side from its periodic image.

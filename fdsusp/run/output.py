@@ -219,9 +219,13 @@ class RunOutput:
             d, b = fem.Function(D), fem.Function(B, name=name)
             src, dst = _same_points(D, B)
             bs = B.dofmap.index_map_bs
+            again = []
 
             def fill():
-                compat.interpolate_expr(d, expr)
+                if again:
+                    again[0]()
+                else:
+                    again.append(compat.interpolate_expr(d, expr))
                 b.x.array.reshape(-1, bs)[dst] = d.x.array.reshape(-1, bs)[src]
                 b.x.scatter_forward()
             self._fields.append((b, fill, f"/Xdmf/Domain/Grid[@Name='{CELLS}']"))
