@@ -636,3 +636,30 @@ def test_benchmarks_help(name, capsys, monkeypatch, tmp_path):
         _bench(name).main()
     assert stop.value.code == 0 and "usage:" in capsys.readouterr().out
     assert listing(tmp_path) == []
+
+
+DOCS_SCRIPTS = sorted(f for f in os.listdir(os.path.join(ROOT, "docs", "scripts"))
+                      if f.endswith(".py"))
+
+
+@pytest.mark.parametrize("name", DOCS_SCRIPTS)
+def test_docs_scripts_help_and_missing_input(name, python, tmp_path):
+    """Every docs script, run as a user runs it: ``--help`` exits 0 with its usage, and a run
+    folder or file that does not exist exits 2 naming it; neither writes anything nor ends
+    in a traceback."""
+    script = os.path.join(ROOT, "docs", "scripts", name)
+    r = subprocess.run([python, script, "--help"], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=120)
+    assert r.returncode == 0 and "usage:" in r.stdout, r.stderr
+    if name != "check_site.py":                 # its inputs have defaults: a missing site
+        missing = str(tmp_path / "missing")
+        argv = {"image_correction.py": [missing], "long_window.py": ["f.png", missing, "1"],
+                "repulsion.py": ["t.csv", "f.png", "1", "2", missing],
+                "ellipse_onset.py": ["t.csv", "f.png", missing]}[name]
+    else:
+        missing = str(tmp_path / "site")
+        argv = [missing]
+    r = subprocess.run([python, script, *argv], capture_output=True, text=True, cwd=tmp_path,
+                       timeout=120)
+    assert r.returncode == 2 and missing in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert listing(tmp_path) == []

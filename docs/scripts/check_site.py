@@ -7,6 +7,7 @@ a title, a heading and a figure whose image loads. Saves a screenshot of each.
 Exit code 0 when all holds, 1 with a line per fault otherwise.
 """
 
+import argparse
 import shutil
 import subprocess
 import sys
@@ -95,8 +96,15 @@ def rendered(browser: str, page: Path, shot: Path) -> list[str]:
 
 
 def main(argv: list[str]) -> int:
-    site = Path(argv[0] if argv else "docs/_build/html")
-    demo = argv[1] if len(argv) > 1 else "demos/single_particle.html"
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("site", nargs="?", default="docs/_build/html",
+                    help="the built site (default docs/_build/html)")
+    ap.add_argument("demo", nargs="?", default="demos/single_particle.html",
+                    help="the demo page to render, relative to the site (default "
+                    "demos/single_particle.html)")
+    args = ap.parse_args(argv)
+    site, demo = Path(args.site), args.demo
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     if not (site / "index.html").exists():
         print(f"check_site: no {site}/index.html (build the site first)", file=sys.stderr)

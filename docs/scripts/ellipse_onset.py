@@ -46,6 +46,7 @@ n100_p172 ``--we-list 0 --periods 1.05`` (stopped at strain 26.4, past its secon
 turn), n100_p172_arrest ``--we-list 2 --periods 1.01``.
 """
 
+import argparse
 import csv
 import math
 import runpy
@@ -196,4 +197,13 @@ def main(out_csv: str, figure: str, *paths: str) -> None:
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("csv", help="the CSV to write (a row per ring and We)")
+    ap.add_argument("figure", help="the figure to write (PNG)")
+    ap.add_argument("paths", nargs="+", metavar="PATH",
+                    help="an orbits.csv of demos/ellipse_orbits.py, or a run folder of it")
+    args = ap.parse_args()
+    for path in args.paths:
+        if not Path(path).exists():
+            ap.error(f"{path}: no such file or folder")
+    main(args.csv, args.figure, *args.paths)

@@ -11,6 +11,7 @@ from it:
         RUNS/r0.4_We1 15 RUNS/r0.4_We1.5 15 RUNS/r0.4_We2 15 RUNS/r0.4_We2.5 15
 """
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -25,12 +26,26 @@ COLUMNS = {"eta_r": r"$\eta_r$ (period means)", "psi1_r": r"$\Psi_{1r}$ (period 
 
 
 def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("figure", help="the figure to write (PNG)")
+    ap.add_argument("runs", nargs="+", metavar="RUN START",
+                    help="a run folder and the strain its window starts at, repeated")
+    args = ap.parse_args(argv)
+    figure, rest = args.figure, args.runs
+    if len(rest) % 2:
+        ap.error(f"a run folder and a start strain each: {rest[-1]} has no start strain")
+    for folder, start in zip(rest[::2], rest[1::2]):
+        if not (Path(folder) / "timeseries.csv").is_file():
+            ap.error(f"{folder}: no timeseries.csv (not a run folder)")
+        try:
+            float(start)
+        except ValueError:
+            ap.error(f"{folder}: start strain {start!r} is not a number")
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, rest = argv[0], argv[1:]
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), dpi=120)
     for folder, start in zip(map(Path, rest[::2]), map(float, rest[1::2])):
         s = read_series(folder)

@@ -14,6 +14,7 @@ and Psi1r from FROM, and the least gap, against the strain). The README's repuls
         results/rep/F10_r0.01/seed1 results/rep/F40_r0.01/seed1
 """
 
+import argparse
 import csv
 import sys
 from pathlib import Path
@@ -69,13 +70,26 @@ def measure(folder: Path, start: float, stop: float) -> dict:
 
 
 def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("table", type=Path, help="the CSV to write (a row a run)")
+    ap.add_argument("figure", type=Path, help="the figure to write (PNG)")
+    ap.add_argument("start", type=float, help="the window's first strain")
+    ap.add_argument("stop", type=float, help="the window's last strain")
+    ap.add_argument("runs", nargs="+", type=Path, metavar="RUN",
+                    help="a seed folder of demos/many_particles.py")
+    args = ap.parse_args(argv)
+    table, figure, start, stop = args.table, args.figure, args.start, args.stop
+    if not start < stop:
+        ap.error(f"the window: start {start:g} must be below stop {stop:g}")
+    for f in args.runs:
+        if not (f / "timeseries.csv").is_file() or not (f / "parameters.json").is_file():
+            ap.error(f"{f}: no timeseries.csv and parameters.json (not a run folder)")
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    table, figure, start, stop = Path(argv[0]), Path(argv[1]), float(argv[2]), float(argv[3])
-    runs = [measure(Path(f), start, stop) for f in argv[4:]]
+    runs = [measure(f, start, stop) for f in args.runs]
     keys = [k for k in runs[0] if k != "series"]
     with open(table, "w", newline="") as f:
         w = csv.DictWriter(f, keys)
