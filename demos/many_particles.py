@@ -152,7 +152,8 @@ def measure(folder: Path, P: fdsusp.Parameters, a) -> dict:
     chains = np.array([chain_fraction(c, d[:, 2], L, H, sh) for c, sh in zip(frames, shifts)])
     out["series"]["chain_fraction"] = (s["strain"][rows], chains)
     out["window"]["chain_fraction"] = chains
-    out["angles"] = np.concatenate([bond_angles(c, L, H, sh) for c, sh in zip(frames, shifts)])
+    out["angles"] = (np.concatenate([bond_angles(c, L, H, sh) for c, sh in zip(frames, shifts)])
+                     if len(d) >= 2 else np.empty(0))     # one disk: no bonds
     return out
 
 
@@ -196,6 +197,26 @@ def figures(runs: dict[int, dict], rows: list[dict], P: fdsusp.Parameters, a, ou
     fig.savefig(out / "rheology.png")
     plt.close(fig)
 
+    if len(P.particles.disks) < 2:
+        print(f"{NAME}: one disk, no pairs: no pair_distribution.png, bond_angles.png")
+    else:
+        _pairs(runs, P, out, plt)
+
+    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+    for seed, r in runs.items():
+        ax.plot(*r["series"]["chain_fraction"], lw=0.8, label=f"seed {seed}")
+    ax.set_xlabel(r"$\dot\gamma t$")
+    ax.set_ylabel("fraction of disks in flow-aligned chains")
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "chains.png")
+    plt.close(fig)
+
+
+def _pairs(runs: dict[int, dict], P: fdsusp.Parameters, out: Path, plt) -> None:
+    """pair_distribution.png and bond_angles.png (two disks or more)."""
     L, H = P.numerics.L, P.numerics.H
     r_mean = float(np.mean([d[2] for d in P.particles.disks]))
     r_edges = np.linspace(0, min(L, H) / 2, 41)
@@ -221,18 +242,6 @@ def figures(runs: dict[int, dict], rows: list[dict], P: fdsusp.Parameters, a, ou
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "bond_angles.png")
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
-    for seed, r in runs.items():
-        ax.plot(*r["series"]["chain_fraction"], lw=0.8, label=f"seed {seed}")
-    ax.set_xlabel(r"$\dot\gamma t$")
-    ax.set_ylabel("fraction of disks in flow-aligned chains")
-    ax.set_ylim(0, 1)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "chains.png")
     plt.close(fig)
 
 

@@ -289,3 +289,19 @@ def test_plan_with_tol_zero_runs_to_the_max():
         assert done and targets[-1] == k_max
         assert targets[:3] == [cases.FIRST, cases.FIRST + cases.STRETCH_MAX,
                                cases.FIRST + 2 * cases.STRETCH_MAX]
+
+
+@pytest.mark.parametrize("text, words", [
+    ("", "no header with a strain column"),
+    ("a,b\n1,2\n", "no header with a strain column"),
+    ("strain,eta_r\n", "no rows yet"),
+    ("strain,eta_r\n0.1,1\n0.2\n", "row 3 has 1 values, the header 2"),
+    ("strain,eta_r\n0.1,x\n", "row 2 holds a value that is not a number"),
+])
+def test_command_refuses_a_broken_series(tmp_path, capsys, text, words):
+    """An empty, column-less, header-only, ragged or non-numeric timeseries.csv: exit 2,
+    the file and the fault named, no traceback."""
+    (tmp_path / "timeseries.csv").write_text(text)
+    assert main([str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and str(tmp_path / "timeseries.csv") in err

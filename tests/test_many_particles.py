@@ -133,3 +133,19 @@ def test_long_run_with_repulsion_resumes_bitwise(comm, shared_tmp):
         assert np.array_equal(a, b, equal_nan=True)
     else:
         assert np.nanmax(np.abs(a - b)) <= 1e-12 * np.nanmax(np.abs(a))
+
+
+@pytest.mark.serial
+def test_one_disk_has_no_pairs(python, tmp_path):
+    """One disk (Newtonian, tiny): the run and its ensemble end (exit 0) with the rheology
+    and a chain fraction of exactly 0 (a chain needs two disks), and say that the pair
+    figures are left out, instead of failing in the bond statistics."""
+    out = tmp_path / "one"
+    r = run(python, "--disks", "1", "--phi", "0.05", "--n", "8", "--dt", "0.02", "--strain",
+            "0.2", "--sample", "0.1", "--from-strain", "0", "--newtonian", "--no-progress",
+            "--output", str(out), demo=ROOT / "demos" / "many_particles.py")
+    assert r.returncode == 0, r.stderr
+    assert "one disk, no pairs" in r.stdout
+    rows = {row["quantity"]: row for row in csv.DictReader(open(out / "ensemble.csv"))}
+    assert float(rows["chain_fraction"]["mean"]) == 0.0
+    assert (out / "rheology.png").exists() and not (out / "bond_angles.png").exists()

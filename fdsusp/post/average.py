@@ -241,6 +241,9 @@ def summary(folder, start: float, period: float | str | None = None,
 
     folder = Path(folder)
     s = read_series(folder)
+    if not len(s["strain"]):
+        raise ValueError(f"{folder / 'timeseries.csv'}: no rows yet (the run wrote its header "
+                         "only)")
     if columns is None:                     # the defaults the file has
         columns = [c for c in ["eta_r", "psi1_r", "sigma12", "N1"] if c in s] + sorted(
             (c for c in s if c.startswith("omega_")), key=lambda c: int(c.split("_")[1]))

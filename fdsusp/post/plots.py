@@ -12,11 +12,34 @@ __all__ = ["fig9_units", "mesh_differences", "mesh_report", "plot_orbit", "plot_
 
 
 def read_series(folder) -> dict[str, np.ndarray]:
-    """The columns of a run's ``timeseries.csv``."""
-    with open(Path(folder) / "timeseries.csv", newline="") as f:
+    """The columns of a run's ``timeseries.csv``.
+
+    Raises:
+        ValueError: the file is empty, has no ``strain`` column, a row of another length or
+            a value that is not a number (naming the file and the row).
+    """
+    path = Path(folder) / "timeseries.csv"
+    with open(path, newline="") as f:
         rows = list(csv.reader(f))
-    data = np.array(rows[1:], dtype=float).reshape(-1, len(rows[0]))
+    if not rows or "strain" not in rows[0]:
+        raise ValueError(f"{path}: no header with a strain column (not a time series of fdsusp)")
+    for k, r in enumerate(rows[1:], start=2):
+        if len(r) != len(rows[0]):
+            raise ValueError(f"{path}: row {k} has {len(r)} values, the header {len(rows[0])}")
+    try:
+        data = np.array(rows[1:], dtype=float).reshape(-1, len(rows[0]))
+    except ValueError:
+        bad = next(k for k, r in enumerate(rows[1:], start=2) if not _numbers(r))
+        raise ValueError(f"{path}: row {bad} holds a value that is not a number") from None
     return {c: data[:, i] for i, c in enumerate(rows[0])}
+
+
+def _numbers(row: list[str]) -> bool:
+    try:
+        [float(v) for v in row]
+    except ValueError:
+        return False
+    return True
 
 
 def plot_series(runs: dict[str, Path], column: str, ylabel: str, png: Path,
