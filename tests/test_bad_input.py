@@ -663,3 +663,28 @@ def test_docs_scripts_help_and_missing_input(name, python, tmp_path):
                        timeout=120)
     assert r.returncode == 2 and missing in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("group, value", [("fluid", {"we": 1.0}), ("numerics", {"n": 8}),
+                                          ("particles", [[0.5, 0.5, 0.1]])])
+def test_api_group_of_the_wrong_type_is_named(group, value):
+    """A dict or a list where a group goes: a TypeError naming the group and the class."""
+    from fdsusp.parameters import GROUPS
+
+    with pytest.raises(TypeError, match=rf"Parameters\({group}=...\).*{GROUPS[group].__name__}"):
+        Parameters(**{group: value})
+
+
+def test_api_step_after_close_is_an_exception(comm):
+    """Simulation.advance, rows, next_step and solve after close(): a RuntimeError (was a
+    segmentation fault in PETSc); the state stays readable."""
+    from fdsusp.run.simulation import Simulation
+
+    sim = Simulation(Parameters.of(n=4, dt=0.02, strain=0.04), comm)
+    row = sim.advance(until=0.02)
+    sim.close()
+    for call in (lambda: sim.advance(until=0.04), lambda: next(sim.rows()), sim.next_step,
+                 sim.solve):
+        with pytest.raises(RuntimeError, match="close"):
+            call()
+    assert sim.step == 1 and row["strain"] == pytest.approx(0.02)

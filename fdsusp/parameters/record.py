@@ -68,6 +68,16 @@ class Parameters:
     output: Output = field(default_factory=Output)
     demo: str | None = None
 
+    def __post_init__(self) -> None:
+        for g, kind in GROUPS.items():
+            value = getattr(self, g)
+            if not isinstance(value, kind):
+                hint = (f"{kind.__name__}(**{g})" if isinstance(value, dict)
+                        else f"{kind.__name__}(...)")
+                raise TypeError(f"Parameters({g}=...): a {type(value).__name__} where a "
+                                f"fdsusp.{kind.__name__} goes; give {hint}, or the flat names "
+                                "to Parameters.of")
+
     @classmethod
     def of(cls, **flat) -> Parameters:
         """Parameters from flat names (:data:`FLAT`: ``n``, ``we``, ``disks``, ``output``,

@@ -79,6 +79,7 @@ class Simulation:
         self.checks = [BlowUp(), Overlap()]
         self.step = self.start = 0
         self.solved = False                            # the current step's row is out
+        self.closed = False                            # close() freed the solver
         self._trA: tuple | None = None                # picture samples: k, X, cells, pixel
         self._side_mean = None                         # the form of the balanced frame
 
@@ -132,6 +133,7 @@ class Simulation:
     def solve(self) -> dict[str, float]:
         """Solve the flow at the current step; return its time-series row (the bulk stress,
         the rheology and the bodies' motion), after the checks."""
+        self._open()
         P, frame, b = self.params, self.frame, self.bodies
         forced = P.particles.repulsion > 0
         if forced:
@@ -207,6 +209,7 @@ class Simulation:
             OverlapError: two bodies (or images) overlap after the move.
             BlowUpError: the solution went non-finite or exploded.
         """
+        self._open()
         dt = self.params.numerics.dt
         if self.shear.jumps(self.time - dt, self.time):
             # u^n and u^(n-1) lie on either side of a jump of the rate: restart AB2
@@ -224,6 +227,7 @@ class Simulation:
         """Yield the time-series rows from the current step to the strain ``until`` (None:
         the final strain of the parameters), writing no files: first the current step's,
         unless it was yielded already (or restored from a checkpoint)."""
+        self._open()
         self.start = self.step
         if not self.solved:
             yield self.solve()
@@ -290,6 +294,13 @@ class Simulation:
         Call it when running many simulations in one process (benchmarks/memory.py)."""
         self.flow.destroy()
         self.polymer.destroy()
+        self.closed = True
+
+    def _open(self) -> None:
+        if self.closed:
+            raise RuntimeError("Simulation.close() freed this simulation's solver: it cannot "
+                               "step or solve again (make a new Simulation, or resume it "
+                               "from its checkpoint)")
 
     def state(self) -> tuple[dict, dict[str, np.ndarray]]:
         """What a checkpoint holds: (facts, this rank's arrays) of the current step, after its
