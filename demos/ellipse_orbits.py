@@ -120,6 +120,9 @@ def main(argv=None) -> int:
                     help="half-width (rad) of the band about the flow direction, in (0, pi/2) "
                          "(default pi/8)")
     a = ap.parse_args(argv)
+    if a.resume is not None:
+        ap.error("--resume: this study goes on when its command is run again (each case from "
+                 "its checkpoint, the finished ones skipped)")
     for name, ok, rule in (("--ratios", all(r >= 1 for r in a.ratios), ">= 1"),
                            ("--we-list", all(w >= 0 for w in a.we_list), ">= 0"),
                            ("--major", 0 < a.major < 0.5, "in (0, 1/2)"),

@@ -95,6 +95,9 @@ def arguments(argv=None):
     ap.add_argument("--ranks-per-case", type=int, default=1, dest="ranks_per_case",
                     help="ranks per run under mpirun (default 1)")
     a = ap.parse_args(argv)
+    if a.resume is not None:
+        ap.error("--resume: this demo goes on when its command is run again (each seed from "
+                 "its checkpoint, the finished ones skipped)")
     P = cli.parameters(a, DEFAULTS, demo=NAME, disks=None, phi=None, min_gap=None,
                        polydisperse=None, seeds=None, from_strain=None, sample=None,
                        batches=None, jobs=None, ranks_per_case=None)

@@ -31,6 +31,18 @@ __all__ = ["EXIT", "Stop", "guard", "mesh_study", "parser", "parameters", "run"]
 MOVIE_FRAMES = 100
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse's parser that leaves each option's default on the parsed namespace
+    (``_defaults``): ``--resume`` tells an option given from one left at its default."""
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        ns, rest = super().parse_known_args(args, namespace)
+        ns._defaults = {}
+        for a in self._actions:                     # the first of a dest sets its default
+            ns._defaults.setdefault(a.dest, a.default)
+        return ns, rest
+
+
 def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.ArgumentParser:
     """An argument parser with the options every demo has (defaults shown from ``defaults``).
 
@@ -41,7 +53,7 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
             ``--snapshots``, the repulsion).
     """
     D = defaults.flat()
-    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap = Parser(description=doc.split("\n")[0])
     ap.add_argument("--config", help="repeat a run from its parameters.json (options given "
                     "override it)")
     ap.add_argument("--n", type=int, help=f"cells per side, >= 2 (default {D['n']})")
@@ -197,7 +209,8 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
         raise SystemExit(EXIT["bad input"]) from None
     skip = {"config", "no_progress", "overwrite", "resume", "table", "law_param",
             "petsc_option", "allow_changed_forms", *SHEAR_FLAGS} | set(extra)
-    given = {k: v for k, v in vars(args).items() if v is not None and k not in skip}
+    given = {k: v for k, v in vars(args).items()
+             if v is not None and k not in skip and not k.startswith("_")}
     F, S = base.fluid, base.shear
     if law_params:
         same = given.get("law", F.law) == F.law
@@ -294,10 +307,11 @@ def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
         raise ValueError(f"--resume {folder}: law = {recorded!r} is not a law of forms/; "
                          "fdsusp imports a law file only when the command line names it: add "
                          f"--law {recorded}")
-    skip = {"config", "no_progress", "resume", "overwrite", "law", "allow_changed_forms",
-            *RESUME_OPTIONS}
+    skip = {"no_progress", "resume", "law", "allow_changed_forms", *RESUME_OPTIONS}
+    defaults = getattr(args, "_defaults", {})
     given = sorted(k for k, v in [*vars(args).items(), *extra.items()]
-                   if v not in (None, False) and k not in skip)
+                   if v not in (None, False) and k not in skip and not k.startswith("_")
+                   and not (k in defaults and v == defaults[k]))
     if law is not None and not _same_file(law, recorded):
         given.append("law")
     if given:

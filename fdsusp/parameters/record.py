@@ -39,7 +39,12 @@ from fdsusp.parameters.groups import (
 )
 from fdsusp.parameters.limits import DT_COUPLING_MAX, exceeded
 
-__all__ = ["Parameters"]
+__all__ = ["GOES_ON", "Parameters"]
+
+#: What a resumed run may change (by group or group.field): how far it runs, what it writes
+#: and how the flow is solved (the direct solver and its options give the same flow).
+GOES_ON = ("output", "shear.strain", "numerics.solver", "numerics.petsc_options",
+           "numerics.allow_large_dt")
 
 
 @dataclass
@@ -269,6 +274,33 @@ class Parameters:
         text = json.dumps({"parameters": asdict(self), **self.code(), **unused, **extra},
                           indent=2) + "\n"
         replace_file(Path(path), lambda f: f.write(text.encode()))
+
+    def changes_from(self, recorded: dict) -> list[str]:
+        """The parameters that differ from a record (:func:`dataclasses.asdict` of the
+        parameters a checkpoint was written with), in words naming the field and both values
+        (none: []). What may change when a run goes on is not compared: :data:`GOES_ON`."""
+        def normal(d: dict) -> dict:
+            shear = dict(d.get("shear", {}))
+            options = dict(shear.get("options", {}))
+            if shear.get("protocol") == "reversal" and options.get("reverse_at") is None:
+                options["reverse_at"] = shear.get("strain", 0) / 2   # as extended() keeps it
+            shear["options"] = options
+            fluid = dict(d.get("fluid", {}))
+            law = str(fluid.get("law"))
+            if law.endswith(".py"):          # a law file may move with its run: its name
+                fluid["law"] = Path(law).name  # here, its content by hash (code_changes)
+            return {**d, "shear": shear, "fluid": fluid}
+
+        old, now = (normal(json.loads(json.dumps(d))) for d in (recorded, asdict(self)))
+        out = [f"demo: {old.get('demo')!r} in the checkpoint, {now['demo']!r} now"
+               ] if old.get("demo") != now["demo"] else []
+        for g in GROUPS:
+            a = old.get(g) if isinstance(old.get(g), dict) else {}
+            for k in sorted(set(a) | set(now[g])):
+                if g not in GOES_ON and f"{g}.{k}" not in GOES_ON and a.get(k) != now[g].get(k):
+                    out.append(f"{g}.{k}: {a.get(k)!r} in the checkpoint, {now[g].get(k)!r} "
+                               "now")
+        return out
 
     @staticmethod
     def code_changes(recorded: dict, now: dict) -> list[str]:

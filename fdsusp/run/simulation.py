@@ -13,6 +13,7 @@ the business of :class:`fdsusp.run.runner.Runner` and its observers.
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 
 from mpi4py import MPI
 
@@ -310,7 +311,8 @@ class Simulation:
         arrays = {"cells": np.asarray(msh.topology.original_cell_index[:ncell]),
                   **self.flow.state(), **self.polymer.state(), **self.bodies.state()}
         info = {"step": self.step, "time": self.time, "strain": self.strain,
-                "shift": self.shift, "solver": self.flow.solver.name}
+                "shift": self.shift, "solver": self.flow.solver.name,
+                "parameters": asdict(self.params)}
         return info, arrays
 
     def shared_state(self) -> dict[str, np.ndarray] | None:
@@ -325,6 +327,12 @@ class Simulation:
         Raises:
             ValueError: the checkpoint does not fit this run's mesh and partition.
         """
+        changed = self.params.changes_from(info["parameters"]) if "parameters" in info else []
+        if changed:                                    # the same on every rank
+            raise ValueError("--resume: the run's parameters changed since its checkpoint ("
+                             + "; ".join(changed) + "): a resumed run goes on with the "
+                             "parameters it was written with (only how far it runs, what it "
+                             "writes and the solver may change)")
         msh = self.cell.msh
         ncell = msh.topology.index_map(msh.topology.dim).size_local
         cells = np.asarray(msh.topology.original_cell_index[:ncell])
