@@ -37,6 +37,7 @@ import fdsusp
 from fdsusp.app import cli
 from fdsusp.post.orbits import NEAR, jeffery_near, jeffery_period, orbit
 from fdsusp.post.plots import read_series
+from fdsusp.run.preflight import check_reach
 
 MAJOR, RATIOS, WES, PERIODS = 0.2, (2.0, 4.0), (0.0, 0.25, 0.5, 1.0, 2.0), 2.5
 DEFAULTS = fdsusp.Parameters.of(n=50, dt=0.005, output="results/ellipse_orbits",
@@ -123,6 +124,11 @@ def main(argv=None) -> int:
     if a.resume is not None:
         ap.error("--resume: this study goes on when its command is run again (each case from "
                  "its checkpoint, the finished ones skipped)")
+    fixed = [o for o in ("we", "strain", "newtonian") if getattr(a, o, None)]
+    if fixed:
+        ap.error(f"{', '.join('--' + o for o in fixed)}: each case sets its We (--we-list, 0 "
+                 "for the Newtonian fluid) and its strain (--periods) itself; drop "
+                 f"{'them' if len(fixed) > 1 else 'it'}")
     for name, ok, rule in (("--ratios", all(r >= 1 for r in a.ratios), ">= 1"),
                            ("--we-list", all(w >= 0 for w in a.we_list), ">= 0"),
                            ("--major", 0 < a.major < 0.5, "in (0, 1/2)"),
@@ -135,8 +141,14 @@ def main(argv=None) -> int:
                         major=None, periods=None, near=None)
     out = Path(P0.output.folder)
     params = {(r, w): case(P0, r, w, a.major, a.periods, out) for r in a.ratios for w in a.we_list}
-    for P in params.values():
-        P.check()
+    try:
+        for P in params.values():
+            P.check()
+            check_reach(P)
+    except ValueError as err:
+        if comm.rank == 0:
+            print(f"ellipse_orbits.py: error: {err}", file=sys.stderr)
+        return cli.EXIT["bad input"]
     for (r, w), P in params.items():
         if comm.rank == 0:
             print(f"ellipse_orbits.py: a/b = {r:g}, We = {w:g}, n = {P.numerics.n}, "

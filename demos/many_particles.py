@@ -35,7 +35,8 @@ After the start-up (from strain ``--from-strain``, 10):
   linked into clusters of three or more), with intervals as for the rheology.
 
 Output (``--output``, default results/many_particles): the run folders, ``ensemble.csv``
-(one row per quantity: its mean, the half-widths ``ci95`` and ``ci95_batch``, the seeds),
+(one row per quantity: its mean, the half-widths ``ci95`` and ``ci95_batch``, the batches
+of the batch means, at most ``--batches``, and the seeds),
 ``rheology.png``, ``pair_distribution.png``, ``bond_angles.png``, ``chains.png``;
 ``--movie`` adds a movie to each run folder.
 
@@ -81,10 +82,11 @@ def arguments(argv=None):
                     help=f"least gap of the start, >= 0 (default {MIN_GAP})")
     ap.add_argument("--polydisperse", type=float, default=0.0, metavar="S",
                     help="relative radii uniform in [1 - S, 1 + S], 0 <= S < 1 (default 0)")
-    ap.add_argument("--seeds", type=int, nargs="+", default=SEEDS,
-                    help="one run per seed >= 0 (default 1)")
-    ap.add_argument("--seed", type=int, nargs=1, dest="seeds", metavar="S",
-                    help="one run, of this seed (as --seeds S)")
+    seeds = ap.add_mutually_exclusive_group()
+    seeds.add_argument("--seeds", type=int, nargs="+", default=SEEDS,
+                       help="one run per seed >= 0 (default 1)")
+    seeds.add_argument("--seed", type=int, nargs=1, dest="seeds", metavar="S",
+                       help="one run, of this seed (as --seeds S)")
     ap.add_argument("--from-strain", type=float, default=FROM_STRAIN, dest="from_strain",
                     help=f"the averages start here (default {FROM_STRAIN})")
     ap.add_argument("--sample", type=float, default=SAMPLE, help="strain between the "
@@ -166,13 +168,17 @@ def table(runs: dict[int, dict], batches: int) -> list[dict]:
     rows = []
     for q in QUANTITIES:
         series = [r["window"][q] for r in runs.values()]
+        nb = min(batches, min(len(x) for x in series))
+        if nb < batches:
+            print(f"{NAME}: {q}: --batches {batches} reduced to {nb}, its samples in the window")
         if not all(np.isfinite(x).all() for x in series):        # Psi1r, N1: Newtonian
             e = {"mean": math.nan, "ci": math.nan, "ci_batch": math.nan}
         else:
-            e = ensemble(series, min(batches, min(len(x) for x in series)))
+            e = ensemble(series, nb)
         rows.append({"quantity": q, "mean": e["mean"],
                      "ci95": e["ci"] if len(series) >= 2 else e["ci_batch"],
-                     "ci95_batch": e["ci_batch"], "seeds": " ".join(str(k) for k in runs)})
+                     "ci95_batch": e["ci_batch"], "batches": nb,
+                     "seeds": " ".join(str(k) for k in runs)})
     return rows
 
 
@@ -304,7 +310,8 @@ def main(argv=None) -> int:
     runs = {s: measure(c.folder, c.params, a) for s, c in done.items()}
     rows = table(runs, a.batches)
     with open(out / "ensemble.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["quantity", "mean", "ci95", "ci95_batch", "seeds"])
+        w = csv.DictWriter(f, fieldnames=["quantity", "mean", "ci95", "ci95_batch", "batches",
+                                           "seeds"])
         w.writeheader()
         w.writerows(rows)
     figures(runs, rows, next(iter(done.values())).params, a, out)

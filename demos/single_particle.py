@@ -48,6 +48,12 @@ def arguments(argv=None):
                     help=f"disk centre in [0, 1) x [0, 1) (default {CENTER[0]} {CENTER[1]})")
     ap.add_argument("--paper", action="store_true", help="the convergence study of Fig. 4")
     a = ap.parse_args(argv)
+    fixed = [o for o in ("n", "dt", "points", "we", "radius", "center")
+             if getattr(a, o, None) is not None]
+    if a.paper and fixed:
+        ap.error(f"{', '.join('--' + o for o in fixed)} with --paper: the study of Fig. 4 sets "
+                 "n, the points, dt, the disk and We itself; drop them (--strain, the solver "
+                 "and the output may be given)")
     P = cli.parameters(a, DEFAULTS, demo="single_particle.py", radius=None, center=None,
                        paper=None)
     if a.radius is not None or a.center is not None:

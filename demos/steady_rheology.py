@@ -189,9 +189,9 @@ def grid(a: argparse.Namespace) -> tuple[list[Case], dict]:
     for r in radii:
         for we in [*wes, *([None] if newtonian else [])]:
             dt = a.dt if a.dt is not None else default_dt(max(n, 1), we)
-            per_period = max(1, round(1.0 / dt)) if dt > 0 else 1
-            cases.append(_case(base.replace(dt=dt, write_every=a.write_every or per_period),
-                               out, r, we))
+            every = max(1, round(1.0 / dt)) if dt > 0 else 1       # once per period
+            every = every if a.write_every is None else a.write_every
+            cases.append(_case(base.replace(dt=dt, write_every=every), out, r, we))
     # slowest first (the high We cases need the most periods), the Newtonian ones last
     cases.sort(key=lambda c: (c.params.fluid.newtonian, -c.params.fluid.we,
                               -c.params.particles.disks[0][2]))

@@ -688,3 +688,64 @@ def test_api_step_after_close_is_an_exception(comm):
         with pytest.raises(RuntimeError, match="close"):
             call()
     assert sim.step == 1 and row["strain"] == pytest.approx(0.02)
+
+
+def test_output_into_a_folder_of_other_files_is_refused(tmp_path, capsys):
+    """--output a folder that holds files but no run (a system folder, a project's folder):
+    exit 2 naming them, nothing written there."""
+    (tmp_path / "notes.txt").write_text("mine")
+    code, err = run_demo("startup_shear", ["--n", "4", "--strain", "0.025", "--no-progress",
+                                           "--output", str(tmp_path)], capsys)
+    assert code == 2 and "holds files that are not a run's (notes.txt)" in err, err
+    assert listing(tmp_path) == ["notes.txt"]
+
+
+def test_overwrite_removes_the_pictures_of_another_demo(tmp_path, capsys):
+    """--overwrite of a folder that another demo's run left (with its own pictures): the run
+    that replaces it leaves none of the old pictures."""
+    out = tmp_path / "run"
+    argv = ["--n", "4", "--dt", "0.025", "--strain", "0.05", "--no-progress", "--output",
+            str(out)]
+    assert run_demo("two_particles", [*argv, "--distance", "0.05"], capsys)[0] == 0
+    assert (out / "orbit.png").exists()
+    assert run_demo("single_particle", [*argv, "--overwrite"], capsys)[0] == 0
+    assert not (out / "orbit.png").exists() and (out / "omega.png").exists()
+
+
+def test_runner_into_a_folder_holding_a_run_is_refused(tmp_path):
+    """The Python API: Runner.run into a folder that holds a run (not resume) is a
+    ValueError naming it, the run's files unchanged."""
+    from fdsusp.run.runner import Runner
+    from fdsusp.run.simulation import Simulation
+
+    P = Parameters.of(n=4, dt=0.025, strain=0.05, output=str(tmp_path / "run"))
+    Runner(Simulation(P)).run(progress=False)
+    before = (tmp_path / "run" / "timeseries.csv").read_bytes()
+    with pytest.raises(ValueError, match="the folder holds a run"):
+        Runner(Simulation(P)).run(progress=False)
+    assert (tmp_path / "run" / "timeseries.csv").read_bytes() == before
+
+
+def test_ellipse_orbits_refuses_too_many_steps(tmp_path, capsys):
+    """--periods so large that a case has more than 1e8 steps: exit 2 before any case runs
+    (was a hang), nothing written."""
+    code, err = run_demo("ellipse_orbits", ["--periods", "1e9", "--n", "4", "--no-progress",
+                                            "--output", str(tmp_path / "o")], capsys)
+    assert code == 2 and "more than 1e+08" in err, err
+    assert listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("name, argv, words", [
+    ("single_particle", ["--paper", "--n", "8", "--dt", "0.01"], "--n, --dt with --paper"),
+    ("many_particles", ["--seed", "2", "--seeds", "1", "3"], "not allowed with argument"),
+    ("ellipse_orbits", ["--we", "1", "--newtonian"], "--we, --newtonian: each case sets"),
+    ("ellipse_orbits", ["--strain", "3"], "--strain: each case sets"),
+    ("ellipse", ["--movie", "0"], "the strain between frames must be > 0"),
+    ("steady_rheology", ["--radii", "0.2", "--we", "0.5", "--write-every", "0"],
+     "write_every = 0 must be an integer >= 1"),
+])
+def test_options_that_would_be_ignored_are_refused(tmp_path, capsys, name, argv, words):
+    """An option that the others override is refused by name (exit 2), never dropped."""
+    code, err = run_demo(name, [*argv, "--output", str(tmp_path / "o")], capsys)
+    assert code == 2 and words in err, err
+    assert listing(tmp_path) == []

@@ -328,23 +328,23 @@ def test_blow_up_cause_tells_the_transport_mode_the_coupling_and_a_sudden_growth
     from types import SimpleNamespace
 
     from fdsusp.parameters import COUPLING_SAFE
-    from fdsusp.run.checks import _blow_up
+    from fdsusp.run.checks import blow_up
 
     P = Parameters.of(n=25, dt=0.01, we=1.0, disks=[[0.5, 0.5, 0.2]])
     sim = SimpleNamespace(params=P, step=500, strain=5.0)
-    slow = str(_blow_up(sim, "u", {"courant": (3.0, 0.19, 300)}, {"courant": 0.2}))
-    sudden = str(_blow_up(sim, "u", {"courant": (4.98, 0.17, 498)}, {"courant": 0.17}))
+    slow = str(blow_up(sim, "u", {"courant": (3.0, 0.19, 300)}, {"courant": 0.2}))
+    sudden = str(blow_up(sim, "u", {"courant": (4.98, 0.17, 498)}, {"courant": 0.17}))
     crossed = 2 * COUPLING_SAFE
-    coupled = str(_blow_up(sim, "u", {"coupling": (4.0, crossed, 400),
+    coupled = str(blow_up(sim, "u", {"coupling": (4.0, crossed, 400),
                                       "courant": (4.98, 0.17, 498)}))
     assert "near a sliding side the fluid can move faster" in slow and "--frame balanced" in slow
     assert "sudden growth" in sudden and "2 step(s) before" in sudden
     assert "coupling number" in coupled and "first at strain 4:" in coupled
     assert "reduce dt (now 0.01) to 0.005 " in coupled      # 0.01 COUPLING_SAFE / crossed
     # a slow transport mode that began before the coupling crossed is still named as such
-    both = str(_blow_up(sim, "u", {"coupling": (4.9, 1.1, 490), "courant": (3.0, 0.19, 300)}))
+    both = str(blow_up(sim, "u", {"coupling": (4.9, 1.1, 490), "courant": (3.0, 0.19, 300)}))
     assert "near a sliding side" in both
-    assert "Courant" not in str(_blow_up(sim, "u"))       # never beyond: the We advice
+    assert "Courant" not in str(blow_up(sim, "u"))       # never beyond: the We advice
 
 
 @pytest.mark.mpi
@@ -763,3 +763,19 @@ def test_resume_after_the_fields_were_deleted(finished, tmp_path):
     assert a.read_bytes() == b.read_bytes()
     end = 0.2 + 1e-9                                     # the checkpoint's time
     assert _field_times(gone / "run") == [t for t in _field_times(intact / "run") if t > end]
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("solver", ["schur", "invariant", "direct"])
+def test_a_non_finite_stress_is_a_blow_up_whatever_the_solver(solver, comm):
+    """A NaN in the stress (on one rank): BlowUpError at that step on every rank, with every
+    solver (the dense Schur complement met it as a ValueError of SciPy: exit 2, 'bad input')."""
+    from fdsusp.run.checks import BlowUpError
+
+    sim = Simulation(Parameters.of(n=8, dt=0.02, strain=0.2, disks=[[0.5, 0.5, 0.2]],
+                                   solver=solver), comm)
+    sim.advance(until=0.04)
+    if comm.rank == 0:
+        sim.polymer.q.x.array[0] = np.nan
+    with pytest.raises(BlowUpError, match="blow-up at step 3 .*polymer stress is not finite"):
+        sim.advance(until=0.08)

@@ -41,6 +41,7 @@ def test_ensemble_of_two_seeds(python, tmp_path):
         rows = {row["quantity"]: row for row in csv.DictReader(f)}
     assert set(rows) == {"eta_r", "psi1_r", "N1", "chain_fraction"}
     e = ensemble(windows, 4)
+    assert rows["eta_r"]["batches"] == "4"
     for key, col in (("mean", "mean"), ("ci", "ci95"), ("ci_batch", "ci95_batch")):
         assert float(rows["eta_r"][col]) == pytest.approx(e[key], rel=1e-12), col
     assert 0 <= float(rows["chain_fraction"]["mean"]) <= 1

@@ -141,9 +141,13 @@ def _movie_strain(text: str) -> float | str:
     if text == "auto":
         return text
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"invalid float value: {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text}: the strain between frames must be > 0 "
+                                         "(leave --movie out for no movie)")
+    return value
 
 
 def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None = None,

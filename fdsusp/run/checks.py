@@ -115,10 +115,10 @@ class BlowUp(Observer):
         warnings.warn(f"strain {sim.strain:.4g}: {text}", RuntimeWarning, stacklevel=4)
 
     def _blow_up(self, sim, what: str) -> BlowUpError:
-        return _blow_up(sim, what, self.first, self.peak)
+        return blow_up(sim, what, self.first, self.peak)
 
 
-def _blow_up(sim, what: str, first=None, peak=None) -> BlowUpError:
+def blow_up(sim, what: str, first=None, peak=None) -> BlowUpError:
     """The error of a blow-up at the simulation's step, with its likely cause: ``first`` the
     first step beyond each measured limit and ``peak`` the largest healthy values, as
     :class:`BlowUp` keeps them."""

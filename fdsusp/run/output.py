@@ -48,6 +48,10 @@ MAY_BE_NAN = ("psi1_r", "A_min", "A_min_x", "A_min_y", "coupling")
 #: What a run writes into its folder besides the plots and pictures of the demos.
 RUN_FILES = ("parameters.json", "timeseries.csv", "fields.xdmf", "fields", "rings.xdmf",
              "checkpoint", "movie", "movie.mp4")
+#: What the demos write beside it (besides their pictures, ``*.png``): --overwrite removes it.
+DEMO_FILES = ("steady.json",)
+#: The locks a run folder may hold before its run writes (this run's, the sweep's).
+LOCKS = (".lock", ".sweep.lock")
 _XI = "http://www.w3.org/2001/XInclude"
 ET.register_namespace("xi", _XI)
 #: DOLFINx 0.9 writes the XInclude namespace as https://..., which is not XInclude's: VTK's
@@ -68,7 +72,13 @@ def claim(folder, comm, overwrite: bool = False, resume: bool = False):
     created = not folder.exists()
     if comm.rank == 0:
         held = [f for f in RUN_FILES if (folder / f).exists()]
-        if resume and not (folder / "checkpoint" / "checkpoint.json").is_file():
+        strange = [] if held or not folder.is_dir() else sorted(
+            f.name for f in folder.iterdir() if f.name not in LOCKS)
+        if strange:
+            err = (f"--output {folder} holds files that are not a run's ({', '.join(strange[:3])}"
+                   f"{', ...' if len(strange) > 3 else ''}): a run gets a folder of its own, "
+                   "new or empty")
+        elif resume and not (folder / "checkpoint" / "checkpoint.json").is_file():
             err = (f"--resume {folder}: no checkpoint there (a run writes one every "
                    "--checkpoint-every steps and when it stops)")
         elif held and not (overwrite or resume):
@@ -76,7 +86,8 @@ def claim(folder, comm, overwrite: bool = False, resume: bool = False):
                    "--overwrite to replace it, --resume to continue it, or another --output")
         else:
             try:
-                old = held + [f.name for f in folder.glob("trA_*.png")]
+                old = held + [f.name for f in folder.glob("*.png")] + [
+                    f for f in DEMO_FILES if (folder / f).exists()]
                 lock, err = _lock(folder, old if overwrite and not resume else [])
             except OSError as e:
                 err = f"--output {folder}: cannot write there ({e.strerror}: {e.filename})"

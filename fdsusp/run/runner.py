@@ -24,8 +24,8 @@ from fdsusp.parameters import Parameters
 from fdsusp.run.checkpoint import Checkpoints, WriteError, raise_any
 from fdsusp.run.checks import BlowUpError
 from fdsusp.run.observers import Checkpointer, Files, Movie, Observer, Pictures, Progress, Stopped
-from fdsusp.run.output import kept_rows
-from fdsusp.run.preflight import check_output
+from fdsusp.run.output import RUN_FILES, kept_rows
+from fdsusp.run.preflight import check_output, check_reach
 
 __all__ = ["Runner", "abort"]
 
@@ -147,11 +147,19 @@ class Runner:
         P = sim.params
         stop = [] if stop is None else stop
         check_output(P.output.folder)
+        check_reach(P if until is None else P.extended(until))
         record = None
         if resume:
             record, arrays, shared = self.ckpt.read()
             sim.restore(record["info"], arrays, shared)
-        elif sim.solved:                               # goes on from the last run()
+        elif not sim.solved:
+            held = [f for f in RUN_FILES if (self.ckpt.dir.parent / f).exists()]
+            held = comm.bcast(held, root=0)
+            if held:
+                raise ValueError(f"output = {P.output.folder!r}: the folder holds a run "
+                                 f"({', '.join(held)}); resume it (resume=True), remove it, "
+                                 "or give another folder")
+        if not resume and sim.solved:                  # goes on from the last run()
             record = self.ckpt.record
             if record is None or record["step"] != sim.step:
                 raise ValueError("Runner.run goes on from its last checkpoint: give "

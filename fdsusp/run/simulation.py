@@ -30,7 +30,7 @@ from fdsusp.model.bodies import net_forces
 from fdsusp.model.frame import LeesEdwards
 from fdsusp.parameters import Parameters
 from fdsusp.run.checkpoint import check_time
-from fdsusp.run.checks import BlowUp, BlowUpError, Overlap
+from fdsusp.run.checks import BlowUp, BlowUpError, Overlap, blow_up
 from fdsusp.run.output import COLUMNS, trace_A
 
 __all__ = ["BlowUpError", "Simulation"]
@@ -140,6 +140,11 @@ class Simulation:
         if forced:
             pairs = b.pair_forces(frame, P.particles.repulsion, P.particles.repulsion_range)
             b.push(net_forces(*pairs[:2]))
+        if isinstance(self.polymer, PolymerStress):   # a non-finite load: a blow-up, whatever
+            q = self.polymer.q.x.array                # the solver
+            if not self.comm.allreduce(bool(np.isfinite(q).all()), op=MPI.LAND):
+                raise blow_up(self, "the polymer stress is not finite after its update "
+                              "(before the flow solve)")
         U, omega = self.flow.solve(frame, b)
         if P.numerics.frame == "balanced":
             U = self._balance(U)
