@@ -749,3 +749,10 @@ def test_options_that_would_be_ignored_are_refused(tmp_path, capsys, name, argv,
     code, err = run_demo(name, [*argv, "--output", str(tmp_path / "o")], capsys)
     assert code == 2 and words in err, err
     assert listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("rate", [0.0, -1.0])
+def test_a_rate_of_zero_or_below_is_named(rate):
+    """shear_rate <= 0 through the API: named as such (was "out of floating-point range")."""
+    with pytest.raises(ValueError, match=rf"shear_rate = {rate:g}: must be > 0 \(time"):
+        Parameters.of(shear_rate=rate).check()
