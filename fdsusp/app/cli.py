@@ -144,7 +144,7 @@ def _movie_strain(text: str) -> float | str:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"invalid float value: {text!r}") from None
-    if not value > 0:
+    if value == 0:              # the record's "no movie": on the command line, ask for none
         raise argparse.ArgumentTypeError(f"{text}: the strain between frames must be > 0 "
                                          "(leave --movie out for no movie)")
     return value
