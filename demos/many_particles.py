@@ -294,6 +294,10 @@ def main(argv=None) -> int:
             queue.close()
     if comm.rank != 0:
         return code
+    if code == cli.EXIT["stopped"] or (stop and any(rec is None for rec in records)):
+        print(f"{NAME}: stopped before every seed finished: no ensemble.csv (it would not be "
+              "the study's); run the command again to go on", file=sys.stderr)
+        return cli.EXIT["stopped"]
     ended = {c.name: rec["message"] for c, rec in zip(todo, records)
              if rec is not None and rec["status"] in ("blow-up", "overlap")}
     for name, message in ended.items():

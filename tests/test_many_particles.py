@@ -150,3 +150,21 @@ def test_one_disk_has_no_pairs(python, tmp_path):
     rows = {row["quantity"]: row for row in csv.DictReader(open(out / "ensemble.csv"))}
     assert float(rows["chain_fraction"]["mean"]) == 0.0
     assert (out / "rheology.png").exists() and not (out / "bond_angles.png").exists()
+
+
+@pytest.mark.serial
+def test_a_stopped_ensemble_writes_no_ensemble(tmp_path, monkeypatch, capsys):
+    """A signal stops the sweep of two seeds after the first finished: exit 5, and no
+    ensemble.csv that would look like the study's (was written over the one seed)."""
+    M = demo("many_particles")
+
+    def stopped(todo, *args, stop, **kw):
+        stop.append("SIGTERM")
+        return M.cli.EXIT["stopped"], [{"status": "converged"}, None]
+
+    monkeypatch.setattr(M.sweep, "sweep", stopped)
+    monkeypatch.setattr(M.sweep, "hold", lambda out, comm: None)
+    out = tmp_path / "ens"
+    code = M.main([*SMALL, "--seeds", "1", "2", "--output", str(out)])
+    assert code == 5 and "no ensemble.csv" in capsys.readouterr().err
+    assert not (out / "ensemble.csv").exists()
