@@ -756,3 +756,27 @@ def test_a_rate_of_zero_or_below_is_named(rate):
     """shear_rate <= 0 through the API: named as such (was "out of floating-point range")."""
     with pytest.raises(ValueError, match=rf"shear_rate = {rate:g}: must be > 0 \(time"):
         Parameters.of(shear_rate=rate).check()
+
+
+def test_sweep_worker_stopped_outside_a_case_is_not_failed(tmp_path, monkeypatch, capsys):
+    """A worker that the forwarded stop ends before it installed its handler (exit -15): said
+    to be stopped, not "failed", and the sweep's code is 5."""
+    import signal
+
+    from fdsusp.app import sweep
+
+    class Ended:
+        returncode = -signal.SIGTERM
+
+        def __init__(self, *args, **kw):
+            pass
+
+        def poll(self):
+            return self.returncode
+
+    monkeypatch.setattr(sweep.subprocess, "Popen", Ended)
+    (tmp_path / "logs").mkdir()
+    (tmp_path / "logs" / "worker0.log").write_text("")
+    assert sweep._spawn(tmp_path, 1, ["SIGTERM"]) == 5
+    err = capsys.readouterr().err
+    assert "worker 0 stopped by SIGTERM while it held no case" in err and "failed" not in err

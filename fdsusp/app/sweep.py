@@ -354,7 +354,10 @@ def _spawn(folder: Path, jobs: int, stop) -> int:
             f.close()
     codes = [p.returncode for p in procs]
     for j, c in enumerate(codes):
-        if c not in (EXIT["done"], EXIT["stopped"], EXIT["blow-up"], EXIT["overlap"]):
+        if c is not None and c < 0 and stop:        # the stop reached it outside a case
+            print(f"worker {j} stopped by {signal.Signals(-c).name} while it held no case "
+                  "(starting or ending): nothing of it to resume", file=sys.stderr)
+        elif c not in (EXIT["done"], EXIT["stopped"], EXIT["blow-up"], EXIT["overlap"]):
             tail = (logs / f"worker{j}.log").read_text().splitlines()[-15:]
             print(f"worker {j} failed (exit {c}); the end of {logs / f'worker{j}.log'}:\n"
                   + "\n".join(tail), file=sys.stderr)
