@@ -150,6 +150,9 @@ def main(argv=None) -> int:
             print(f"ellipse_orbits.py: error: {err}", file=sys.stderr)
         return cli.EXIT["bad input"]
     for (r, w), P in params.items():
+        N = P.numerics
+        for warning in P.particles.warnings(N.L, N.H, N.n) if comm.rank == 0 else []:
+            print(f"ellipse_orbits.py: warning: a/b = {r:g}: {warning}", file=sys.stderr)
         if comm.rank == 0:
             print(f"ellipse_orbits.py: a/b = {r:g}, We = {w:g}, n = {P.numerics.n}, "
                   f"to strain {P.shear.strain:g} -> {P.output.folder}", flush=True)

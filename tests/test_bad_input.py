@@ -9,6 +9,7 @@ a wrongly accepted input would run a tiny case (n = 8, 10 steps) and fail the te
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -780,3 +781,29 @@ def test_sweep_worker_stopped_outside_a_case_is_not_failed(tmp_path, monkeypatch
     assert sweep._spawn(tmp_path, 1, ["SIGTERM"]) == 5
     err = capsys.readouterr().err
     assert "worker 0 stopped by SIGTERM while it held no case" in err and "failed" not in err
+
+
+def _ellipse(a, b, angle=0.0):
+    return {"shape": "ellipse", "center": [0.5, 0.5], "axes": [a, b], "angle": angle}
+
+
+@pytest.mark.parametrize("body, words", [
+    (_ellipse(0.2, 1e-300), "its smallest half-width 1e-300 is under 0.25 of a cell"),
+    (_ellipse(0.2, 0.01), "bodies[0] (ellipse): its smallest half-width 0.01 is under 0.25"),
+    (_ellipse(0.2, 0.1, 1e9), "angle must be in [-1000, 1000] rad"),
+])
+def test_bodies_get_the_refusals_disks_get(body, words):
+    """The refusals come from the shape (its inner distance), so an ellipse gets a disk's."""
+    with pytest.raises(ValueError, match=re.escape(words)):
+        Parameters.of(n=16, bodies=[body]).check()
+
+
+@pytest.mark.parametrize("body, words", [
+    (_ellipse(0.2, 0.05), "bodies[0] (ellipse): its smallest half-width 0.05 is only 0.8 cells"),
+    (_ellipse(0.49, 0.2), "its reach 0.49 leaves 0.02 (0.32 cells) between the body and its "
+                          "periodic image"),
+])
+def test_bodies_get_the_warnings_disks_get(body, words):
+    P = Parameters.of(n=16, bodies=[body])
+    P.check()
+    assert any(words in w for w in P.particles.warnings(1.0, 1.0, 16))

@@ -404,6 +404,14 @@ def sweep(cases: list[Case], folder, tol: float, max_strain: float, comm, jobs: 
         write_text(folder / SWEEP_FILE, json.dumps(
             {"tol": tol, "max_strain": max_strain,
              "cases": [c.to_dict() for c in cases]}, indent=1) + "\n")
+        said: dict[str, list[str]] = {}   # the bodies' warnings, once each, with their cases
+        for c in cases:
+            N = c.params.numerics
+            for w in c.params.particles.warnings(N.L, N.H, N.n):
+                said.setdefault(w, []).append(c.name)
+        for w, names in said.items():
+            print(f"warning: {w} ({', '.join(names[:3])}{', ...' if len(names) > 3 else ''})",
+                  file=sys.stderr)
     comm.barrier()
     monitor = Monitor(cases, tol, max_strain, progress) if comm.rank == 0 else None
     if monitor is not None and monitor.reported:

@@ -40,6 +40,10 @@ ETA_P_MIN = 1e-10
 #: the radius below which a run is warned of as under-resolved (the paper's: 5 cells).
 RADIUS_CELLS_MIN = 0.25
 RADIUS_CELLS_WARN = 2
+#: a mesh finer than this is past any machine (the refusals' advice stops there).
+N_MAX = 100_000
+#: the largest |angle| of a body (rad): beyond, cos and sin of it lose digits to round-off.
+ANGLE_MAX = 1000.0
 #: Most frames of a movie (each is kept as a picture in the run folder).
 MOVIE_MAX = 2000
 
@@ -262,10 +266,13 @@ class Particles:
         _need(self.points is None or np.size(self.points) in (1, self.count),
               f"points = {self.points}: give one count, or one per {word} ({self.count})")
         h = min(L, H) / n
-        for i, r in enumerate(d.reshape(-1, 3)[:, 2]):
-            _need(r >= RADIUS_CELLS_MIN * h, f"disk {i}: radius = {r:g} is under "
-                  f"{RADIUS_CELLS_MIN} of a cell (h = {h:.3g} at n = {n}): the mesh cannot "
-                  f"see it; give n >= {math.ceil(RADIUS_CELLS_MIN * min(L, H) / r)}")
+        for i, rec in enumerate(self.records()):
+            r, size = _size(i, rec, len(d))
+            need = RADIUS_CELLS_MIN * min(L, H) / r
+            _need(r >= RADIUS_CELLS_MIN * h, f"{size} is under {RADIUS_CELLS_MIN} of a cell "
+                  f"(h = {h:.3g} at n = {n}): the mesh cannot see it; " + (
+                      f"give n >= {math.ceil(need)}" if need <= N_MAX else
+                      f"no mesh can (n >= {need:.3g} would be needed): is its size right?"))
         default = self.default_points(h)
         counts = default if self.points is None else \
             np.broadcast_to(np.array(self.points, dtype=object), (self.count,)).tolist()
@@ -286,25 +293,30 @@ class Particles:
         radius under :data:`RADIUS_CELLS_WARN` cells, fewer points than half the default
         (points more than two elements apart), or a disk so close to the limit radius that
         fewer than two cells lie between it and its own periodic image."""
-        d = np.array(self.disks, dtype=float).reshape(-1, 3)
         h, out = min(L, H) / n, []
         counts = np.broadcast_to(np.array(self.points if self.points is not None else 0),
-                                 (self.count,))[:len(d)]            # the disks come first
-        for i, (r, m) in enumerate(zip(d[:, 2], counts)):
+                                 (self.count,))
+        for i, (rec, m) in enumerate(zip(self.records(), counts)):
+            shape = shape_of(rec)
+            r, size = _size(i, rec, len(self.disks))
+            name = size.split(":")[0]
             if r < RADIUS_CELLS_WARN * h:
-                out.append(f"disk {i}: radius = {r:g} is only {r / h:.2g} cells (h = {h:.3g} "
-                           f"at n = {n}): under-resolved; n >= "
-                           f"{math.ceil(RADIUS_CELLS_WARN * min(L, H) / r)} gives "
-                           f"{RADIUS_CELLS_WARN} cells")
-            if m and m < default_count(2 * math.pi * r, h) / 2:
-                out.append(f"disk {i}: {m} collocation points, {2 * math.pi * r / m / h:.2g} "
+                out.append(f"{size} is only {r / h:.2g} cells (h = {h:.3g} at n = {n}): "
+                           f"under-resolved; n >= {math.ceil(RADIUS_CELLS_WARN * min(L, H) / r)}"
+                           f" gives {RADIUS_CELLS_WARN} cells")
+            default = default_count(shape.perimeter, h)
+            if m and m < default / 2:
+                out.append(f"{name}: {m} collocation points, {shape.perimeter / m / h:.2g} "
                            f"cells apart on the ring: under-resolved (the default is "
-                           f"{default_count(2 * math.pi * r, h)}, about one per element)")
-            gap = min(L, H) - 2 * r
+                           f"{default}, about one per element)")
+            gap = min(L, H) - 2 * shape.reach
             if gap < 2 * h:
-                out.append(f"disk {i}: radius = {r:g} leaves {gap:.3g} ({gap / h:.2g} cells) "
-                           f"between the disk and its periodic image, near the limit "
-                           f"min(L, H)/2 = {min(L, H) / 2:g}: the gap is not resolved")
+                reach = f"radius = {r:g}" if rec["shape"] == "circle" else \
+                    f"its reach {shape.reach:g}"
+                out.append(f"{name}: {reach} leaves {gap:.3g} ({gap / h:.2g} cells) between "
+                           f"the {'disk' if rec['shape'] == 'circle' else 'body'} and its "
+                           f"periodic image, near the limit min(L, H)/2 = {min(L, H) / 2:g}: "
+                           "the gap is not resolved")
         return out
 
     def default_points(self, h: float) -> list[int]:
@@ -325,6 +337,18 @@ class Particles:
         return Bodies.of(records, pts)
 
 
+def _size(i: int, rec: dict, disks: int) -> tuple[float, str]:
+    """(the smallest half-width of body i, its words): a disk's radius, another shape's
+    inner distance (an ellipse's minor semi-axis); bodies after the ``disks`` disks are
+    numbered from 0 among the bodies."""
+    shape = shape_of(rec)
+    if rec["shape"] == "circle" and i < disks:
+        return shape.inner, f"disk {i}: radius = {shape.inner:g}"
+    k = i - disks
+    return shape.inner, (f"bodies[{k}] ({rec['shape']}): its smallest half-width "
+                         f"{shape.inner:g}")
+
+
 def _check_body(i: int, rec, L: float, H: float) -> None:
     """Refuse a bad record of body i (:attr:`Particles.bodies`)."""
     what = f"bodies[{i}] = {rec}"
@@ -340,6 +364,9 @@ def _check_body(i: int, rec, L: float, H: float) -> None:
     _need(c.shape == (2,) and 0 <= c[0] < L and 0 <= c[1] < H,
           f"{what}: centre must be [x, y] in [0, L) x [0, H) = [0, {L:g}) x [0, {H:g})")
     _need(isinstance(rec.get("angle", 0.0), numbers.Real), f"{what}: angle must be a number")
+    _need(abs(rec.get("angle", 0.0)) <= ANGLE_MAX, f"{what}: angle must be in [-{ANGLE_MAX:g}, "
+          f"{ANGLE_MAX:g}] rad (give it modulo pi: a larger angle loses its rotation's digits "
+          "to round-off)")
     try:
         cls.read(rec).check(min(L, H) / 2)
     except (TypeError, ValueError) as err:
