@@ -807,3 +807,21 @@ def test_bodies_get_the_warnings_disks_get(body, words):
     P = Parameters.of(n=16, bodies=[body])
     P.check()
     assert any(words in w for w in P.particles.warnings(1.0, 1.0, 16))
+
+
+@pytest.mark.parametrize("option, words", [
+    ("ksp_type=cg", "ksp_type (--petsc-option): the saddle solve is an LU factorisation"),
+    ("pc_type=jacobi", "pc_type (--petsc-option): the saddle solve"),
+    ("pc_factor_mat_solver_type=superlu", "not change its type"),
+    ("mat_mumps_icntl_14=abc", "mat_mumps_icntl_14 = 'abc' (--petsc-option): MUMPS takes an "
+                               "integer there"),
+    ("mat_mumps_cntl_1=x", "MUMPS takes a number there"),
+])
+def test_petsc_options_that_change_the_solver_or_are_malformed(tmp_path, capsys, option, words):
+    """--petsc-option that would change the solver's type, or a MUMPS value of the wrong kind:
+    exit 2 naming the option, before PETSc sees it (was a traceback of PETSc, or MUMPS blamed
+    for the user's option)."""
+    code, err = run_demo("single_particle", ["--petsc-option", option, "--n", "4", "--strain",
+                                             "0.02", "--output", str(tmp_path / "o")], capsys)
+    assert code == 2 and words in " ".join(err.split()), err
+    assert listing(tmp_path) == []

@@ -40,6 +40,8 @@ ETA_P_MIN = 1e-10
 #: the radius below which a run is warned of as under-resolved (the paper's: 5 cells).
 RADIUS_CELLS_MIN = 0.25
 RADIUS_CELLS_WARN = 2
+#: PETSc options that would change the saddle solver's type (refused: --solver chooses it).
+SOLVER_TYPE_KEYS = ("ksp_type", "pc_type", "pc_factor_mat_solver_type", "mat_type")
 #: a mesh finer than this is past any machine (the refusals' advice stops there).
 N_MAX = 100_000
 #: the largest |angle| of a body (rad): beyond, cos and sin of it lose digits to round-off.
@@ -466,6 +468,18 @@ class Numerics:
                   f"petsc_options: {k!r} = {v!r} (--petsc-option KEY=VALUE): give an option "
                   "name without the leading '-' or the prefix fdsusp_saddle_, and a value, as "
                   "mat_mumps_icntl_14=200")
+            _need(k not in SOLVER_TYPE_KEYS, f"petsc_options: {k} (--petsc-option): the saddle "
+                  "solve is an LU factorisation by MUMPS, factored once where it can be; the "
+                  "option may tune it (mat_mumps_icntl_*, mat_mumps_cntl_*) but not change its "
+                  "type (choose a solver with --solver)")
+            kind = int if k.startswith("mat_mumps_icntl_") else \
+                float if k.startswith("mat_mumps_cntl_") else None
+            if kind is not None:
+                try:
+                    kind(str(v))
+                except ValueError:
+                    _need(False, f"petsc_options: {k} = {v!r} (--petsc-option): MUMPS takes "
+                          f"{'an integer' if kind is int else 'a number'} there")
 
 
 @dataclass
