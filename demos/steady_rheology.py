@@ -133,6 +133,9 @@ def arguments(argv=None) -> argparse.Namespace:
                     help="skip the explicit-stability checks on dt")
     ap.add_argument("--solver", choices=list(fdsusp.SOLVERS), help="saddle solver "
                     f"({BASE.numerics.solver})")
+    ap.add_argument("--petsc-option", action="append", dest="petsc_option",
+                    metavar="KEY=VALUE", help="a PETSc option of every case's saddle solve, "
+                    "without the leading '-', e.g. mat_mumps_icntl_14=200; repeat for several")
     ap.add_argument("--output", default=OUTPUT, help=f"sweep folder ({OUTPUT})")
     ap.add_argument("--overwrite", action="store_true", help="redo every case (removes the "
                     "cases' folders first)")
@@ -183,6 +186,9 @@ def grid(a: argparse.Namespace) -> tuple[list[Case], dict]:
     law_params = cli.law_params_given(a)
     if law_params:
         given["law_params"] = law_params
+    petsc = cli.petsc_options_given(a)
+    if petsc:
+        given["petsc_options"] = petsc
     base = BASE.replace(n=n, allow_large_dt=a.allow_large_dt, **given)
     out = Path(a.output)
     cases = []

@@ -742,6 +742,8 @@ def test_ellipse_orbits_refuses_too_many_steps(tmp_path, capsys):
     ("ellipse_orbits", ["--we", "1", "--newtonian"], "--we, --newtonian: each case sets"),
     ("ellipse_orbits", ["--strain", "3"], "--strain: each case sets"),
     ("ellipse", ["--movie", "0"], "the strain between frames must be > 0"),
+    ("steady_rheology", ["--radii", "0.2", "--we", "0.5", "--petsc-option", "pc_type=lu"],
+     "pc_type (--petsc-option): the saddle solve"),
     ("steady_rheology", ["--radii", "0.2", "--we", "0.5", "--write-every", "0"],
      "write_every = 0 must be an integer >= 1"),
 ])
