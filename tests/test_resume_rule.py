@@ -99,3 +99,16 @@ def test_studies_say_how_they_go_on(tmp_path, capsys, name, words):
     with pytest.raises(SystemExit) as stop:
         demo(name).main(["--resume", str(tmp_path)])
     assert stop.value.code == 2 and words in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("strain", ["nan", "inf"])
+def test_resume_to_a_strain_that_is_no_number_names_it(tmp_path, capsys, strain):
+    """--resume with --strain nan or inf: exit 2 naming --strain (was a traceback)."""
+    out = tmp_path / "run"
+    assert demo("startup_shear").main(["--n", "4", "--dt", "0.02", "--strain", "0.04",
+                                       "--no-progress", "--output", str(out)]) == 0
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as stop:
+        demo("startup_shear").main(["--resume", str(out), "--strain", strain, "--no-progress"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and f"--strain {strain}: the final strain must be" in err, err

@@ -328,6 +328,9 @@ def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
                          "its first part ran other equations; start it again, or pass "
                          "--allow-changed-forms to continue with the files as they are now")
     new = {k: getattr(args, k) for k in RESUME_OPTIONS if getattr(args, k, None) is not None}
+    if "strain" in new and not (math.isfinite(new["strain"]) and new["strain"] > 0):
+        raise ValueError(f"--strain {new['strain']:g}: the final strain must be a finite "
+                         "number > 0")
     # a reversal stays where it was, whatever --strain
     P = P.extended(new.pop("strain", P.shear.strain)).replace(output=str(folder), **new)
     step = ck["step"]
