@@ -827,3 +827,18 @@ def test_petsc_options_that_change_the_solver_or_are_malformed(tmp_path, capsys,
                                              "0.02", "--output", str(tmp_path / "o")], capsys)
     assert code == 2 and words in " ".join(err.split()), err
     assert listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("particles, words", [
+    ({"disks": [[]]}, "disks = [[]]: each disk is [x, y, radius], three numbers"),
+    ({"disks": [["0.5", 0.5, 0.1]]},
+     "disks = [['0.5', 0.5, 0.1]]: must be a list of lists of numbers"),
+    ({"bodies": [{}]}, "bodies[0] = {}: give {\"shape\""),
+    ({"bodies": [{"shape": "ellipse", "center": ["a", 0.5], "axes": [0.2, 0.1]}]},
+     "centre must be [x, y] in [0, L)"),
+])
+def test_records_of_bodies_with_holes_are_named(particles, words):
+    """Empty or non-numeric disks and bodies (a record edited by hand, the API): a ValueError
+    naming them (was 'not enough values to unpack', 'could not convert string')."""
+    with pytest.raises(ValueError, match=re.escape(words)):
+        Parameters.of(n=16, **particles).check()

@@ -251,9 +251,10 @@ class Particles:
             _need(v >= 0, f"{name} = {v} must be >= 0")
         _need((self.repulsion > 0) == (self.repulsion_range > 0), "repulsion and "
               "repulsion_range: give both > 0 to switch the repulsion on, or neither")
+        _need(all(isinstance(x, (list, tuple)) and len(x) == 3 and all(
+            isinstance(v, numbers.Real) for v in x) for x in self.disks),
+              f"disks = {self.disks}: each disk is [x, y, radius], three numbers")
         d = np.array(self.disks, dtype=float)
-        _need(d.size == 0 or d.ndim == 2 and d.shape[1] == 3,
-              f"disks = {self.disks}: each disk is [x, y, radius]")
         rmax = min(L, H) / 2
         for i, (x, y, r) in enumerate(d.reshape(-1, 3)):
             _need(0 < r < rmax, f"disk {i}: radius = {r:g} must be in (0, {rmax:g}) "
@@ -362,7 +363,10 @@ def _check_body(i: int, rec, L: float, H: float) -> None:
     _need(set(rec) <= keys and set(cls.KEYS) | {"center"} <= set(rec),
           f"{what}: the keys of shape {rec['shape']!r} are {', '.join(sorted(keys))} "
           "(angle optional)")
-    c = np.asarray(rec["center"], dtype=float)
+    try:
+        c = np.asarray(rec["center"], dtype=float)
+    except (TypeError, ValueError):
+        c = np.full(1, np.nan)
     _need(c.shape == (2,) and 0 <= c[0] < L and 0 <= c[1] < H,
           f"{what}: centre must be [x, y] in [0, L) x [0, H) = [0, {L:g}) x [0, {H:g})")
     _need(isinstance(rec.get("angle", 0.0), numbers.Real), f"{what}: angle must be a number")
