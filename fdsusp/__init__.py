@@ -7,8 +7,9 @@ The public API (``demos/tutorial.py`` shows it at work)::
                                              law_params={"alpha": 0.1}),
                           particles=fdsusp.Particles(disks=[[0.3, 0.5, 0.1], [0.7, 0.5, 0.1]]))
     sim = fdsusp.Simulation(P)          # builds; writes nothing
-    row = sim.advance(until=1.0)        # steps to strain 1; the last time-series row
-    fdsusp.Runner(sim).run()            # goes on to the final strain, writing P.output.folder
+    row = sim.advance(until=1.0)        # steps in memory to strain 1: its last row
+    sim.close()
+    fdsusp.Runner(fdsusp.Simulation(P)).run()   # a run that writes P.output.folder
 
 - :class:`Simulation` (the run in memory), :class:`Runner` (a run that writes its folder),
   :class:`Observer` (a new output);
