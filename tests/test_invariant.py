@@ -94,6 +94,9 @@ def test_invariant_equals_direct(case):
     assert close(got[:, level], ref[:, level]) < 1e-9
     stats = sim.flow.solver.stats
     assert stats["refills"] >= 2, stats
+    # S by its single-precision Cholesky factors at every step (fdsusp.fem.solvers.schur_factor)
+    factors = sim.flow.solver.factors
+    assert factors["single"] == len(got) and factors["double"] == factors["lu"] == 0, factors
     if case == "2 crossing":               # some ring point was relocated
         y = got[:, [sim.columns.index(f"y_{i}") for i in range(2)]]
         assert ((y + 0.15 > 1) | (y - 0.15 < 0)).any()
@@ -225,3 +228,47 @@ def test_solver_benchmark_refuses_bad_input(tmp_path, python, args, words):
                         str(tmp_path / "out")], capture_output=True, text=True)
     assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def _git_checkout() -> bool:
+    import subprocess
+
+    from support import ROOT
+
+    r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True)
+    return r.returncode == 0
+
+
+@pytest.mark.serial
+def test_floor_benchmark_runs(python):
+    """benchmarks/schur_floor.py at toy size against this checkout's own HEAD: a row per
+    revision with every part of the step (the times themselves are not asserted)."""
+    import subprocess
+
+    from support import ROOT
+
+    if not _git_checkout():
+        pytest.skip("not a git checkout (the benchmark archives a revision)")
+    r = subprocess.run([python, str(ROOT / "benchmarks" / "schur_floor.py"), "--cases", "2:8",
+                        "--steps", "1", "--before", "HEAD"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rows = [line.split() for line in r.stdout.splitlines() if line.split()[:1] == ["2:8"]]
+    assert [row[:2] for row in rows] == [["2:8", "HEAD"], ["2:8", "this"]], r.stdout
+    assert all(float(x) >= 0 for row in rows for x in row[2:9]), r.stdout
+    assert r.stdout.count("invariant solver:") == 2, r.stdout       # each run's report
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("args, words", [(["--cases", "2x8"], "--cases"),
+                                         (["--cases", "0:8"], "--cases"),
+                                         (["--steps", "0"], "--steps"),
+                                         (["--before", "no-such-revision"], "--before")])
+def test_floor_benchmark_refuses_bad_input(python, args, words):
+    """Bad options: exit 2 and a message naming the option, before anything runs."""
+    import subprocess
+
+    from support import ROOT
+
+    r = subprocess.run([python, str(ROOT / "benchmarks" / "schur_floor.py"), *args],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr

@@ -30,6 +30,8 @@ def test_schur_equals_direct(newtonian):
     got, sim = series(P, "schur")
     stats = sim.flow.solver.stats
     assert stats["refills"] >= 3 and stats["dropped"] > 0, stats
+    factors = sim.flow.solver.factors               # S by single precision at every step
+    assert factors["single"] == len(got) and factors["double"] == factors["lu"] == 0, factors
     # the rings did cross: some collocation point was relocated at some step
     y = got[:, [sim.columns.index(f"y_{i}") for i in range(2)]]
     assert ((y + 0.15 > 1) | (y - 0.15 < 0)).any()
@@ -69,20 +71,28 @@ def test_inverse_columns_are_the_inverse():
         assert np.abs(y.getArray() - e).max() < 1e-10
 
 
-def test_slots_hold_the_entries():
-    """Slots over random sets of unknowns coming and going (with growth) hold exactly the
-    entries of a fixed symmetric matrix at the unknowns held."""
+@pytest.mark.parametrize("spare", [1.05, 1.25])
+def test_slots_hold_the_entries(spare):
+    """Slots over random sets of unknowns coming and going (with growth, in place in the
+    buffer and into a new one) hold exactly the entries of a fixed symmetric matrix at the
+    unknowns held."""
     rng = np.random.default_rng(3)
-    A = rng.standard_normal((60, 60))
+    A = rng.standard_normal((600, 600))               # more rows than a block of moves
     A += A.T
-    s = Slots(60)
-    for _ in range(30):
-        keys = np.sort(rng.choice(60, rng.integers(1, 40), replace=False))
+    s = Slots(600, spare=spare)
+    grown = {"in place": 0, "new buffer": 0}
+    for it in range(60):                              # a set that grows, with ups and downs
+        count = min(450, 20 + 7 * it + int(rng.integers(0, 40)))
+        keys = np.sort(rng.choice(600, count, replace=False))
         s.keep(keys)
+        buf, cap = s._buf, len(s.key)
         s.add(keys, lambda rows, cols: A[np.ix_(rows, cols)], block=7)
+        if len(s.key) != cap:
+            grown["in place" if s._buf is buf else "new buffer"] += 1
         assert s.size == len(keys) and s.has(keys).all()
         pos = s.slot[keys]
         assert np.array_equal(s.M[np.ix_(pos, pos)], A[np.ix_(keys, keys)])
+    assert grown["in place"] >= 1 and grown["new buffer"] >= 1, grown
 
 
 def test_over_budget_goes_on_direct(monkeypatch):
@@ -102,3 +112,74 @@ def test_over_budget_goes_on_direct(monkeypatch):
         if kind == "SchurSolver":                    # refilled at every new unknown
             assert sim.flow.solver.stats["refills"] > 5
         assert np.abs(got - ref).max() < 1e-8 * max(1.0, np.abs(ref).max())
+
+
+def bordered_S(na: int, nb: int, cond: float, seed: int = 0):
+    """A hand-built S = [A C; C^T 0] with A = -Q diag(cond^-k/(na-1)) Q^T negative definite
+    of condition ``cond`` (Q random orthogonal, so that A's diagonal is about uniform and its
+    scaling does not help) and C (na, nb) random of full rank: the sign structure of the
+    moving rows' Schur complement (fdsusp.fem.solvers.schur_factor)."""
+    rng = np.random.default_rng(seed)
+    Q = np.linalg.qr(rng.standard_normal((na, na)))[0]
+    A = -(Q * np.logspace(0, -np.log10(cond), na)) @ Q.T
+    A = 0.5 * (A + A.T)
+    C = rng.standard_normal((na, nb))
+    S = np.block([[A, C], [C.T, np.zeros((nb, nb))]])
+    return S
+
+
+@pytest.mark.parametrize("cond, kind", [(1e4, "single"), (1e9, "double")])
+def test_schur_factor_reaches_the_stated_accuracy(cond, kind):
+    """S x = r for a hand-built S with a known x: the normwise backward error within the
+    stated bound sqrt(m) eps (LAPACK's dsposv), and so the error in x within cond(S) times
+    it; single precision where cond(A) eps_single < 1 (1e4), and at cond(A) = 1e9, where
+    single precision cannot converge, the factors computed again in double."""
+    from fdsusp.fem.solvers.schur_factor import EPS, SchurFactor
+
+    na, nb = 300, 12
+    S = bordered_S(na, nb, cond)
+    x_true = np.random.default_rng(1).standard_normal(na + nb)
+    r = S @ x_true
+    f = SchurFactor(S, nb)
+    x = f.solve(r)
+    assert f.kind == kind
+    m = na + nb
+    berr = np.abs(S @ x - r).max() / (np.abs(S).sum(axis=1).max() * np.abs(x).max())
+    assert berr <= np.sqrt(m) * EPS
+    ev = np.abs(np.linalg.eigvalsh(S))
+    assert np.abs(x - x_true).max() <= ev.max() / ev.min() * np.sqrt(m) * EPS \
+        * np.abs(x_true).max()
+
+
+def test_schur_factor_falls_back_to_lu():
+    """An S whose velocity block is not negative definite (one eigenvalue of A flipped): LU,
+    and the solution of the hand-built system to round-off."""
+    from fdsusp.fem.solvers.schur_factor import SchurFactor
+
+    S = bordered_S(80, 6, 1e3)
+    w, Q = np.linalg.eigh(S[:80, :80])
+    S[:80, :80] = (Q * np.where(np.arange(80) == 40, -w, w)) @ Q.T
+    x_true = np.linspace(-1.0, 2.0, 86)
+    f = SchurFactor(S, 6)
+    x = f.solve(S @ x_true)
+    assert f.kind == "lu"
+    assert np.abs(x - x_true).max() < 1e-9
+
+
+def test_moving_rows_schur_complement_signs():
+    """The S the solvers form has the sign structure the factorisation assumes: on 6 disks
+    its block on the rows touching velocities is negative definite and S has exactly as many
+    positive eigenvalues as body unknowns (3 a disk), measured by eigenvalues."""
+    from fdsusp.model.configurations import random_disks
+
+    P = Parameters.of(n=16, dt=0.0125, strain=0.0125, output="/dev/null", solver="invariant",
+                      disks=random_disks(6, 0.3, min_gap=0.02, seed=1))
+    sim = Simulation(P, MPI.COMM_WORLD)
+    sim.solve()
+    f = sim.flow.solver.factor
+    ev = np.linalg.eigvalsh(0.5 * (f.S + f.S.T))
+    evA = np.linalg.eigvalsh(0.5 * (f.S[:f.na, :f.na] + f.S[:f.na, :f.na].T))
+    assert f.nb == 18 and (evA < 0).all()
+    assert np.count_nonzero(ev > 0) == 18 and np.count_nonzero(ev < 0) == len(ev) - 18
+    assert f.kind == "single"
+    sim.close()

@@ -17,8 +17,10 @@ the distinct nodes) is invariant: K#[a, b] = K#[a - s, b - s] for every shift s 
 cells. K# is kept for the unknowns b of the first column of cells (8 n + 4 columns over all
 the nodes), so any entry of G is a lookup and a rank-|R| correction. The solver checks this
 against K0 solves when it starts and refuses a cell that is not invariant (a non-uniform
-mesh, say). The moving rows' block Gu = G[used, used] is then filled by lookups as rings
-enter other cells, without solves.
+mesh, say). The moving rows' block of G, Gu, is then filled by lookups as rings
+enter other cells, without solves. Gu holds G'' = G - U W U^T, table entries only; the
+rank-|R| rest enters S as one matrix product, (Bm V s)(Bm V)^T, instead of |R| products an
+entry of Gu (at 48 disks and n = 50 the lookups took 0.20 s a step, S 0.18 s).
 
 The lookup is exactly symmetric, entry by entry, whatever else is looked up with it: the
 table holds the mean of K#[a, b] and K#[b, a], the rank-|R| term is sum_k s_k V_ak V_bk
@@ -26,7 +28,7 @@ table holds the mean of K#[a, b] and K#[b, a], the rank-|R| term is sum_k s_k V_
 So Gu is known from its unknowns alone: a checkpoint keeps their list, not Gu (321 MB at 24
 disks and n = 50), and a resumed run looks Gu up again and goes on as if it had not stopped
 (under MPI with the tables, saved once). Memory: Gu (dense on the unknowns the rows touch),
-K# (64 n^3 numbers: 0.5 GB at n = 100), V and s V (2 (3n + 4) numbers a velocity unknown).
+K# (64 n^3 numbers: 0.5 GB at n = 100), V (3n + 4 numbers a velocity unknown).
 """
 
 from __future__ import annotations
@@ -35,9 +37,10 @@ from petsc4py import PETSc
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import blas
 
 from fdsusp.fem.boundary import SideNodes
-from fdsusp.fem.solvers.schur import SchurSolver, Slots, cache_budget
+from fdsusp.fem.solvers.schur import SchurSolver, Slots, cache_budget, mirror_lower
 
 __all__ = ["InvariantSolver"]
 
@@ -188,7 +191,6 @@ class InvariantSolver(SchurSolver):
     def _derive(self) -> None:
         """The arrays the lookup reads, from the tables."""
         self.Kref_flat = self.Kref.reshape(-1)
-        self.Vs = self.V * self.sign
 
     def _check(self) -> None:
         """The lookup against K0 solves at three unknowns (inside, on the top and at the
@@ -221,19 +223,43 @@ class InvariantSolver(SchurSolver):
         """G[A, B] (A, B positions in vel): the transpose of G[B, A] bit for bit, and each
         entry the same whatever else is looked up (einsum sums in a fixed order, BLAS does
         not)."""
+        out = self._G2(A, B)
+        out += np.einsum("ik,jk->ij", self.V[A] * self.sign, self.V[B])
+        return out
+
+    def _G2(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """G''[A, B] = G[A, B] - (V s V^T)[A, B] (A, B positions in vel): table entries only,
+        the transpose of G''[B, A] bit for bit."""
         r = self.ref
         out = self._K(A, B)
         out -= self._K(r, B)[self.gc[A]] + self._K(A, r)[:, self.gc[B]]   # at ref_c(a), ref_c(b)
         out += self._K(r, r)[np.ix_(self.gc[A], self.gc[B])]
-        out += np.einsum("ik,jk->ij", self.Vs[A], self.V[B])
         return out
 
     def _entries(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """G at the unknowns rows x cols."""
-        return self.lookup(self.pos[rows], self.pos[cols])
+        """G'' at the unknowns rows x cols (Gu holds G'': its rank-|R| rest is added to S,
+        :meth:`product`)."""
+        return self._G2(self.pos[rows], self.pos[cols])
+
+    def product(self, B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
+        """B G B^T from Gu = G''[used, used] (B's columns at Gu's slots): the lower triangle
+        of B G'' B^T (:meth:`fdsusp.fem.solvers.schur.SchurSolver.lower_product`), plus the
+        rank-|R| rest (B V s)(B V)^T by two symmetric rank-k updates (BLAS dsyrk, one per sign
+        of s; B V by rows in B's own order, so that S does not depend on the slots and a
+        resumed run forms the same S), mirrored."""
+        S = SchurSolver.lower_product(B, M, rows)
+        at = self.pos[self.Gu.key[B.indices]]
+        BV = sp.csr_matrix((B.data, at, B.indptr), shape=(B.shape[0], len(self.vel))) @ self.V
+        for s in (1.0, -1.0):                  # into S's lower triangle (Fortran's upper)
+            part = np.ascontiguousarray(BV[:, self.sign == s])
+            if part.shape[1]:
+                out = blas.dsyrk(s, part.T, beta=1.0, c=S.T, trans=1, overwrite_c=1)
+                assert np.shares_memory(out, S)
+        mirror_lower(S)
+        return S
 
     def _hold(self, used: np.ndarray, band) -> None:
-        """Gu = G[used, used], the new unknowns' entries by lookup (``band`` is not needed)."""
+        """Gu = G''[used, used], the new unknowns' entries by lookup (``band`` is not needed)."""
         p = self.pos[used]
         if (p < 0).any():
             raise RuntimeError("the moving rows touch unknowns other than the velocity's")
@@ -262,19 +288,17 @@ class InvariantSolver(SchurSolver):
 
     def restore(self, cache: dict[str, np.ndarray]) -> None:
         """Take the tables, if saved, and Gu: looked up on its unknowns (a checkpoint of an
-        earlier version with Gu itself: taken as it was)."""
+        earlier version with Gu = G itself: its unknowns looked up, as Gu now holds G'')."""
         if all(f"invariant_{k}" in cache for k in self.TABLES):
             for k in self.TABLES:
                 setattr(self, k, cache[f"invariant_{k}"].copy())
             self._derive()
             self._tables_saved = True
-        if "Gu" in cache:
-            super().restore(cache)
-        elif "Gu_keys" in cache:
+        if "Gu_keys" in cache:
             self.Gu = Slots(self.N, self.Gu.budget, self.Gu.spare)
             self.Gu.add(cache["Gu_keys"], self._entries, self.block)
 
     def report(self) -> str:
         s = self.stats
         return (f"invariant solver: {s['columns']} unknowns looked up in {s['refills']} "
-                f"blocks (lookup checked to {self.check_error:.1e})")
+                f"blocks (lookup checked to {self.check_error:.1e}); {self.factor_report()}")

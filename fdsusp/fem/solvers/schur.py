@@ -19,7 +19,8 @@ disk has to move about a cell before its next block; unknowns no longer near any
 dropped then. K0 is symmetric, so a column of K0^-1 is also its row. G, and its part Gu on
 the unknowns the rows touch at this step, are held in :class:`Slots`, so that unknowns come and
 go without copying the rest. A step costs two solves with the factors and dense algebra of the
-size of the moving rows.
+size of the moving rows: S is factored by its sign structure, in single precision refined in
+double (:mod:`fdsusp.fem.solvers.schur_factor`).
 """
 
 from __future__ import annotations
@@ -32,13 +33,13 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
 from fdsusp.fem.solvers import CacheFull, Solver
 from fdsusp.fem.solvers.direct import SaddleSolver
+from fdsusp.fem.solvers.schur_factor import SchurFactor
 
-__all__ = ["SchurSolver", "Slots", "cache_budget"]
+__all__ = ["SchurSolver", "Slots", "cache_budget", "mirror_lower"]
 
 
 def cache_budget(comm) -> float:
@@ -49,6 +50,16 @@ def cache_budget(comm) -> float:
         return float(gb) * 1e9
     total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     return total / 4 / comm.size
+
+
+def mirror_lower(S: np.ndarray, block: int = 256) -> None:
+    """Set the upper triangle of the square S to the transpose of its lower one, in place."""
+    m = len(S)
+    for j in range(0, m, block):
+        S[j:j + block, j + block:] = S[j + block:, j:j + block].T
+        D = S[j:j + block, j:j + block]
+        up = np.triu_indices(len(D), 1)
+        D[up] = D.T[up]
 
 
 class Slots:
@@ -67,13 +78,50 @@ class Slots:
         self.slot = np.full(N, -1, dtype=np.int64)     # slot of each unknown, -1: not held
         self.key = np.zeros(0, dtype=np.int64)         # unknown in each slot, -1: free
         self.M = np.zeros((0, 0))
+        self._buf = np.zeros(0)                        # M's memory, M at its start
+        self.reserve = 1.5                             # buffer per slot, per side, when new
 
     @property
     def size(self) -> int:
         return int(np.count_nonzero(self.key >= 0))
 
+    def _resize(self, held: np.ndarray, cap: int) -> None:
+        """M on ``cap`` slots, the ``held`` ones (ascending) first in their order, zeros
+        elsewhere. In place when the buffer has room: the held rows and columns moved to the
+        front, then the rows spread to the new length, backwards, so no two copies of M exist
+        at once; else into a new buffer with room to grow (its untouched pages are not
+        resident)."""
+        k, old = len(held), len(self.key)
+        if self._buf.size >= cap * cap:
+            buf, M = self._buf, self.M
+            for i in range(0, k, 256):                  # rows i.. from held[i..] >= i..
+                rows = held[i:i + 256]
+                M[i:i + len(rows), :k] = M[rows][:, held]
+            for i in range(k - 1, -1, -1):              # from i * old to i * cap >= i * old
+                buf[i * cap:i * cap + k] = buf[i * old:i * old + k]
+                buf[i * cap + k:(i + 1) * cap] = 0.0
+            buf[k * cap:cap * cap] = 0.0
+        else:
+            room = max(cap * cap, int(min((self.reserve * cap)**2, self.budget / 8)))
+            buf = np.zeros(room)
+            M = buf[:cap * cap].reshape(cap, cap)
+            for i in range(0, k, 1024):                 # by rows: no third copy of M
+                rows = held[i:i + 1024]
+                M[i:i + len(rows), :k] = self.M[rows][:, held]
+            self._buf = buf
+        self.M = self._buf[:cap * cap].reshape(cap, cap)
+
     def has(self, keys: np.ndarray) -> np.ndarray:
         return self.slot[keys] >= 0
+
+    def take(self, keys: np.ndarray, M: np.ndarray) -> None:
+        """Hold exactly the unknowns ``keys``, in slots 0, 1, ..., with the entries M
+        (copied as they are)."""
+        self.slot[:] = -1
+        self.key = keys.copy()
+        self.slot[keys] = np.arange(len(keys))
+        self._buf = np.array(M, dtype=np.float64).reshape(-1)
+        self.M = self._buf.reshape(len(keys), len(keys))
 
     def keep(self, keys: np.ndarray) -> None:
         """Free the slots of the unknowns not in ``keys``."""
@@ -108,9 +156,8 @@ class Slots:
                 cap = len(held) + len(new)
                 if 8.0 * (cap**2 + len(self.key)**2) > self.budget:
                     raise CacheFull(f"{cap} cached unknowns need {8e-9 * cap**2:.1f} GB")
-            M = np.zeros((cap, cap))
-            M[:len(held), :len(held)] = self.M[np.ix_(held, held)]
-            self.M, key = M, np.full(cap, -1, dtype=np.int64)
+            self._resize(held, cap)
+            key = np.full(cap, -1, dtype=np.int64)
             key[:len(held)] = self.key[held]
             self.key = key
             self.slot[key[:len(held)]] = np.arange(len(held))
@@ -152,6 +199,8 @@ class SchurSolver(Solver):
         #: columns of K0^-1 computed, the blocks of them, the seconds they took, and the
         #: columns dropped from the cache
         self.stats = {"columns": 0, "refills": 0, "seconds": 0.0, "dropped": 0}
+        #: the factorisations of S by precision (SchurFactor.kind) and refinement steps
+        self.factors = {"single": 0, "double": 0, "lu": 0, "steps": 0, "solves": 0}
         self._saved_refills = -1                        # at the last shared_state()
 
     name = "schur"
@@ -170,7 +219,15 @@ class SchurSolver(Solver):
     def report(self) -> str:
         s = self.stats
         return (f"schur solver: {s['columns']} columns of K0^-1 in {s['refills']} blocks, "
-                f"{s['seconds']:.1f} s")
+                f"{s['seconds']:.1f} s; {self.factor_report()}")
+
+    def factor_report(self) -> str:
+        """How S was factored (:class:`fdsusp.fem.solvers.schur_factor.SchurFactor`), for
+        report()."""
+        f = self.factors
+        kinds = ", ".join(f"{f[k]} {k}" for k in ("single", "double", "lu") if f[k])
+        steps = f["steps"] / max(f["solves"], 1)
+        return f"S factored {kinds or 'never'}, {steps:.1f} refinement steps a solve"
 
     def cache(self, *names: str) -> dict[str, np.ndarray]:
         """The cached parts of K0^-1, "G" and (or) "Gu", by unknown (for a checkpoint)."""
@@ -189,10 +246,7 @@ class SchurSolver(Solver):
         for name, C in (("G", self.G), ("Gu", self.Gu)):
             if name not in cache:
                 continue
-            keys = cache[f"{name}_keys"]
-            C.slot[:] = -1
-            C.key, C.M = keys.copy(), cache[name].copy()
-            C.slot[keys] = np.arange(len(keys))
+            C.take(cache[f"{name}_keys"], cache[name])
         self._saved_refills = int(self.stats["refills"])
 
     def set_rows(self, B: sp.csr_matrix, D: sp.csr_matrix | None = None,
@@ -210,8 +264,12 @@ class SchurSolver(Solver):
         """
         m = B.shape[0]
         self.m, self.fixed = m, np.asarray(fixed)
-        self.moving = np.setdiff1d(np.arange(m), self.fixed)
-        Bm = B[self.moving].tocsr()
+        moving = np.setdiff1d(np.arange(m), self.fixed)
+        Bm = B[moving].tocsr()
+        # the rows touching velocities first, then the bodies' unknowns (SchurFactor)
+        touch = np.diff(Bm.indptr) > 0
+        order = np.concatenate([np.flatnonzero(touch), np.flatnonzero(~touch)])
+        self.moving, Bm = moving[order], Bm[order]
         used = np.unique(Bm.indices)                    # touched unknowns
         self._hold(used, band)
         self.used = used
@@ -219,20 +277,28 @@ class SchurSolver(Solver):
         self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
                                 shape=(len(self.moving), len(self.Gu.M)))
         S = -self.product(self.Bc, self.Gu.M)
-        if D is not None:
-            S += D[self.moving][:, self.moving].toarray()
-        self.lu = sla.lu_factor(S)
+        if D is not None:                               # its few entries, not a dense copy
+            Dm = D[self.moving][:, self.moving].tocoo()
+            S[Dm.row, Dm.col] += Dm.data
+        self.factor = SchurFactor(S, int(np.count_nonzero(~touch)))
+
+    def product(self, B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
+        """B M B^T for a sparse B and a symmetric dense M, exactly symmetric
+        (:meth:`lower_product` and its mirror)."""
+        S = SchurSolver.lower_product(B, M, rows)
+        mirror_lower(S)
+        return S
 
     @staticmethod
-    def product(B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
-        """B M B^T for a sparse B and a dense M, by blocks of ``rows`` rows of B M (whose
-        transpose, as a whole, would be copied at once: 1 s of the 3 s of a 48-disk step
-        at n = 100)."""
+    def lower_product(B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
+        """The lower triangle of B M B^T (by blocks of ``rows`` columns; the upper one is not
+        set), by blocks of ``rows`` rows of B M (whose transpose, as a whole, would be copied
+        at once: 1 s of the 3 s of a 48-disk step at n = 100)."""
         m = B.shape[0]
         S = np.empty((m, m))
         for i in range(0, m, rows):
             BM = B[i:i + rows] @ M
-            S[:, i:i + rows] = B @ np.ascontiguousarray(BM.T)
+            S[i:, i:i + rows] = B[i:] @ np.ascontiguousarray(BM.T)
         return S
 
     def _hold(self, used: np.ndarray, band: Callable[[], np.ndarray] | None) -> None:
@@ -344,7 +410,12 @@ class SchurSolver(Solver):
         z, _ = self.K0.solve(b, gf)
         zu = np.zeros(len(self.Gu.M))
         zu[self.Gu.slot[self.used]] = self._gather_x(z, self.used)
-        mu = sla.lu_solve(self.lu, gm - self.Bc @ zu)
+        f = self.factor
+        mu = f.solve(gm - self.Bc @ zu)
+        if len(f.steps) == 1:                           # its first solve: the kind is known
+            self.factors[f.kind] += 1
+        self.factors["steps"] += f.steps[-1]
+        self.factors["solves"] += 1
         if self.comm.size > 1:                          # the same on every rank
             mu = self.comm.bcast(mu, root=0)
         r = b.copy()

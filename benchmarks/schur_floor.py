@@ -1,0 +1,189 @@
+"""The step of the solver "invariant" at its parts, this checkout's against an earlier
+revision's (by default ``main``), side by side in one run.
+
+Each (case, revision) runs in a child process with that revision's ``fdsusp`` first on the
+path (``git archive`` into a temporary folder), so that its peak resident memory (VmHWM) is
+its own. A step is split where the solver is called: the lookups of the unknowns the rings
+enter (``_hold``), forming S = Dm - Bm G Bm^T (``product``), the rest of ``set_rows`` (its
+factorisation), the two solves with K0 and S (``solve``), the DG update (``polymer.step``)
+and the rest (assembly, bodies, output). Seconds per step over ``--steps`` steps after the
+set-up and the first solve; ratios are the earlier revision's over this one's.
+
+    nice -n 10 python3 benchmarks/schur_floor.py --cases 24:50 48:50 [--steps 5]
+    nice -n 10 python3 benchmarks/schur_floor.py --kernels 1134 1782 3418
+    python3 benchmarks/schur_floor.py --cases 2:12 --steps 2 --before HEAD   # toy size
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+PARTS = ("lookups", "form_S", "factor", "solve", "dg", "rest")
+
+
+def case(text: str) -> tuple[int, int]:
+    """DISKS:N (disks at the area fraction, cells per side) as an argparse type."""
+    try:
+        disks, n = (int(x) for x in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give DISKS:N, e.g. 24:50") from None
+    if disks < 1 or n < 4:
+        raise argparse.ArgumentTypeError(f"{text}: give at least 1 disk and n >= 4")
+    return disks, n
+
+
+def child(spec: dict) -> None:
+    """One case in this process; prints a JSON line."""
+    from mpi4py import MPI
+
+    import fdsusp
+    from fdsusp.model.configurations import random_disks
+    from fdsusp.parameters import Parameters
+    from fdsusp.run.simulation import Simulation
+
+    sys.path.insert(0, str(HERE))
+    from memory import status_kb
+    from steps import timed
+
+    n, k, steps = spec["n"], spec["disks"], spec["steps"]
+    dt = 0.25 / n
+    disks = random_disks(k, spec["phi"], min_gap=0.02, seed=spec["seed"])
+    P = Parameters.of(n=n, dt=dt, disks=disks, solver="invariant", strain=steps * dt,
+                      output="/dev/null")
+    t0 = time.perf_counter()
+    sim = Simulation(P, MPI.COMM_WORLD)
+    s = sim.flow.solver
+    clock = dict.fromkeys(("lookups", "form_S", "set_rows", "solve", "dg"), 0.0)
+    timed(s, "_hold", clock, "lookups")
+    timed(s, "product", clock, "form_S")
+    timed(s, "set_rows", clock, "set_rows")
+    timed(s, "solve", clock, "solve")
+    timed(sim.polymer, "step", clock, "dg")
+    rows = sim.rows()
+    next(rows)                                      # t = 0: the first solve
+    setup = time.perf_counter() - t0
+    clock.update(dict.fromkeys(clock, 0.0))
+    columns = s.stats["columns"]
+    t1 = time.perf_counter()
+    for _ in rows:
+        pass
+    step = (time.perf_counter() - t1) / steps
+    out = {k: v / steps for k, v in clock.items()}
+    out["factor"] = out.pop("set_rows") - out["lookups"] - out["form_S"]
+    out["rest"] = step - sum(out[p] for p in PARTS[:-1])
+    out.update(step=step, setup=setup, peak_gb=status_kb("VmHWM") / 1e6,
+               rows=len(s.moving), used=len(s.used), nnz=s.Bc.nnz,
+               new=(s.stats["columns"] - columns) / steps, module=fdsusp.__file__,
+               report=s.report())
+    print(json.dumps(out), flush=True)
+
+
+def kernels(sizes: list[int], repeat: int = 3) -> None:
+    """Seconds of the dense kernels of S at each size m (the least of ``repeat``): LU
+    (dgetrf), Cholesky in double and single precision (dpotrf, spotrf), and SchurFactor's
+    factors and one refined solve, on S = [A C; C^T 0] with A = -(X X^T / m + I) and 3 % body
+    rows."""
+    import numpy as np
+    import scipy.linalg as sla
+    from scipy.linalg import lapack
+
+    from fdsusp.fem.solvers.schur_factor import SchurFactor
+
+    def best(f, *args):
+        t = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            f(*args)
+            t.append(time.perf_counter() - t0)
+        return min(t)
+
+    def refined(S, nb, r):
+        return SchurFactor(S, nb).solve(r)
+
+    rng = np.random.default_rng(0)
+    print(f"{'m':>6} {'getrf':>8} {'potrf':>8} {'spotrf':>8} {'SchurFactor':>11} {'steps':>5}")
+    for m in sizes:
+        nb = max(1, m // 33)
+        X = rng.standard_normal((m - nb, m - nb))
+        A = -(X @ X.T / m + np.eye(m - nb))
+        C = rng.standard_normal((m - nb, nb))
+        S = np.block([[A, C], [C.T, np.zeros((nb, nb))]])
+        r = rng.standard_normal(m)
+        t = [best(sla.lu_factor, S), best(lapack.dpotrf, -A),
+             best(lapack.spotrf, -A.astype(np.float32)), best(refined, S, nb, r)]
+        f = SchurFactor(S, nb)
+        f.solve(r)
+        print(f"{m:6d} " + " ".join(f"{x:8.4f}" for x in t[:3]) + f" {t[3]:11.4f} "
+              f"{f.steps[0]:5d}", flush=True)
+
+
+def run_case(spec: dict, path: str) -> dict:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([path, str(HERE)])}
+    r = subprocess.run([sys.executable, __file__, "--child", json.dumps(spec)], env=env,
+                       capture_output=True, text=True, cwd=path)
+    lines = [x for x in r.stdout.splitlines() if x.startswith("{")]
+    if not lines:
+        tail = r.stderr.strip().splitlines()
+        return {"error": f"exit {r.returncode}: {tail[-1] if tail else 'no output'}"[:300]}
+    return json.loads(lines[-1])
+
+
+def main(argv=None) -> None:
+    sys.path.insert(0, str(HERE))
+    from options import at_least
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=case, nargs="+", default=[(24, 50), (48, 50)],
+                    help="DISKS:N cases (24:50 48:50)")
+    ap.add_argument("--phi", type=at_least(0.01, float, 0.5), default=0.3,
+                    help="area fraction (0.3)")
+    ap.add_argument("--seed", type=at_least(0), default=1, help="configuration seed (1)")
+    ap.add_argument("--steps", type=at_least(1), default=5, help="timed steps (5)")
+    ap.add_argument("--before", default="main", help="the revision compared (main)")
+    ap.add_argument("--kernels", type=at_least(8), nargs="*", default=None, metavar="M",
+                    help="only time the dense kernels of S at these sizes (e.g. 1782 3418)")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.child:
+        child(json.loads(a.child))
+        return
+    if a.kernels is not None:
+        kernels(a.kernels or [1134, 1782, 3418])
+        return
+    r = subprocess.run(["git", "rev-parse", "--verify", "--quiet", a.before + "^{commit}"],
+                       cwd=ROOT, capture_output=True, text=True)
+    if r.returncode:
+        ap.error(f"--before {a.before}: not a revision of {ROOT}")
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "archive", a.before], cwd=ROOT, check=True,
+                                 capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+        print(f"{'case':>10} {'code':>7} " + " ".join(f"{p:>8}" for p in PARTS)
+              + f" {'step':>7} {'ratio':>6} {'peak GB':>7} {'rows':>5} {'used':>6}",
+              flush=True)
+        for disks, n in a.cases:
+            spec = {"n": n, "disks": disks, "phi": a.phi, "seed": a.seed, "steps": a.steps}
+            res = {}
+            for code, path in ((a.before[:7], tmp), ("this", str(ROOT))):
+                res[code] = r = run_case(spec, path)
+                name = f"{disks}:{n}"
+                if "error" in r:
+                    print(f"{name:>10} {code:>7} {r['error']}", flush=True)
+                    continue
+                before = res[a.before[:7]]
+                ratio = before["step"] / r["step"] if "step" in before else float("nan")
+                print(f"{name:>10} {code:>7} " + " ".join(f"{r[p]:8.4f}" for p in PARTS)
+                      + f" {r['step']:7.4f} {ratio:5.2f}x {r['peak_gb']:7.2f} "
+                      f"{r['rows']:5d} {r['used']:6d}", flush=True)
+                print(f"{'':>18} {r['report']}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
