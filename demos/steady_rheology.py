@@ -54,6 +54,7 @@ from mpi4py import MPI
 
 from fdsusp.app import cli, sweep
 from fdsusp.app.cases import Case, check_cases, finished
+from fdsusp.fem.solvers import AUTO, AUTO_RULE
 from fdsusp.model.bodies import default_points
 from fdsusp.post.plots import fig9_units, plot_periodic, plot_steady
 
@@ -131,8 +132,8 @@ def arguments(argv=None) -> argparse.Namespace:
                     "minutes of work; always at the end of each stretch)")
     ap.add_argument("--allow-large-dt", action="store_true", dest="allow_large_dt",
                     help="skip the explicit-stability checks on dt")
-    ap.add_argument("--solver", choices=list(fdsusp.SOLVERS), help="saddle solver "
-                    f"({BASE.numerics.solver})")
+    ap.add_argument("--solver", choices=[AUTO, *fdsusp.SOLVERS], help="saddle solver: "
+                    f"{AUTO_RULE} ({BASE.numerics.solver})")
     ap.add_argument("--output", default=OUTPUT, help=f"sweep folder ({OUTPUT})")
     ap.add_argument("--overwrite", action="store_true", help="redo every case (removes the "
                     "cases' folders first)")

@@ -5,6 +5,7 @@ move into other cells and across the sides, with 1, 2, 6 and 24 disks, on any nu
 resumed equal to uninterrupted; chosen by name; a cell that is not invariant refused."""
 
 import json
+import os
 
 from mpi4py import MPI
 
@@ -189,6 +190,32 @@ def test_chosen_by_name_and_refused_where_not_invariant(monkeypatch):
     monkeypatch.setattr(invariant.InvariantSolver, "lookup", skewed)
     with pytest.raises(RuntimeError, match="not invariant.*schur"):
         Simulation(P, MPI.COMM_WORLD)
+
+
+@pytest.mark.mpi
+def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
+    """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
+    while its tables, 1100 n^3 bytes, fit the budget of a rank (FDSUSP_SCHUR_GB, else a
+    quarter of the memory shared by the ranks), else schur; direct beyond 64 bodies. The
+    budget's edge is computed here from those numbers, not taken from the code."""
+    from fdsusp.fem.solvers import AUTO, AUTO_RULE, default_solver
+
+    assert Parameters.of().numerics.solver == AUTO and "1100 n^3" in AUTO_RULE
+    P = BASE.replace(n=4, strain=0.0125, disks=[[0.5, 0.5, 0.2]])
+    sim = Simulation(P, comm)
+    assert sim.flow.solver.name == "invariant" and "looked up" in sim.flow.solver.report()
+    sim.close()
+    edge = 1100 * 50**3                                # bytes of the tables at n = 50
+    monkeypatch.setenv("FDSUSP_SCHUR_GB", str(1.001 * edge / 1e9))
+    assert default_solver(24, 50, comm.size) == "invariant"
+    monkeypatch.setenv("FDSUSP_SCHUR_GB", str(0.999 * edge / 1e9))
+    assert default_solver(24, 50, comm.size) == "schur"
+    monkeypatch.delenv("FDSUSP_SCHUR_GB")
+    memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    n = int((memory / 4 / 1.5 / 1100) ** (1 / 3))      # fits one rank's budget, not two's
+    assert [default_solver(6, n, r) for r in (1, 2)] == ["invariant", "schur"]
+    assert [default_solver(k, 50, 1) for k in (0, 64, 65, 96)] == ["invariant"] * 2 + \
+        ["direct"] * 2
 
 
 @pytest.mark.serial

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from fdsusp.app import console
-from fdsusp.fem.solvers import SOLVERS
+from fdsusp.fem.solvers import AUTO, AUTO_RULE, SOLVERS
 from fdsusp.files import EXIT
 from fdsusp.laws import formfiles
 from fdsusp.laws.interface import FORMULATIONS
@@ -95,9 +95,9 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     "(u(0, H/2) = 0, the paper's) or balanced (the sliding sides move at "
                     "+-shear_rate H/2 on average; keeps the explicit transport stable when a "
                     f"disk is near them) (default {D['frame']})")
-    ap.add_argument("--solver", choices=list(SOLVERS), help="saddle solver: schur (factor "
+    ap.add_argument("--solver", choices=[AUTO, *SOLVERS], help="saddle solver: schur (factor "
                     "once, fast), invariant (factor once, K0^-1 looked up: for many disks) or "
-                    "direct (factor every step, the reference) "
+                    f"direct (factor every step, the reference); {AUTO_RULE} "
                     f"(default {D['solver']})")
     ap.add_argument("--petsc-option", action="append", dest="petsc_option",
                     metavar="KEY=VALUE", help="a PETSc option of the saddle solve, without "

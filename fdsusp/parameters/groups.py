@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from fdsusp.fem.solvers import SOLVERS
+from fdsusp.fem.solvers import AUTO, SOLVERS
 from fdsusp.laws.formfiles import law as load_law
 from fdsusp.laws.interface import FORMULATIONS, has_log_form, resolve
 from fdsusp.model.bodies import Bodies
@@ -394,7 +394,8 @@ class Numerics:
             moving rows (:mod:`fdsusp.fem.solvers.schur`); "invariant" does the same with K0^-1
             looked up from the cell's invariance under shifts instead of solved for
             (:mod:`fdsusp.fem.solvers.invariant`, for many disks); "direct" factors the whole
-            system at every step (the reference, slow).
+            system at every step (the reference, slow); "auto" chooses by the bodies, the
+            mesh and the ranks (:func:`fdsusp.fem.solvers.default_solver`).
         petsc_options: Extra PETSc options of the saddle solve, {key: value} without the
             prefix ``fdsusp_saddle_`` (``--petsc-option KEY=VALUE``), e.g.
             ``{"mat_mumps_icntl_14": "200"}``; they replace the defaults.
@@ -413,7 +414,7 @@ class Numerics:
     L: float = 1.0
     H: float = 1.0
     dt: float = 0.0125
-    solver: str = "schur"
+    solver: str = AUTO
     petsc_options: dict = field(default_factory=dict)
     allow_large_dt: bool = False
     frame: str = "point"
@@ -430,7 +431,8 @@ class Numerics:
         for name in ("L", "H", "dt"):
             v = getattr(self, name)
             _need(v > 0, f"{name} = {v} must be > 0")
-        _need(self.solver in SOLVERS, f"solver = {self.solver!r}: one of {', '.join(SOLVERS)}")
+        _need(self.solver in (AUTO, *SOLVERS),
+              f"solver = {self.solver!r}: one of {', '.join((AUTO, *SOLVERS))}")
         _need(self.frame in FRAMES, f"frame = {self.frame!r} (--frame): one of "
               f"{', '.join(FRAMES)}")
         for k, v in self.petsc_options.items():

@@ -25,6 +25,7 @@ from fdsusp.fem.bulk import bulk_stress, direct_stress, rheology
 from fdsusp.fem.cell import SIDE_TAGS, Cell
 from fdsusp.fem.flow import Flow
 from fdsusp.fem.polymer import Newtonian, PolymerStress, stress_space
+from fdsusp.fem.solvers import AUTO, default_solver
 from fdsusp.model.bodies import net_forces
 from fdsusp.model.frame import LeesEdwards
 from fdsusp.parameters import Parameters
@@ -64,14 +65,16 @@ class Simulation:
         self.cell = Cell(comm, N.n, N.L, N.H)
         self.bodies = P.bodies()
         options = dict(N.petsc_options) or None
+        solver = N.solver if N.solver != AUTO else default_solver(len(self.bodies), N.n,
+                                                                 comm.size)
         if F.newtonian:
             self.flow = Flow(self.cell, F.eta_s, F.eta_p, None, devss=False,
-                             solver_options=options, solver=N.solver)
+                             solver_options=options, solver=solver)
             self.polymer: PolymerStress | Newtonian = Newtonian()
         else:
             tau = fem.Function(stress_space(self.cell.msh), name="tau_p")
             self.flow = Flow(self.cell, F.eta_s, F.eta_p, tau, solver_options=options,
-                             solver=N.solver)
+                             solver=solver)
             self.polymer = PolymerStress(self.cell, self.flow.u_h, tau, F.law, F.eta_p, P.lam,
                                          F.law_params, F.formulation)
         self.shear = P.shear.history

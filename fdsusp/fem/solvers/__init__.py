@@ -18,8 +18,10 @@ loads neither PETSc nor DOLFINx. The class gives:
 from __future__ import annotations
 
 import importlib
+import os
 
-__all__ = ["SOLVERS", "CacheFull", "Solver", "solver_class"]
+__all__ = ["AUTO", "AUTO_RULE", "SOLVERS", "CacheFull", "Solver", "default_solver",
+           "memory_budget", "solver_class"]
 
 #: The saddle solvers: factor once and solve through the Schur complement of the moving rows,
 #: K0^-1 cached by columns (:mod:`fdsusp.fem.solvers.schur`) or looked up from the cell's invariance
@@ -28,6 +30,51 @@ __all__ = ["SOLVERS", "CacheFull", "Solver", "solver_class"]
 SOLVERS = {"schur": "fdsusp.fem.solvers.schur:SchurSolver",
            "invariant": "fdsusp.fem.solvers.invariant:InvariantSolver",
            "direct": "fdsusp.fem.solvers.direct:SaddleSolver"}
+
+
+#: The name that lets :func:`default_solver` choose (the parameters' default).
+AUTO = "auto"
+
+#: Bodies beyond which the direct solver is the default: at 96 disks a step of the Schur
+#: solvers costs as much as the direct one's, at several times its memory (issue 32).
+MANY_BODIES = 64
+
+#: Bytes a rank of the invariant solver holds for its tables, per n^3: K# (512 n^3) and U,
+#: U W, V (3 x 192 n^3); 1.1 GB at n = 100.
+TABLE_BYTES = 1100
+
+#: The rule of :func:`default_solver`, as ``--help`` and the guide state it.
+AUTO_RULE = (f"auto takes invariant if its tables ({TABLE_BYTES} n^3 bytes a rank) "
+             "fit the cache budget (a quarter of the memory shared by the ranks, or "
+             f"FDSUSP_SCHUR_GB a rank), else schur; direct beyond {MANY_BODIES} bodies")
+
+
+def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None) -> str:
+    """The solver :data:`AUTO` stands for (:data:`AUTO_RULE`), the one measured fastest: with
+    up to 48 disks the invariant solver's step is the fastest or within 2 % of it (at n = 50
+    and 100, one and two ranks: docs/studies/performance.md) and its set-up 3-5 times
+    shorter than the schur solver's; at 96 disks no solver is faster than the direct one,
+    which holds a fifth of the memory.
+
+    Args:
+        bodies: The number of bodies of the run.
+        n: Cells per side.
+        ranks: The number of ranks.
+        budget: Bytes a rank may give the cache (default :func:`memory_budget`).
+    """
+    if bodies > MANY_BODIES:
+        return "direct"
+    budget = memory_budget(ranks) if budget is None else budget
+    return "invariant" if TABLE_BYTES * n**3 <= budget else "schur"
+
+
+def memory_budget(ranks: int) -> float:
+    """Bytes the cache of K0^-1 may take on each rank: ``FDSUSP_SCHUR_GB`` (GB per rank) if
+    set, else a quarter of the machine's memory shared by the ``ranks``."""
+    gb = os.environ.get("FDSUSP_SCHUR_GB")
+    if gb is not None:
+        return float(gb) * 1e9
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 4 / ranks
 
 
 class CacheFull(MemoryError):

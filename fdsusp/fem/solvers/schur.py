@@ -25,7 +25,6 @@ double (:mod:`fdsusp.fem.solvers.schur_factor`).
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 
@@ -35,7 +34,7 @@ from petsc4py import PETSc
 import numpy as np
 import scipy.sparse as sp
 
-from fdsusp.fem.solvers import CacheFull, Solver
+from fdsusp.fem.solvers import CacheFull, Solver, memory_budget
 from fdsusp.fem.solvers.direct import SaddleSolver
 from fdsusp.fem.solvers.schur_factor import SchurFactor
 
@@ -43,13 +42,9 @@ __all__ = ["SchurSolver", "Slots", "cache_budget", "mirror_lower"]
 
 
 def cache_budget(comm) -> float:
-    """Bytes the cache of K0^-1 may take on each rank: ``FDSUSP_SCHUR_GB`` (GB per rank) if
-    set, else a quarter of the machine's memory shared by the ranks."""
-    gb = os.environ.get("FDSUSP_SCHUR_GB")
-    if gb is not None:
-        return float(gb) * 1e9
-    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    return total / 4 / comm.size
+    """Bytes the cache of K0^-1 may take on each rank of ``comm``
+    (:func:`fdsusp.fem.solvers.memory_budget`)."""
+    return memory_budget(comm.size)
 
 
 def mirror_lower(S: np.ndarray, block: int = 256) -> None:
