@@ -31,6 +31,12 @@ CASES = {
 }
 
 
+def used_factors(sim) -> dict:
+    """How often S was factored each way ({kind: count}, the kinds used)."""
+    f = sim.flow.solver.factors
+    return {k: v for k, v in f.items() if k not in ("steps", "solves") and v}
+
+
 def close(got, ref):
     """The largest difference relative to max(1, |ref|), over the finite columns."""
     keep = np.isfinite(ref).all(axis=0)
@@ -95,9 +101,9 @@ def test_invariant_equals_direct(case):
     assert close(got[:, level], ref[:, level]) < 1e-9
     stats = sim.flow.solver.stats
     assert stats["refills"] >= 2, stats
-    # S by its single-precision Cholesky factors at every step (fdsusp.fem.solvers.schur_factor)
-    factors = sim.flow.solver.factors
-    assert factors["single"] == len(got) and factors["double"] == factors["lu"] == 0, factors
+    # S by its single-precision Cholesky factors at every step (fdsusp.fem.solvers.schur_factor),
+    # under MPI by ScaLAPACK's over the ranks (fdsusp.fem.solvers.scalapack), never otherwise
+    assert used_factors(sim) == {"single" if sim.comm.size == 1 else "scalapack": len(got)}
     if case == "2 crossing":               # some ring point was relocated
         y = got[:, [sim.columns.index(f"y_{i}") for i in range(2)]]
         assert ((y + 0.15 > 1) | (y - 0.15 < 0)).any()

@@ -8,6 +8,7 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 from support import series
+from test_invariant import used_factors
 
 from fdsusp.fem.solvers.schur import Slots
 from fdsusp.parameters import Parameters
@@ -30,8 +31,8 @@ def test_schur_equals_direct(newtonian):
     got, sim = series(P, "schur")
     stats = sim.flow.solver.stats
     assert stats["refills"] >= 3 and stats["dropped"] > 0, stats
-    factors = sim.flow.solver.factors               # S by single precision at every step
-    assert factors["single"] == len(got) and factors["double"] == factors["lu"] == 0, factors
+    # S by single precision at every step (under MPI: by ScaLAPACK over the ranks)
+    assert used_factors(sim) == {"single" if sim.comm.size == 1 else "scalapack": len(got)}
     # the rings did cross: some collocation point was relocated at some step
     y = got[:, [sim.columns.index(f"y_{i}") for i in range(2)]]
     assert ((y + 0.15 > 1) | (y - 0.15 < 0)).any()
@@ -166,6 +167,34 @@ def test_schur_factor_falls_back_to_lu():
     assert np.abs(x - x_true).max() < 1e-9
 
 
+@pytest.mark.parametrize("cond", [1e4, 1e9])
+def test_scalapack_factor_solves_over_the_ranks(cond, comm):
+    """The factors of S over the ranks (ScaLAPACK's Cholesky of the scaled A, double) solve
+    the hand-built S with a known x on every rank alike: normwise backward error within
+    sqrt(m) eps (LAPACK's dsposv bound) and so the error in x within cond(S) times it; the
+    same x on every rank, bit for bit."""
+    from fdsusp.fem.solvers.scalapack import ScalapackFactor
+    from fdsusp.fem.solvers.schur_factor import EPS
+
+    na, nb = 300, 12
+    S = bordered_S(na, nb, cond)
+    x_true = np.random.default_rng(1).standard_normal(na + nb)
+    r = S @ x_true
+    f = ScalapackFactor(na, comm)
+    f.factor(S[f.lo:f.hi, :na].copy(), S[:na, na:], S[na:, na:])
+    x = f.solve(r)
+    assert f.kind == "scalapack" and comm.allreduce(f.hi - f.lo) == na
+    m = na + nb
+    berr = np.abs(S @ x - r).max() / (np.abs(S).sum(axis=1).max() * np.abs(x).max())
+    assert berr <= np.sqrt(m) * EPS
+    ev = np.abs(np.linalg.eigvalsh(S))
+    assert np.abs(x - x_true).max() <= ev.max() / ev.min() * np.sqrt(m) * EPS \
+        * np.abs(x_true).max()
+    assert all(np.array_equal(x, y) for y in comm.allgather(x))
+    f.destroy()
+
+
+@pytest.mark.serial
 def test_moving_rows_schur_complement_signs():
     """The S the solvers form has the sign structure the factorisation assumes: on 6 disks
     its block on the rows touching velocities is negative definite and S has exactly as many

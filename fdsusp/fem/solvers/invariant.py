@@ -248,8 +248,7 @@ class InvariantSolver(SchurSolver):
         of s; B V by rows in B's own order, so that S does not depend on the slots and a
         resumed run forms the same S), mirrored."""
         S = SchurSolver.lower_product(B, M, rows)
-        at = self.pos[self.Gu.key[B.indices]]
-        BV = sp.csr_matrix((B.data, at, B.indptr), shape=(B.shape[0], len(self.vel))) @ self.V
+        BV = self._BV(B)
         for s in (1.0, -1.0):                  # into S's lower triangle (Fortran's upper)
             part = np.ascontiguousarray(BV[:, self.sign == s])
             if part.shape[1]:
@@ -257,6 +256,20 @@ class InvariantSolver(SchurSolver):
                 assert np.shares_memory(out, S)
         mirror_lower(S)
         return S
+
+    def row_product(self, B: sp.csr_matrix, M: np.ndarray, lo: int, hi: int,
+                    rows: int = 128) -> np.ndarray:
+        """Rows lo:hi of B G B^T from Gu = G''[used, used]: those of B G'' B^T and of the
+        rank-|R| rest (B V s)(B V)^T (one product)."""
+        out = SchurSolver.row_product(self, B, M, lo, hi, rows)
+        BV = self._BV(B)
+        out += (BV[lo:hi] * self.sign) @ BV.T
+        return out
+
+    def _BV(self, B: sp.csr_matrix) -> np.ndarray:
+        """B V (B's columns at Gu's slots), by rows in B's own order."""
+        at = self.pos[self.Gu.key[B.indices]]
+        return sp.csr_matrix((B.data, at, B.indptr), shape=(B.shape[0], len(self.vel))) @ self.V
 
     def _hold(self, used: np.ndarray, band) -> None:
         """Gu = G''[used, used], the new unknowns' entries by lookup (``band`` is not needed)."""

@@ -36,6 +36,7 @@ import scipy.sparse as sp
 
 from fdsusp.fem.solvers import CacheFull, Solver, memory_budget
 from fdsusp.fem.solvers.direct import SaddleSolver
+from fdsusp.fem.solvers.scalapack import ScalapackFactor
 from fdsusp.fem.solvers.schur_factor import SchurFactor
 
 __all__ = ["SchurSolver", "Slots", "cache_budget", "mirror_lower"]
@@ -195,10 +196,17 @@ class SchurSolver(Solver):
         #: columns dropped from the cache
         self.stats = {"columns": 0, "refills": 0, "seconds": 0.0, "dropped": 0}
         #: the factorisations of S by precision (SchurFactor.kind) and refinement steps
-        self.factors = {"single": 0, "double": 0, "lu": 0, "steps": 0, "solves": 0}
+        self.factors = {"single": 0, "double": 0, "lu": 0, "scalapack": 0, "gathered": 0,
+                        "steps": 0, "solves": 0}
         self._saved_refills = -1                        # at the last shared_state()
+        #: S factored over the ranks (ScaLAPACK), not on every rank whole
+        self.distributed = comm.size > 1 and self.over_ranks
+        self.factor: SchurFactor | ScalapackFactor | None = None      # that of this step
 
     name = "schur"
+    #: Under MPI, S formed by rows and factored over the ranks
+    #: (:mod:`fdsusp.fem.solvers.scalapack`) rather than whole on every rank.
+    over_ranks = True
 
     def state(self) -> dict[str, np.ndarray]:
         """The small cache Gu (each rank's own copy)."""
@@ -220,7 +228,8 @@ class SchurSolver(Solver):
         """How S was factored (:class:`fdsusp.fem.solvers.schur_factor.SchurFactor`), for
         report()."""
         f = self.factors
-        kinds = ", ".join(f"{f[k]} {k}" for k in ("single", "double", "lu") if f[k])
+        kinds = ", ".join(f"{f[k]} {k}" for k in self.factors
+                          if k not in ("steps", "solves") and f[k])
         steps = f["steps"] / max(f["solves"], 1)
         return f"S factored {kinds or 'never'}, {steps:.1f} refinement steps a solve"
 
@@ -271,11 +280,43 @@ class SchurSolver(Solver):
         # Bm with its columns at the slots of Gu
         self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
                                 shape=(len(self.moving), len(self.Gu.M)))
+        Dm = None if D is None else D[self.moving][:, self.moving].tocoo()
+        if self.distributed:
+            return self._factor_over_ranks(int(np.count_nonzero(touch)), Dm)
         S = -self.product(self.Bc, self.Gu.M)
-        if D is not None:                               # its few entries, not a dense copy
-            Dm = D[self.moving][:, self.moving].tocoo()
+        if Dm is not None:                              # its few entries, not a dense copy
             S[Dm.row, Dm.col] += Dm.data
         self.factor = SchurFactor(S, int(np.count_nonzero(~touch)))
+
+    def _factor_over_ranks(self, na: int, Dm: sp.coo_matrix | None) -> None:
+        """S factored over the ranks (:class:`fdsusp.fem.solvers.scalapack.ScalapackFactor`),
+        each rank forming its own rows of A = Dm[a, a] - Ba G Ba^T, and C, Z (from Dm)."""
+        if self.factor is not None:
+            self.factor.destroy()
+        F = ScalapackFactor(na, self.comm)
+        lo, hi = F.lo, F.hi
+        Ba = self.Bc[:na]
+        A_rows = -self.row_product(Ba, self.Gu.M, lo, hi)
+        nb = len(self.moving) - na
+        C, Z = np.zeros((na, nb)), np.zeros((nb, nb))
+        if Dm is not None:
+            mine = (Dm.row >= lo) & (Dm.row < hi) & (Dm.col < na)
+            np.add.at(A_rows, (Dm.row[mine] - lo, Dm.col[mine]), Dm.data[mine])
+            top, right = Dm.row < na, Dm.col >= na
+            np.add.at(C, (Dm.row[top & right], Dm.col[top & right] - na), Dm.data[top & right])
+            low = ~top & right
+            np.add.at(Z, (Dm.row[low] - na, Dm.col[low] - na), Dm.data[low])
+        F.factor(A_rows, C, Z)
+        self.factor = F
+
+    def row_product(self, B: sp.csr_matrix, M: np.ndarray, lo: int, hi: int,
+                    rows: int = 128) -> np.ndarray:
+        """Rows lo:hi of B M B^T for a sparse B and a symmetric dense M."""
+        out = np.empty((hi - lo, B.shape[0]))
+        for i in range(lo, hi, rows):
+            BM = B[i:min(i + rows, hi)] @ M
+            out[i - lo:i - lo + len(BM)] = (B @ np.ascontiguousarray(BM.T)).T
+        return out
 
     def product(self, B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
         """B M B^T for a sparse B and a symmetric dense M, exactly symmetric
@@ -387,8 +428,11 @@ class SchurSolver(Solver):
         return self.comm.allreduce(out, op=MPI.SUM) if self.comm.size > 1 else out
 
     def destroy(self) -> None:
-        """Free the factorisation of K0 (:meth:`fdsusp.fem.solvers.direct.SaddleSolver.destroy`)."""
+        """Free the factorisation of K0 (:meth:`fdsusp.fem.solvers.direct.SaddleSolver.destroy`)
+        and a distributed one of S."""
         self.K0.destroy()
+        if self.factor is not None:
+            self.factor.destroy()
 
     def solve(self, b: PETSc.Vec, g: np.ndarray):
         """Solve with the rows of :meth:`set_rows`.

@@ -27,13 +27,38 @@ if A is not definite even there, S is factored by LU.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import scipy.linalg as sla
 from scipy.linalg import lapack
 
-__all__ = ["SchurFactor"]
+__all__ = ["SchurFactor", "refine"]
 
 EPS = np.finfo(np.float64).eps
+
+
+def refine(r: np.ndarray, approx: Callable[[np.ndarray], np.ndarray],
+           apply: Callable[[np.ndarray], np.ndarray], iterations: int):
+    """x = S^-1 r by ``approx`` (an approximate S^-1), refined against ``apply`` (S itself)
+    until the residual no longer halves or x no longer changes, at most ``iterations``
+    steps. Returns (x, max |r - S x|, the steps taken)."""
+    x = approx(r)
+    res = r - apply(x)
+    size = np.abs(res).max()
+    k = 0
+    while k < iterations:
+        k += 1
+        dx = approx(res)
+        y = x + dx
+        res_y = r - apply(y)
+        size_y = np.abs(res_y).max()
+        halved = size_y < 0.5 * size
+        if size_y < size:
+            x, res, size = y, res_y, size_y
+        if not halved or np.abs(dx).max() <= EPS * np.abs(x).max():
+            break
+    return x, size, k
 
 
 class SchurFactor:
@@ -87,6 +112,9 @@ class SchurFactor:
             except np.linalg.LinAlgError:
                 self.T = ("lu", sla.lu_factor(T))
 
+    def destroy(self) -> None:
+        """Nothing to free (as :meth:`fdsusp.fem.solvers.scalapack.ScalapackFactor.destroy`)."""
+
     def _lu(self) -> None:
         self.kind, self.lu = "lu", sla.lu_factor(self.S)
 
@@ -109,22 +137,7 @@ class SchurFactor:
         if self.kind == "lu":
             self.steps.append(0)
             return sla.lu_solve(self.lu, r)
-        x = self._approx(r)
-        res = r - self.S @ x
-        size = np.abs(res).max()
-        k = 0
-        while k < self.iterations:
-            k += 1
-            dx = self._approx(res)
-            y = x + dx
-            res_y = r - self.S @ y
-            size_y = np.abs(res_y).max()
-            halved = size_y < 0.5 * size
-            if size_y < size:
-                x, res, size = y, res_y, size_y
-            # done when the residual no longer halves or x no longer changes
-            if not halved or np.abs(dx).max() <= EPS * np.abs(x).max():
-                break
+        x, size, k = refine(r, self._approx, lambda x: self.S @ x, self.iterations)
         if size <= self.bound * np.abs(x).max():
             self.steps.append(k)
             return x
