@@ -10,7 +10,7 @@ import pytest
 from support import series
 from test_invariant import used_factors
 
-from fdsusp.fem.solvers.schur import Slots
+from fdsusp.fem.solvers.schur import Panel, Slots
 from fdsusp.parameters import Parameters
 from fdsusp.run.simulation import Simulation
 
@@ -94,6 +94,32 @@ def test_slots_hold_the_entries(spare):
         pos = s.slot[keys]
         assert np.array_equal(s.M[np.ix_(pos, pos)], A[np.ix_(keys, keys)])
     assert grown["in place"] >= 1 and grown["new buffer"] >= 1, grown
+
+
+def test_panel_holds_the_entries():
+    """A Panel over random sets of rows and columns coming and going (with growth) holds
+    exactly the entries of a fixed symmetric matrix at the rows x columns held, each entry
+    asked for once while held."""
+    rng = np.random.default_rng(5)
+    A = rng.standard_normal((500, 500))
+    A += A.T
+    asked = []
+
+    def entries(rows, cols):
+        asked.append(len(rows) * len(cols))
+        return A[np.ix_(rows, cols)]
+
+    s = Panel(500)
+    for it in range(40):
+        cols = np.sort(rng.choice(500, min(400, 30 + 9 * it), replace=False))
+        rows = np.sort(rng.choice(cols, len(cols) // 2, replace=False))
+        before = (np.count_nonzero(s.row_slot[rows] >= 0), np.count_nonzero(s.slot[cols] >= 0))
+        asked.clear()
+        s.hold(rows, cols, entries, block=37)
+        assert sum(asked) == len(rows) * len(cols) - before[0] * before[1]
+        assert np.array_equal(s.M[np.ix_(s.row_slot[rows], s.slot[cols])], A[np.ix_(rows, cols)])
+        assert np.count_nonzero(s.row_key >= 0) == len(rows)
+        assert np.count_nonzero(s.key >= 0) == len(cols)
 
 
 def test_over_budget_goes_on_direct(monkeypatch):

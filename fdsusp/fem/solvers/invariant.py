@@ -40,7 +40,7 @@ import scipy.sparse as sp
 from scipy.linalg import blas
 
 from fdsusp.fem.boundary import SideNodes
-from fdsusp.fem.solvers.schur import SchurSolver, Slots, cache_budget, mirror_lower
+from fdsusp.fem.solvers.schur import Panel, SchurSolver, Slots, cache_budget, mirror_lower
 
 __all__ = ["InvariantSolver"]
 
@@ -271,13 +271,21 @@ class InvariantSolver(SchurSolver):
         at = self.pos[self.Gu.key[B.indices]]
         return sp.csr_matrix((B.data, at, B.indptr), shape=(B.shape[0], len(self.vel))) @ self.V
 
-    def _hold(self, used: np.ndarray, band) -> None:
-        """Gu = G''[used, used], the new unknowns' entries by lookup (``band`` is not needed)."""
+    def _hold(self, used: np.ndarray, band, mine: np.ndarray | None = None) -> None:
+        """Gu = G''[used, used], the new unknowns' entries by lookup (``band`` is not needed);
+        under MPI (``mine`` given: the unknowns this rank's rows of S touch) only its rows
+        G''[mine, used], a :class:`fdsusp.fem.solvers.schur.Panel`."""
         p = self.pos[used]
         if (p < 0).any():
             raise RuntimeError("the moving rows touch unknowns other than the velocity's")
-        self.Gu.keep(used)
-        new = self.Gu.add(used, self._entries, self.block)
+        if mine is not None:
+            if not isinstance(self.Gu, Panel):
+                self.Gu = Panel(self.N, self.Gu.budget)
+            new = self.Gu.hold(mine, used, self._entries, self.block)
+        else:
+            assert isinstance(self.Gu, Slots)
+            self.Gu.keep(used)
+            new = self.Gu.add(used, self._entries, self.block)
         self.stats["columns"] += new
         self.stats["refills"] += int(new > 0)
 
@@ -307,7 +315,9 @@ class InvariantSolver(SchurSolver):
                 setattr(self, k, cache[f"invariant_{k}"].copy())
             self._derive()
             self._tables_saved = True
-        if "Gu_keys" in cache:
+        if "Gu_keys" in cache and self.distributed:   # looked up at the next rows
+            self.Gu = Panel(self.N, self.Gu.budget)
+        elif "Gu_keys" in cache:
             self.Gu = Slots(self.N, self.Gu.budget, self.Gu.spare)
             self.Gu.add(cache["Gu_keys"], self._entries, self.block)
 

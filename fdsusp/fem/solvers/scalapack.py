@@ -52,16 +52,23 @@ class ScalapackFactor:
     def __init__(self, na: int, comm, iterations: int = 30):
         self.na, self.comm, self.iterations = na, comm, iterations
         self.M = PETSc.Mat().create(comm=comm)
-        # equal blocks of rows, the last rank's the rest (as MATSCALAPACK requires)
-        block = -(-na // comm.size)
-        own = min(max(na - comm.rank * block, 0), block)
+        self.lo, self.hi = self.rows(na, comm)
+        own = self.hi - self.lo
         self.M.setSizes([(own, na), (own, na)])
         self.M.setType("scalapack")
         self.M.setUp()
-        self.lo, self.hi = self.M.getOwnershipRange()
+        assert self.M.getOwnershipRange() == (self.lo, self.hi)
         #: the refinement steps of each solve, as SchurFactor's
         self.steps: list[int] = []
         self.serial: SchurFactor | None = None
+
+    @staticmethod
+    def rows(na: int, comm) -> tuple[int, int]:
+        """The rows lo:hi of A on this rank: equal blocks, the last rank's the rest (as
+        MATSCALAPACK requires)."""
+        block = -(-na // comm.size)
+        lo = min(comm.rank * block, na)
+        return lo, min(lo + block, na)
 
     def _gather(self, part: np.ndarray) -> np.ndarray:
         """The rows of all ranks, in order, on every rank (part: this rank's rows)."""

@@ -39,7 +39,7 @@ from fdsusp.fem.solvers.direct import SaddleSolver
 from fdsusp.fem.solvers.scalapack import ScalapackFactor
 from fdsusp.fem.solvers.schur_factor import SchurFactor
 
-__all__ = ["SchurSolver", "Slots", "cache_budget", "mirror_lower"]
+__all__ = ["Panel", "SchurSolver", "Slots", "cache_budget", "mirror_lower"]
 
 
 def cache_budget(comm) -> float:
@@ -169,6 +169,85 @@ class Slots:
         return len(new)
 
 
+class Panel:
+    """Rows R x columns C of a symmetric matrix, R and C changing sets of unknowns, each held
+    in a slot (a row or a column of M), so that unknowns come and go without moving the
+    others: a rank's share of :class:`Slots` (its rows of B G B^T need only the rows of G at
+    the unknowns its rows of B touch). The columns are named as in :class:`Slots` (``slot``,
+    ``key``), the rows ``row_slot``, ``row_key``.
+
+    Args:
+        N: Number of unknowns (keys are 0 <= key < N).
+        budget: Bytes M may take (:class:`fdsusp.fem.solvers.CacheFull` beyond).
+        spare: Slots allocated per slot needed when M grows.
+    """
+
+    def __init__(self, N: int, budget: float = np.inf, spare: float = 1.05):
+        self.budget, self.spare = budget, spare
+        self.row_slot = np.full(N, -1, dtype=np.int64)
+        self.row_key = np.zeros(0, dtype=np.int64)
+        self.slot = np.full(N, -1, dtype=np.int64)
+        self.key = np.zeros(0, dtype=np.int64)
+        self.M = np.zeros((0, 0))
+
+    @staticmethod
+    def _free(slot: np.ndarray, key: np.ndarray, keys: np.ndarray) -> None:
+        out = (key >= 0) & ~np.isin(key, keys)
+        slot[key[out]] = -1
+        key[out] = -1
+
+    def _grow(self, rows: int, cols: int) -> None:
+        """Room for ``rows`` and ``cols`` held unknowns, the held ones moved to the front."""
+        hr, hc = np.flatnonzero(self.row_key >= 0), np.flatnonzero(self.key >= 0)
+        rcap = max(len(self.row_key), int(self.spare * rows))
+        ccap = max(len(self.key), int(self.spare * cols))
+        if 8.0 * (rcap * ccap + self.M.size) > self.budget:
+            rcap, ccap = max(rows, len(self.row_key)), max(cols, len(self.key))
+            if 8.0 * (rcap * ccap + self.M.size) > self.budget:
+                raise CacheFull(f"{rows} x {cols} cached entries need "
+                                f"{8e-9 * rows * cols:.1f} GB")
+        M = np.zeros((rcap, ccap))
+        for i in range(0, len(hr), 1024):               # by rows: no third copy of M
+            part = hr[i:i + 1024]
+            M[i:i + len(part), :len(hc)] = self.M[part][:, hc]
+        self.M = M
+        for name, held, cap in (("row_", hr, rcap), ("", hc, ccap)):
+            key = np.full(cap, -1, dtype=np.int64)
+            key[:len(held)] = getattr(self, f"{name}key")[held]
+            setattr(self, f"{name}key", key)
+            getattr(self, f"{name}slot")[key[:len(held)]] = np.arange(len(held))
+
+    def hold(self, rows: np.ndarray, cols: np.ndarray, entries: Callable,
+             block: int = 256) -> int:
+        """Hold exactly the rows ``rows`` and the columns ``cols`` (the new entries from
+        entries(rows, cols)). Returns the number of new columns.
+
+        Raises:
+            CacheFull: M would outgrow the budget.
+        """
+        self._free(self.row_slot, self.row_key, rows)
+        self._free(self.slot, self.key, cols)
+        new_r = rows[self.row_slot[rows] < 0]
+        new_c = cols[self.slot[cols] < 0]
+        if (np.count_nonzero(self.row_key < 0) < len(new_r)
+                or np.count_nonzero(self.key < 0) < len(new_c)):
+            self._grow(len(rows), len(cols))
+        old_r = np.flatnonzero(self.row_key >= 0)
+        for slot, key, new in ((self.row_slot, self.row_key, new_r),
+                               (self.slot, self.key, new_c)):
+            free = np.flatnonzero(key < 0)[:len(new)]
+            key[free], slot[new] = new, free
+        cs = self.slot[new_c]
+        for k in range(0, len(new_c), block):           # the rows held before: new columns
+            part = cs[k:k + block]
+            self.M[old_r[:, None], part] = entries(self.row_key[old_r], self.key[part])
+        held_c = np.flatnonzero(self.key >= 0)
+        for k in range(0, len(new_r), block):           # the new rows: all columns
+            part = self.row_slot[new_r[k:k + block]]
+            self.M[part[:, None], held_c] = entries(self.row_key[part], self.key[held_c])
+        return len(new_c)
+
+
 class SchurSolver(Solver):
     """Solves of K bordered by fixed and moving constraint rows, K0 factored once (the
     solver "schur"; it raises :class:`fdsusp.fem.solvers.CacheFull` when the cache of K0^-1
@@ -191,7 +270,8 @@ class SchurSolver(Solver):
         self.N = K.getSize()[0]
         self.lo, self.hi = self.K0.A.getOwnershipRange()
         self.G = Slots(self.N, cache_budget(comm))   # (K0^-1)[C, C] on the cached unknowns C
-        self.Gu = Slots(self.N)        # its copy on the unknowns the moving rows touch now
+        # its copy on the unknowns the moving rows touch now (a rank's rows of it: Panel)
+        self.Gu: Slots | Panel = Slots(self.N)
         #: columns of K0^-1 computed, the blocks of them, the seconds they took, and the
         #: columns dropped from the cache
         self.stats = {"columns": 0, "refills": 0, "seconds": 0.0, "dropped": 0}
@@ -250,6 +330,7 @@ class SchurSolver(Solver):
         for name, C in (("G", self.G), ("Gu", self.Gu)):
             if name not in cache:
                 continue
+            assert isinstance(C, Slots)                 # whole on every rank here
             C.take(cache[f"{name}_keys"], cache[name])
         self._saved_refills = int(self.stats["refills"])
 
@@ -275,11 +356,15 @@ class SchurSolver(Solver):
         order = np.concatenate([np.flatnonzero(touch), np.flatnonzero(~touch)])
         self.moving, Bm = moving[order], Bm[order]
         used = np.unique(Bm.indices)                    # touched unknowns
-        self._hold(used, band)
+        mine = None
+        if self.distributed:                            # this rank's rows of S, and unknowns
+            lo, hi = ScalapackFactor.rows(int(np.count_nonzero(touch)), self.comm)
+            mine = np.unique(Bm[lo:hi].indices)
+        self._hold(used, band, mine)
         self.used = used
         # Bm with its columns at the slots of Gu
         self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
-                                shape=(len(self.moving), len(self.Gu.M)))
+                                shape=(len(self.moving), self.Gu.M.shape[1]))
         Dm = None if D is None else D[self.moving][:, self.moving].tocoo()
         if self.distributed:
             return self._factor_over_ranks(int(np.count_nonzero(touch)), Dm)
@@ -311,11 +396,16 @@ class SchurSolver(Solver):
 
     def row_product(self, B: sp.csr_matrix, M: np.ndarray, lo: int, hi: int,
                     rows: int = 128) -> np.ndarray:
-        """Rows lo:hi of B M B^T for a sparse B and a symmetric dense M."""
+        """Rows lo:hi of B M B^T for a sparse B and a symmetric dense M (or, when Gu is a
+        :class:`Panel`, its rows at the unknowns B[lo:hi] touches)."""
+        Br = B[lo:hi]
+        if isinstance(self.Gu, Panel):                  # B's columns at the panel's rows
+            Br = sp.csr_matrix((Br.data, self.Gu.row_slot[self.Gu.key[Br.indices]], Br.indptr),
+                               shape=(hi - lo, M.shape[0]))
         out = np.empty((hi - lo, B.shape[0]))
-        for i in range(lo, hi, rows):
-            BM = B[i:min(i + rows, hi)] @ M
-            out[i - lo:i - lo + len(BM)] = (B @ np.ascontiguousarray(BM.T)).T
+        for i in range(0, hi - lo, rows):
+            BM = Br[i:i + rows] @ M
+            out[i:i + len(BM)] = (B @ np.ascontiguousarray(BM.T)).T
         return out
 
     def product(self, B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
@@ -337,11 +427,14 @@ class SchurSolver(Solver):
             S[i:, i:i + rows] = B[i:] @ np.ascontiguousarray(BM.T)
         return S
 
-    def _hold(self, used: np.ndarray, band: Callable[[], np.ndarray] | None) -> None:
-        """Hold (K0^-1)[used, used] in Gu, from the cache G (refilled when needed)."""
+    def _hold(self, used: np.ndarray, band: Callable[[], np.ndarray] | None,
+              mine: np.ndarray | None = None) -> None:
+        """Hold (K0^-1)[used, used] in Gu, from the cache G (refilled when needed; ``mine``,
+        the unknowns this rank's rows of S touch, is not used: Gu is whole here)."""
         if not self.G.has(used).all():
             self._refill(used if band is None else np.union1d(used, band()), used)
         # the touched unknowns change only when a ring point enters another cell
+        assert isinstance(self.Gu, Slots)
         self.Gu.keep(used)
         G = self.G
         self.Gu.add(used, lambda rows, cols: G.M[np.ix_(G.slot[rows], G.slot[cols])])
@@ -447,7 +540,7 @@ class SchurSolver(Solver):
         """
         gf, gm = g[self.fixed], g[self.moving]
         z, _ = self.K0.solve(b, gf)
-        zu = np.zeros(len(self.Gu.M))
+        zu = np.zeros(self.Gu.M.shape[1])
         zu[self.Gu.slot[self.used]] = self._gather_x(z, self.used)
         f = self.factor
         mu = f.solve(gm - self.Bc @ zu)
