@@ -201,9 +201,10 @@ def test_chosen_by_name_and_refused_where_not_invariant(monkeypatch):
 @pytest.mark.mpi
 def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
-    while its tables, 1100 n^3 bytes, fit the budget of a rank (FDSUSP_SCHUR_GB, else a
-    quarter of the memory shared by the ranks), else schur; direct beyond 64 bodies. The
-    budget's edge is computed here from those numbers, not taken from the code."""
+    while its tables, 1100 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
+    bytes over the ranks, fit the budget of a rank (FDSUSP_SCHUR_GB, else a quarter of the
+    memory shared by the ranks); else schur while the block fits whole; else direct. The
+    edges are computed here from those numbers, not taken from the code."""
     from fdsusp.fem.solvers import AUTO, AUTO_RULE, default_solver
 
     assert Parameters.of().numerics.solver == AUTO and "1100 n^3" in AUTO_RULE
@@ -211,17 +212,17 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     sim = Simulation(P, comm)
     assert sim.flow.solver.name == "invariant" and "looked up" in sim.flow.solver.report()
     sim.close()
-    edge = 1100 * 50**3                                # bytes of the tables at n = 50
-    monkeypatch.setenv("FDSUSP_SCHUR_GB", str(1.001 * edge / 1e9))
-    assert default_solver(24, 50, comm.size) == "invariant"
-    monkeypatch.setenv("FDSUSP_SCHUR_GB", str(0.999 * edge / 1e9))
-    assert default_solver(24, 50, comm.size) == "schur"
+    tables, block = 1100 * 50**3, 8 * (2.7 * 50 * 24)**2     # n = 50, 24 bodies
+    for ranks in (1, 2):
+        for gb, chosen in ((1.001 * (tables + block / ranks), "invariant"),
+                           (0.999 * (tables + block / ranks), "schur"),
+                           (0.999 * block, "direct")):
+            monkeypatch.setenv("FDSUSP_SCHUR_GB", str(gb / 1e9))
+            assert default_solver(24, 50, ranks) == chosen, (ranks, chosen)
     monkeypatch.delenv("FDSUSP_SCHUR_GB")
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     n = int((memory / 4 / 1.5 / 1100) ** (1 / 3))      # fits one rank's budget, not two's
-    assert [default_solver(6, n, r) for r in (1, 2)] == ["invariant", "schur"]
-    assert [default_solver(k, 50, 1) for k in (0, 64, 65, 96)] == ["invariant"] * 2 + \
-        ["direct"] * 2
+    assert [default_solver(0, n, r) for r in (1, 2)] == ["invariant", "schur"]
 
 
 @pytest.mark.serial

@@ -35,26 +35,30 @@ SOLVERS = {"schur": "fdsusp.fem.solvers.schur:SchurSolver",
 #: The name that lets :func:`default_solver` choose (the parameters' default).
 AUTO = "auto"
 
-#: Bodies beyond which the direct solver is the default: at 96 disks a step of the Schur
-#: solvers costs as much as the direct one's, at several times its memory (issue 32).
-MANY_BODIES = 64
-
 #: Bytes a rank of the invariant solver holds for its tables, per n^3: K# (512 n^3) and U,
 #: U W, V (3 x 192 n^3); 1.1 GB at n = 100.
 TABLE_BYTES = 1100
 
+#: The fewest unknowns the moving rows touched per body and cell side, measured at phi = 0.3:
+#: 2.7 at 96 disks and n = 50 (rings share unknowns) to 5.4 at 24 disks; the cached block of
+#: K0^-1 on them takes at least 8 (2.7 n bodies)^2 bytes.
+BODY_UNKNOWNS = 2.7
+
 #: The rule of :func:`default_solver`, as ``--help`` and the guide state it.
-AUTO_RULE = (f"auto takes invariant if its tables ({TABLE_BYTES} n^3 bytes a rank) "
-             "fit the cache budget (a quarter of the memory shared by the ranks, or "
-             f"FDSUSP_SCHUR_GB a rank), else schur; direct beyond {MANY_BODIES} bodies")
+AUTO_RULE = (f"auto takes invariant if its tables ({TABLE_BYTES} n^3 bytes a rank) and its "
+             f"share of the block of K0^-1 the bodies touch (at least 8 ({BODY_UNKNOWNS} n "
+             "bodies)^2 bytes over the ranks) fit the cache budget (a quarter of the memory "
+             "shared by the ranks, or FDSUSP_SCHUR_GB a rank), else schur if that block "
+             "fits it whole, else direct")
 
 
 def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None) -> str:
-    """The solver :data:`AUTO` stands for (:data:`AUTO_RULE`), the one measured fastest: with
-    up to 48 disks the invariant solver's step is the fastest or within 2 % of it (at n = 50
-    and 100, one and two ranks: docs/studies/performance.md) and its set-up 3-5 times
-    shorter than the schur solver's; at 96 disks no solver is faster than the direct one,
-    which holds a fifth of the memory.
+    """The solver :data:`AUTO` stands for (:data:`AUTO_RULE`), the one measured fastest where
+    it fits: with 1-96 disks the invariant solver's step is the fastest or within 2 % of it
+    (n = 50 and 100, one and two ranks: docs/studies/performance.md; at 96 disks and n = 50
+    2.99 s against the direct solver's 3.87 s, issue 32), its set-up 3-5 times shorter than
+    the schur solver's. Where the cache would not fit, a run would go on with the direct
+    solver after the set-up: so direct at once.
 
     Args:
         bodies: The number of bodies of the run.
@@ -62,10 +66,11 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
         ranks: The number of ranks.
         budget: Bytes a rank may give the cache (default :func:`memory_budget`).
     """
-    if bodies > MANY_BODIES:
-        return "direct"
     budget = memory_budget(ranks) if budget is None else budget
-    return "invariant" if TABLE_BYTES * n**3 <= budget else "schur"
+    block = 8.0 * (BODY_UNKNOWNS * n * bodies)**2
+    if TABLE_BYTES * n**3 + block / ranks <= budget:
+        return "invariant"
+    return "schur" if block <= budget else "direct"
 
 
 def memory_budget(ranks: int) -> float:
