@@ -203,8 +203,9 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
     while its tables, 1100 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
     bytes over the ranks, fit the budget of a rank (FDSUSP_SCHUR_GB, else a quarter of the
-    memory shared by the ranks); else schur while the block fits whole; else direct. The
-    edges are computed here from those numbers, not taken from the code."""
+    memory shared by the ranks); else schur while the block fits whole; else direct; and
+    schur without bodies. The edges are computed here from those numbers, not taken from
+    the code."""
     from fdsusp.fem.solvers import AUTO, AUTO_RULE, default_solver
 
     assert Parameters.of().numerics.solver == AUTO and "1100 n^3" in AUTO_RULE
@@ -222,7 +223,8 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     monkeypatch.delenv("FDSUSP_SCHUR_GB")
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     n = int((memory / 4 / 1.5 / 1100) ** (1 / 3))      # fits one rank's budget, not two's
-    assert [default_solver(0, n, r) for r in (1, 2)] == ["invariant", "schur"]
+    assert [default_solver(1, n, r) for r in (1, 2)] == ["invariant", "schur"]
+    assert default_solver(0, 50, 1) == "schur"               # without bodies
 
 
 @pytest.mark.serial

@@ -45,11 +45,12 @@ TABLE_BYTES = 1100
 BODY_UNKNOWNS = 2.7
 
 #: The rule of :func:`default_solver`, as ``--help`` and the guide state it.
-AUTO_RULE = (f"auto takes invariant if its tables ({TABLE_BYTES} n^3 bytes a rank) and its "
-             f"share of the block of K0^-1 the bodies touch (at least 8 ({BODY_UNKNOWNS} n "
+AUTO_RULE = ("auto takes, with bodies, invariant if its tables "
+             f"({TABLE_BYTES} n^3 bytes a rank) and its share of the block of K0^-1 the "
+             f"bodies touch (at least 8 ({BODY_UNKNOWNS} n "
              "bodies)^2 bytes over the ranks) fit the cache budget (a quarter of the memory "
              "shared by the ranks, or FDSUSP_SCHUR_GB a rank), else schur if that block "
-             "fits it whole, else direct")
+             "fits it whole, else direct; without bodies schur")
 
 
 def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None) -> str:
@@ -58,7 +59,10 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
     (n = 50 and 100, one and two ranks: docs/studies/performance.md; at 96 disks and n = 50
     2.99 s against the direct solver's 3.87 s, issue 32), its set-up 3-5 times shorter than
     the schur solver's. Where the cache would not fit, a run would go on with the direct
-    solver after the set-up: so direct at once.
+    solver after the set-up: so direct at once. Without bodies (only the mortar rows move)
+    both Schur solvers do the same work a step, and the invariant one's tables only cost:
+    3 times the set-up and 2.6 times the memory of the schur solver at n = 100 (120 s and
+    2.7 GB against 42 s and 1.0 GB, benchmarks/solvers.py --disks 0).
 
     Args:
         bodies: The number of bodies of the run.
@@ -68,7 +72,7 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
     """
     budget = memory_budget(ranks) if budget is None else budget
     block = 8.0 * (BODY_UNKNOWNS * n * bodies)**2
-    if TABLE_BYTES * n**3 + block / ranks <= budget:
+    if bodies and TABLE_BYTES * n**3 + block / ranks <= budget:
         return "invariant"
     return "schur" if block <= budget else "direct"
 
