@@ -5,6 +5,7 @@ move into other cells and across the sides, with 1, 2, 6 and 24 disks, on any nu
 resumed equal to uninterrupted; chosen by name; a cell that is not invariant refused."""
 
 import json
+import os
 
 from mpi4py import MPI
 
@@ -28,6 +29,12 @@ CASES = {
     "24 disks": BASE.replace(n=25, dt=0.01, strain=0.05,
                              disks=random_disks(24, 0.3, min_gap=0.02, seed=2)),
 }
+
+
+def used_factors(sim) -> dict:
+    """How often S was factored each way ({kind: count}, the kinds used)."""
+    f = sim.flow.solver.factors
+    return {k: v for k, v in f.items() if k not in ("steps", "solves") and v}
 
 
 def close(got, ref):
@@ -94,6 +101,9 @@ def test_invariant_equals_direct(case):
     assert close(got[:, level], ref[:, level]) < 1e-9
     stats = sim.flow.solver.stats
     assert stats["refills"] >= 2, stats
+    # S by its single-precision Cholesky factors at every step (fdsusp.fem.solvers.schur_factor),
+    # on every rank under MPI (over the ranks: test_schur's over_ranks test), never otherwise
+    assert used_factors(sim) == {"single": len(got)}
     if case == "2 crossing":               # some ring point was relocated
         y = got[:, [sim.columns.index(f"y_{i}") for i in range(2)]]
         assert ((y + 0.15 > 1) | (y - 0.15 < 0)).any()
@@ -188,6 +198,35 @@ def test_chosen_by_name_and_refused_where_not_invariant(monkeypatch):
         Simulation(P, MPI.COMM_WORLD)
 
 
+@pytest.mark.mpi
+def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
+    """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
+    while its tables, 1100 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
+    bytes over the ranks, fit the budget of a rank (FDSUSP_SCHUR_GB, else a quarter of the
+    memory shared by the ranks); else schur while the block fits whole; else direct; and
+    schur without bodies. The edges are computed here from those numbers, not taken from
+    the code."""
+    from fdsusp.fem.solvers import AUTO, AUTO_RULE, default_solver
+
+    assert Parameters.of().numerics.solver == AUTO and "1100 n^3" in AUTO_RULE
+    P = BASE.replace(n=4, strain=0.0125, disks=[[0.5, 0.5, 0.2]])
+    sim = Simulation(P, comm)
+    assert sim.flow.solver.name == "invariant" and "looked up" in sim.flow.solver.report()
+    sim.close()
+    tables, block = 1100 * 50**3, 8 * (2.7 * 50 * 24)**2     # n = 50, 24 bodies
+    for ranks in (1, 2):
+        for gb, chosen in ((1.001 * (tables + block / ranks), "invariant"),
+                           (0.999 * (tables + block / ranks), "schur"),
+                           (0.999 * block, "direct")):
+            monkeypatch.setenv("FDSUSP_SCHUR_GB", str(gb / 1e9))
+            assert default_solver(24, 50, ranks) == chosen, (ranks, chosen)
+    monkeypatch.delenv("FDSUSP_SCHUR_GB")
+    memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    n = int((memory / 4 / 1.5 / 1100) ** (1 / 3))      # fits one rank's budget, not two's
+    assert [default_solver(1, n, r) for r in (1, 2)] == ["invariant", "schur"]
+    assert default_solver(0, 50, 1) == "schur"               # without bodies
+
+
 @pytest.mark.serial
 def test_solver_benchmark_writes_every_solver(tmp_path, python):
     """benchmarks/solvers.py at toy size: a row per solver, without error, and the plot (the
@@ -225,3 +264,47 @@ def test_solver_benchmark_refuses_bad_input(tmp_path, python, args, words):
                         str(tmp_path / "out")], capture_output=True, text=True)
     assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def _git_checkout() -> bool:
+    import subprocess
+
+    from support import ROOT
+
+    r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True)
+    return r.returncode == 0
+
+
+@pytest.mark.serial
+def test_floor_benchmark_runs(python):
+    """benchmarks/schur_floor.py at toy size against this checkout's own HEAD: a row per
+    revision with every part of the step (the times themselves are not asserted)."""
+    import subprocess
+
+    from support import ROOT
+
+    if not _git_checkout():
+        pytest.skip("not a git checkout (the benchmark archives a revision)")
+    r = subprocess.run([python, str(ROOT / "benchmarks" / "schur_floor.py"), "--cases", "2:8",
+                        "--steps", "1", "--before", "HEAD"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rows = [line.split() for line in r.stdout.splitlines() if line.split()[:1] == ["2:8"]]
+    assert [row[:2] for row in rows] == [["2:8", "HEAD"], ["2:8", "this"]], r.stdout
+    assert all(float(x) >= 0 for row in rows for x in row[2:9]), r.stdout
+    assert r.stdout.count("invariant solver:") == 2, r.stdout       # each run's report
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("args, words", [(["--cases", "2x8"], "--cases"),
+                                         (["--cases", "0:8"], "--cases"),
+                                         (["--steps", "0"], "--steps"),
+                                         (["--before", "no-such-revision"], "--before")])
+def test_floor_benchmark_refuses_bad_input(python, args, words):
+    """Bad options: exit 2 and a message naming the option, before anything runs."""
+    import subprocess
+
+    from support import ROOT
+
+    r = subprocess.run([python, str(ROOT / "benchmarks" / "schur_floor.py"), *args],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr

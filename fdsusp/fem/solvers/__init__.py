@@ -18,8 +18,10 @@ loads neither PETSc nor DOLFINx. The class gives:
 from __future__ import annotations
 
 import importlib
+import os
 
-__all__ = ["SOLVERS", "CacheFull", "Solver", "solver_class"]
+__all__ = ["AUTO", "AUTO_RULE", "SOLVERS", "CacheFull", "Solver", "default_solver",
+           "memory_budget", "solver_class"]
 
 #: The saddle solvers: factor once and solve through the Schur complement of the moving rows,
 #: K0^-1 cached by columns (:mod:`fdsusp.fem.solvers.schur`) or looked up from the cell's invariance
@@ -28,6 +30,60 @@ __all__ = ["SOLVERS", "CacheFull", "Solver", "solver_class"]
 SOLVERS = {"schur": "fdsusp.fem.solvers.schur:SchurSolver",
            "invariant": "fdsusp.fem.solvers.invariant:InvariantSolver",
            "direct": "fdsusp.fem.solvers.direct:SaddleSolver"}
+
+
+#: The name that lets :func:`default_solver` choose (the parameters' default).
+AUTO = "auto"
+
+#: Bytes a rank of the invariant solver holds for its tables, per n^3: K# (512 n^3) and U,
+#: U W, V (3 x 192 n^3); 1.1 GB at n = 100.
+TABLE_BYTES = 1100
+
+#: The fewest unknowns the moving rows touched per body and cell side, measured at phi = 0.3:
+#: 2.7 at 96 disks and n = 50 (rings share unknowns) to 5.4 at 24 disks; the cached block of
+#: K0^-1 on them takes at least 8 (2.7 n bodies)^2 bytes.
+BODY_UNKNOWNS = 2.7
+
+#: The rule of :func:`default_solver`, as ``--help`` and the guide state it.
+AUTO_RULE = ("auto takes, with bodies, invariant if its tables "
+             f"({TABLE_BYTES} n^3 bytes a rank) and its share of the block of K0^-1 the "
+             f"bodies touch (at least 8 ({BODY_UNKNOWNS} n "
+             "bodies)^2 bytes over the ranks) fit the cache budget (a quarter of the memory "
+             "shared by the ranks, or FDSUSP_SCHUR_GB a rank), else schur if that block "
+             "fits it whole, else direct; without bodies schur")
+
+
+def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None) -> str:
+    """The solver :data:`AUTO` stands for (:data:`AUTO_RULE`), the one measured fastest where
+    it fits: with 1-96 disks the invariant solver's step is the fastest or within 2 % of it
+    (n = 50 and 100, one and two ranks: docs/studies/performance.md; at 96 disks and n = 50
+    2.99 s against the direct solver's 3.87 s, issue 32), its set-up 3-5 times shorter than
+    the schur solver's. Where the cache would not fit, a run would go on with the direct
+    solver after the set-up: so direct at once. Without bodies (only the mortar rows move)
+    both Schur solvers do the same work a step, and the invariant one's tables only cost:
+    3 times the set-up and 2.6 times the memory of the schur solver at n = 100 (120 s and
+    2.7 GB against 42 s and 1.0 GB, benchmarks/solvers.py --disks 0).
+
+    Args:
+        bodies: The number of bodies of the run.
+        n: Cells per side.
+        ranks: The number of ranks.
+        budget: Bytes a rank may give the cache (default :func:`memory_budget`).
+    """
+    budget = memory_budget(ranks) if budget is None else budget
+    block = 8.0 * (BODY_UNKNOWNS * n * bodies)**2
+    if bodies and TABLE_BYTES * n**3 + block / ranks <= budget:
+        return "invariant"
+    return "schur" if block <= budget else "direct"
+
+
+def memory_budget(ranks: int) -> float:
+    """Bytes the cache of K0^-1 may take on each rank: ``FDSUSP_SCHUR_GB`` (GB per rank) if
+    set, else a quarter of the machine's memory shared by the ``ranks``."""
+    gb = os.environ.get("FDSUSP_SCHUR_GB")
+    if gb is not None:
+        return float(gb) * 1e9
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 4 / ranks
 
 
 class CacheFull(MemoryError):

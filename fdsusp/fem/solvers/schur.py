@@ -19,12 +19,12 @@ disk has to move about a cell before its next block; unknowns no longer near any
 dropped then. K0 is symmetric, so a column of K0^-1 is also its row. G, and its part Gu on
 the unknowns the rows touch at this step, are held in :class:`Slots`, so that unknowns come and
 go without copying the rest. A step costs two solves with the factors and dense algebra of the
-size of the moving rows.
+size of the moving rows: S is factored by its sign structure, in single precision refined in
+double (:mod:`fdsusp.fem.solvers.schur_factor`).
 """
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 
@@ -32,23 +32,30 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
-from fdsusp.fem.solvers import CacheFull, Solver
+from fdsusp.fem.solvers import CacheFull, Solver, memory_budget
 from fdsusp.fem.solvers.direct import SaddleSolver
+from fdsusp.fem.solvers.scalapack import ScalapackFactor
+from fdsusp.fem.solvers.schur_factor import SchurFactor
 
-__all__ = ["SchurSolver", "Slots", "cache_budget"]
+__all__ = ["Panel", "SchurSolver", "Slots", "cache_budget", "mirror_lower"]
 
 
 def cache_budget(comm) -> float:
-    """Bytes the cache of K0^-1 may take on each rank: ``FDSUSP_SCHUR_GB`` (GB per rank) if
-    set, else a quarter of the machine's memory shared by the ranks."""
-    gb = os.environ.get("FDSUSP_SCHUR_GB")
-    if gb is not None:
-        return float(gb) * 1e9
-    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    return total / 4 / comm.size
+    """Bytes the cache of K0^-1 may take on each rank of ``comm``
+    (:func:`fdsusp.fem.solvers.memory_budget`)."""
+    return memory_budget(comm.size)
+
+
+def mirror_lower(S: np.ndarray, block: int = 256) -> None:
+    """Set the upper triangle of the square S to the transpose of its lower one, in place."""
+    m = len(S)
+    for j in range(0, m, block):
+        S[j:j + block, j + block:] = S[j + block:, j:j + block].T
+        D = S[j:j + block, j:j + block]
+        up = np.triu_indices(len(D), 1)
+        D[up] = D.T[up]
 
 
 class Slots:
@@ -67,13 +74,50 @@ class Slots:
         self.slot = np.full(N, -1, dtype=np.int64)     # slot of each unknown, -1: not held
         self.key = np.zeros(0, dtype=np.int64)         # unknown in each slot, -1: free
         self.M = np.zeros((0, 0))
+        self._buf = np.zeros(0)                        # M's memory, M at its start
+        self.reserve = 1.5                             # buffer per slot, per side, when new
 
     @property
     def size(self) -> int:
         return int(np.count_nonzero(self.key >= 0))
 
+    def _resize(self, held: np.ndarray, cap: int) -> None:
+        """M on ``cap`` slots, the ``held`` ones (ascending) first in their order, zeros
+        elsewhere. In place when the buffer has room: the held rows and columns moved to the
+        front, then the rows spread to the new length, backwards, so no two copies of M exist
+        at once; else into a new buffer with room to grow (its untouched pages are not
+        resident)."""
+        k, old = len(held), len(self.key)
+        if self._buf.size >= cap * cap:
+            buf, M = self._buf, self.M
+            for i in range(0, k, 256):                  # rows i.. from held[i..] >= i..
+                rows = held[i:i + 256]
+                M[i:i + len(rows), :k] = M[rows][:, held]
+            for i in range(k - 1, -1, -1):              # from i * old to i * cap >= i * old
+                buf[i * cap:i * cap + k] = buf[i * old:i * old + k]
+                buf[i * cap + k:(i + 1) * cap] = 0.0
+            buf[k * cap:cap * cap] = 0.0
+        else:
+            room = max(cap * cap, int(min((self.reserve * cap)**2, self.budget / 8)))
+            buf = np.zeros(room)
+            M = buf[:cap * cap].reshape(cap, cap)
+            for i in range(0, k, 1024):                 # by rows: no third copy of M
+                rows = held[i:i + 1024]
+                M[i:i + len(rows), :k] = self.M[rows][:, held]
+            self._buf = buf
+        self.M = self._buf[:cap * cap].reshape(cap, cap)
+
     def has(self, keys: np.ndarray) -> np.ndarray:
         return self.slot[keys] >= 0
+
+    def take(self, keys: np.ndarray, M: np.ndarray) -> None:
+        """Hold exactly the unknowns ``keys``, in slots 0, 1, ..., with the entries M
+        (copied as they are)."""
+        self.slot[:] = -1
+        self.key = keys.copy()
+        self.slot[keys] = np.arange(len(keys))
+        self._buf = np.array(M, dtype=np.float64).reshape(-1)
+        self.M = self._buf.reshape(len(keys), len(keys))
 
     def keep(self, keys: np.ndarray) -> None:
         """Free the slots of the unknowns not in ``keys``."""
@@ -108,9 +152,8 @@ class Slots:
                 cap = len(held) + len(new)
                 if 8.0 * (cap**2 + len(self.key)**2) > self.budget:
                     raise CacheFull(f"{cap} cached unknowns need {8e-9 * cap**2:.1f} GB")
-            M = np.zeros((cap, cap))
-            M[:len(held), :len(held)] = self.M[np.ix_(held, held)]
-            self.M, key = M, np.full(cap, -1, dtype=np.int64)
+            self._resize(held, cap)
+            key = np.full(cap, -1, dtype=np.int64)
             key[:len(held)] = self.key[held]
             self.key = key
             self.slot[key[:len(held)]] = np.arange(len(held))
@@ -124,6 +167,85 @@ class Slots:
             self.M[held[:, None], slots[k:k + step]] = part
             self.M[slots[k:k + step, None], held] = part.T
         return len(new)
+
+
+class Panel:
+    """Rows R x columns C of a symmetric matrix, R and C changing sets of unknowns, each held
+    in a slot (a row or a column of M), so that unknowns come and go without moving the
+    others: a rank's share of :class:`Slots` (its rows of B G B^T need only the rows of G at
+    the unknowns its rows of B touch). The columns are named as in :class:`Slots` (``slot``,
+    ``key``), the rows ``row_slot``, ``row_key``.
+
+    Args:
+        N: Number of unknowns (keys are 0 <= key < N).
+        budget: Bytes M may take (:class:`fdsusp.fem.solvers.CacheFull` beyond).
+        spare: Slots allocated per slot needed when M grows.
+    """
+
+    def __init__(self, N: int, budget: float = np.inf, spare: float = 1.05):
+        self.budget, self.spare = budget, spare
+        self.row_slot = np.full(N, -1, dtype=np.int64)
+        self.row_key = np.zeros(0, dtype=np.int64)
+        self.slot = np.full(N, -1, dtype=np.int64)
+        self.key = np.zeros(0, dtype=np.int64)
+        self.M = np.zeros((0, 0))
+
+    @staticmethod
+    def _free(slot: np.ndarray, key: np.ndarray, keys: np.ndarray) -> None:
+        out = (key >= 0) & ~np.isin(key, keys)
+        slot[key[out]] = -1
+        key[out] = -1
+
+    def _grow(self, rows: int, cols: int) -> None:
+        """Room for ``rows`` and ``cols`` held unknowns, the held ones moved to the front."""
+        hr, hc = np.flatnonzero(self.row_key >= 0), np.flatnonzero(self.key >= 0)
+        rcap = max(len(self.row_key), int(self.spare * rows))
+        ccap = max(len(self.key), int(self.spare * cols))
+        if 8.0 * (rcap * ccap + self.M.size) > self.budget:
+            rcap, ccap = max(rows, len(self.row_key)), max(cols, len(self.key))
+            if 8.0 * (rcap * ccap + self.M.size) > self.budget:
+                raise CacheFull(f"{rows} x {cols} cached entries need "
+                                f"{8e-9 * rows * cols:.1f} GB")
+        M = np.zeros((rcap, ccap))
+        for i in range(0, len(hr), 1024):               # by rows: no third copy of M
+            part = hr[i:i + 1024]
+            M[i:i + len(part), :len(hc)] = self.M[part][:, hc]
+        self.M = M
+        for name, held, cap in (("row_", hr, rcap), ("", hc, ccap)):
+            key = np.full(cap, -1, dtype=np.int64)
+            key[:len(held)] = getattr(self, f"{name}key")[held]
+            setattr(self, f"{name}key", key)
+            getattr(self, f"{name}slot")[key[:len(held)]] = np.arange(len(held))
+
+    def hold(self, rows: np.ndarray, cols: np.ndarray, entries: Callable,
+             block: int = 256) -> int:
+        """Hold exactly the rows ``rows`` and the columns ``cols`` (the new entries from
+        entries(rows, cols)). Returns the number of new columns.
+
+        Raises:
+            CacheFull: M would outgrow the budget.
+        """
+        self._free(self.row_slot, self.row_key, rows)
+        self._free(self.slot, self.key, cols)
+        new_r = rows[self.row_slot[rows] < 0]
+        new_c = cols[self.slot[cols] < 0]
+        if (np.count_nonzero(self.row_key < 0) < len(new_r)
+                or np.count_nonzero(self.key < 0) < len(new_c)):
+            self._grow(len(rows), len(cols))
+        old_r = np.flatnonzero(self.row_key >= 0)
+        for slot, key, new in ((self.row_slot, self.row_key, new_r),
+                               (self.slot, self.key, new_c)):
+            free = np.flatnonzero(key < 0)[:len(new)]
+            key[free], slot[new] = new, free
+        cs = self.slot[new_c]
+        for k in range(0, len(new_c), block):           # the rows held before: new columns
+            part = cs[k:k + block]
+            self.M[old_r[:, None], part] = entries(self.row_key[old_r], self.key[part])
+        held_c = np.flatnonzero(self.key >= 0)
+        for k in range(0, len(new_r), block):           # the new rows: all columns
+            part = self.row_slot[new_r[k:k + block]]
+            self.M[part[:, None], held_c] = entries(self.row_key[part], self.key[held_c])
+        return len(new_c)
 
 
 class SchurSolver(Solver):
@@ -148,13 +270,25 @@ class SchurSolver(Solver):
         self.N = K.getSize()[0]
         self.lo, self.hi = self.K0.A.getOwnershipRange()
         self.G = Slots(self.N, cache_budget(comm))   # (K0^-1)[C, C] on the cached unknowns C
-        self.Gu = Slots(self.N)        # its copy on the unknowns the moving rows touch now
+        # its copy on the unknowns the moving rows touch now (a rank's rows of it: Panel)
+        self.Gu: Slots | Panel = Slots(self.N)
         #: columns of K0^-1 computed, the blocks of them, the seconds they took, and the
         #: columns dropped from the cache
         self.stats = {"columns": 0, "refills": 0, "seconds": 0.0, "dropped": 0}
+        #: the factorisations of S by precision (SchurFactor.kind) and refinement steps
+        self.factors = {"single": 0, "double": 0, "lu": 0, "scalapack": 0, "gathered": 0,
+                        "steps": 0, "solves": 0}
         self._saved_refills = -1                        # at the last shared_state()
+        #: S factored over the ranks (ScaLAPACK), not on every rank whole
+        self.distributed = comm.size > 1 and self.over_ranks
+        self.factor: SchurFactor | ScalapackFactor | None = None      # that of this step
 
     name = "schur"
+    #: Under MPI, S formed by rows and factored over the ranks
+    #: (:mod:`fdsusp.fem.solvers.scalapack`) rather than whole on every rank: half the memory
+    #: of S and of the invariant solver's Gu a rank, but slower today (two disks, n 16, two
+    #: ranks: 1.2-1.4 times the step of S whole in single precision on every rank), so off.
+    over_ranks = False
 
     def state(self) -> dict[str, np.ndarray]:
         """The small cache Gu (each rank's own copy)."""
@@ -170,7 +304,16 @@ class SchurSolver(Solver):
     def report(self) -> str:
         s = self.stats
         return (f"schur solver: {s['columns']} columns of K0^-1 in {s['refills']} blocks, "
-                f"{s['seconds']:.1f} s")
+                f"{s['seconds']:.1f} s; {self.factor_report()}")
+
+    def factor_report(self) -> str:
+        """How S was factored (:class:`fdsusp.fem.solvers.schur_factor.SchurFactor`), for
+        report()."""
+        f = self.factors
+        kinds = ", ".join(f"{f[k]} {k}" for k in self.factors
+                          if k not in ("steps", "solves") and f[k])
+        steps = f["steps"] / max(f["solves"], 1)
+        return f"S factored {kinds or 'never'}, {steps:.1f} refinement steps a solve"
 
     def cache(self, *names: str) -> dict[str, np.ndarray]:
         """The cached parts of K0^-1, "G" and (or) "Gu", by unknown (for a checkpoint)."""
@@ -189,10 +332,8 @@ class SchurSolver(Solver):
         for name, C in (("G", self.G), ("Gu", self.Gu)):
             if name not in cache:
                 continue
-            keys = cache[f"{name}_keys"]
-            C.slot[:] = -1
-            C.key, C.M = keys.copy(), cache[name].copy()
-            C.slot[keys] = np.arange(len(keys))
+            assert isinstance(C, Slots)                 # whole on every rank here
+            C.take(cache[f"{name}_keys"], cache[name])
         self._saved_refills = int(self.stats["refills"])
 
     def set_rows(self, B: sp.csr_matrix, D: sp.csr_matrix | None = None,
@@ -210,36 +351,92 @@ class SchurSolver(Solver):
         """
         m = B.shape[0]
         self.m, self.fixed = m, np.asarray(fixed)
-        self.moving = np.setdiff1d(np.arange(m), self.fixed)
-        Bm = B[self.moving].tocsr()
+        moving = np.setdiff1d(np.arange(m), self.fixed)
+        Bm = B[moving].tocsr()
+        # the rows touching velocities first, then the bodies' unknowns (SchurFactor)
+        touch = np.diff(Bm.indptr) > 0
+        order = np.concatenate([np.flatnonzero(touch), np.flatnonzero(~touch)])
+        self.moving, Bm = moving[order], Bm[order]
         used = np.unique(Bm.indices)                    # touched unknowns
-        self._hold(used, band)
+        mine = None
+        if self.distributed:                            # this rank's rows of S, and unknowns
+            lo, hi = ScalapackFactor.rows(int(np.count_nonzero(touch)), self.comm)
+            mine = np.unique(Bm[lo:hi].indices)
+        self._hold(used, band, mine)
         self.used = used
         # Bm with its columns at the slots of Gu
         self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
-                                shape=(len(self.moving), len(self.Gu.M)))
+                                shape=(len(self.moving), self.Gu.M.shape[1]))
+        Dm = None if D is None else D[self.moving][:, self.moving].tocoo()
+        if self.distributed:
+            return self._factor_over_ranks(int(np.count_nonzero(touch)), Dm)
         S = -self.product(self.Bc, self.Gu.M)
-        if D is not None:
-            S += D[self.moving][:, self.moving].toarray()
-        self.lu = sla.lu_factor(S)
+        if Dm is not None:                              # its few entries, not a dense copy
+            S[Dm.row, Dm.col] += Dm.data
+        self.factor = SchurFactor(S, int(np.count_nonzero(~touch)))
+
+    def _factor_over_ranks(self, na: int, Dm: sp.coo_matrix | None) -> None:
+        """S factored over the ranks (:class:`fdsusp.fem.solvers.scalapack.ScalapackFactor`),
+        each rank forming its own rows of A = Dm[a, a] - Ba G Ba^T, and C, Z (from Dm)."""
+        if self.factor is not None:
+            self.factor.destroy()
+        F = ScalapackFactor(na, self.comm)
+        lo, hi = F.lo, F.hi
+        Ba = self.Bc[:na]
+        A_rows = -self.row_product(Ba, self.Gu.M, lo, hi)
+        nb = len(self.moving) - na
+        C, Z = np.zeros((na, nb)), np.zeros((nb, nb))
+        if Dm is not None:
+            mine = (Dm.row >= lo) & (Dm.row < hi) & (Dm.col < na)
+            np.add.at(A_rows, (Dm.row[mine] - lo, Dm.col[mine]), Dm.data[mine])
+            top, right = Dm.row < na, Dm.col >= na
+            np.add.at(C, (Dm.row[top & right], Dm.col[top & right] - na), Dm.data[top & right])
+            low = ~top & right
+            np.add.at(Z, (Dm.row[low] - na, Dm.col[low] - na), Dm.data[low])
+        F.factor(A_rows, C, Z)
+        self.factor = F
+
+    def row_product(self, B: sp.csr_matrix, M: np.ndarray, lo: int, hi: int,
+                    rows: int = 128) -> np.ndarray:
+        """Rows lo:hi of B M B^T for a sparse B and a symmetric dense M (or, when Gu is a
+        :class:`Panel`, its rows at the unknowns B[lo:hi] touches)."""
+        Br = B[lo:hi]
+        if isinstance(self.Gu, Panel):                  # B's columns at the panel's rows
+            Br = sp.csr_matrix((Br.data, self.Gu.row_slot[self.Gu.key[Br.indices]], Br.indptr),
+                               shape=(hi - lo, M.shape[0]))
+        out = np.empty((hi - lo, B.shape[0]))
+        for i in range(0, hi - lo, rows):
+            BM = Br[i:i + rows] @ M
+            out[i:i + len(BM)] = (B @ np.ascontiguousarray(BM.T)).T
+        return out
+
+    def product(self, B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
+        """B M B^T for a sparse B and a symmetric dense M, exactly symmetric
+        (:meth:`lower_product` and its mirror)."""
+        S = SchurSolver.lower_product(B, M, rows)
+        mirror_lower(S)
+        return S
 
     @staticmethod
-    def product(B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
-        """B M B^T for a sparse B and a dense M, by blocks of ``rows`` rows of B M (whose
-        transpose, as a whole, would be copied at once: 1 s of the 3 s of a 48-disk step
-        at n = 100)."""
+    def lower_product(B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
+        """The lower triangle of B M B^T (by blocks of ``rows`` columns; the upper one is not
+        set), by blocks of ``rows`` rows of B M (whose transpose, as a whole, would be copied
+        at once: 1 s of the 3 s of a 48-disk step at n = 100)."""
         m = B.shape[0]
         S = np.empty((m, m))
         for i in range(0, m, rows):
             BM = B[i:i + rows] @ M
-            S[:, i:i + rows] = B @ np.ascontiguousarray(BM.T)
+            S[i:, i:i + rows] = B[i:] @ np.ascontiguousarray(BM.T)
         return S
 
-    def _hold(self, used: np.ndarray, band: Callable[[], np.ndarray] | None) -> None:
-        """Hold (K0^-1)[used, used] in Gu, from the cache G (refilled when needed)."""
+    def _hold(self, used: np.ndarray, band: Callable[[], np.ndarray] | None,
+              mine: np.ndarray | None = None) -> None:
+        """Hold (K0^-1)[used, used] in Gu, from the cache G (refilled when needed; ``mine``,
+        the unknowns this rank's rows of S touch, is not used: Gu is whole here)."""
         if not self.G.has(used).all():
             self._refill(used if band is None else np.union1d(used, band()), used)
         # the touched unknowns change only when a ring point enters another cell
+        assert isinstance(self.Gu, Slots)
         self.Gu.keep(used)
         G = self.G
         self.Gu.add(used, lambda rows, cols: G.M[np.ix_(G.slot[rows], G.slot[cols])])
@@ -326,8 +523,11 @@ class SchurSolver(Solver):
         return self.comm.allreduce(out, op=MPI.SUM) if self.comm.size > 1 else out
 
     def destroy(self) -> None:
-        """Free the factorisation of K0 (:meth:`fdsusp.fem.solvers.direct.SaddleSolver.destroy`)."""
+        """Free the factorisation of K0 (:meth:`fdsusp.fem.solvers.direct.SaddleSolver.destroy`)
+        and a distributed one of S."""
         self.K0.destroy()
+        if self.factor is not None:
+            self.factor.destroy()
 
     def solve(self, b: PETSc.Vec, g: np.ndarray):
         """Solve with the rows of :meth:`set_rows`.
@@ -342,9 +542,14 @@ class SchurSolver(Solver):
         """
         gf, gm = g[self.fixed], g[self.moving]
         z, _ = self.K0.solve(b, gf)
-        zu = np.zeros(len(self.Gu.M))
+        zu = np.zeros(self.Gu.M.shape[1])
         zu[self.Gu.slot[self.used]] = self._gather_x(z, self.used)
-        mu = sla.lu_solve(self.lu, gm - self.Bc @ zu)
+        f = self.factor
+        mu = f.solve(gm - self.Bc @ zu)
+        if len(f.steps) == 1:                           # its first solve: the kind is known
+            self.factors[f.kind] += 1
+        self.factors["steps"] += f.steps[-1]
+        self.factors["solves"] += 1
         if self.comm.size > 1:                          # the same on every rank
             mu = self.comm.bcast(mu, root=0)
         r = b.copy()
