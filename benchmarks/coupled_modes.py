@@ -35,28 +35,37 @@ from fdsusp.run.simulation import Simulation
 
 def twin_growth(sim: Simulation, dt: float, coupled: bool, steps: int, rng) -> tuple:
     """Growth per step of a small perturbation from the simulation's state (which is put
-    back), and the node where the difference peaks; (inf, None) if the run itself blows up."""
+    back), and the node where the difference peaks; (inf, None) if the run itself blows up.
+    A step is the simulation's own (its substeps and both-sides diffusion) at macro step dt,
+    all in the frame of the state (the time does not advance)."""
     pol, flow = sim.polymer, sim.flow
     q = pol.q
     X = q.function_space.tabulate_dof_coordinates()[:, :2]
-    saved = (q.x.array.copy(), pol.history.previous, flow.u_h.x.array.copy())
+    copy = lambda a: None if a is None else a.copy()  # noqa: E731
+    saved = (q.x.array.copy(), copy(pol.history.previous), flow.u_h.x.array.copy(),
+             copy(sim.u_prev), pol.history.dt)
 
     def put(dq=None):
         q.x.array[:] = saved[0] if dq is None else saved[0] + dq
-        pol.history.previous = None if saved[1] is None else saved[1].copy()
+        pol.history.previous = copy(saved[1])
         flow.u_h.x.array[:] = saved[2]
+        sim.u_prev, pol.history.dt = copy(saved[3]), saved[4]
         q.x.scatter_forward()
         pol._update_tau()
         if coupled and dq is not None:
-            flow.solve(sim.frame, sim.bodies)
+            sim.converge_u_x = True
+            sim.solve_flow(sim.frame, sim.bodies)
 
     def run(dq=None):
         put(dq)
+        if not coupled:
+            sim.u_prev = None                   # the frozen u: no extrapolation
         out = []
         for _ in range(steps):
-            pol.step(dt, sim.frame)
+            sim.advance_stress(dt, sim.frame)
             if coupled:
-                flow.solve(sim.frame, sim.bodies)
+                sim.pass_velocity()
+                sim.solve_flow(sim.frame, sim.bodies)
             out.append(q.x.array.copy())
         return np.array(out)
 
@@ -75,21 +84,23 @@ def twin_growth(sim: Simulation, dt: float, coupled: bool, steps: int, rng) -> t
     return (d[-1] / d[half - 1]) ** (1 / (steps - half)), X[peak]
 
 
-def homogeneous(eta_s: float, we: float, n: int, ks: list[float]) -> None:
-    """Particle-free start-up to strain 6 We at the dt of each steady coupling number."""
+def homogeneous(eta_s: float, we: float, n: int, ks: list[float], scheme: dict,
+                strain: float | None = None) -> None:
+    """Particle-free start-up to ``strain`` (default 6 We) at the dt of each steady coupling
+    number, with the stress ``scheme`` (substeps, eta_x)."""
     eta_p = 1 - eta_s
     steady = eta_p * we + np.hypot(eta_p * we, eta_p)     # |tau| of steady shear, rate 1
-    strain = 6 * we
+    strain = 6 * we if strain is None else strain
     for k in ks:
         dt = strain / np.ceil(strain / (k * eta_s / steady))
         P = Parameters.of(n=n, we=we, dt=dt, strain=strain, eta_s=eta_s, eta_p=eta_p,
-                          allow_large_dt=True, output="/tmp/coupled_modes")
+                          allow_large_dt=True, output="/tmp/coupled_modes", **scheme)
         try:
             row = Simulation(P, MPI.COMM_SELF).advance()
             end = f"runs to strain {row['strain']:.3g} (coupling {row['coupling']:.3f})"
         except BlowUpError as e:
             end = str(e).split(":")[0]
-        print(f"eta_s {eta_s} We {we} n {n}: steady K {dt * steady / eta_s:.3f}, dt {dt:.4g}: "
+        print(f"eta_s {eta_s} We {we} n {n} {scheme}: steady K {dt * steady / eta_s:.3f}, dt {dt:.4g}: "
               f"{end}", flush=True)
 
 
@@ -108,14 +119,21 @@ def main() -> None:
     ap.add_argument("--dts", type=at_least(1e-12, float), nargs="+")
     ap.add_argument("--steps", type=at_least(2), default=30)
     ap.add_argument("--frozen", action="store_true")
+    ap.add_argument("--substeps", type=at_least(1), default=1, help="stress substeps")
+    ap.add_argument("--eta-x", type=at_least(0.0, float), default=0.0, dest="eta_x",
+                    help="both-sides diffusion")
+    ap.add_argument("--allow-large-dt", action="store_true", dest="allow_large_dt")
+    ap.add_argument("--until", type=at_least(1e-12, float),
+                    help="--homogeneous: the final strain (default 6 We)")
     a = ap.parse_args()
+    scheme = {"substeps": a.substeps, "eta_x": a.eta_x}
     if a.homogeneous is not None:
-        return homogeneous(a.homogeneous, a.we, a.n, a.ks)
+        return homogeneous(a.homogeneous, a.we, a.n, a.ks, scheme, a.until)
     if not a.at:
         ap.error("--at is needed (or --homogeneous)")
     P = Parameters.of(disks=[[0.5, 0.5, a.radius]], we=a.we, n=a.n, dt=a.dt,
                       strain=max(a.at) + 1, formulation=a.formulation, frame=a.frame,
-                      output="/tmp/coupled_modes")
+                      output="/tmp/coupled_modes", allow_large_dt=a.allow_large_dt, **scheme)
     sim = Simulation(checked(ap, P), MPI.COMM_SELF)
     rng = np.random.default_rng(0)
     rows = sim.rows()

@@ -98,6 +98,12 @@ BAD = [
     (S, ["--we", "inf"], ["we = inf", "finite"]),
     (S, ["--we", "nan"], ["we = nan", "finite"]),
     (S, ["--dt", "inf"], ["dt = inf", "finite"]),
+    # stress substeps and both-sides diffusion (issue 30)
+    (S, ["--substeps", "0"], ["substeps = 0", "--substeps", "integer >= 1 or auto"]),
+    (S, ["--substeps", "1.5"], ["substeps = 1.5", "--substeps", "integer >= 1"]),
+    (S, ["--substeps", "two"], ["substeps = 'two'", "--substeps", "or auto"]),
+    (ONE, ["--substeps", "1000000000"], ["substeps = 1000000000", "below 1e-08 of the macro"]),
+    (S, ["--eta-x", "-1"], ["eta_x = -1.0", "--eta-x", ">= 0"]),
     (S, ["--dt", "nan"], ["dt = nan", "finite"]),
     (S, ["--strain", "inf"], ["strain = inf", "finite"]),
     (S, ["--eta-s", "inf"], ["eta_s = inf", "finite"]),

@@ -95,6 +95,14 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     "(u(0, H/2) = 0, the paper's) or balanced (the sliding sides move at "
                     "+-shear_rate H/2 on average; keeps the explicit transport stable when a "
                     f"disk is near them) (default {D['frame']})")
+    ap.add_argument("--substeps", type=_substeps, metavar="M|auto", help="stress substeps "
+                    "per flow solve: an integer >= 1 (1: the plain scheme) or auto (the least "
+                    "that keeps the measured Courant number of the substep under its limit) "
+                    f"(default {D['substeps']})")
+    ap.add_argument("--eta-x", type=float, dest="eta_x", help="both-sides diffusion: an extra "
+                    "viscosity on the implicit side of the flow solve balanced on the "
+                    "extrapolated last velocity; stabilises the coupling of stress and flow "
+                    f"(0: none) (default {D['eta_x']})")
     ap.add_argument("--solver", choices=list(SOLVERS), help="saddle solver: schur (factor "
                     "once, fast), invariant (factor once, K0^-1 looked up: for many disks) or "
                     "direct (factor every step, the reference) "
@@ -120,6 +128,17 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     "forms/ changed since the run was made (refused otherwise; the change is "
                     "recorded in parameters.json)")
     return ap
+
+
+def _substeps(text: str) -> int | float | str:
+    """The value of ``--substeps``: an integer, "auto", or what was given (a number that is
+    not an integer, a word), for the check of the parameters to refuse by name."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def _movie_strain(text: str) -> float | str:

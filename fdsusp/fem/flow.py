@@ -44,11 +44,15 @@ class Flow:
         solver: A name of :data:`fdsusp.fem.solvers.SOLVERS`: "schur" (factor the fixed part
             once, :mod:`fdsusp.fem.solvers.schur`) or "direct" (factor the whole bordered
             matrix at every solve, :mod:`fdsusp.fem.solvers.direct`).
+        eta_x: Both-sides diffusion: the viscous term of K carries eta_s + eta_p + eta_x and
+            the load 2 eta_x (D[u_x], D[v]), ``u_x`` a velocity the caller sets (the
+            extrapolated last one), so K stays constant and the term vanishes once u = u_x;
+            0: none (``u_x`` is None).
     """
 
     def __init__(self, cell: Cell, eta_s: float, eta_p: float, tau: fem.Function | None = None,
                  devss: bool = True, solver_options: dict | None = None,
-                 solver: str = "schur"):
+                 solver: str = "schur", eta_x: float = 0.0):
         make = solver_class(solver)
         st = load("stokes")
         msh = cell.msh
@@ -63,7 +67,10 @@ class Flow:
         zero = c(0.0)
         load_u = st.polymer_load(tau, v) if tau is not None else \
             ufl.inner(ufl.as_vector((zero, zero)), v) * ufl.dx
-        a = [[st.viscous(u, v, c(eta_s + eta_p)), st.pressure(p, v)],
+        self.u_x = fem.Function(V, name="u_x") if eta_x > 0 else None
+        if self.u_x is not None:                       # both-sides diffusion's load
+            load_u = load_u + st.viscous(self.u_x, v, c(eta_x))
+        a = [[st.viscous(u, v, c(eta_s + eta_p + eta_x)), st.pressure(p, v)],
              [st.continuity(u, q), None]]
         F = [load_u, zero * q * ufl.dx]
         spaces, self.fields = [V, Q], [self.u_h, self.p_h]

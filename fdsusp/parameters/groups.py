@@ -42,6 +42,8 @@ RADIUS_CELLS_MIN = 0.25
 RADIUS_CELLS_WARN = 2
 #: Most frames of a movie (each is kept as a picture in the run folder).
 MOVIE_MAX = 2000
+#: Most stress substeps per macro step (a substep below 1e-8 of the macro step is refused).
+SUBSTEPS_MAX = 10**8
 
 
 def _what(hint, plural: bool = False) -> str:
@@ -407,6 +409,17 @@ class Numerics:
             near a sliding side drives the point frame's fluid at y = H to 0.8 shear_rate H,
             beyond the explicit transport limit that the check of dt assumes
             (docs/blowups.md).
+        substeps: Stress substeps per flow solve: the flow (44) is solved every macro step
+            dt, the stress advanced by DG/AB2 in ``substeps`` steps of dt/substeps with the
+            velocity extrapolated linearly from the last two solves, each in the Lees-Edwards
+            frame of its time (docs/model.md, time stepping); 1 is the plain scheme (43);
+            "auto" the least count that keeps the measured Courant number of the substep
+            under its limit, re-chosen as the flow changes.
+        eta_x: Both-sides diffusion: an extra viscosity on the implicit side of (44),
+            2 eta_x (D[u^{n+1}], D[v]), balanced by the same term on the extrapolated last
+            velocity 2 u^n - u^{n-1} on the right-hand side (the residual is O(dt^2) and zero
+            for a steady flow); it stabilises the explicit coupling of the stress and the
+            flow (docs/model.md). K0 stays constant. 0: none.
     """
 
     n: int = 16
@@ -417,19 +430,34 @@ class Numerics:
     petsc_options: dict = field(default_factory=dict)
     allow_large_dt: bool = False
     frame: str = "point"
+    substeps: int | str = 1
+    eta_x: float = 0.0
 
     @property
     def h(self) -> float:
         """The cell width min(L, H) / n."""
         return min(self.L, self.H) / self.n
 
+    @property
+    def auto_substeps(self) -> bool:
+        """Whether the substep count is chosen as the run goes (``substeps = "auto"``)."""
+        return self.substeps == "auto"
+
     def check(self) -> None:
         """Refuse a bad mesh, cell, time step, solver or PETSc option."""
+        m = self.substeps
+        _need(m == "auto" or isinstance(m, numbers.Integral) and not isinstance(m, bool)
+              and m >= 1, f"substeps = {m!r} (--substeps): must be an integer >= 1 or auto")
+        _need(not isinstance(m, int) or m <= SUBSTEPS_MAX, f"substeps = {m} (--substeps) makes the "
+              f"substep dt/substeps below {1 / SUBSTEPS_MAX:g} of the macro step dt: at most "
+              f"{SUBSTEPS_MAX:.0e}")
         _finite(self)
         _need(self.n >= 2, f"n = {self.n}: cells per side must be an integer >= 2")
         for name in ("L", "H", "dt"):
             v = getattr(self, name)
             _need(v > 0, f"{name} = {v} must be > 0")
+        _need(self.eta_x >= 0, f"eta_x = {self.eta_x} (--eta-x): must be >= 0 (0: no "
+              "both-sides diffusion)")
         _need(self.solver in SOLVERS, f"solver = {self.solver!r}: one of {', '.join(SOLVERS)}")
         _need(self.frame in FRAMES, f"frame = {self.frame!r} (--frame): one of "
               f"{', '.join(FRAMES)}")

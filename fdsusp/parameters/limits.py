@@ -62,6 +62,14 @@ class Limit:
                 f"({self.why}); or pass allow_large_dt (--allow-large-dt)")
 
 
+def law_dt_limit(P) -> float:
+    """The law's limit of the stress step (:func:`fdsusp.laws.interface.dt_limit`) for the
+    parameters P (:class:`fdsusp.parameters.Parameters`, with a polymer)."""
+    F = P.fluid
+    law = load_law(F.law)
+    return dt_limit(law, P.lam, resolve(law, F.law_params, F.law))
+
+
 def exceeded(P) -> list[Limit]:
     """The explicit stability limits that the dt of the parameters P is beyond, the Courant
     number first, then (with a polymer) the law's limit and that of the coupling to the bodies.
@@ -79,10 +87,9 @@ def exceeded(P) -> list[Limit]:
                          f"{COURANT_MAX * N.h / (rate * N.H / 2):.4g}"))
     if F.newtonian:
         return out
-    law = load_law(F.law)
-    params = resolve(law, F.law_params, F.law)
-    limit = dt_limit(law, P.lam, params)
-    if N.dt > limit:
+    limit = law_dt_limit(P)
+    if N.dt / P.substeps > limit:
+        params = resolve(load_law(F.law), F.law_params, F.law)
         given = "".join(f", {k} = {v!r}" for k, v in params.items())
         out.append(Limit(f"dt > {limit:.6g}, the limit of law {F.law!r}",
                          f"lam = {P.lam:g}{given}, We = {F.we:g}; lam/2 unless the law "

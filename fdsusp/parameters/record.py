@@ -12,6 +12,7 @@ This module loads neither DOLFINx nor PETSc.
 from __future__ import annotations
 
 import json
+import math
 import typing
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -37,7 +38,7 @@ from fdsusp.parameters.groups import (
     _upgrade,
     check_types,
 )
-from fdsusp.parameters.limits import DT_COUPLING_MAX, exceeded
+from fdsusp.parameters.limits import COURANT_MAX, DT_COUPLING_MAX, exceeded, law_dt_limit
 
 __all__ = ["Parameters"]
 
@@ -137,10 +138,28 @@ class Parameters:
 
     @property
     def courant(self) -> float:
-        """|u|max dt / h, with |u|max = |shear_rate|max H / 2 of the particle-free cell at the
-        largest rate the protocol imposes (:meth:`fdsusp.model.shear.Protocol.max_rate`)."""
+        """|u|max dt_s / h of the stress substep dt_s = dt / :attr:`substeps`, with |u|max =
+        |shear_rate|max H / 2 of the particle-free cell at the largest rate the protocol
+        imposes (:meth:`fdsusp.model.shear.Protocol.max_rate`)."""
         N = self.numerics
-        return self.max_rate * N.H / 2 * N.dt / N.h
+        return self.max_rate * N.H / 2 * (N.dt / self.substeps) / N.h
+
+    @property
+    def substeps(self) -> int:
+        """The stress substeps per macro step: ``numerics.substeps``, or for "auto" the least
+        count that the checks of dt allow (the Courant number with |u|max = |shear_rate|max
+        H / 2 and the law's limit; a run then re-chooses it from the measured velocity)."""
+        N = self.numerics
+        if not N.auto_substeps:
+            return int(N.substeps)
+        courant = self.max_rate * N.H / 2 * N.dt / N.h
+        law = math.inf if self.fluid.newtonian else self.law_limit()
+        return max(1, math.ceil(courant / COURANT_MAX), math.ceil(N.dt / law))
+
+    def law_limit(self) -> float:
+        """The law's limit of the stress (sub)step (:func:`fdsusp.laws.interface.dt_limit`,
+        lam/2 unless the law says otherwise)."""
+        return law_dt_limit(self)
 
     @property
     def max_rate(self) -> float:

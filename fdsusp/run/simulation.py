@@ -1,8 +1,11 @@
 """A run of the cell in time (section 3.3.2): the flow, the polymer stress and the bodies.
 
-t = 0: tau_p = 0, solve (44) for u, U, omega. Then every step: the centres by AB2 (42) with
-relocation (45), tau_p by DG/AB2 (43) from (u^n, tau^n) at Delta^n, then (44) with X^{n+1},
-tau^{n+1} at Delta^{n+1} = H int_0^t^{n+1} shear_rate (fdsusp.model.shear).
+t = 0: tau_p = 0, solve (44) for u, U, omega. Then every (macro) step dt: the centres by AB2
+(42) with relocation (45); tau_p by DG/AB2 (43) in m substeps dt/m, each from the velocity
+extrapolated linearly from u^n and u^(n-1) to its time and in the Lees-Edwards frame of its
+time (m = 1: from (u^n, tau^n) at Delta^n, the paper's step); then (44) with X^{n+1},
+tau^{n+1} at Delta^{n+1} = H int_0^t^{n+1} shear_rate (fdsusp.model.shear), with both-sides
+diffusion if eta_x > 0 (docs/model.md, time stepping).
 
 A particle-free cell has no bodies (:meth:`fdsusp.model.bodies.Bodies.none`) and a Newtonian
 fluid no polymer stress (:class:`fdsusp.fem.polymer.Newtonian`): the step is the same for all.
@@ -27,12 +30,22 @@ from fdsusp.fem.flow import Flow
 from fdsusp.fem.polymer import Newtonian, PolymerStress, stress_space
 from fdsusp.model.bodies import net_forces
 from fdsusp.model.frame import LeesEdwards
-from fdsusp.parameters import Parameters
+from fdsusp.parameters import COURANT_MAX, Parameters
+from fdsusp.parameters.groups import SUBSTEPS_MAX
 from fdsusp.run.checkpoint import check_time
 from fdsusp.run.checks import BlowUp, BlowUpError, Overlap
 from fdsusp.run.output import COLUMNS, trace_A
 
 __all__ = ["BlowUpError", "Simulation"]
+
+#: Both-sides diffusion where there is no u^(n-1) (the first solve, after a jump of the
+#: rate): at most this many solves with u_x = the last u, until u changes by at most
+#: BSD_START_TOL of |u|max (the plain (44), a fixed point of the iteration).
+BSD_START_SOLVES = 200
+BSD_START_TOL = 1e-12
+#: substeps "auto" lowers the substep count only when the measured Courant number would
+#: stay below this fraction of its limit (it raises it at once): the count seldom changes.
+SUBSTEPS_LOWER_AT = 0.7
 
 #: The stress components reported also by part (hydrodynamic, direct) when bodies repel.
 DIRECT = ("sigma11", "sigma22", "sigma12")
@@ -54,6 +67,10 @@ class Simulation:
             particle-free cell).
         checks: Observers of every step that stop a run gone wrong (:mod:`fdsusp.run.checks`).
         step: The step now; ``start``: where the last :meth:`advance` began.
+        substeps: The stress substeps of the next macro step (chosen after every solve for
+            ``substeps = "auto"``).
+        u_prev: u^(n-1), this rank's array (None at the first step, after a jump of the rate
+            and when neither substeps nor both-sides diffusion need it).
     """
 
     def __init__(self, params: Parameters, comm=None):
@@ -71,13 +88,19 @@ class Simulation:
         else:
             tau = fem.Function(stress_space(self.cell.msh), name="tau_p")
             self.flow = Flow(self.cell, F.eta_s, F.eta_p, tau, solver_options=options,
-                             solver=N.solver)
-            self.polymer = PolymerStress(self.cell, self.flow.u_h, tau, F.law, F.eta_p, P.lam,
+                             solver=N.solver, eta_x=N.eta_x)
+            # the velocity the stress update sees: u^n, or extrapolated inside a macro step
+            self.u_stress = fem.Function(self.flow.V, name="u_stress")
+            self.polymer = PolymerStress(self.cell, self.u_stress, tau, F.law, F.eta_p, P.lam,
                                          F.law_params, F.formulation)
         self.shear = P.shear.history
         self.frame0 = LeesEdwards(N.L, N.H)
         self.checks = [BlowUp(), Overlap()]
         self.step = self.start = 0
+        self.substeps = P.substeps
+        self.u_prev: np.ndarray | None = None
+        self.converge_u_x = True                       # both-sides diffusion: no u^(n-1)
+        self._law_limit = math.inf if F.newtonian else P.law_limit()
         self.solved = False                            # the current step's row is out
         self._trA: tuple | None = None                # picture samples: k, X, cells, pixel
         self._side_mean = None                         # the form of the balanced frame
@@ -110,7 +133,10 @@ class Simulation:
     def frame_at(self, step: int) -> LeesEdwards:
         """The Lees-Edwards frame at a step: Delta* = (H int_0^t shear_rate) mod L and the
         rate at t."""
-        t = step * self.params.numerics.dt
+        return self.frame_at_time(step * self.params.numerics.dt)
+
+    def frame_at_time(self, t: float) -> LeesEdwards:
+        """The Lees-Edwards frame at time t (:meth:`frame_at`), also between steps."""
         return self.frame0.at(self.frame0.offset(self.shear.strain(t)), self.shear.rate(t))
 
     @property
@@ -137,9 +163,11 @@ class Simulation:
         if forced:
             pairs = b.pair_forces(frame, P.particles.repulsion, P.particles.repulsion_range)
             b.push(net_forces(*pairs[:2]))
-        U, omega = self.flow.solve(frame, b)
+        U, omega = self.solve_flow(frame, b)
         if P.numerics.frame == "balanced":
             U = self._balance(U)
+        if P.numerics.auto_substeps:
+            self.substeps = self.choose_substeps()
         b.take(U, omega)
         s = bulk_stress(self.flow.multipliers, self.flow.constraints, self.cell.vertices["top"],
                         frame, b.forces if forced else None, b.centers,
@@ -166,14 +194,63 @@ class Simulation:
         self.solved = True
         return row
 
-    def courant(self) -> float:
-        """The measured Courant number |u_h|max dt / h of the solved velocity (inf if it is
-        not finite), which the next stress update sees."""
-        uv = self.flow.u_h.x.array.reshape(-1, 2)
+    def solve_flow(self, frame: LeesEdwards, b) -> tuple[np.ndarray, np.ndarray]:
+        """Solve (44) (:meth:`fdsusp.fem.flow.Flow.solve`). With both-sides diffusion the load
+        holds u_x, the step's 2 u^n - u^(n-1) (:meth:`next_step`); where there is none (the
+        first solve, after a jump of the rate) the solve is repeated with u_x = the last u
+        until u stops changing, which is the plain (44)."""
+        flow = self.flow
+        if flow.u_x is None or not self.converge_u_x:
+            return flow.solve(frame, b)
+        for _ in range(BSD_START_SOLVES):
+            flow.u_x.x.array[:] = flow.u_h.x.array
+            U, omega = flow.solve(frame, b)
+            change = np.abs(flow.u_h.x.array - flow.u_x.x.array).max(initial=0.0)
+            size = np.abs(flow.u_h.x.array).max(initial=0.0)
+            change, size = (self.comm.allreduce(x, op=MPI.MAX) for x in (change, size))
+            if change <= BSD_START_TOL * size:
+                break
+        self.converge_u_x = False
+        return U, omega
+
+    def _speed(self, u: np.ndarray) -> float:
+        """|u|max over the cell of a velocity array (inf if not finite)."""
+        uv = u.reshape(-1, 2)
         with np.errstate(all="ignore"):
             speed = float(np.sqrt((uv**2).sum(axis=1)).max(initial=0.0))
-        speed = self.comm.allreduce(speed if math.isfinite(speed) else math.inf, op=MPI.MAX)
-        return speed * self.params.numerics.dt / self.cell.h
+        return self.comm.allreduce(speed if math.isfinite(speed) else math.inf, op=MPI.MAX)
+
+    @property
+    def substep(self) -> float:
+        """The stress substep dt / m of the next macro step."""
+        return self.params.numerics.dt / self.substeps
+
+    def courant(self) -> float:
+        """The measured Courant number |u_h|max dt_s / h of the solved velocity (inf if it is
+        not finite) with dt_s the substep (:attr:`substep`), which the next stress update
+        sees."""
+        return self._speed(self.flow.u_h.x.array) * self.substep / self.cell.h
+
+    def choose_substeps(self) -> int:
+        """The substep count of the next macro step for ``substeps = "auto"``: the least m
+        that keeps the Courant number of the fastest velocity the substeps see (u^n and its
+        extrapolation 2 u^n - u^(n-1) to the step's end) within
+        :data:`fdsusp.parameters.COURANT_MAX` and the substep within the law's limit; it is
+        raised at once, lowered only when the smaller count stays below
+        :data:`SUBSTEPS_LOWER_AT` of the limit (hysteresis)."""
+        N = self.params.numerics
+        un = self.flow.u_h.x.array
+        speed = self._speed(un)
+        if self.u_prev is not None:
+            speed = max(speed, self._speed(2 * un - self.u_prev))
+        if not math.isfinite(speed):
+            return self.substeps                       # the blow-up check stops the run
+        law = self._law_limit
+        courant = speed * N.dt / self.cell.h
+        need, low = (max(1, math.ceil(courant / (f * COURANT_MAX)), math.ceil(N.dt / law))
+                     for f in (1.0, SUBSTEPS_LOWER_AT))
+        m = need if need > self.substeps else min(low, self.substeps)
+        return min(m, SUBSTEPS_MAX)
 
     def coupling(self) -> float:
         """The measured coupling number dt |tau_p|max / eta_s (the spectral norm's largest
@@ -209,16 +286,62 @@ class Simulation:
         """
         dt = self.params.numerics.dt
         if self.shear.jumps(self.time - dt, self.time):
-            # u^n and u^(n-1) lie on either side of a jump of the rate: restart AB2
+            # u^n and u^(n-1) lie on either side of a jump of the rate: restart AB2, and
+            # neither extrapolate from u^(n-1) nor balance both-sides diffusion on it
             self.bodies.restart()
             self.polymer.restart()
+            self.u_prev = None
+            self.converge_u_x = True
         self.bodies.advance(dt, self.frame.at(shift=self.frame_at(self.step + 1).shift))
-        self.polymer.step(dt, self.frame)
+        self.advance_stress()
+        self.pass_velocity()
         self.step += 1
         self.solved = False
         for c in self.checks:
             c.moved(self)
         return self.solve()
+
+    def pass_velocity(self) -> None:
+        """Hand u^n on to the next solve, after the stress update of a macro step: both-sides
+        diffusion's explicit side u_x = 2 u^n - u^(n-1) (u^n without u^(n-1)), and u^n kept
+        as the next step's u^(n-1)."""
+        un = self.flow.u_h.x.array
+        if self.flow.u_x is not None and not self.converge_u_x:
+            self.flow.u_x.x.array[:] = un if self.u_prev is None else 2 * un - self.u_prev
+        if self.keeps_u_prev:
+            self.u_prev = un.copy()
+
+    @property
+    def keeps_u_prev(self) -> bool:
+        """Whether a step needs u^(n-1): substeps (to extrapolate the velocity) or both-sides
+        diffusion (its explicit side)."""
+        N = self.params.numerics
+        return N.substeps != 1 or N.eta_x > 0
+
+    def advance_stress(self, dt: float | None = None, frame: LeesEdwards | None = None) -> None:
+        """The stress from t^n to t^n + dt in m = :attr:`substeps` DG/AB2 substeps of dt/m,
+        the k-th in the Lees-Edwards frame of its time t^n + k dt/m with the velocity
+
+            u^n + (k/m) (u^n - u^(n-1)),
+
+        extrapolated linearly from the last two solves (u^n alone without u^(n-1)). The AB2
+        history is the rate of the substep before, across macro steps. m = 1 is the plain
+        step (43).
+
+        Args:
+            dt: The macro step (default: the run's).
+            frame: One frame for every substep (default: each its own): the twin runs of
+                benchmarks/coupled_modes.py, which do not advance the time.
+        """
+        if self.params.fluid.newtonian:
+            return
+        m, dt = self.substeps, self.params.numerics.dt if dt is None else dt
+        un, prev = self.flow.u_h.x.array, self.u_prev
+        for k in range(m):
+            self.u_stress.x.array[:] = un if k == 0 or prev is None else \
+                un + (k / m) * (un - prev)
+            at = frame or (self.frame if k == 0 else self.frame_at_time(self.time + k * dt / m))
+            self.polymer.step(dt / m, at)
 
     def rows(self, until: float | None = None):
         """Yield the time-series rows from the current step to the strain ``until`` (None:
@@ -298,8 +421,13 @@ class Simulation:
         ncell = msh.topology.index_map(msh.topology.dim).size_local
         arrays = {"cells": np.asarray(msh.topology.original_cell_index[:ncell]),
                   **self.flow.state(), **self.polymer.state(), **self.bodies.state()}
+        if self.u_prev is not None:
+            arrays["flow_u_prev"] = self.u_prev
         info = {"step": self.step, "time": self.time, "strain": self.strain,
                 "shift": self.shift, "solver": self.flow.solver.name}
+        if self.params.numerics.auto_substeps and isinstance(self.polymer, PolymerStress):
+            info["substeps"] = self.substeps
+            info["substep_prev"] = self.polymer.history.dt
         return info, arrays
 
     def shared_state(self) -> dict[str, np.ndarray] | None:
@@ -335,5 +463,10 @@ class Simulation:
         self.flow.restore(info["solver"], {**shared, **arrays})
         self.polymer.restore(arrays)
         self.bodies.restore(arrays)
+        self.u_prev = arrays.get("flow_u_prev")
+        self.converge_u_x = False
+        if self.params.numerics.auto_substeps and isinstance(self.polymer, PolymerStress):
+            self.substeps = int(info["substeps"])
+            self.polymer.history.dt = info["substep_prev"]
         self.step = int(info["step"])
         self.solved = True

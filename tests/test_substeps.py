@@ -1,0 +1,150 @@
+"""The subcycled stress update and both-sides diffusion (issue 30), against oracles that are
+not the code: the plain step (43) written out here, the analytic Oldroyd-B start-up, the
+homogeneous ODE (scipy, 1e-12), the AB2 recurrence of the homogeneous ODE and the analytic
+steady shear stress."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from test_startup_shear import ab2_oracle, run
+
+from fdsusp.parameters import Parameters
+from fdsusp.run.simulation import Simulation
+
+# one disk crossing the sliding top side within the run
+CROSSING = Parameters.of(n=8, we=1.0, dt=0.02, strain=0.4, disks=[[0.3, 0.88, 0.2]])
+# two disks, the rate reversed half-way (a jump: both AB2 updates restart)
+REVERSAL = Parameters.of(n=8, dt=0.02, strain=0.4, disks=[[0.9, 0.93, 0.12], [0.35, 0.3, 0.15]],
+                         shear="reversal", shear_options={"reverse_at": 0.2})
+
+
+def plain_series(P, comm):
+    """The time series of the plain step (43) as it was before substeps: the centres, one
+    DG/AB2 stress step from (u^n, tau^n) in the frame of t^n, the flow."""
+    sim = Simulation(P, comm)
+    rows, dt = [sim.solve()], P.numerics.dt
+    while sim.step < P.steps:
+        if sim.shear.jumps(sim.time - dt, sim.time):
+            sim.bodies.restart()
+            sim.polymer.restart()
+        sim.bodies.advance(dt, sim.frame.at(shift=sim.frame_at(sim.step + 1).shift))
+        sim.u_stress.x.array[:] = sim.flow.u_h.x.array
+        sim.polymer.step(dt, sim.frame)
+        sim.step += 1
+        for c in sim.checks:
+            c.moved(sim)
+        rows.append(sim.solve())
+    return np.array([list(r.values()) for r in rows])
+
+
+@pytest.mark.parametrize("P", [CROSSING, REVERSAL], ids=["one disk crossing", "reversal"])
+def test_one_substep_is_the_plain_scheme_bitwise(P, comm, tmp_path):
+    P = P.replace(substeps=1, eta_x=0.0, output=str(tmp_path))
+    rows, _ = run(P, comm)
+    assert np.array_equal(np.array([list(r.values()) for r in rows]), plain_series(P, comm),
+                          equal_nan=True)
+
+
+@pytest.mark.parametrize("we, strain", [(0.5, 1.0), (2.0, 2.0)])
+@pytest.mark.parametrize("m", [1, 2, 4])
+def test_startup_second_order_with_substeps(m, we, strain, comm, tmp_path):
+    # u does not change in homogeneous start-up: (m, dt) is the AB2 recurrence of dt/m
+    errors = []
+    for dt in (0.05, 0.025, 0.0125):
+        P = Parameters.of(n=3, we=we, dt=dt, strain=strain, substeps=m, output=str(tmp_path))
+        rows, _ = run(P, comm)
+        eta, psi, _ = ab2_oracle(P.replace(dt=dt / m, substeps=1), P.steps * m)
+        assert np.abs(np.array([r["eta_r"] for r in rows]) - eta[::m]).max() < 1e-9
+        assert np.abs(np.array([r["psi1_r"] for r in rows]) - psi[::m]).max() < 1e-9
+        t, lam = rows[-1]["time"], P.lam
+        exact = (1 - P.fluid.eta_p / P.fluid.eta0 * np.exp(-t / lam),
+                 1 - (1 + t / lam) * np.exp(-t / lam))
+        errors.append([abs(rows[-1]["eta_r"] - exact[0]), abs(rows[-1]["psi1_r"] - exact[1])])
+    rates = np.log2(np.array(errors)[:-1] / np.array(errors)[1:])
+    assert (rates > 1.9).all() and (rates < 2.1).all(), (errors, rates)
+
+
+def oscillatory_error(comm, tmp_path, dt, m, w=2.0, t_end=2.0, alpha=0.0, formulation="stress",
+                      eta_x=0.0):
+    """Max error of the homogeneous stress at t_end in shear rate cos(w t) (Giesekus of
+    mobility alpha; 0: Oldroyd-B) against the ODE."""
+    law = {"law": "giesekus", "law_params": {"alpha": alpha}} if alpha else {}
+    P = Parameters.of(n=3, we=1.0, dt=dt, strain=t_end, substeps=m, shear="oscillatory",
+                      shear_options={"frequency": w}, formulation=formulation, eta_x=eta_x,
+                      output=str(tmp_path), **law)
+    _, sim = run(P, comm)
+    lam, etap = P.lam, P.fluid.eta_p
+
+    def f(t, y):
+        T = np.array([[y[0], y[1]], [y[1], y[2]]])
+        L = np.array([[0.0, np.cos(w * t)], [0.0, 0.0]])
+        R = L @ T + T @ L.T - (T - etap * (L + L.T)) / lam - alpha / etap * T @ T
+        return [R[0, 0], R[0, 1], R[1, 1]]
+
+    exact = solve_ivp(f, (0, t_end), [0, 0, 0], rtol=1e-12, atol=1e-14, method="DOP853").y[:, -1]
+    own = sim.tau.x.array.reshape(-1, 3)[:sim.polymer.S.dofmap.index_map.size_local]
+    tau = comm.allreduce(own.sum(axis=0)) / comm.allreduce(len(own))
+    return np.abs(tau - exact).max()
+
+
+@pytest.mark.parametrize("m", [2, 4])
+def test_substeps_second_order_where_the_velocity_changes(m, comm, tmp_path):
+    # the rate cos(2t) changes the velocity every step: held at u^n the scheme is first order
+    e = np.array([oscillatory_error(comm, tmp_path, dt, m) for dt in (0.04, 0.02, 0.01)])
+    rates = np.log2(e[:-1] / e[1:])
+    assert (rates > 1.9).all() and (rates < 2.1).all(), (e, rates)
+
+
+@pytest.mark.parametrize("formulation", ["stress", "log"])
+def test_substeps_second_order_giesekus(formulation, comm, tmp_path):
+    e = np.array([oscillatory_error(comm, tmp_path, dt, 2, alpha=0.2, formulation=formulation,
+                                    eta_x=0.5 if formulation == "log" else 0.0)
+                  for dt in (0.04, 0.02, 0.01)])
+    rates = np.log2(e[:-1] / e[1:])
+    assert (rates > 1.9).all() and (rates < 2.1).all(), (e, rates)
+
+
+@pytest.mark.parametrize("m", [1, 3])
+def test_both_sides_diffusion_leaves_homogeneous_startup_exact(m, comm, tmp_path):
+    # u^(n+1) = u^n = u^(n-1) in homogeneous shear: the extra term cancels, the AB2
+    # recurrence of dt/m
+    P = Parameters.of(n=4, we=2.0, dt=0.0137 * m, strain=20 * 0.0137 * m, substeps=m,
+                      eta_x=1.5, output=str(tmp_path))
+    rows, _ = run(P, comm)
+    eta, psi, _ = ab2_oracle(P.replace(dt=0.0137, strain=20 * 0.0137 * m), 20 * m)
+    assert np.abs(np.array([r["eta_r"] for r in rows]) - eta[::m]).max() < 1e-9
+    assert np.abs(np.array([r["psi1_r"] for r in rows]) - psi[::m]).max() < 1e-9
+
+
+def test_both_sides_diffusion_stable_at_coupling_3(comm, tmp_path):
+    # docs/blowups.md: eta_s = 0.1, We = 2, n = 4 blows up from round-off beyond K = 1.2
+    # (without both-sides diffusion at K = 3 at strain 5.9, measured); eta_x = eta_s holds
+    # K = 3 and ends at the exact steady stress
+    eta_s, we = 0.1, 2.0
+    eta_p = 1 - eta_s
+    steady = np.array([2 * eta_p * we, eta_p, 0.0])          # tau11, tau12, tau22, rate 1
+    norm = eta_p * we + np.hypot(eta_p * we, eta_p)
+    strain = 30.0
+    dt = strain / np.ceil(strain / (3.0 * eta_s / norm))
+    P = Parameters.of(n=4, we=we, dt=dt, strain=strain, eta_s=eta_s, eta_p=eta_p, substeps=4,
+                      eta_x=eta_s, allow_large_dt=True, output=str(tmp_path))
+    rows, sim = run(P, comm)
+    assert 2.99 < dt * norm / eta_s <= 3.0
+    assert rows[-1]["coupling"] == pytest.approx(dt * norm / eta_s, rel=1e-5)
+    tau = sim.tau.x.array.reshape(-1, 3)
+    assert np.abs(tau - steady).max() < 1e-5 * norm
+
+
+@pytest.mark.mpi
+def test_substeps_serial_equals_two_ranks(comm, tmp_path):
+    """One disk crossing the sliding side with 3 substeps and both-sides diffusion: the
+    series on all ranks equals the serial one (each rank's own run on COMM_SELF)."""
+    from mpi4py import MPI
+
+    if comm.size == 1:
+        pytest.skip("compares ranks: under mpirun -n 2")
+    P = CROSSING.replace(substeps=3, eta_x=0.5, output=str(tmp_path))
+    rows, _ = run(P, comm)
+    alone, _ = run(P, MPI.COMM_SELF)
+    a, b = (np.array([list(r.values()) for r in x]) for x in (rows, alone))
+    assert np.nanmax(np.abs(a - b)) <= 1e-10 * np.nanmax(np.abs(a))
