@@ -100,8 +100,8 @@ def homogeneous(eta_s: float, we: float, n: int, ks: list[float], scheme: dict,
             end = f"runs to strain {row['strain']:.3g} (coupling {row['coupling']:.3f})"
         except BlowUpError as e:
             end = str(e).split(":")[0]
-        print(f"eta_s {eta_s} We {we} n {n} {scheme}: steady K {dt * steady / eta_s:.3f}, dt {dt:.4g}: "
-              f"{end}", flush=True)
+        print(f"eta_s {eta_s} We {we} n {n} {scheme}: steady K {dt * steady / eta_s:.3f}, "
+              f"dt {dt:.4g}: {end}", flush=True)
 
 
 def main() -> None:
