@@ -27,6 +27,7 @@ CASES = {
     # parallel factorisation, measured), the Schur solver's by 1e-13
     "two disks, direct": pytest.param(TWO.replace(solver="direct"), marks=pytest.mark.serial),
     "two disks, 3 substeps, both-sides diffusion": TWO.replace(substeps=3, eta_x=0.5),
+    "two disks, auto substeps": TWO.replace(substeps="auto", dt=0.04, eta_x=0.5),
     "reversal, no disk": TWO.replace(disks=[], shear="reversal",
                                  shear_options={"reverse_at": 0.5}),
     "oscillatory, Newtonian disk": TWO.replace(disks=[[0.5, 0.5, 0.2]], newtonian=True,

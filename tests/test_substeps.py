@@ -8,6 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from test_startup_shear import ab2_oracle, run
 
+from fdsusp.model.ab2 import AB2
 from fdsusp.parameters import Parameters
 from fdsusp.run.simulation import Simulation
 
@@ -65,14 +66,20 @@ def test_startup_second_order_with_substeps(m, we, strain, comm, tmp_path):
 
 
 def oscillatory_error(comm, tmp_path, dt, m, w=2.0, t_end=2.0, alpha=0.0, formulation="stress",
-                      eta_x=0.0):
+                      eta_x=0.0, n=3, counts=None):
     """Max error of the homogeneous stress at t_end in shear rate cos(w t) (Giesekus of
-    mobility alpha; 0: Oldroyd-B) against the ODE."""
+    mobility alpha; 0: Oldroyd-B) against the ODE; ``counts``: a list to which the substep
+    count of every macro step is appended."""
     law = {"law": "giesekus", "law_params": {"alpha": alpha}} if alpha else {}
-    P = Parameters.of(n=3, we=1.0, dt=dt, strain=t_end, substeps=m, shear="oscillatory",
+    P = Parameters.of(n=n, we=1.0, dt=dt, strain=t_end, substeps=m, shear="oscillatory",
                       shear_options={"frequency": w}, formulation=formulation, eta_x=eta_x,
                       output=str(tmp_path), **law)
-    _, sim = run(P, comm)
+    sim = Simulation(P, comm)
+    sim.solve()
+    while sim.step < P.steps:
+        if counts is not None:
+            counts.append(sim.substeps)
+        sim.next_step()
     lam, etap = P.lam, P.fluid.eta_p
 
     def f(t, y):
@@ -102,6 +109,43 @@ def test_substeps_second_order_giesekus(formulation, comm, tmp_path):
                   for dt in (0.04, 0.02, 0.01)])
     rates = np.log2(e[:-1] / e[1:])
     assert (rates > 1.9).all() and (rates < 2.1).all(), (e, rates)
+
+
+def test_variable_step_ab2_second_order():
+    # y' = -y + sin(3t), y(0) = 1, with steps h, 2h, 2h, h, h repeated: against the exact
+    # solution, order 2 (rates 2.21, 2.12; the fixed-step weights give 0.95-0.97, measured)
+    def f(t, y):
+        return -y + np.sin(3 * t)
+
+    def exact(t):
+        return (1 + 0.3) * np.exp(-t) + (np.sin(3 * t) - 3 * np.cos(3 * t)) / 10
+
+    errors = []
+    for h in (0.005, 0.0025, 0.00125):
+        ab2, y, t = AB2(), np.array([1.0]), 0.0
+        for dt in [h, 2 * h, 2 * h, h, h] * int(round(0.2 / h)):      # to t = 1.4
+            y = y + ab2.increment(f(t, y), dt)
+            t += dt
+        errors.append(abs(y[0] - exact(t)))
+    rates = np.log2(np.array(errors)[:-1] / np.array(errors)[1:])
+    assert (rates > 1.9).all() and (rates < 2.3).all(), (errors, rates)
+
+
+def test_auto_substeps_change_with_the_flow_and_stay_second_order(comm, tmp_path):
+    # the rate cos(2t) moves the Courant number of the macro step (0.15 |cos 2t| at
+    # dt/h = 0.3) across its limit 0.125: auto takes 2 substeps near the peaks, 1 between;
+    # dt/h fixed, so the pattern is alike at each dt; against the ODE, order 2
+    e, patterns = [], []
+    for k in (1, 2, 4):
+        counts: list[int] = []
+        e.append(oscillatory_error(comm, tmp_path, 0.1 / k, "auto", n=3 * k, t_end=3.0,
+                                   counts=counts))
+        patterns.append(counts)
+    assert all(set(c) == {1, 2} for c in patterns)
+    changes = [int(np.count_nonzero(np.diff(c))) for c in patterns]
+    assert changes[0] >= 3 and len(set(changes)) == 1, changes
+    rates = np.log2(np.array(e)[:-1] / np.array(e)[1:])
+    assert (rates > 1.8).all() and (rates < 2.2).all(), (e, rates)
 
 
 @pytest.mark.parametrize("m", [1, 3])
