@@ -104,6 +104,12 @@ BAD = [
     (S, ["--substeps", "two"], ["substeps = 'two'", "--substeps", "or auto"]),
     (ONE, ["--substeps", "1000000000"], ["substeps = 1000000000", "below 1e-08 of the macro"]),
     (S, ["--eta-x", "-1"], ["eta_x = -1.0", "--eta-x", ">= 0"]),
+    # the relaxation limit of the macro step with disks: c = dt (1 + eta_p/eta_s)/lam <= 0.25,
+    # 0.75 with substeps, 1.5 with both-sides diffusion
+    (ONE, ["--we", "0.05", "--substeps", "2"], ["0.75 lam", "(substeps)", "--eta-x 0.5"]),
+    (ONE, ["--we", "0.02", "--substeps", "4", "--eta-x", "0.5"],
+     ["1.5 lam", "(both-sides diffusion)", "dt <= 0.015"]),
+    (S, ["--dt", "0.04", "--substeps", "1"], ["Courant number 0.16 > 0.125", "--substeps 2"]),
     (S, ["--dt", "nan"], ["dt = nan", "finite"]),
     (S, ["--strain", "inf"], ["strain = inf", "finite"]),
     (S, ["--eta-s", "inf"], ["eta_s = inf", "finite"]),

@@ -192,3 +192,56 @@ def test_substeps_serial_equals_two_ranks(comm, tmp_path):
     alone, _ = run(P, MPI.COMM_SELF)
     a, b = (np.array([list(r.values()) for r in x]) for x in (rows, alone))
     assert np.nanmax(np.abs(a - b)) <= 1e-10 * np.nanmax(np.abs(a))
+
+
+def test_coupling_warning_at_the_stabilised_limit(comm):
+    """Start-up shear of docs/blowups.md (eta_s = 0.1, We = 2, n = 4) at a steady coupling
+    number 3.5 with both-sides diffusion (eta_x = eta_s, stable to 4 there): the warning comes
+    at the step where the exact start-up stress first gives K > 3 (the stabilised limit), and
+    the run ends at the exact steady stress."""
+    import warnings
+
+    from fdsusp.parameters import COUPLING_BSD_MEASURED_MAX
+
+    eta_s, eta_p, we = 0.1, 0.9, 2.0
+    steady = eta_p * we + np.hypot(eta_p * we, eta_p)
+    dt = 12.0 / np.ceil(12.0 / (3.5 * eta_s / steady))
+    P = Parameters.of(n=4, we=we, dt=dt, strain=12.0, eta_s=eta_s, eta_p=eta_p, substeps=4,
+                      eta_x=eta_s, output="/nonexistent")
+    assert not P.over_limits()
+    s = np.arange(1, 2000) * dt / we                        # t / lam of each step
+    t11 = 2 * eta_p * we * (1 - (1 + s) * np.exp(-s))       # the exact start-up tau / 1
+    t12 = eta_p * (1 - np.exp(-s))
+    K = dt * (t11 / 2 + np.hypot(t11 / 2, t12)) / eta_s
+    first = (np.argmax(K > COUPLING_BSD_MEASURED_MAX) + 1) * dt
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        row = Simulation(P, comm).advance()
+    said = [str(w.message) for w in caught if "coupling number" in str(w.message)]
+    if comm.rank == 0:
+        assert len(said) == 1 and "--eta-x" not in said[0]
+        assert abs(float(said[0].split(":")[0].split()[1]) - first) <= 2 * dt + 1e-9
+    # strain 12 = 6 lam: tau12 = eta_p (1 - e^-6) of the exact start-up
+    assert row["eta_r"] == pytest.approx((eta_s + eta_p * (1 - np.exp(-6.0))), rel=2e-3)
+
+
+def test_a_body_moving_more_than_a_quarter_cell_is_warned_of(comm, tmp_path):
+    """A disk near the top side moves at about 0.36: at dt 0.1, h = 1/8 that is 0.29 cells a
+    step (the substeps keep the stress's own limits): warned of once, with the numbers, when
+    the speed of the time series says so; at dt 0.05 not."""
+    import warnings
+
+    said = {}
+    for dt in (0.1, 0.05):
+        P = Parameters.of(n=8, dt=dt, strain=0.4, we=1.0, substeps="auto",
+                          disks=[[0.5, 0.88, 0.1]], output=str(tmp_path))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            rows, _ = run(P, comm)
+        cells = max(np.hypot(r["u_0"], r["v_0"]) for r in rows) * dt / P.numerics.h
+        said[dt] = ([str(w.message) for w in caught if "a body moves" in str(w.message)],
+                    cells)
+    if comm.rank == 0:
+        assert said[0.1][1] > 0.25 and len(said[0.1][0]) == 1 and "cells in a macro step" in \
+            said[0.1][0][0]
+        assert said[0.05][1] < 0.25 and not said[0.05][0]

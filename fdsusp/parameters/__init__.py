@@ -19,18 +19,21 @@ from fdsusp.parameters.groups import (
     check_types,
 )
 from fdsusp.parameters.limits import (
+    COUPLING_BSD_MEASURED_MAX,
     COUPLING_MEASURED_MAX,
     COUPLING_SAFE,
     COURANT_MAX,
     COURANT_MEASURED_MAX,
     DT_COUPLING_MAX,
     Limit,
+    coupling_limits,
     exceeded,
 )
 from fdsusp.parameters.record import Parameters
 
 __all__ = [
-    "COUPLING_MEASURED_MAX", "COUPLING_SAFE", "COURANT_MAX", "COURANT_MEASURED_MAX",
-    "DT_COUPLING_MAX", "FLAT", "FRAMES", "GROUPS", "Fluid", "Limit", "Numerics", "Output",
-    "Parameters", "Particles", "Shear", "check_types", "exceeded",
+    "COUPLING_BSD_MEASURED_MAX", "COUPLING_MEASURED_MAX", "COUPLING_SAFE", "COURANT_MAX",
+    "COURANT_MEASURED_MAX", "DT_COUPLING_MAX", "FLAT", "FRAMES", "GROUPS", "Fluid", "Limit",
+    "Numerics", "Output", "Parameters", "Particles", "Shear", "check_types", "coupling_limits",
+    "exceeded",
 ]

@@ -1,9 +1,14 @@
 """The explicit stability limits of the time step, each computed in one place with one message.
 
-The stress update is explicit (DG/AB2), so dt has three limits: the Courant number of the
-transport (:data:`COURANT_MAX`), the law's own limit (:func:`fdsusp.laws.interface.dt_limit`,
-lam/2 by default) and, with bodies, the coupling of the stress to the flow it drives
-(:data:`DT_COUPLING_MAX`). :func:`exceeded` says which a run's dt is beyond: the check of the
+The stress update is explicit (DG/AB2) and runs in m substeps dt_s = dt/m of the macro step
+dt of the flow (``Numerics.substeps``). The substep has two limits: the Courant number of the
+transport (:data:`COURANT_MAX`) and the law's own limit (:func:`fdsusp.laws.interface.dt_limit`,
+lam/2 by default). The macro step has those of the coupling of the stress to the flow it
+drives, which subcycling does not lift (over a macro step the substeps integrate the
+extrapolated velocity: AB2 at dt) but both-sides diffusion does (``Numerics.eta_x`` >=
+eta_s, :func:`stabilised`): with bodies the relaxation limit (:data:`DT_COUPLING_MAX`,
+:func:`dt_coupling_max`) and, measured as a run goes, the coupling number
+(:func:`coupling_limits`). :func:`exceeded` says which a run's dt is beyond: the check of the
 parameters refuses the first (unless ``allow_large_dt``), and a blow-up names them all. The
 measured limits of a step (:data:`COURANT_MEASURED_MAX`, :data:`COUPLING_MEASURED_MAX`) are
 those that the checks of a run watch (:mod:`fdsusp.run.checks`).
@@ -13,13 +18,16 @@ This module loads neither DOLFINx nor PETSc.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from fdsusp.laws.formfiles import law as load_law
 from fdsusp.laws.interface import dt_limit, resolve
 
-__all__ = ["COUPLING_MEASURED_MAX", "COUPLING_SAFE", "COURANT_MAX", "COURANT_MEASURED_MAX",
-           "DT_COUPLING_MAX", "Limit", "exceeded"]
+__all__ = ["COUPLING_BSD_MEASURED_MAX", "COUPLING_BSD_SAFE", "COUPLING_MEASURED_MAX",
+           "COUPLING_SAFE", "COURANT_MAX", "COURANT_MEASURED_MAX", "DT_COUPLING_BSD_MAX",
+           "DT_COUPLING_MAX", "DT_COUPLING_SUBSTEPS_MAX", "Limit", "coupling_limits",
+           "dt_coupling_max", "exceeded", "law_dt_limit", "stabilised"]
 
 #: Largest Courant number |u|max dt / h of the explicit DG/AB2 stress update. The measured
 #: AB2 limit of the upwind DQ1 operator (benchmarks/dg_stability.py) is 0.179 in the shear
@@ -42,6 +50,18 @@ COURANT_MEASURED_MAX = 0.167
 #: states, benchmarks/coupled_modes.py). COUPLING_SAFE is the value that the advice aims at.
 COUPLING_MEASURED_MAX = 0.75
 COUPLING_SAFE = 0.4
+#: The same with both-sides diffusion of eta_x >= eta_s (:func:`stabilised`): the homogeneous
+#: cell of docs/blowups.md holds K = 4 for 40 strains (6 blows up) and the twin runs on the
+#: r = 0.4, We = 2.5 state are stable to K = 6.1 (benchmarks/coupled_modes.py; docs/studies/
+#: substeps.md).
+COUPLING_BSD_MEASURED_MAX = 3.0
+COUPLING_BSD_SAFE = 2.0
+#: The relaxation limit on c = dt (1 + eta_p/eta_s) / lam of the macro step with substeps
+#: (the stress's own relaxation is then the substep's): twin runs of one disk r = 0.4 at
+#: We = 0.05, 8 substeps, measured c = 1.5 stable and 2 unstable; with both-sides diffusion
+#: (eta_x = eta_s) c = 3 stable. Half of each, for the ratios eta_p/eta_s not measured.
+DT_COUPLING_SUBSTEPS_MAX = 0.75
+DT_COUPLING_BSD_MAX = 1.5
 
 
 @dataclass(frozen=True)
@@ -62,6 +82,31 @@ class Limit:
                 f"({self.why}); or pass allow_large_dt (--allow-large-dt)")
 
 
+def stabilised(P) -> bool:
+    """Whether the coupling of stress and flow is stabilised: both-sides diffusion with
+    eta_x >= eta_s, the setting its limits were measured at."""
+    return P.numerics.eta_x > 0 and P.numerics.eta_x >= P.fluid.eta_s
+
+
+def coupling_limits(P) -> tuple[float, float]:
+    """The measured coupling number's limit dt |tau_p|max / eta_s of the macro step, and the
+    value the advice aims at: :data:`COUPLING_MEASURED_MAX`, :data:`COUPLING_SAFE`, or with
+    both-sides diffusion (:func:`stabilised`) :data:`COUPLING_BSD_MEASURED_MAX`,
+    :data:`COUPLING_BSD_SAFE`."""
+    if stabilised(P):
+        return COUPLING_BSD_MEASURED_MAX, COUPLING_BSD_SAFE
+    return COUPLING_MEASURED_MAX, COUPLING_SAFE
+
+
+def dt_coupling_max(P) -> float:
+    """The largest c = dt (1 + eta_p/eta_s) / lam of the macro step with bodies:
+    :data:`DT_COUPLING_MAX` for the plain step, :data:`DT_COUPLING_SUBSTEPS_MAX` with
+    substeps, :data:`DT_COUPLING_BSD_MAX` with both-sides diffusion (:func:`stabilised`)."""
+    if stabilised(P):
+        return DT_COUPLING_BSD_MAX
+    return DT_COUPLING_MAX if P.numerics.substeps == 1 else DT_COUPLING_SUBSTEPS_MAX
+
+
 def law_dt_limit(P) -> float:
     """The law's limit of the stress step (:func:`fdsusp.laws.interface.dt_limit`) for the
     parameters P (:class:`fdsusp.parameters.Parameters`, with a polymer)."""
@@ -79,24 +124,35 @@ def exceeded(P) -> list[Limit]:
     """
     F, S, N = P.fluid, P.shear, P.numerics
     out = []
+    m = P.substeps
+    sub = "" if m == 1 else f" of the substep dt/{m}"
+    more = "" if m == 1 else f" (with {m} substeps: dt <= {m} times that)"
     if P.courant > COURANT_MAX:
         rate = P.max_rate
         at = "" if rate == abs(S.rate) else f" at the largest rate {rate:g} of the {S.protocol}"
-        out.append(Limit(f"Courant number {P.courant:.3g} > {COURANT_MAX}",
+        need = math.ceil(P.courant * m / COURANT_MAX)
+        out.append(Limit(f"Courant number {P.courant:.3g}{sub} > {COURANT_MAX}",
                          f"|u|max = {rate * N.H / 2:g}{at}, h = {N.h:g}; allowed: dt <= "
-                         f"{COURANT_MAX * N.h / (rate * N.H / 2):.4g}"))
+                         f"{COURANT_MAX * N.h / (rate * N.H / 2):.4g} per stress (sub)step: "
+                         f"--substeps {need} (or auto) at dt = {N.dt:g}"))
     if F.newtonian:
         return out
     limit = law_dt_limit(P)
-    if N.dt / P.substeps > limit:
+    if N.dt / m > limit:
         params = resolve(load_law(F.law), F.law_params, F.law)
         given = "".join(f", {k} = {v!r}" for k, v in params.items())
-        out.append(Limit(f"dt > {limit:.6g}, the limit of law {F.law!r}",
+        what = "dt" if m == 1 else f"dt/{m} = {N.dt / m:.6g}"
+        out.append(Limit(f"{what} > {limit:.6g}, the limit of law {F.law!r}",
                          f"lam = {P.lam:g}{given}, We = {F.we:g}; lam/2 unless the law "
-                         f"says otherwise; allowed: dt <= {limit:.6g}"))
+                         f"says otherwise; allowed: dt <= {limit:.6g}{more}"))
     if P.particles.count and N.dt > P.dt_coupling:
-        out.append(Limit(f"dt > {DT_COUPLING_MAX} lam / (1 + eta_p/eta_s) = "
-                         f"{P.dt_coupling:.4g} with disks",
-                         "the explicit stress and the flow it drives, "
-                         f"benchmarks/dt_relaxation.py; allowed: dt <= {P.dt_coupling:.4g}"))
+        how = ("both-sides diffusion" if stabilised(P) else
+               "substeps" if m != 1 else "the plain step")
+        out.append(Limit(f"dt > {dt_coupling_max(P)} lam / (1 + eta_p/eta_s) = "
+                         f"{P.dt_coupling:.4g} with disks ({how})",
+                         "the explicit stress and the flow it drives on the macro step, "
+                         f"benchmarks/dt_relaxation.py and coupled_modes.py; allowed: dt <= "
+                         f"{P.dt_coupling:.4g}" + ("" if stabilised(P) else
+                                                   f", with --eta-x {F.eta_s:g} (both-sides "
+                                                   "diffusion) more")))
     return out

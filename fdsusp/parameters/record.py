@@ -38,7 +38,7 @@ from fdsusp.parameters.groups import (
     _upgrade,
     check_types,
 )
-from fdsusp.parameters.limits import COURANT_MAX, DT_COUPLING_MAX, exceeded, law_dt_limit
+from fdsusp.parameters.limits import COURANT_MAX, dt_coupling_max, exceeded, law_dt_limit
 
 __all__ = ["Parameters"]
 
@@ -132,9 +132,10 @@ class Parameters:
 
     @property
     def dt_coupling(self) -> float:
-        """The largest dt of the explicit stress coupled to the disks:
-        DT_COUPLING_MAX lam / (1 + eta_p/eta_s)."""
-        return DT_COUPLING_MAX * self.lam * self.fluid.eta_s / self.fluid.eta0
+        """The largest macro step of the explicit stress coupled to the disks:
+        c lam / (1 + eta_p/eta_s), c of the scheme (:func:`fdsusp.parameters.limits.
+        dt_coupling_max`)."""
+        return dt_coupling_max(self) * self.lam * self.fluid.eta_s / self.fluid.eta0
 
     @property
     def courant(self) -> float:

@@ -19,10 +19,10 @@ import numpy as np
 
 from fdsusp.model.bodies import OverlapError
 from fdsusp.parameters import (
-    COUPLING_MEASURED_MAX,
-    COUPLING_SAFE,
+    COUPLING_BSD_MEASURED_MAX,
     COURANT_MAX,
     COURANT_MEASURED_MAX,
+    coupling_limits,
 )
 from fdsusp.run.observers import Observer
 from fdsusp.run.output import MAY_BE_NAN
@@ -36,8 +36,25 @@ COURANT_STEPS = 10
 #: A stress beyond this many times eta0 * shear_rate * max(1, We), or a velocity beyond this
 #: many times shear_rate * max(L, H), counts as a blow-up.
 BLOWUP = 1e6
-#: The measured stability numbers of the explicit stress update and their limits.
-MEASURED_MAX = {"courant": COURANT_MEASURED_MAX, "coupling": COUPLING_MEASURED_MAX}
+#: A body that moves more than this many cells in one macro step is warned of (the issue's
+#: quarter cell: its ring rows and the explicit repulsion lag behind).
+BODY_CELLS_MAX = 0.25
+
+
+def measured_max(P) -> dict[str, float]:
+    """The measured stability numbers of the explicit stress update and their limits: the
+    Courant number of the substep, the coupling number of the macro step (raised by
+    both-sides diffusion, :func:`fdsusp.parameters.coupling_limits`)."""
+    return {"courant": COURANT_MEASURED_MAX, "coupling": coupling_limits(P)[0]}
+
+
+def _substeps_advice(sim, value: float) -> str:
+    """How to bring a measured Courant number ``value`` of the substep within its limit."""
+    P = sim.params
+    if P.numerics.auto_substeps:
+        return "reduce dt (auto substeps follow the measured velocity, which grew within a step)"
+    need = math.ceil(getattr(sim, "substeps", P.substeps) * value / COURANT_MAX)
+    return f"raise --substeps to {need} (or auto), or reduce dt"
 
 
 class BlowUpError(FloatingPointError):
@@ -50,7 +67,8 @@ class BlowUp(Observer):
     It also watches the two measured stability numbers of the explicit stress update, the
     Courant number (the ``courant`` column, limit
     :data:`fdsusp.parameters.COURANT_MEASURED_MAX`) and the coupling number (``coupling``,
-    :data:`fdsusp.parameters.COUPLING_MEASURED_MAX`): once one is beyond its limit while dt
+    :data:`fdsusp.parameters.COUPLING_MEASURED_MAX`, with both-sides diffusion
+    :data:`fdsusp.parameters.COUPLING_BSD_MEASURED_MAX`): once one is beyond its limit while dt
     passed its checks, it warns, and a blow-up after that names it as the likely cause."""
 
     def __init__(self):
@@ -58,6 +76,7 @@ class BlowUp(Observer):
         self.first: dict[str, tuple[float, float, int]] = {}
         self.peak = {"courant": 0.0, "coupling": 0.0}
         self.within: bool | None = None                    # dt passed its checks (once)
+        self.body_warned = False
 
     def row(self, sim, row: dict) -> None:
         P = sim.params
@@ -74,6 +93,7 @@ class BlowUp(Observer):
                            P.fluid.eta0 * rate * max(1.0, P.fluid.we)))
         checks.append(("the disk velocities", np.concatenate([b.U.ravel(), b.omega * size]),
                        rate * size))
+        self._watch_bodies(sim)
         big = np.array([np.max(np.abs(a), initial=0.0) for _, a, _ in checks])
         big[np.isnan(big)] = np.inf                     # MPI's MAX may drop a NaN
         sim.comm.Allreduce(MPI.IN_PLACE, big, op=MPI.MAX)
@@ -90,32 +110,64 @@ class BlowUp(Observer):
             if math.isfinite(value):
                 self.peak[key] = max(self.peak[key], value)
 
+    def _watch_bodies(self, sim) -> None:
+        """Warn once of a body moving more than :data:`BODY_CELLS_MAX` cells a macro step."""
+        b, P = sim.bodies, sim.params
+        if self.body_warned or not len(b):
+            return
+        with np.errstate(all="ignore"):
+            speed = float(np.sqrt((b.U**2).sum(axis=1)).max())
+        dt, h = P.numerics.dt, P.numerics.h
+        if not (math.isfinite(speed) and speed * dt > BODY_CELLS_MAX * h):
+            return
+        self.body_warned = True
+        if sim.comm.rank == 0:
+            warnings.warn(f"strain {sim.strain:.4g}: a body moves {speed * dt / h:.3g} cells in "
+                          f"a macro step (|U|max = {speed:.3g}, dt = {dt:g}, h = {h:g}), more "
+                          f"than {BODY_CELLS_MAX}: its rings and the explicit repulsion lag "
+                          f"behind; reduce dt to {BODY_CELLS_MAX * h / speed:.3g} or less",
+                          RuntimeWarning, stacklevel=5)
+
     def _watch(self, sim, key: str, value: float) -> None:
         """Note (and warn of) the first step whose measured number ``key`` is beyond its
         limit."""
-        limit = MEASURED_MAX[key]
+        P, dt = sim.params, sim.params.numerics.dt
+        limit = measured_max(P)[key]
         if key in self.first or not (math.isfinite(value) and value > limit):
             return
         self.first[key] = (sim.strain, value, sim.step)
         if sim.comm.rank != 0:
             return
-        P, dt = sim.params, sim.params.numerics.dt
         if key == "courant":
-            speed = value * P.numerics.h / dt
-            text = (f"the measured Courant number |u_h|max dt/h = {value:.4g} is beyond "
+            sub = sim.substep
+            speed = value * P.numerics.h / sub
+            what = "dt/h" if sim.substeps == 1 else f"dt_s/h of the substep dt_s = {sub:.4g}"
+            text = (f"the measured Courant number |u_h|max {what} = {value:.4g} is beyond "
                     f"{limit}, the AB2 limit of the stress transport (dt was checked with "
                     f"|u|max = shear_rate H/2 = {P.shear.rate * P.numerics.H / 2:g}; the flow "
-                    f"has {speed:.3g}); if the stress blows up, reduce dt to "
-                    f"{COURANT_MAX * P.numerics.h / speed:.3g} or use --frame balanced")
+                    f"has {speed:.3g}); if the stress blows up, bring the substep to "
+                    f"{COURANT_MAX * P.numerics.h / speed:.3g}: "
+                    f"{_substeps_advice(sim, value)}, or use --frame balanced")
         else:
-            text = (f"the coupling number dt |tau_p|max/eta_s = {value:.4g} is beyond {limit}, "
-                    "the measured limit of the explicit stress that the flow answers (a high "
-                    "stress, as in a narrow gap at high We; docs/blowups.md); if the stress "
-                    f"blows up, reduce dt to {dt * COUPLING_SAFE / value:.3g}")
+            safe = coupling_limits(P)[1]
+            text = (f"the coupling number dt |tau_p|max/eta_s = {value:.4g} of the macro step "
+                    f"is beyond {limit}, the measured limit of the explicit stress that the "
+                    "flow answers (a high stress, as in a narrow gap at high We; "
+                    "docs/blowups.md); if the stress blows up, reduce dt to "
+                    f"{dt * safe / value:.3g}{_bsd_advice(P)}")
         warnings.warn(f"strain {sim.strain:.4g}: {text}", RuntimeWarning, stacklevel=4)
 
     def _blow_up(self, sim, what: str) -> BlowUpError:
         return _blow_up(sim, what, self.first, self.peak)
+
+
+def _bsd_advice(P) -> str:
+    """The advice to stabilise the coupling, unless it is (:func:`fdsusp.parameters.
+    coupling_limits`)."""
+    if coupling_limits(P)[0] == COUPLING_BSD_MEASURED_MAX:
+        return ""
+    return (f", or use both-sides diffusion, --eta-x {P.fluid.eta_s:g} (eta_s), which holds "
+            f"to about {COUPLING_BSD_MEASURED_MAX:g}")
 
 
 def _blow_up(sim, what: str, first=None, peak=None) -> BlowUpError:
@@ -131,21 +183,23 @@ def _blow_up(sim, what: str, first=None, peak=None) -> BlowUpError:
         cause = (f"dt = {P.numerics.dt:g} is beyond the explicit stability limits "
                  f"({', '.join(over)}) that --allow-large-dt skipped: reduce dt")
     elif coupling is not None and not (slow and courant[2] < coupling[2]):
-        cause = (f"the coupling number dt |tau_p|max/eta_s went beyond "
-                 f"{COUPLING_MEASURED_MAX}, the measured limit of the explicit stress that the "
+        limit, safe = coupling_limits(P)
+        cause = (f"the coupling number dt |tau_p|max/eta_s of the macro step went beyond "
+                 f"{limit}, the measured limit of the explicit stress that the "
                  f"flow answers (first at strain {coupling[0]:.4g}: {coupling[1]:.3g}): the "
                  f"stress is too high for this dt; reduce dt (now {P.numerics.dt:g}) to "
-                 f"{P.numerics.dt * COUPLING_SAFE / coupling[1]:.3g} or less, as the stress "
-                 "still grows (docs/blowups.md)")
+                 f"{P.numerics.dt * safe / coupling[1]:.3g} or less, as the stress "
+                 f"still grows{_bsd_advice(P)} (docs/blowups.md)")
     elif slow:
-        cause = (f"the measured Courant number |u_h|max dt/h went beyond "
-                 f"{COURANT_MEASURED_MAX}, the AB2 limit of the explicit stress transport "
-                 f"(first at strain {courant[0]:.4g}: {courant[1]:.3g}; largest "
+        cause = (f"the measured Courant number |u_h|max dt_s/h of the stress (sub)step went "
+                 f"beyond {COURANT_MEASURED_MAX}, the AB2 limit of the explicit stress "
+                 f"transport (first at strain {courant[0]:.4g}: {courant[1]:.3g}; largest "
                  f"{peak.get('courant', courant[1]):.3g}): near a sliding side the fluid can "
-                 "move faster than the shear_rate H/2 that the check of dt assumes; reduce dt "
-                 f"(now {P.numerics.dt:g}) or use --frame balanced (docs/blowups.md)")
+                 "move faster than the shear_rate H/2 that the check of dt assumes; "
+                 f"{_substeps_advice(sim, peak.get('courant', courant[1]))} (now "
+                 f"{P.numerics.dt:g}), or use --frame balanced (docs/blowups.md)")
     elif courant is not None:
-        cause = (f"a sudden growth: the measured Courant number |u_h|max dt/h crossed "
+        cause = (f"a sudden growth: the measured Courant number |u_h|max dt_s/h crossed "
                  f"{COURANT_MEASURED_MAX} only {sim.step - courant[2]} step(s) before (strain "
                  f"{courant[0]:.4g}), so not the slow transport mode near a sliding side: try "
                  f"a smaller dt (now {P.numerics.dt:g})")

@@ -253,10 +253,11 @@ class Simulation:
         return min(m, SUBSTEPS_MAX)
 
     def coupling(self) -> float:
-        """The measured coupling number dt |tau_p|max / eta_s (the spectral norm's largest
-        value over the cell; nan for a Newtonian fluid): the explicit update of a stress that
-        the flow answers goes unstable beyond about
-        :data:`fdsusp.parameters.COUPLING_MEASURED_MAX` (docs/blowups.md)."""
+        """The measured coupling number dt |tau_p|max / eta_s of the macro step dt (the
+        spectral norm's largest value over the cell; nan for a Newtonian fluid): the explicit
+        update of a stress that the flow answers goes unstable beyond about
+        :data:`fdsusp.parameters.COUPLING_MEASURED_MAX`, with both-sides diffusion beyond
+        :data:`fdsusp.parameters.COUPLING_BSD_MEASURED_MAX` (docs/blowups.md)."""
         largest, eta_s = self.polymer.largest(), self.params.fluid.eta_s
         if math.isnan(largest):
             return math.nan
