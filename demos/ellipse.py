@@ -36,14 +36,19 @@ from fdsusp.post.orbits import jeffery, jeffery_period, period
 from fdsusp.post.plots import plot_rheology, read_series
 
 AXES, ANGLE, CENTER = (0.2, 0.1), 0.0, (0.5, 0.5)
-DEFAULTS = fdsusp.Parameters.of(n=25, we=0.5, dt=0.01, strain=16.0, output="results/ellipse",
+#: Why the default time step (``--help``).
+SCHEME = ("The default dt = 0.02 at n = 25 is twice the old 0.01 (2 substeps of 0.01): at "
+          "strain 8 the angle within 3.5e-4 rad, omega, eta_r and Psi1r within 0.04 % of "
+          "dt = 0.01 with the paper's scheme (docs/studies/substeps.md).")
+DEFAULTS = fdsusp.Parameters.of(n=25, we=0.5, dt=0.02, strain=16.0, output="results/ellipse",
+                                substeps="auto", eta_x=0.5,
                          bodies=[{"shape": "ellipse", "center": list(CENTER),
                                   "axes": list(AXES), "angle": ANGLE}])
 
 
 def arguments(argv=None):
     """(Parameters, options) of the command line; bad options and --config exit with code 2."""
-    ap = cli.parser(__doc__, DEFAULTS)
+    ap = cli.parser(__doc__, DEFAULTS, scheme=SCHEME)
     ap.add_argument("--axes", type=float, nargs=2, metavar=("A", "B"),
                     help=f"semi-axes 0 < b <= a < 1/2 (default {AXES[0]} {AXES[1]})")
     ap.add_argument("--angle", type=float,

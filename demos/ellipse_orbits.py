@@ -39,8 +39,12 @@ from fdsusp.post.orbits import NEAR, jeffery_near, jeffery_period, orbit
 from fdsusp.post.plots import read_series
 
 MAJOR, RATIOS, WES, PERIODS = 0.2, (2.0, 4.0), (0.0, 0.25, 0.5, 1.0, 2.0), 2.5
-DEFAULTS = fdsusp.Parameters.of(n=50, dt=0.005, output="results/ellipse_orbits",
-                                checkpoint_every=400)
+DEFAULTS = fdsusp.Parameters.of(n=50, dt=0.01, output="results/ellipse_orbits",
+                                checkpoint_every=400, substeps="auto", eta_x=0.5)
+#: Why the default time step (``--help``).
+SCHEME = ("The default dt = 0.01 at n = 50 is twice the old 0.005 (2 substeps of 0.005), the "
+          "ratio measured on one ellipse at n = 25 (demos/ellipse.py; docs/studies/"
+          "substeps.md).")
 COLUMNS = ["ratio", "we", "n", "strain", "turns", "T", "T_over_TJ", "T_over_T0", "near",
            "near_jeffery", "settled", "final_angle"]
 
@@ -106,7 +110,7 @@ def figures(rows: list[dict], series: dict, out: Path) -> None:
 
 def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
-    ap = cli.parser(__doc__, DEFAULTS)
+    ap = cli.parser(__doc__, DEFAULTS, scheme=SCHEME)
     ap.add_argument("--ratios", type=float, nargs="+", default=list(RATIOS),
                     help="aspect ratios a/b >= 1 (default 2 4)")
     ap.add_argument("--we-list", type=float, nargs="+", default=list(WES),

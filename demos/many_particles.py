@@ -8,10 +8,11 @@ fraction ``--phi`` (0.3), start from a seeded random configuration
 (:func:`fdsusp.model.configurations.random_disks`, least gap ``--min-gap`` 0.02), in the sliding
 bi-periodic cell L = H = 1 at shear rate 1, eta_s = eta_p = 0.5, Oldroyd-B at ``--we`` (1;
 ``--newtonian``, ``--law giesekus --law-param alpha=0.2`` and the other run options apply),
-n = 50, dt = 0.0025 in the balanced frame (``--frame balanced``: no Courant limit from a disk
-at a sliding side), to strain ``--strain`` (50). At dt = 0.005 in the point frame, 24 disks
-(seed 1) warned of the Courant and coupling numbers and overlapped at strain 19.59 after a
-stress blow-up (README).
+n = 50, macro step dt = 0.01 with auto stress substeps and both-sides diffusion (``--help``:
+why) in the balanced frame (``--frame balanced``: no Courant limit from a disk at a sliding
+side), to strain ``--strain`` (50). With the paper's scheme (one stress step a flow solve) the
+step was 0.0025: at dt = 0.005 in the point frame, 24 disks (seed 1) warned of the Courant
+and coupling numbers and overlapped at strain 19.59 after a stress blow-up (README).
 
 Contact: the scheme has no collision model, and without one disks overlap in long runs (six
 equal disks by strain 4.7 at n = 50). The demo therefore turns on the short-range repulsion
@@ -63,16 +64,23 @@ from fdsusp.post.plots import read_series
 # Parameters (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 DISKS, PHI, MIN_GAP, SEEDS = 24, 0.3, 0.02, [1]
 FROM_STRAIN, SAMPLE, BATCHES = 10.0, 0.5, 10
-DEFAULTS = fdsusp.Parameters.of(n=50, dt=0.0025, frame="balanced", we=1.0, strain=50.0,
+DEFAULTS = fdsusp.Parameters.of(n=50, dt=0.01, frame="balanced", we=1.0, strain=50.0,
+                                substeps="auto", eta_x=0.5,
                          repulsion=10.0, repulsion_range=0.02, checkpoint_every=400,
                          output="results/many_particles")
+#: Why the default time step (``--help``).
+SCHEME = ("The default dt = 0.01 at n = 50 is 4 times the old 0.0025 (2 substeps of 0.005): "
+          "the bodies bound it, not the stress: at dt 0.02 two disks approaching each other "
+          "cross the repulsion range 0.02 in one step and a pair's outcome changes (measured "
+          "at n = 25); at 0.01 eta_r moves by 0.9 % over a short window, inside the 24-disk "
+          "interval (docs/studies/substeps.md).")
 QUANTITIES = ["eta_r", "psi1_r", "N1", "chain_fraction"]
 NAME = "many_particles.py"
 
 
 def arguments(argv=None):
     """(Parameters without disks, options); bad options exit with code 2."""
-    ap = cli.parser(__doc__, DEFAULTS)
+    ap = cli.parser(__doc__, DEFAULTS, scheme=SCHEME)
     ap.add_argument("--disks", type=int, default=DISKS, help=f"number of disks (default "
                     f"{DISKS})")
     ap.add_argument("--phi", type=float, default=PHI, help=f"area fraction in (0, pi/4) "

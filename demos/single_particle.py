@@ -33,8 +33,14 @@ from fdsusp.post.plots import mesh_report, plot_rheology
 
 # Defaults: n = 25, r = 0.2, We = 0.5, strain 2 (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 RADIUS, CENTER = 0.2, (0.5, 0.5)
-DEFAULTS = fdsusp.Parameters.of(n=25, we=0.5, dt=0.01, strain=2.0, disks=[[*CENTER, RADIUS]],
-                      output="results/single_particle")
+DEFAULTS = fdsusp.Parameters.of(n=25, we=0.5, dt=0.02, strain=2.0, disks=[[*CENTER, RADIUS]],
+                                substeps="auto", eta_x=0.5, output="results/single_particle")
+#: Why the default time step (``--help``).
+SCHEME = ("The default dt = 0.02 at n = 25 is twice the paper's 0.01 (2 substeps of 0.01): "
+          "period means of omega, eta_r and Psi1r within 0.04 % of dt = 0.0025 at We = 0.5 "
+          "and 2.5, r = 0.2; the r = 0.4, We = 2.5 disk that blows up with the paper's "
+          "scheme at dt 0.01 runs (measured with 4 substeps; docs/studies/substeps.md). "
+          "--paper uses the paper's steps.")
 # Fig. 4: (n, points, dt)
 PAPER = [(25, 32, 0.01), (50, 64, 0.005), (100, 128, 0.0025)]
 PAPER_STRAIN = 5.0
@@ -42,7 +48,7 @@ PAPER_STRAIN = 5.0
 
 def arguments(argv=None):
     """(Parameters, options) of the command line; bad options and --config exit with code 2."""
-    ap = cli.parser(__doc__, DEFAULTS)
+    ap = cli.parser(__doc__, DEFAULTS, scheme=SCHEME)
     ap.add_argument("--radius", type=float, help=f"disk radius, 0 < r < 1/2 (default {RADIUS})")
     ap.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"),
                     help=f"disk centre in [0, 1) x [0, 1) (default {CENTER[0]} {CENTER[1]})")

@@ -48,7 +48,10 @@ CONFIGURATIONS = {
         [0.5557135410100141, 0.941327519200639, 0.08611906010162133],
     ],
 }
-DEFAULTS = fdsusp.Parameters.of(n=25, we=0.5, dt=0.01, strain=2.0)
+DEFAULTS = fdsusp.Parameters.of(n=25, we=0.5, dt=0.02, strain=2.0, substeps="auto", eta_x=0.5)
+#: Why the default time step (``--help``).
+SCHEME = ("The default dt = 0.02 at n = 25 is twice the paper's 0.01 (2 substeps of 0.01), "
+          "the step measured within 0.05 % with one and two disks (docs/studies/substeps.md).")
 
 
 def arguments(argv=None):
@@ -56,7 +59,8 @@ def arguments(argv=None):
 
     ``--radii`` or ``--seed`` given with ``--config`` replace the recorded disks.
     """
-    ap = cli.parser(__doc__, DEFAULTS.replace(output="results/six_particles_<radii>"))
+    ap = cli.parser(__doc__, DEFAULTS.replace(output="results/six_particles_<radii>"),
+                    scheme=SCHEME)
     ap.add_argument("--radii", choices=list(CONFIGURATIONS),
                     help="the configuration: equal or unequal radii (default equal)")
     ap.add_argument("--seed", type=int, help="a new configuration from this seed (>= 0) "

@@ -20,7 +20,7 @@ which the demo prints beside the computed values at the end.
 Output (``--output``, default results/startup_shear): timeseries.csv, parameters.json and
 fields.xdmf, which ParaView opens with its "Xdmf3 Reader T" (u, p, tau_p, trA over time).
 
-Run:  python3 demos/startup_shear.py [--n 16] [--we 0.5] [--dt 0.0125] [--strain 3]
+Run:  python3 demos/startup_shear.py [--n 16] [--we 0.5] [--dt 0.025] [--strain 3]
       mpirun -n 2 python3 demos/startup_shear.py
       python3 demos/startup_shear.py --config results/startup_shear/parameters.json  (repeat)
 """
@@ -35,12 +35,17 @@ from fdsusp.app import cli
 from fdsusp.laws import formfiles
 
 # Defaults (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
-DEFAULTS = fdsusp.Parameters.of(n=16, we=0.5, dt=0.0125, strain=3.0, output="results/startup_shear")
+DEFAULTS = fdsusp.Parameters.of(n=16, we=0.5, dt=0.025, strain=3.0, substeps="auto", eta_x=0.5,
+                                output="results/startup_shear")
+#: Why the default time step (``--help``).
+SCHEME = ("The default dt = 0.025 takes 2 substeps of 0.0125 (the old step, Courant number "
+          "0.1): homogeneous start-up is then exactly the AB2 recurrence of the substep, at "
+          "half the flow solves.")
 
 
 def arguments(argv=None):
     """(Parameters, options) of the command line; bad options and --config exit with code 2."""
-    a = cli.parser(__doc__, DEFAULTS, particles=False).parse_args(argv)
+    a = cli.parser(__doc__, DEFAULTS, particles=False, scheme=SCHEME).parse_args(argv)
     return cli.parameters(a, DEFAULTS, demo="startup_shear.py"), a
 
 

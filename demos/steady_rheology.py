@@ -11,8 +11,10 @@ For every radius of ``--radii`` and every Weissenberg number of ``--we`` (and, w
 time, continuing from its checkpoint, until the means of its last two periods of eta_r, Psi1r
 and omega agree to ``--tol`` (relative), or until ``--max-strain`` (then it is flagged as not
 converged). The mesh, time step and collocation points follow the demos' rules: ``--n``
-cells per side, a stable dt by default (per case: Courant number 0.125 and dt <= lam/8, a
-whole number of steps per period) and about one collocation point per element along the ring.
+cells per side, a stable macro step dt by default (per case: a Courant number of 0.25 for the
+macro step, split into auto stress substeps of at most 0.125, with both-sides diffusion
+eta_x = eta_s, and dt <= 3 lam/8; a whole number of steps per period) and about one
+collocation point per element along the ring.
 
 Output (``--output``, default results/steady_rheology):
 
@@ -34,7 +36,7 @@ The cases are independent: ``--jobs N`` runs N at once on this machine; under
 queue. Rerunning the same command skips the cases that are done, resumes a stopped one from
 its checkpoint and writes steady.csv and the figures again. ``--paper`` runs the paper's grid
 (radii 0.1 to 0.4, phi from 3.14 % to 50.3 %; We from 0.05 to 2.5 and the Newtonian fluid) at
-n = 50 (so dt = 0.005; ``--n``, ``--dt`` override them).
+n = 50 (so dt = 0.01; ``--n``, ``--dt`` override them).
 
 Run:  python3 demos/steady_rheology.py [--radii 0.1 0.2 0.3] [--we 0.5 1] [--newtonian]
       python3 demos/steady_rheology.py --paper --n 25 --dt 0.01 [--jobs 2]
@@ -64,16 +66,20 @@ N = 25
 TOL = 1e-3
 MAX_STRAIN = 40.0
 OUTPUT = "results/steady_rheology"
-BASE = fdsusp.Parameters.of(n=N, dt=0.01, eta_s=0.5, eta_p=0.5, demo="single_particle.py")
+BASE = fdsusp.Parameters.of(n=N, dt=0.02, eta_s=0.5, eta_p=0.5, substeps="auto", eta_x=0.5,
+                            demo="single_particle.py")
 # --paper: the grid of section 4.1.3 (its text gives phi from 3.14 % to 50.3 %, We up to 2.5)
 PAPER_RADII = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4]
 PAPER_WE = [0.05, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 2.5]
 PAPER_N = 50
-# default dt of a case: Courant number <= 0.125 and dt <= lam / 8, a whole number of steps
-# per period. The explicit stress update with a disk is less stable than its two checks
-# (Courant 0.125, dt <= lam / 2) say: r = 0.2, n = 25, dt = 0.01 blew up at We = 0.05
-# (dt = 0.2 lam) and ran at We = 0.07 (0.14 lam); n = 16 ran at 0.4 lam (Courant 0.08)
-COURANT, DT_LAM = 0.125, 0.125
+# default macro step of a case: Courant number <= 0.25 (twice the substep's 0.125: the stress
+# in auto substeps; the accuracy of the macro step was measured at twice the paper's step,
+# docs/studies/substeps.md) and dt <= 3 lam / 8, a whole number of steps per period. With the
+# paper's scheme (one stress step a flow solve) the explicit stress with a disk was less
+# stable than its checks said: r = 0.2, n = 25, dt = 0.01 blew up at We = 0.05 (dt = 0.2 lam);
+# both-sides diffusion lifts that limit to c = dt (1 + eta_p/eta_s) / lam = 3 (measured), here
+# 0.75 (3 lam / 8 at eta_s = eta_p), half the checked 1.5.
+COURANT, DT_LAM = 0.25, 0.375
 NAME = "steady_rheology.py"
 FIG5_R, FIG6_WE = 0.2, 1.0
 #: steady.csv: the case, then per response the period mean and the min and max over it.
@@ -98,9 +104,13 @@ def arguments(argv=None) -> argparse.Namespace:
                     "the Newtonian fluid) at n = 50 (--n, --dt, --radii, --we override it)")
     ap.add_argument("--n", type=int, help=f"cells per side, >= 2 (default {N}; {PAPER_N} "
                     "with --paper)")
-    ap.add_argument("--dt", type=float, help="time step of every case (default, per case: "
-                    "Courant number 0.125 and dt <= lam/8, a whole number of steps per "
-                    "period: 0.01 at n = 25, 0.00625 there for We = 0.05)")
+    ap.add_argument("--dt", type=float, help="macro step of every case (default, per case: "
+                    "Courant number 0.25 and dt <= 3 lam/8, a whole number of steps per "
+                    "period: 0.02 at n = 25, 1/54 there for We = 0.05)")
+    ap.add_argument("--substeps", type=cli.substeps_type, help="stress substeps per flow "
+                    f"solve, an integer or auto (default {BASE.numerics.substeps})")
+    ap.add_argument("--eta-x", type=float, dest="eta_x", help="both-sides diffusion "
+                    f"(default {BASE.numerics.eta_x:g} = eta_s; 0: none)")
     ap.add_argument("--points", type=int, help="collocation points per disk, >= 8 (default: "
                     "about one per element along the ring)")
     ap.add_argument("--tol", type=float, default=TOL, help="relative agreement of the last "
@@ -141,8 +151,9 @@ def arguments(argv=None) -> argparse.Namespace:
 
 
 def default_dt(n: int, we: float | None, period: float = 1.0) -> float:
-    """The largest dt = period / m (m whole) with Courant number <= 0.125 on the n x n cell
-    (|u|max = 1/2) and dt <= lam / 8 (None: a Newtonian fluid, the Courant number only)."""
+    """The largest macro step dt = period / m (m whole) with Courant number <= 0.25 on the
+    n x n cell (|u|max = 1/2) and dt <= 3 lam / 8 (None: a Newtonian fluid, the Courant number
+    only)."""
     limit = COURANT * (1.0 / n) / 0.5
     if we is not None:
         limit = min(limit, DT_LAM * we)
@@ -178,7 +189,8 @@ def grid(a: argparse.Namespace) -> tuple[list[Case], dict]:
         raise ValueError("the grid is empty: give --radii and --we or --newtonian")
     n = a.n if a.n is not None else (PAPER_N if a.paper else N)
     given = {k: getattr(a, k) for k in ("eta_s", "eta_p", "law", "points", "solver",
-                                        "checkpoint_every", "formulation", "frame")
+                                        "checkpoint_every", "formulation", "frame",
+                                        "substeps", "eta_x")
              if getattr(a, k) is not None}
     law_params = cli.law_params_given(a)
     if law_params:

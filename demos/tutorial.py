@@ -33,11 +33,16 @@ P = Parameters(
     fluid=Fluid(eta_s=0.5, eta_p=0.5, we=0.5, law="giesekus", law_params={"alpha": 0.2}),
     particles=Particles(disks=[[0.3, 0.55, RADIUS], [0.7, 0.45, RADIUS]]),
     shear=Shear(protocol="steady", rate=1.0, strain=2.0),
-    numerics=Numerics(n=16, dt=0.0125),
+    numerics=Numerics(n=16, dt=0.025, substeps="auto", eta_x=0.5),
     output=Output(folder=OUTPUT, write_every=10),
 )
 # -
 
+# The flow is solved every macro step dt = 0.025; the polymer stress is advanced in
+# substeps of it ("auto": as many as keep the Courant number of the substep within its limit,
+# here 2) with both-sides diffusion eta_x = eta_s, which stabilises the explicit coupling of
+# stress and flow (docs/model.md, time stepping). `substeps=1, eta_x=0` is the paper's scheme.
+#
 # `Parameters.of` takes the flat names of the command-line options instead, for instance
 # `Parameters.of(n=16, we=0.5, law="giesekus", disks=[...])`. Bad values are refused with
 # a `ValueError` that names the parameter and its allowed range:

@@ -34,8 +34,13 @@ from fdsusp.post.plots import mesh_report, plot_orbit, plot_rheology
 
 # Parameters (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
 RADIUS, DISTANCE, X_OFFSET = 0.12, 0.025, 0.25
-DEFAULTS = fdsusp.Parameters.of(n=25, we=0.5, dt=0.01, strain=8.0, points=24,
+DEFAULTS = fdsusp.Parameters.of(n=25, we=0.5, dt=0.02, strain=8.0, points=24, substeps="auto",
+                                eta_x=0.5,
                       output="results/two_particles")
+#: Why the default time step (``--help``).
+SCHEME = ("The default dt = 0.02 at n = 25 is twice the paper's 0.01 (2 substeps of 0.01): "
+          "the orbit of Fig. 12 within 0.05 % of the cell of dt = 0.0025 to strain 15 "
+          "(docs/studies/substeps.md). --paper uses the paper's steps.")
 # Fig. 18-19: (n, points, dt), to strain 25
 PAPER = [(25, 24, 0.01), (50, 48, 0.005), (100, 96, 0.0025)]
 PAPER_STRAIN = 25.0
@@ -48,7 +53,7 @@ def disks(D: float, a: float = X_OFFSET) -> list[list[float]]:
 
 def arguments(argv=None):
     """(Parameters, options) of the command line; bad options and --config exit with code 2."""
-    ap = cli.parser(__doc__, DEFAULTS)
+    ap = cli.parser(__doc__, DEFAULTS, scheme=SCHEME)
     ap.add_argument("--distance", type=float, help="distance D of each centre from the "
                     f"horizontal centre line, 0 <= D < 0.5 (default {DISTANCE})")
     ap.add_argument("--x-offset", type=float, dest="x_offset", help="horizontal distance a of "

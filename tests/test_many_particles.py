@@ -87,13 +87,15 @@ def test_movie_of_a_run(python, tmp_path):
 
 @pytest.mark.serial
 def test_seeds_that_blow_up_are_named_not_rerun(python, tmp_path):
-    """dt eight times lam/2 (--we 0.005, --allow-large-dt): the explicit stress update is
+    """dt eight times lam/2 (--we 0.005, --allow-large-dt) with the paper's scheme (one
+    stress step a flow solve; auto substeps would take it): the explicit stress update is
     unstable, so both seeds of one disk (nothing to overlap) blow up (exit 4); each is named
     with its step, no ensemble is written, and the demo does not ask for a rerun that would
     end there again."""
     out = tmp_path / "ens"
     r = run(python, *SMALL, "--disks", "1", "--we", "0.005", "--allow-large-dt",
-            "--seeds", "3", "7", "--output", str(out), demo=ROOT / "demos" / "many_particles.py")
+            "--substeps", "1", "--eta-x", "0", "--seeds", "3", "7", "--output", str(out),
+            demo=ROOT / "demos" / "many_particles.py")
     assert r.returncode == 4, r.stderr
     for seed in (3, 7):
         assert f"seed{seed} left out: blow-up at step" in r.stderr, r.stderr

@@ -13,6 +13,7 @@ from fdsusp.run.runner import Runner
 from fdsusp.run.simulation import Simulation
 
 DEMO = ROOT / "demos" / "single_particle.py"
+PLAIN = ["--substeps", "1", "--eta-x", "0"]
 SMALL = ["--n", "10", "--dt", "0.02", "--strain", "0.2", "--write-every", "5", "--no-progress"]
 DISK = ["x_0", "y_0", "u_0", "v_0", "omega_0"]
 
@@ -57,11 +58,15 @@ def test_outputs(python, tmp_path):
     (["--snapshots", "3"], ["snapshots", "[0, 2]"]),
     (["--newtonian", "--snapshots", "1"], ["snapshots", "newtonian"]),
     (["--newtonian", "--movie"], ["movie", "newtonian"]),
-    (["--we", "0.05", "--dt", "0.01"], ["dt = 0.01", "(1 + eta_p/eta_s) = 0.00625", "disks"]),
-    (["--we", "0.05", "--dt", "0.005", "--eta-s", "0.2", "--eta-p", "0.8"],
+    # the paper's scheme (one stress step a flow solve, no both-sides diffusion)
+    (["--we", "0.05", "--dt", "0.01", *PLAIN], ["dt = 0.01", "(1 + eta_p/eta_s) = 0.00625",
+                                                "disks"]),
+    (["--we", "0.05", "--dt", "0.005", "--eta-s", "0.2", "--eta-p", "0.8", *PLAIN],
      ["dt = 0.005", "= 0.0025"]),
-    (["--movie", "-1"], ["movie = -1", "[0.01, 2]"]),
-    (["--movie", "3"], ["movie = 3", "[0.01, 2]"]),
+    # the demo's scheme: c = dt (1 + eta_p/eta_s) / lam <= 1.5 with both-sides diffusion
+    (["--we", "0.05", "--dt", "0.05"], ["dt = 0.05", "1.5 lam / (1 + eta_p/eta_s) = 0.0375"]),
+    (["--movie", "-1"], ["movie = -1", "[0.02, 2]"]),            # [dt, strain]
+    (["--movie", "3"], ["movie = 3", "[0.02, 2]"]),
 ])
 def test_bad_input_refused(python, tmp_path, args, words):
     out = tmp_path / "never"

@@ -52,8 +52,9 @@ def test_outputs(python, tmp_path):
     (["--eta-s", "-1"], ["eta_s", ">= 0"]),
     (["--eta-p", "-0.1"], ["eta_p", ">= 0"]),
     (["--n", "1"], ["n = 1", ">= 2"]),
-    (["--dt", "0.5"], ["Courant", "dt <="]),
-    (["--we", "0.05", "--n", "2", "--dt", "0.1"], ["lam", "dt"]),
+    # the paper's scheme (one stress step a flow solve; auto substeps would take these)
+    (["--dt", "0.5", "--substeps", "1"], ["Courant", "dt <="]),
+    (["--we", "0.05", "--n", "2", "--dt", "0.1", "--substeps", "1"], ["lam", "dt"]),
     (["--law", "no_such_law"], ["no_such_law", "oldroyd_b"]),
     (["--frobnicate", "1"], ["unrecognized", "--frobnicate"]),
 ])

@@ -24,7 +24,7 @@ from fdsusp.run.simulation import Simulation
 DEMO = ROOT / "demos" / "steady_rheology.py"
 demo = load_demo("steady_rheology")
 
-# a small sweep: n = 8 (dt = 1/32), two radii, one We and the Newtonian fluid
+# a small sweep: n = 8 (dt = 1/16, 2 stress substeps), two radii, one We and the Newtonian fluid
 SMALL = ["--n", "8", "--radii", "0.15", "0.25", "--we", "0.25", "--newtonian",
          "--max-strain", "10", "--no-progress"]
 NAMES = ["r0.15_We0.25", "r0.15_newtonian", "r0.25_We0.25", "r0.25_newtonian"]
@@ -172,7 +172,7 @@ def test_outputs(reference, comm):
         assert row["status"] == "converged" and row["converged"] == "True"
         assert int(row["periods"]) >= 2 and float(row["change"]) <= 1e-3
         assert float(row["strain_to"]) == float(row["periods"])
-        assert row["n"] == "8" and float(row["dt"]) == 1 / 32
+        assert row["n"] == "8" and float(row["dt"]) == 1 / 16
         for q in demo.RESPONSES:
             lo, mid, hi = (float(row[f"{q}_{s}"]) for s in ("min", "mean", "max"))
             assert lo <= mid <= hi or (name.endswith("newtonian") and q == "psi1_r")
@@ -249,7 +249,9 @@ def test_rerun_skips_and_refuses_other_parameters(reference, comm, shared_tmp):
     (["--max-strain", "1"], ["--max-strain 1", "2 periods"]),
     (["--dt", "0.03"], ["--dt 0.03", "whole number of steps"]),
     (["--n", "1"], ["n = 1", ">= 2"]),
-    (["--we", "0.01", "--dt", "0.01"], ["dt = 0.01", "dt > 0.005, the limit of law 'oldroyd_b'"]),
+    (["--we", "0.01", "--dt", "0.01", "--substeps", "1"],
+     ["dt = 0.01", "dt > 0.005, the limit of law 'oldroyd_b'"]),
+    (["--substeps", "0"], ["substeps = 0", "--substeps"]),
     (["--points", "6"], ["points", ">= 8"]),
 ])
 def test_bad_input_refused(args, words, shared_tmp):
@@ -265,12 +267,13 @@ def test_bad_input_refused(args, words, shared_tmp):
 
 
 def test_default_dt():
-    """Courant number 0.125 (|u|max = 1/2), dt <= lam/8, whole steps per period."""
-    assert demo.default_dt(25, 0.05) == 0.00625                 # lam/8
-    assert demo.default_dt(25, 0.1) == demo.default_dt(25, None) == 0.01
-    assert demo.default_dt(50, 0.05) == 0.005
-    assert demo.default_dt(8, 0.25) == 1 / 32
-    assert 1 / demo.default_dt(30, 0.3) == 120                  # 1/120 <= 1/120, whole
+    """The macro step (issue 30): Courant number 0.25 (|u|max = 1/2; the stress in auto
+    substeps of 0.125), dt <= 3 lam/8, whole steps per period."""
+    assert 1 / demo.default_dt(25, 0.05) == 54                  # 3 lam/8 = 1/53.3
+    assert demo.default_dt(25, 0.1) == demo.default_dt(25, None) == 0.02
+    assert demo.default_dt(50, 0.05) == 0.01
+    assert demo.default_dt(8, 0.25) == 1 / 16
+    assert 1 / demo.default_dt(30, 0.3) == 60                   # 1/60 <= 1/60, whole
 
 
 def run(*args, mpi=0, **kw):

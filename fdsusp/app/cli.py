@@ -31,7 +31,18 @@ __all__ = ["EXIT", "Stop", "guard", "mesh_study", "parser", "parameters", "run"]
 MOVIE_FRAMES = 100
 
 
-def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.ArgumentParser:
+def time_stepping(why: str) -> str:
+    """The ``--help`` epilog of a demo: its default time stepping and ``why`` that step."""
+    return ("Time stepping (docs/model.md): the flow is solved every macro step --dt; the "
+            "stress is advanced in --substeps substeps of it (auto: the least count that "
+            "keeps the measured Courant number of the substep within 0.125), with both-sides "
+            "diffusion --eta-x (eta_s by default: it holds the coupling number "
+            "dt |tau_p|max / eta_s of the macro step to 3 instead of 0.75). --substeps 1 "
+            f"--eta-x 0 is the paper's scheme. {why}")
+
+
+def parser(doc: str, defaults: Parameters, particles: bool = True,
+           scheme: str | None = None) -> argparse.ArgumentParser:
     """An argument parser with the options every demo has (defaults shown from ``defaults``).
 
     Args:
@@ -39,15 +50,19 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
         defaults: The demo's default parameters.
         particles: Add the options of the particle demos (``--newtonian``, ``--points``,
             ``--snapshots``, the repulsion).
+        scheme: Why the demo's default time step is what it is (:func:`time_stepping`: the
+            epilog of ``--help``).
     """
     D = defaults.flat()
-    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0],
+                                 epilog=None if scheme is None else time_stepping(scheme))
     ap.add_argument("--config", help="repeat a run from its parameters.json (options given "
                     "override it)")
     ap.add_argument("--n", type=int, help=f"cells per side, >= 2 (default {D['n']})")
     ap.add_argument("--we", type=float, help=f"Weissenberg number lam * shear rate, > 0 "
                     f"(default {D['we']})")
-    ap.add_argument("--dt", type=float, help=f"time step (default {D['dt']})")
+    ap.add_argument("--dt", type=float, help="time step: the macro step of the flow solve, "
+                    f"split into --substeps for the stress (default {D['dt']})")
     ap.add_argument("--strain", type=float, help=f"final strain shear_rate * t "
                     f"(default {D['strain']})")
     ap.add_argument("--shear", choices=list(PROTOCOLS), help="shear history: steady "
@@ -95,7 +110,7 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     "(u(0, H/2) = 0, the paper's) or balanced (the sliding sides move at "
                     "+-shear_rate H/2 on average; keeps the explicit transport stable when a "
                     f"disk is near them) (default {D['frame']})")
-    ap.add_argument("--substeps", type=_substeps, metavar="M|auto", help="stress substeps "
+    ap.add_argument("--substeps", type=substeps_type, metavar="M|auto", help="stress substeps "
                     "per flow solve: an integer >= 1 (1: the plain scheme) or auto (the least "
                     "that keeps the measured Courant number of the substep under its limit) "
                     f"(default {D['substeps']})")
@@ -130,7 +145,7 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
     return ap
 
 
-def _substeps(text: str) -> int | float | str:
+def substeps_type(text: str) -> int | float | str:
     """The value of ``--substeps``: an integer, "auto", or what was given (a number that is
     not an integer, a word), for the check of the parameters to refuse by name."""
     for kind in (int, float):
