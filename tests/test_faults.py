@@ -163,11 +163,12 @@ def test_kill_then_resume(tmp_path):
 
 @pytest.mark.serial
 def test_blow_up_stops_with_its_code(tmp_path):
-    """dt far beyond lam/2 (allowed by --allow-large-dt): exit 4 at the step where the stress
-    explodes, naming it and the cause; the files hold the finite steps before."""
+    """dt far beyond lam/2 (allowed by --allow-large-dt) with the paper's scheme (auto
+    substeps would take it): exit 4 at the step where the stress explodes, naming it and the
+    cause; the files hold the finite steps before."""
     out = tmp_path / "run"
     p = _demo("startup_shear.py", *SMALL, "--we", "0.005", "--strain", "2",
-              "--allow-large-dt", "--output", str(out))
+              "--allow-large-dt", "--substeps", "1", "--eta-x", "0", "--output", str(out))
     _, err = p.communicate(timeout=300)
     assert p.returncode == 4, err
     assert "Traceback" not in err
@@ -183,10 +184,12 @@ def test_blow_up_stops_with_its_code(tmp_path):
 @pytest.mark.serial
 def test_run_warnings_are_one_line(tmp_path):
     """A measured-limit warning (a disk near the sliding side at the checked Courant limit:
-    the flow there is faster than the rate H/2 the check assumes) reads as fdsusp's own
-    line, not as Python's file:line and source echo that look like a traceback."""
+    the flow there is faster than the rate H/2 the check assumes; one substep: auto substeps
+    would follow the measured velocity) reads as fdsusp's own line, not as Python's file:line
+    and source echo that look like a traceback."""
     p = _demo("single_particle.py", "--n", "8", "--dt", "0.03125", "--strain", "0.25",
-              "--center", "0.5", "0.8", "--no-progress", "--output", str(tmp_path / "run"))
+              "--center", "0.5", "0.8", "--substeps", "1", "--no-progress", "--output",
+              str(tmp_path / "run"))
     _, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
     said = [line for line in err.splitlines() if "measured Courant number" in line]
