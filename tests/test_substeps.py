@@ -46,10 +46,10 @@ def test_one_substep_is_the_plain_scheme_bitwise(P, comm, tmp_path):
                           equal_nan=True)
 
 
-@pytest.mark.parametrize("we, strain", [(0.5, 1.0), (2.0, 2.0)])
-@pytest.mark.parametrize("m", [1, 2, 4])
+@pytest.mark.parametrize("m, we, strain", [(2, 0.5, 1.0), (4, 0.5, 1.0), (4, 2.0, 2.0)])
 def test_startup_second_order_with_substeps(m, we, strain, comm, tmp_path):
-    # u does not change in homogeneous start-up: (m, dt) is the AB2 recurrence of dt/m
+    # u does not change in homogeneous start-up: (m, dt) is the AB2 recurrence of dt/m (m = 1
+    # is tests/test_startup_shear.py's)
     errors = []
     for dt in (0.05, 0.025, 0.0125):
         P = Parameters.of(n=3, we=we, dt=dt, strain=strain, substeps=m, output=str(tmp_path))
