@@ -133,8 +133,8 @@ class Parameters:
     @property
     def dt_coupling(self) -> float:
         """The largest macro step of the explicit stress coupled to the disks:
-        c lam / (1 + eta_p/eta_s), c of the scheme (:func:`fdsusp.parameters.limits.
-        dt_coupling_max`)."""
+        c lam / (1 + eta_p/eta_s), c of the scheme
+        (:func:`fdsusp.parameters.limits.dt_coupling_max`)."""
         return dt_coupling_max(self) * self.lam * self.fluid.eta_s / self.fluid.eta0
 
     @property

@@ -162,8 +162,8 @@ class BlowUp(Observer):
 
 
 def _bsd_advice(P) -> str:
-    """The advice to stabilise the coupling, unless it is (:func:`fdsusp.parameters.
-    coupling_limits`)."""
+    """The advice to stabilise the coupling, unless it is
+    (:func:`fdsusp.parameters.coupling_limits`)."""
     if coupling_limits(P)[0] == COUPLING_BSD_MEASURED_MAX:
         return ""
     return (f", or use both-sides diffusion, --eta-x {P.fluid.eta_s:g} (eta_s), which holds "
