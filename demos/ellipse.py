@@ -38,8 +38,8 @@ from fdsusp.post.plots import plot_rheology, read_series
 AXES, ANGLE, CENTER = (0.2, 0.1), 0.0, (0.5, 0.5)
 #: Why the default time step (``--help``).
 SCHEME = ("The default dt = 0.02 at n = 25 is twice the old 0.01 (2 substeps of 0.01): at "
-          "strain 8 the angle within 3.5e-4 rad, omega, eta_r and Psi1r within 0.04 % of "
-          "dt = 0.01 with the paper's scheme (docs/studies/substeps.md).")
+          "strain 8 the angle within 3e-4 rad, omega, eta_r and Psi1r within 0.04 % of "
+          "dt = 0.005 with the paper's scheme (docs/studies/substeps.md).")
 DEFAULTS = fdsusp.Parameters.of(n=25, we=0.5, dt=0.02, strain=16.0, output="results/ellipse",
                                 substeps="auto", eta_x=0.5,
                          bodies=[{"shape": "ellipse", "center": list(CENTER),
