@@ -43,7 +43,18 @@ class Parser(argparse.ArgumentParser):
         return ns, rest
 
 
-def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.ArgumentParser:
+def time_stepping(why: str) -> str:
+    """The ``--help`` epilog of a demo: its default time stepping and ``why`` that step."""
+    return ("Time stepping (docs/model.md): the flow is solved every macro step --dt; the "
+            "stress is advanced in --substeps substeps of it (auto: the least count that "
+            "keeps the measured Courant number of the substep within 0.125), with both-sides "
+            "diffusion --eta-x (eta_s by default: it holds the coupling number "
+            "dt |tau_p|max / eta_s of the macro step to 3 instead of 0.75). --substeps 1 "
+            f"--eta-x 0 is the paper's scheme. {why}")
+
+
+def parser(doc: str, defaults: Parameters, particles: bool = True,
+           scheme: str | None = None) -> argparse.ArgumentParser:
     """An argument parser with the options every demo has (defaults shown from ``defaults``).
 
     Args:
@@ -51,15 +62,19 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
         defaults: The demo's default parameters.
         particles: Add the options of the particle demos (``--newtonian``, ``--points``,
             ``--snapshots``, the repulsion).
+        scheme: Why the demo's default time step is what it is (:func:`time_stepping`: the
+            epilog of ``--help``).
     """
     D = defaults.flat()
-    ap = Parser(description=doc.split("\n")[0])
+    ap = Parser(description=doc.split("\n")[0],
+                epilog=None if scheme is None else time_stepping(scheme))
     ap.add_argument("--config", help="repeat a run from its parameters.json (options given "
                     "override it)")
     ap.add_argument("--n", type=int, help=f"cells per side, >= 2 (default {D['n']})")
     ap.add_argument("--we", type=float, help=f"Weissenberg number lam * shear rate, > 0 "
                     f"(default {D['we']})")
-    ap.add_argument("--dt", type=float, help=f"time step (default {D['dt']})")
+    ap.add_argument("--dt", type=float, help="time step: the macro step of the flow solve, "
+                    f"split into --substeps for the stress (default {D['dt']})")
     ap.add_argument("--strain", type=float, help=f"final strain shear_rate * t "
                     f"(default {D['strain']})")
     ap.add_argument("--shear", choices=list(PROTOCOLS), help="shear history: steady "
@@ -107,6 +122,14 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     "(u(0, H/2) = 0, the paper's) or balanced (the sliding sides move at "
                     "+-shear_rate H/2 on average; keeps the explicit transport stable when a "
                     f"disk is near them) (default {D['frame']})")
+    ap.add_argument("--substeps", type=substeps_type, metavar="M|auto", help="stress substeps "
+                    "per flow solve: an integer >= 1 (1: the plain scheme) or auto (the least "
+                    "that keeps the measured Courant number of the substep under its limit) "
+                    f"(default {D['substeps']})")
+    ap.add_argument("--eta-x", type=float, dest="eta_x", help="both-sides diffusion: an extra "
+                    "viscosity on the implicit side of the flow solve balanced on the "
+                    "extrapolated last velocity; stabilises the coupling of stress and flow "
+                    f"(0: none) (default {D['eta_x']})")
     ap.add_argument("--solver", choices=[AUTO, *SOLVERS], help="saddle solver: schur (factor "
                     "once, fast), invariant (factor once, K0^-1 looked up: for many disks) or "
                     f"direct (factor every step, the reference); {AUTO_RULE} "
@@ -132,6 +155,17 @@ def parser(doc: str, defaults: Parameters, particles: bool = True) -> argparse.A
                     "forms/ changed since the run was made (refused otherwise; the change is "
                     "recorded in parameters.json)")
     return ap
+
+
+def substeps_type(text: str) -> int | float | str:
+    """The value of ``--substeps``: an integer, "auto", or what was given (a number that is
+    not an integer, a word), for the check of the parameters to refuse by name."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def _movie_strain(text: str) -> float | str:

@@ -12,6 +12,7 @@ This module loads neither DOLFINx nor PETSc.
 from __future__ import annotations
 
 import json
+import math
 import typing
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -37,7 +38,7 @@ from fdsusp.parameters.groups import (
     _upgrade,
     check_types,
 )
-from fdsusp.parameters.limits import DT_COUPLING_MAX, exceeded
+from fdsusp.parameters.limits import COURANT_MAX, dt_coupling_max, exceeded, law_dt_limit
 
 __all__ = ["GOES_ON", "Parameters"]
 
@@ -146,16 +147,35 @@ class Parameters:
 
     @property
     def dt_coupling(self) -> float:
-        """The largest dt of the explicit stress coupled to the disks:
-        DT_COUPLING_MAX lam / (1 + eta_p/eta_s)."""
-        return DT_COUPLING_MAX * self.lam * self.fluid.eta_s / self.fluid.eta0
+        """The largest macro step of the explicit stress coupled to the disks:
+        c lam / (1 + eta_p/eta_s), c of the scheme
+        (:func:`fdsusp.parameters.limits.dt_coupling_max`)."""
+        return dt_coupling_max(self) * self.lam * self.fluid.eta_s / self.fluid.eta0
 
     @property
     def courant(self) -> float:
-        """|u|max dt / h, with |u|max = |shear_rate|max H / 2 of the particle-free cell at the
-        largest rate the protocol imposes (:meth:`fdsusp.model.shear.Protocol.max_rate`)."""
+        """|u|max dt_s / h of the stress substep dt_s = dt / :attr:`substeps`, with |u|max =
+        |shear_rate|max H / 2 of the particle-free cell at the largest rate the protocol
+        imposes (:meth:`fdsusp.model.shear.Protocol.max_rate`)."""
         N = self.numerics
-        return self.max_rate * N.H / 2 * N.dt / N.h
+        return self.max_rate * N.H / 2 * (N.dt / self.substeps) / N.h
+
+    @property
+    def substeps(self) -> int:
+        """The stress substeps per macro step: ``numerics.substeps``, or for "auto" the least
+        count that the checks of dt allow (the Courant number with |u|max = |shear_rate|max
+        H / 2 and the law's limit; a run then re-chooses it from the measured velocity)."""
+        N = self.numerics
+        if not N.auto_substeps:
+            return int(N.substeps)
+        courant = self.max_rate * N.H / 2 * N.dt / N.h
+        law = math.inf if self.fluid.newtonian else self.law_limit()
+        return max(1, math.ceil(courant / COURANT_MAX), math.ceil(N.dt / law))
+
+    def law_limit(self) -> float:
+        """The law's limit of the stress (sub)step (:func:`fdsusp.laws.interface.dt_limit`,
+        lam/2 unless the law says otherwise)."""
+        return law_dt_limit(self)
 
     @property
     def max_rate(self) -> float:
