@@ -405,7 +405,7 @@ def test_movie_alone_and_unused_parameters(tmp_path):
     P, _ = demo(ONE).arguments(["--newtonian"])
     P.save(tmp_path / "parameters.json")
     rec = json.loads((tmp_path / "parameters.json").read_text())
-    assert rec["unused"] == ["we", "law", "law_params", "formulation"]
+    assert rec["unused"] == ["we", "law", "law_params", "formulation", "substeps", "eta_x"]
 
 
 def test_table_read_strictly(tmp_path):

@@ -284,10 +284,11 @@ class Parameters:
 
     def unused(self) -> list[str]:
         """The recorded parameters that this run does not use (a Newtonian fluid has no
-        polymer: no law, We or formulation), by flat name."""
+        polymer: no law, We or formulation, and no stress to substep or stabilise), by flat
+        name."""
         if not self.fluid.newtonian:
             return []
-        return ["we", "law", "law_params", "formulation"]
+        return ["we", "law", "law_params", "formulation", "substeps", "eta_x"]
 
     def save(self, path: Path, **extra) -> None:
         """Write the parameters, in groups (and extra facts of the run), as JSON, with the
