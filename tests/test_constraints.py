@@ -1,5 +1,6 @@
-"""The sliding bi-periodic rows: mortar patch test, exactness of the overlap integrals, and the
-rank of the constraint set (no redundant rows; the dropped row is the only redundant one)."""
+"""The sliding bi-periodic rows: mortar patch test, exactness of the overlap integrals (of u and
+of the DEVSS variable e, with periodic hats), and the rank of the constraint set (no redundant
+rows; the dropped row is the only redundant one)."""
 
 from petsc4py import PETSc
 
@@ -79,9 +80,17 @@ def test_patch_solve(n, comm):
         assert np.abs(e - [0.0, ETA_P * GD, 0.0]).max() < 1e-10
 
 
+def periodic_hat(xv, j):
+    """The multiplier's hat of top vertex j as a function of x: periodic, so the corner's
+    (j = 0 or the last) is one function across x = 0, L."""
+    values = np.eye(len(xv))[j]
+    values[[0, -1]] = values[[0, -1]].max()
+    return lambda s: np.interp(s, xv, values)
+
+
 def test_mortar_integrals_exact(comm):
     """Rows applied to u = (x^2, x) equal int mu_j (u(x, H) - u((x - Delta)*, 0)) dx, computed
-    by adaptive quadrature split at the wrap-around point."""
+    by adaptive quadrature split at the wrap-around point, mu_j the periodic hats."""
     cell, flow = make(comm, 5)
     u = fem.Function(flow.V)
     u.interpolate(lambda x: np.vstack([x[0] ** 2, x[0]]))
@@ -90,8 +99,9 @@ def test_mortar_integrals_exact(comm):
     for shift in (0.0, 0.137, 0.6, 0.93):
         c = flow.constraint_rows(LeesEdwards(cell.L, cell.H, shift))
         got = (c.B @ x)[c.v_rows]
+        assert (c.v_rows[0] == c.v_rows[-1]).all()          # one multiplier at x = 0, L
         for j in range(len(xv)):
-            hat = lambda s, j=j: np.interp(s, xv, np.eye(len(xv))[j])  # noqa: E731
+            hat = periodic_hat(xv, j)
             for comp, f in ((0, lambda s: s**2), (1, lambda s: s)):
                 def integrand(s, f=f, hat=hat, shift=shift):
                     return hat(s) * (f(s) - f(wrap(s - shift, 1.0)))
@@ -99,11 +109,49 @@ def test_mortar_integrals_exact(comm):
                 assert got[j, comp] == pytest.approx(ref, abs=1e-13)
 
 
+def test_devss_rows(comm):
+    """The rows of e: at every node e(0, y) - e(L, y), and with the periodic hats of the top
+    vertices int mu_j (e(x, H) - e((x - Delta)*, 0)) dx with no jump on the right-hand side,
+    e's trace piecewise linear between its nodal values (adaptive quadrature)."""
+    cell, flow = make(comm, 5)
+    e = fem.Function(flow.E)
+    X = flow.E.tabulate_dof_coordinates()
+    f = [lambda x: x[:, 0] ** 2 + x[:, 1], lambda x: np.sin(3 * x[:, 0]) - x[:, 1] ** 2,
+         lambda x: x[:, 0] * (1 + x[:, 1])]
+    e.x.array[:] = np.column_stack([fc(X) for fc in f]).ravel()
+    x = global_vector(flow, e, 2)
+    xv = cell.vertices["top"]
+    for shift in (0.0, 0.137, 0.6, 0.93):
+        c = flow.constraint_rows(LeesEdwards(cell.L, cell.H, shift, 1.0))
+        Bx = c.B @ x
+        yl = flow.e_nodes["left"].coord
+        for k, fc in enumerate(f):    # the nodal differences, node by node, component by component
+            want = fc(np.column_stack([0 * yl, yl])) - fc(np.column_stack([0 * yl + 1, yl]))
+            assert np.allclose(Bx[c.e_rows].reshape(-1, 3)[:, k], want, atol=1e-13)
+        mortar = np.setdiff1d(np.arange(c.B.shape[0]), np.concatenate([c.fixed,
+                                                                        c.v_rows.ravel()]))
+        assert len(mortar) == 3 * (len(xv) - 1) and np.all(c.g[mortar] == 0)
+        got = Bx[mortar].reshape(-1, 3)
+        for j in range(len(xv) - 1):
+            hat = periodic_hat(xv, j)
+            for k, fc in enumerate(f):
+                top = fc(np.column_stack([xv, 0 * xv + 1]))
+                bottom = fc(np.column_stack([xv, 0 * xv]))
+
+                def integrand(s, top=top, bottom=bottom, hat=hat, shift=shift):
+                    return hat(s) * (np.interp(s, xv, top)
+                                     - np.interp(wrap(s - shift, 1.0), xv, bottom))
+                kinks = [shift, *xv, *wrap(xv + shift, 1.0)]
+                ref = scipy.integrate.quad(integrand, 0, 1, points=kinks, limit=200)[0]
+                assert got[j, k] == pytest.approx(ref, abs=1e-13)
+
+
 @pytest.mark.serial
 @pytest.mark.parametrize("shift", [0.0, 0.21, 0.5])
 def test_constraint_rank(shift, comm):
-    """[B; continuity] has full row rank, and so does the saddle matrix; keeping the dropped
-    lambda_h x row makes exactly one row redundant (the pressure level)."""
+    """[B; continuity] on the velocity has full row rank, the rows of e on e too, and so does
+    the saddle matrix; keeping the dropped lambda_h x row makes exactly one row redundant (the
+    pressure level)."""
     cell, flow = make(comm, 3)
     q, u = ufl.TestFunction(flow.Q), ufl.TrialFunction(flow.V)
     C = fem.petsc.assemble_matrix(compat.form(-q * ufl.div(u) * ufl.dx))
@@ -113,10 +161,14 @@ def test_constraint_rank(shift, comm):
     for keep in (False, True):
         c = flow.constraint_rows(LeesEdwards(cell.L, cell.H, shift, 1.0 / cell.H),
                                  pressure_level=not keep)
-        B = c.B.toarray()[:, :nu]
-        stack = np.vstack([B, C])
+        B = c.B.toarray()
+        on_u = np.abs(B[:, :nu]).sum(axis=1) > 0
+        stack = np.vstack([B[on_u, :nu], C])
         rank = np.linalg.matrix_rank(stack)
         assert rank == stack.shape[0] - (1 if keep else 0)
+        Be = B[~on_u][:, nu + npr:]                     # the rows of e, on e alone
+        assert len(Be) == 3 * (len(cell.vertices["left"]) + len(cell.vertices["top"]) - 1)
+        assert np.linalg.matrix_rank(Be) == len(Be)
         flow.solver.set_rows(c.B)
         A = dense(flow.solver.A)
         sv = np.linalg.svd(A, compute_uv=False)

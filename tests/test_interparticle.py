@@ -59,8 +59,8 @@ def test_direct_part_of_a_pair(tmp_path):
 ])
 def test_translation_by_half_the_cell(disks, shift, tmp_path):
     """A translation along x by half the cell maps the mesh and every tie onto themselves: it
-    changes no column of the stress, nor the spins. (Not so along y, nor for bodies astride
-    the sliding sides: the mortar's multiplier has free ends at x = 0, L, docs/model.md.)"""
+    changes no column of the stress, nor the spins. (Not so along y: the mortar sits at
+    y = 0, H; along x bodies astride the sliding sides too, tests/test_seam.py.)"""
     a = first_row(disks, tmp_path / "a")
     b = first_row(translated(disks, *shift), tmp_path / "b")
     assert abs(a["sigma11_direct"]) > 0.1              # the bodies do repel each other

@@ -150,9 +150,9 @@ def test_two_disks_point_symmetric(newt, comm, tmp_path):
     """Two disks placed point-symmetrically about (0.5, 0.5) stay so to 1e-8 (n = 20).
 
     The first solve (Delta = 0) is symmetric to round-off. At Delta != 0 the discrete problem is
-    not exactly symmetric: the mortar multiplier lives on Gamma3 only, with free ends at the
-    corners, and a rotation by pi carries it to Gamma1. That asymmetry is a discretisation
-    error, measured 3e-7 at n = 10 and 5e-9 at n = 20 over this run.
+    not exactly symmetric: the mortar multiplier lives on Gamma3 only, and a rotation by pi
+    carries it to Gamma1. That asymmetry is a discretisation error, measured 4e-7 (2e-6 with
+    the polymer) at n = 10 and 5e-9 at n = 20 over this run.
     """
     P = Parameters.of(n=20, dt=0.01, strain=0.4, we=0.5, newtonian=newt,
                    disks=[[0.38, 0.56, 0.1], [0.62, 0.44, 0.1]], output=str(tmp_path))

@@ -74,10 +74,11 @@ class SideNodes:
         allrows = allrows[np.argsort(allrows[:, 0], kind="stable")]
         return cls(allrows[:, 0], allrows[:, 1:].astype(np.int64))
 
-    def edges(self) -> np.ndarray:
-        """(num_edges, 3) node positions of each quadratic edge (vertex, midpoint, vertex)."""
-        ne = (len(self.coord) - 1) // 2
-        return 2 * np.arange(ne)[:, None] + np.arange(3)
+    def edges(self, degree: int = 2) -> np.ndarray:
+        """(num_edges, degree + 1) node positions of each edge, in order along it (for degree
+        2: vertex, midpoint, vertex; for degree 1: its two vertices)."""
+        ne = (len(self.coord) - 1) // degree
+        return degree * np.arange(ne)[:, None] + np.arange(degree + 1)
 
 
 class SideTrace:

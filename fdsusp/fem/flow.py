@@ -84,6 +84,10 @@ class Flow:
         self.numbering = block_indices(spaces, cell.comm)   # monolithic row of every dof
         self.nodes = {k: SideNodes.build(V, self.numbering[0], s, cell.comm)
                       for k, s in cell.sides.items()}
+        #: e's nodes on the sides (tied as u is, docs/model.md), None without e
+        self.e_nodes = None if not devss else {
+            k: SideNodes.build(self.E, self.numbering[2], s, cell.comm)
+            for k, s in cell.sides.items()}
         self.sizes = [W.dofmap.index_map.size_local * W.dofmap.index_map_bs for W in spaces]
         self.collocation = PointRows(cell, V, self.numbering[0])
         self.solver_options = solver_options
@@ -132,7 +136,7 @@ class Flow:
         c, nd = self.cell, self.nodes
         return sliding_periodic(nd["left"], nd["right"], nd["top"], nd["bottom"],
                                 c.vertices["top"], c.vertices["bottom"], frame,
-                                self.K.getSize()[0], **kw)
+                                self.K.getSize()[0], e_nodes=self.e_nodes, **kw)
 
     def assemble(self, frame: LeesEdwards, bodies: Bodies | None = None) -> None:
         """Assemble the load of the current polymer stress and the rows in the frame (and
