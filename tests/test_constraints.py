@@ -122,7 +122,7 @@ def test_devss_rows(comm):
     x = global_vector(flow, e, 2)
     xv = cell.vertices["top"]
     for shift in (0.0, 0.137, 0.6, 0.93):
-        c = flow.constraint_rows(LeesEdwards(cell.L, cell.H, shift, 1.0))
+        c = flow.constraint_rows(LeesEdwards(cell.L, cell.H, shift, 1.0), e_mortar=True)
         Bx = c.B @ x
         yl = flow.e_nodes["left"].coord
         for k, fc in enumerate(f):    # the nodal differences, node by node, component by component
@@ -158,16 +158,17 @@ def test_constraint_rank(shift, comm):
     C.assemble()
     C = dense(C)
     nu, npr = flow.sizes[0], flow.sizes[1]
-    for keep in (False, True):
+    for keep, e_mortar in ((False, False), (True, False), (False, True)):
         c = flow.constraint_rows(LeesEdwards(cell.L, cell.H, shift, 1.0 / cell.H),
-                                 pressure_level=not keep)
+                                 pressure_level=not keep, e_mortar=e_mortar)
         B = c.B.toarray()
         on_u = np.abs(B[:, :nu]).sum(axis=1) > 0
         stack = np.vstack([B[on_u, :nu], C])
         rank = np.linalg.matrix_rank(stack)
         assert rank == stack.shape[0] - (1 if keep else 0)
         Be = B[~on_u][:, nu + npr:]                     # the rows of e, on e alone
-        assert len(Be) == 3 * (len(cell.vertices["left"]) + len(cell.vertices["top"]) - 1)
+        assert len(Be) == 3 * (len(cell.vertices["left"])
+                               + (len(cell.vertices["top"]) - 1 if e_mortar else 0))
         assert np.linalg.matrix_rank(Be) == len(Be)
         flow.solver.set_rows(c.B)
         A = dense(flow.solver.A)

@@ -5,9 +5,9 @@ invariance under shifts by a cell along x, instead of computed column by column 
 The mesh is a regular n x n grid, periodic in x through the lambda_h rows, so shifting every
 node by one cell along x maps K onto itself. K0 (K with the fixed rows) is not quite
 invariant: the x row of lambda_h at one node is left out (it is redundant only together with
-the mortar), the DEVSS variable e is not tied across x = 0, L, and the reference velocity
-u(0, H/2) = 0 sits at one node. Tying the missing unknowns across the seam (the rows R) makes
-the problem invariant but for the reference node:
+the mortar) and the reference velocity u(0, H/2) = 0 sits at one node (the DEVSS variable e
+is tied across x = 0, L by fixed rows). Tying the missing pair across the seam (the row R)
+makes the problem invariant but for the reference node:
 
     G   = G'' + U W U^T,        U = (K0^-1 R^T)_u,  W = (R K0^-1 R^T)^-1   (adding rows R),
     G'' = P K# P^T,             P = I - 1 e^T  (per component, e the reference node),
@@ -39,7 +39,6 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import blas
 
-from fdsusp.fem.boundary import SideNodes
 from fdsusp.fem.solvers.schur import Panel, SchurSolver, Slots, cache_budget, mirror_lower
 
 __all__ = ["InvariantSolver"]
@@ -107,19 +106,14 @@ class InvariantSolver(SchurSolver):
     # -- set-up -----------------------------------------------------------------------------
 
     def _seam_rows(self, flow, B_fixed: sp.csr_matrix) -> sp.csr_matrix:
-        """Rows u(0, y) - u(L, y) = 0 missing from the fixed rows, and e(0, y) - e(L, y) = 0."""
+        """Rows u(0, y) - u(L, y) = 0 missing from the fixed rows (the dropped lambda_h x
+        row; e is tied by fixed rows)."""
         B = B_fixed.tocsr()
         tied = {tuple(sorted(B.indices[B.indptr[k]:B.indptr[k + 1]]))
                 for k in range(B.shape[0]) if B.indptr[k + 1] - B.indptr[k] == 2}
-        pairs = []
         left, right = flow.nodes["left"], flow.nodes["right"]
-        pairs += [(a, b) for a, b in zip(left.rows.ravel(), right.rows.ravel())
-                  if tuple(sorted((a, b))) not in tied]
-        if flow.e_h is not None:
-            E, comm, sides = flow.E, self.comm, flow.cell.sides
-            le = SideNodes.build(E, flow.numbering[2], sides["left"], comm)
-            re = SideNodes.build(E, flow.numbering[2], sides["right"], comm)
-            pairs += list(zip(le.rows.ravel(), re.rows.ravel()))
+        pairs = [(a, b) for a, b in zip(left.rows.ravel(), right.rows.ravel())
+                 if tuple(sorted((a, b))) not in tied]
         k = len(pairs)
         a = np.array(pairs, dtype=np.int64).reshape(-1, 2)
         return sp.csr_matrix((np.tile([1.0, -1.0], k), a.ravel(), 2 * np.arange(k + 1)),
