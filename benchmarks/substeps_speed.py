@@ -59,7 +59,7 @@ def main(argv=None) -> int:
                                     eta_x=old.fluid.eta_s,
                                     strain=round(strain / a.new_dt) * a.new_dt))
     ratios = []
-    for k in range(a.repeat):
+    for _ in range(a.repeat):
         (t_old, _), (t_new, m) = per_strain(old, a.window), per_strain(new, a.window)
         ratios.append(t_old / t_new)
         if MPI.COMM_WORLD.rank == 0:
