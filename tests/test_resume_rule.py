@@ -112,3 +112,27 @@ def test_resume_to_a_strain_that_is_no_number_names_it(tmp_path, capsys, strain)
         demo("startup_shear").main(["--resume", str(out), "--strain", strain, "--no-progress"])
     err = capsys.readouterr().err
     assert stop.value.code == 2 and f"--strain {strain}: the final strain must be" in err, err
+
+
+def test_a_checkpoint_of_an_older_fdsusp_is_refused(tmp_path, capsys):
+    """A checkpoint without the parameters it was written with (an fdsusp before the DEVSS tie
+    of issue 37, whose solver cache belongs to other equations): --resume exit 2, saying so,
+    the files unchanged."""
+    out = tmp_path / "run"
+    assert demo("startup_shear").main(["--n", "4", "--dt", "0.02", "--strain", "0.04",
+                                       "--checkpoint-every", "1", "--no-progress", "--output",
+                                       str(out)]) == 0
+    path = out / "checkpoint" / "checkpoint.json"
+    rec = json.loads(path.read_text())
+    del rec["info"]["parameters"]
+    path.write_text(json.dumps(rec))
+    files = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    try:
+        code = demo("startup_shear").main(["--resume", str(out), "--strain", "0.06",
+                                           "--no-progress"])
+    except SystemExit as stop:
+        code = stop.code
+    err = " ".join(capsys.readouterr().err.split())
+    assert code == 2 and "written by an older fdsusp" in err, err
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == files

@@ -464,7 +464,13 @@ class Simulation:
         Raises:
             ValueError: the checkpoint does not fit this run's mesh and partition.
         """
-        changed = self.params.changes_from(info["parameters"]) if "parameters" in info else []
+        if "parameters" not in info:                   # the same on every rank
+            raise ValueError("--resume: the checkpoint was written by an older fdsusp (before "
+                             "December 2026): its flow had the DEVSS variable untied across "
+                             "x = 0, L, so its solver cache and fields belong to other "
+                             "equations, and it does not record its parameters; start the run "
+                             "again")
+        changed = self.params.changes_from(info["parameters"])
         if changed:                                    # the same on every rank
             raise ValueError("--resume: the run's parameters changed since its checkpoint ("
                              + "; ".join(changed) + "): a resumed run goes on with the "
