@@ -36,6 +36,21 @@ def changed(value):
 FIELDS = [(g, k) for g, d in asdict(BASE).items() if isinstance(d, dict) for k in d]
 
 
+def refused_resume(name, out, capsys) -> str:
+    """The demo's ``--resume`` of ``out`` to strain 0.06: its exit code must be 2 and the run's
+    files unchanged; returns its stderr on one line."""
+    files = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    try:
+        code = demo(name).main(["--resume", str(out), "--strain", "0.06", "--no-progress"])
+    except SystemExit as stop:
+        code = stop.code
+    err = " ".join(capsys.readouterr().err.split())
+    assert code == 2, err
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == files
+    return err
+
+
 @pytest.mark.parametrize("group, key", FIELDS, ids=[f"{g}.{k}" for g, k in FIELDS])
 def test_every_field_is_compared_or_allowed(group, key):
     """Each field of the record changed in turn: named with both values, or allowed (by
@@ -80,16 +95,8 @@ def test_an_edited_record_is_refused_by_name(tmp_path, capsys, edit, words):
     group, key, value = edit
     rec["parameters"][group][key] = value
     path.write_text(json.dumps(rec))
-    files = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
-    capsys.readouterr()
-    try:
-        code = demo("single_particle").main(["--resume", str(out), "--strain", "0.06",
-                                             "--no-progress"])
-    except SystemExit as stop:
-        code = stop.code
-    err = " ".join(capsys.readouterr().err.split())
-    assert code == 2 and words in err and "Traceback" not in err, err
-    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == files
+    err = refused_resume("single_particle", out, capsys)
+    assert words in err and "Traceback" not in err, err
 
 
 @pytest.mark.parametrize("name, words", [("many_particles", "each seed from its checkpoint"),
@@ -126,13 +133,4 @@ def test_a_checkpoint_of_an_older_fdsusp_is_refused(tmp_path, capsys):
     rec = json.loads(path.read_text())
     del rec["info"]["parameters"]
     path.write_text(json.dumps(rec))
-    files = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
-    capsys.readouterr()
-    try:
-        code = demo("startup_shear").main(["--resume", str(out), "--strain", "0.06",
-                                           "--no-progress"])
-    except SystemExit as stop:
-        code = stop.code
-    err = " ".join(capsys.readouterr().err.split())
-    assert code == 2 and "written by an older fdsusp" in err, err
-    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == files
+    assert "written by an older fdsusp" in refused_resume("startup_shear", out, capsys)
