@@ -1,18 +1,19 @@
 """Many disks in the sliding cell for long times: the bulk rheology with 95 % confidence
 intervals, and the microstructure.
 
-The paper stops at six disks and strain 10 with "too much fluctuations in our data"
-(section 4.3). Here ``--disks`` N disks (default 24) of equal radii, or radii spread by
-``--polydisperse S`` (relative radii uniform in [1 - S, 1 + S], from the seed), at area
-fraction ``--phi`` (0.3), start from a seeded random configuration
-(:func:`fdsusp.model.configurations.random_disks`, least gap ``--min-gap`` 0.02), in the sliding
-bi-periodic cell L = H = 1 at shear rate 1, eta_s = eta_p = 0.5, Oldroyd-B at ``--we`` (1;
-``--newtonian``, ``--law giesekus --law-param alpha=0.2`` and the other run options apply),
-n = 50, macro step dt = 0.01 with auto stress substeps and both-sides diffusion (``--help``:
-why) in the balanced frame (``--frame balanced``: no Courant limit from a disk at a sliding
-side), to strain ``--strain`` (50). With the paper's scheme (one stress step a flow solve) the
-step was 0.0025: at dt = 0.005 in the point frame, 24 disks (seed 1) warned of the Courant
-and coupling numbers and overlapped at strain 19.59 after a stress blow-up (README).
+The paper stops at six disks and strain 10 with "too much fluctuations in our data" (section
+4.3). Here ``--disks`` N disks (default 24) of equal radii, or radii spread by ``--polydisperse
+S`` (relative radii uniform in [1 - S, 1 + S], from the seed), at area fraction ``--phi``
+(0.3), start from a seeded random configuration
+(:func:`fdsusp.model.configurations.random_disks`, least gap ``--min-gap`` 0.02), in the
+sliding bi-periodic cell L = H = ``--side`` (1; ``--n`` cells per side) at shear rate 1, eta_s
+= eta_p = 0.5, Oldroyd-B at ``--we`` (1; ``--newtonian``, ``--law giesekus --law-param
+alpha=0.2`` and the other run options apply), n = 50, macro step dt = 0.01 with auto stress
+substeps and both-sides diffusion (``--help``: why) in the balanced frame (``--frame
+balanced``: no Courant limit from a disk at a sliding side), to strain ``--strain`` (50). With
+the paper's scheme (one stress step a flow solve) the step was 0.0025: at dt = 0.005 in the
+point frame, 24 disks (seed 1) warned of the Courant and coupling numbers and overlapped at
+strain 19.59 after a stress blow-up (README).
 
 Contact: the scheme has no collision model, and without one disks overlap in long runs (six
 equal disks by strain 4.7 at n = 50). The demo therefore turns on the short-range repulsion
@@ -86,6 +87,8 @@ def arguments(argv=None):
                     f"{DISKS})")
     ap.add_argument("--phi", type=float, default=PHI, help=f"area fraction in (0, pi/4) "
                     f"(default {PHI})")
+    ap.add_argument("--side", type=float, help="side L = H of the square cell, > 0, with "
+                    "--n cells per side (default 1; keep the cell size h = side/n)")
     ap.add_argument("--min-gap", type=float, default=MIN_GAP, dest="min_gap",
                     help=f"least gap of the start, >= 0 (default {MIN_GAP})")
     ap.add_argument("--polydisperse", type=float, default=0.0, metavar="S",
@@ -108,7 +111,10 @@ def arguments(argv=None):
     if a.resume is not None:
         ap.error("--resume: this demo goes on when its command is run again (each seed from "
                  "its checkpoint, the finished ones skipped)")
-    P = cli.parameters(a, DEFAULTS, demo=NAME, disks=None, phi=None, min_gap=None,
+    if a.side is not None and not (math.isfinite(a.side) and a.side > 0):
+        ap.error(f"argument --side: must be a number > 0, not {a.side:g}")
+    P = cli.parameters(a, DEFAULTS, demo=NAME, L=a.side, H=a.side, side=None, disks=None,
+                       phi=None, min_gap=None,
                        polydisperse=None, seeds=None, from_strain=None, sample=None,
                        batches=None, jobs=None, ranks_per_case=None)
     rules = [("--strain", P.shear.strain > 0, "> 0"), ("--disks", a.disks >= 1, ">= 1"),
@@ -130,20 +136,21 @@ def arguments(argv=None):
     return P, a
 
 
-def configuration(a, seed: int) -> list[list[float]]:
-    """The disks of one seed."""
+def configuration(P: fdsusp.Parameters, a, seed: int) -> list[list[float]]:
+    """The disks of one seed in the cell of ``P``."""
     ratios = None
     if a.polydisperse > 0:
         rng = np.random.default_rng([seed, 1])
         ratios = rng.uniform(1 - a.polydisperse, 1 + a.polydisperse, a.disks)
-    return random_disks(a.disks, a.phi, ratios, a.min_gap, seed)
+    L, H = P.numerics.L, P.numerics.H
+    return random_disks(a.disks, a.phi, ratios, a.min_gap, seed, L, H)
 
 
 def cases(P: fdsusp.Parameters, a) -> list[Case]:
     """One sweep case per seed, run to the final strain (tol 0) in stretches of whole
     samples (its "period")."""
     out = Path(P.output.folder)
-    return [Case(f"seed{s}", P.replace(disks=configuration(a, s),
+    return [Case(f"seed{s}", P.replace(disks=configuration(P, a, s),
                                              output=str(out / f"seed{s}")),
                        period=a.sample, columns=["eta_r", "psi1_r"]) for s in a.seeds]
 

@@ -170,3 +170,23 @@ def test_a_stopped_ensemble_writes_no_ensemble(tmp_path, monkeypatch, capsys):
     code = M.main([*SMALL, "--seeds", "1", "2", "--output", str(out)])
     assert code == 5 and "no ensemble.csv" in capsys.readouterr().err
     assert not (out / "ensemble.csv").exists()
+
+
+def test_side_of_the_cell():
+    """``--side 1.5 --n 30``: the cell is 1.5 x 1.5 (h = 0.05), each seed's disks lie in it at
+    the area fraction asked, sum(pi r^2) / side^2 = phi, with the radius of the unit cell's
+    disks times the side (same phi, same count); a side <= 0 or not finite is refused."""
+    M = demo("many_particles")
+    P, a = M.arguments(["--side", "1.5", "--n", "30", "--disks", "6", "--phi", "0.2"])
+    assert (P.numerics.L, P.numerics.H, P.numerics.n) == (1.5, 1.5, 30)
+    (case,) = M.cases(P, a)
+    d = np.array(case.params.particles.disks)
+    assert np.pi * np.sum(d[:, 2]**2) / 1.5**2 == pytest.approx(0.2, rel=1e-12)
+    assert (d[:, :2] >= 0).all() and (d[:, :2] < 1.5).all()
+    P1, a1 = M.arguments(["--disks", "6", "--phi", "0.2"])
+    r1 = np.array(M.cases(P1, a1)[0].params.particles.disks)[:, 2]
+    assert d[:, 2] == pytest.approx(1.5 * r1, rel=1e-12)
+    for bad in ("0", "-1", "nan", "inf"):
+        with pytest.raises(SystemExit) as e:
+            M.arguments(["--side", bad])
+        assert e.value.code == 2
