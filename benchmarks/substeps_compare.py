@@ -1,9 +1,9 @@
 """Compare runs' time series with a reference run (issue 30): the means of omega_0, eta_r and
 Psi1r over a strain window (e.g. one Lees-Edwards period), and the largest distance of body
-0's centre from the reference's path (through the Lees-Edwards image), in % of L.
+0's (or every body's) centre from the reference's path (through the Lees-Edwards image), in % of L.
 
     python benchmarks/substeps_compare.py --window 5 6 REF_FOLDER RUN_FOLDER...
-    python benchmarks/substeps_compare.py --path 15 REF_FOLDER RUN_FOLDER...
+    python benchmarks/substeps_compare.py --path 15 [--all-bodies] REF_FOLDER RUN_FOLDER...
 """
 
 from __future__ import annotations
@@ -30,13 +30,14 @@ def window_means(d: dict, lo: float, hi: float) -> dict[str, float]:
     return {k: float(d[k][sel].mean()) for k in ("omega_0", "eta_r", "psi1_r")}
 
 
-def path_distance(d: dict, ref: dict, until: float) -> tuple[float, float]:
-    """The largest distance of body 0's centre from the reference's (unit cell, through the
+def path_distance(d: dict, ref: dict, until: float,
+                  body: int = 0) -> tuple[float, float]:
+    """The largest distance of a body's centre from the reference's (unit cell, through the
     Lees-Edwards image) over strain 0 to ``until``, sampled every 0.04, and where."""
     grid = np.arange(0, until + 1e-9, 0.04)
     at = {k: (np.interp(grid, d["strain"], d[k]), np.interp(grid, ref["strain"], ref[k]))
-          for k in ("x_0", "y_0")}
-    dx, dy = (at[k][0] - at[k][1] for k in ("x_0", "y_0"))
+          for k in (f"x_{body}", f"y_{body}")}
+    dx, dy = (at[k][0] - at[k][1] for k in (f"x_{body}", f"y_{body}"))
     wrap = np.round(dy)
     dx = dx - wrap * np.interp(grid, ref["strain"], ref["shift"])
     dx -= np.round(dx)
@@ -48,6 +49,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--window", type=at_least(0.0, float), nargs=2, metavar=("FROM", "TO"))
     ap.add_argument("--path", type=at_least(1e-12, float), metavar="STRAIN")
+    ap.add_argument("--all-bodies", action="store_true",
+                    help="--path: the largest distance over every body, not body 0's")
     ap.add_argument("folders", nargs="+", help="the reference run's folder, then the others")
     a = ap.parse_args()
     if a.window is None and a.path is None:
@@ -65,8 +68,9 @@ def main():
             m, m0 = window_means(d, *a.window), window_means(ref, *a.window)
             out += [f"<{k}> {m[k]:.6f} ({100 * (m[k] / m0[k] - 1):+.3f} %)" for k in m]
         if a.path:
-            dist, where = path_distance(d, ref, a.path)
-            out.append(f"max |X0 - X0_ref| {100 * dist:.3f} % of L at strain {where:.2f}")
+            bodies = range(sum(k.startswith("x_") for k in ref)) if a.all_bodies else [0]
+            dist, where, i = max((*path_distance(d, ref, a.path, i), i) for i in bodies)
+            out.append(f"max |X{i} - X{i}_ref| {100 * dist:.3f} % of L at strain {where:.2f}")
         print(", ".join(out))
 
 

@@ -190,3 +190,17 @@ def test_side_of_the_cell():
         with pytest.raises(SystemExit) as e:
             M.arguments(["--side", bad])
         assert e.value.code == 2
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("name", ["many_particles", "steady_rheology"])
+def test_no_checkpoints_refused(name, tmp_path, capsys):
+    """``--checkpoint-every 0`` in the demos that run stretch by stretch through the sweep
+    (each stretch goes on from the checkpoint that ended the last): exit 2 naming the
+    option, nothing written (was a traceback at the end of the first stretch)."""
+    small = {"many_particles": SMALL, "steady_rheology": ["--radii", "0.2", "--n", "8",
+                                                          "--no-progress"]}[name]
+    out = tmp_path / "x"
+    code = demo(name).main([*small, "--checkpoint-every", "0", "--output", str(out)])
+    assert code == 2 and "--checkpoint-every 0" in capsys.readouterr().err
+    assert not out.exists()

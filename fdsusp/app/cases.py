@@ -124,7 +124,8 @@ def check_cases(cases: list[Case], tol: float, max_strain: float, ranks: int,
     Refused: no cases, two cases with one folder, tol < 0 (0: every case runs to the max
     strain), a max strain below FIRST
     periods, parameters that :meth:`Parameters.check` refuses (at one period and at the max
-    strain), a period that is not a whole number of steps, a case folder that holds a run of
+    strain), a period that is not a whole number of steps, ``checkpoint_every`` 0 (the
+    stretches go on from checkpoints), a case folder that holds a run of
     other parameters (unless ``overwrite``), and an unfinished case whose checkpoint was
     written by another number of ranks than ``ranks`` (unless ``overwrite``).
 
@@ -144,6 +145,10 @@ def check_cases(cases: list[Case], tol: float, max_strain: float, ranks: int,
         if not (math.isfinite(max_strain) and max_strain >= FIRST * T - 1e-9 * T):
             raise ValueError(f"--max-strain {max_strain:g}: must be at least {FIRST} periods "
                              f"(strain {FIRST * T:g}), to compare two period means")
+        if P.output.checkpoint_every == 0:
+            raise ValueError("--checkpoint-every 0: a case runs in stretches, each going on "
+                             "from the checkpoint that ends the last; give STEPS >= 1 (or "
+                             "leave it out)")
         rate, n = P.shear.rate, P.numerics.n
         steps = T / P.step_strain
         if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
