@@ -8,8 +8,9 @@ import importlib.util
 import pytest
 from support import ROOT, table
 
-TINY = ["--disks", "4", "--phi", "0.2", "--n", "10", "--dt", "0.02", "--sample", "0.1",
-        "--batches", "4"]
+from fdsusp.post.intervals import ensemble
+
+TINY = ["--sample", "0.1", "--batches", "4", "--repulsion-range", "0.15"]  # pairs repel
 
 
 def study():
@@ -27,10 +28,11 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     finished seeds on to 1.6 with their first rows unchanged, and the report's rows are the
     case's ensemble.csv rows with the window."""
     S = study()
-    monkeypatch.setattr(S, "CASES", {"tiny": (TINY, [1, 2])})
+    monkeypatch.setattr(S, "CASES", {"tiny": S.case(4, 0.2, n=10, dt=0.02, seeds=[1, 2])})
+    monkeypatch.setattr(S, "COMMON", TINY)
     monkeypatch.setattr(S, "FROM_STRAIN", 0.4)
     root, out = tmp_path / "study", tmp_path / "study.csv"
-    args = ["--root", str(root), "--csv", str(out)]
+    args = ["--root", str(root), "--csv", str(out), "--figures", str(tmp_path / "figures")]
     assert S.main(["run", *args, "--strain", "1.2"]) == 0
     for seed in (1, 2):
         head, t = table(root / "tiny" / f"seed{seed}")
@@ -51,9 +53,23 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
         want = list(csv.DictReader(f))
     with open(out) as f:
         got = list(csv.DictReader(f))
-    assert [{k: r[k] for k in want[0]} for r in got] == want
+    assert [{k: r[k] for k in want[0]} for r in got[:len(want)]] == want
     assert {(r["case"], r["from_strain"], r["to_strain"]) for r in got} == {("tiny", "0.4",
                                                                               "1.6")}
+    # the direct part of eta_r: the ensemble of the seeds' sigma12_direct over the window
+    # (eta0 = 1, rate 1), read here from the series
+    windows = []
+    for seed in (1, 2):
+        head, t = table(root / "tiny" / f"seed{seed}")
+        win = t[:, head.index("strain")] >= 0.4 - 1e-9
+        windows.append(t[win, head.index("sigma12_direct")])
+    e = ensemble(windows, 4)
+    (direct,) = [r for r in got if r["quantity"] == "eta_r_direct"]
+    assert abs(e["mean"]) > 1e-6                          # the pairs do repel
+    assert float(direct["mean"]) == pytest.approx(e["mean"], rel=1e-12, abs=1e-15)
+    assert float(direct["ci95"]) == pytest.approx(e["ci"], rel=1e-12, abs=1e-15)
+    for png in ("study_rheology.png", "study_shift_factor.png"):
+        assert (tmp_path / "figures" / png).read_bytes()[:4] == b"\x89PNG", png
 
 
 @pytest.mark.parametrize("argv, words", [(["run", "nocase"], "CASE"),

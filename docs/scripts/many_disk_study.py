@@ -28,28 +28,51 @@ DEMO = ROOT / "demos" / "many_particles.py"
 # Parameters: disks of radius 0.063 (about 3 cells at n = 50) everywhere; seeds 1-4.
 SEEDS = [1, 2, 3, 4]
 STRAIN, FROM_STRAIN = 50.0, 10.0
-OLDROYD = ["--we", "1"]
+#: Options of every case: the fields written every strain 1 (not every 10 steps: 50 MB a
+#: seed instead of 500; the series are written every step).
+COMMON = ["--write-every", "100"]
+
+
+def case(disks: int, phi: float, we: float | None = 1.0, n: int = 50, side: float = 1.0,
+         dt: float | None = None, seeds: list[int] = SEEDS, law: str | None = None,
+         law_params: str | None = None) -> dict:
+    """A case of the study: ``we`` None for the Newtonian fluid, ``law`` and ``law_params``
+    (``NAME=VALUE``) for another law than Oldroyd-B, ``dt`` None for the demo's default."""
+    return {"disks": disks, "phi": phi, "we": we, "n": n, "side": side, "dt": dt,
+            "seeds": seeds, "law": law or ("oldroyd_b" if we else "newtonian"),
+            "law_params": law_params}
+
+
 #: The cases in the order they run (the issue's: the phi = 0.3 fluids, then the phi
-#: dependence, then the checks): name -> (options of many_particles.py, seeds).
-CASES: dict[str, tuple[list[str], list[int]]] = {
-    "phi0.3_We1": (["--disks", "24", "--phi", "0.3", *OLDROYD], SEEDS),
-    "phi0.3_newtonian": (["--disks", "24", "--phi", "0.3", "--newtonian"], SEEDS),
-    "phi0.3_We0.5": (["--disks", "24", "--phi", "0.3", "--we", "0.5"], SEEDS),
-    "phi0.3_giesekus_We1": (["--disks", "24", "--phi", "0.3", *OLDROYD, "--law", "giesekus",
-                             "--law-param", "alpha=0.2"], SEEDS),
-    "phi0.3_We2": (["--disks", "24", "--phi", "0.3", "--we", "2"], SEEDS),
-    "phi0.2_We1": (["--disks", "16", "--phi", "0.2", *OLDROYD], SEEDS),
-    "phi0.2_newtonian": (["--disks", "16", "--phi", "0.2", "--newtonian"], SEEDS),
-    "phi0.1_We1": (["--disks", "8", "--phi", "0.1", *OLDROYD], SEEDS),
-    "phi0.1_newtonian": (["--disks", "8", "--phi", "0.1", "--newtonian"], SEEDS),
+#: dependence, then the checks).
+CASES: dict[str, dict] = {
+    "phi0.3_We1": case(24, 0.3),
+    "phi0.3_newtonian": case(24, 0.3, None),
+    "phi0.3_We0.5": case(24, 0.3, 0.5),
+    "phi0.3_giesekus_We1": case(24, 0.3, law="giesekus", law_params="alpha=0.2"),
+    "phi0.3_We2": case(24, 0.3, 2.0),
+    "phi0.2_We1": case(16, 0.2),
+    "phi0.2_newtonian": case(16, 0.2, None),
+    "phi0.1_We1": case(8, 0.1),
+    "phi0.1_newtonian": case(8, 0.1, None),
     # finite size: twice the area at the same phi, radius and h (71 cells of 0.0199)
-    "phi0.3_We1_side1.41": (["--disks", "48", "--phi", "0.3", *OLDROYD,
-                             "--side", f"{math.sqrt(2):.12g}", "--n", "71", "--dt", "0.007"],
-                            SEEDS),
+    "phi0.3_We1_side1.41": case(48, 0.3, side=math.sqrt(2), n=71, dt=0.007),
     # mesh: seed 1 at n = 100 (the step halved with h: a body moves the same part of a cell)
-    "phi0.3_We1_n100": (["--disks", "24", "--phi", "0.3", *OLDROYD, "--n", "100", "--dt",
-                         "0.005"], [1]),
+    "phi0.3_We1_n100": case(24, 0.3, n=100, dt=0.005, seeds=[1]),
 }
+
+
+def options(c: dict) -> list[str]:
+    """The options of many_particles.py for a case (but the seeds and the output)."""
+    out = ["--disks", str(c["disks"]), "--phi", f"{c['phi']:g}", "--n", str(c["n"])]
+    out += ["--newtonian"] if c["we"] is None else ["--we", f"{c['we']:g}"]
+    if c["law"] not in ("oldroyd_b", "newtonian"):
+        out += ["--law", c["law"], "--law-param", c["law_params"]]
+    if c["side"] != 1.0:
+        out += ["--side", f"{c['side']:.12g}"]
+    if c["dt"] is not None:
+        out += ["--dt", f"{c['dt']:g}"]
+    return out + COMMON
 
 
 def _last_strain(folder: Path) -> float:
@@ -68,12 +91,12 @@ def run(names: list[str], a) -> int:
     """Run the cases named, one after the other; the worst exit code (5 stops at once)."""
     worst = 0
     for name in names:
-        options, seeds = CASES[name]
+        seeds = CASES[name]["seeds"]
         out = a.root / name
         out.mkdir(parents=True, exist_ok=True)
-        cmd = [sys.executable, str(DEMO), *options, "--seeds", *map(str, seeds), "--jobs",
-               str(a.jobs), "--strain", f"{a.strain:g}", "--from-strain", f"{FROM_STRAIN:g}",
-               "--no-progress", "--output", str(out)]
+        cmd = [sys.executable, str(DEMO), *options(CASES[name]), "--seeds",
+               *map(str, seeds), "--jobs", str(a.jobs), "--strain", f"{a.strain:g}",
+               "--from-strain", f"{FROM_STRAIN:g}", "--no-progress", "--output", str(out)]
         print(f"{name}: {' '.join(cmd[1:])}", flush=True)
         with open(a.root / f"{name}.log", "a") as log:
             code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode
@@ -88,7 +111,7 @@ def status(names: list[str], a) -> int:
     """Print how far each seed of each case is."""
     for name in names:
         out = a.root / name
-        seeds = CASES[name][1]
+        seeds = CASES[name]["seeds"]
         reached = [_last_strain(out / f"seed{s}") for s in seeds]
         ready = (out / "ensemble.csv").is_file() and min(reached) >= a.strain - 1e-9
         print(f"{name:<22} {'done' if ready else '    '}  " + "  ".join(
@@ -96,22 +119,61 @@ def status(names: list[str], a) -> int:
     return 0
 
 
+def _done(name: str, a) -> bool:
+    """Whether every seed of a case reached --strain and its ensemble.csv is written."""
+    out = a.root / name
+    return (out / "ensemble.csv").is_file() and min(
+        _last_strain(out / f"seed{s}") for s in CASES[name]["seeds"]) >= a.strain - 1e-9
+
+
+def _window(folder: Path, columns: list[str]) -> dict:
+    """The columns of a run's time series over the strain window [FROM_STRAIN, end]."""
+    from fdsusp.post.plots import read_series
+
+    s = read_series(folder)
+    win = s["strain"] >= FROM_STRAIN - 1e-9
+    return {c: s[c][win] for c in columns}
+
+
+def direct_rows(name: str, folder: Path, batches: int) -> list[dict]:
+    """The repulsion's direct part of eta_r and Psi1r (sigma12_direct / (eta0 rate),
+    N1_direct / (2 eta_p lam rate^2) at rate 1, eta0 = 1, eta_p = 0.5), as the demo's
+    ensemble rows: the mean of the seeds' window means and the two 95 % half-widths."""
+    from fdsusp.post.intervals import ensemble
+
+    c, out = CASES[name], []
+    wins = [_window(folder / f"seed{s}", ["sigma11_direct", "sigma22_direct",
+                                                 "sigma12_direct"]) for s in c["seeds"]]
+    series = {"eta_r_direct": [w["sigma12_direct"] for w in wins]}
+    if c["we"] is not None:
+        series["psi1_r_direct"] = [(w["sigma11_direct"] - w["sigma22_direct"]) / c["we"]
+                                   for w in wins]
+    for q, x in series.items():
+        e = ensemble(x, batches)
+        out.append({"quantity": q, "mean": e["mean"], "ci95": e["ci"] if len(x) > 1
+                    else e["ci_batch"], "ci95_batch": e["ci_batch"], "batches": batches,
+                    "seeds": " ".join(map(str, c["seeds"]))})
+    return out
+
+
 def report(names: list[str], a) -> int:
-    """The study's table from the cases whose seeds are all done: each case's ensemble.csv
-    rows (mean, 95 % half-widths across the seeds and from the batch means), with the case's
-    strain window."""
+    """The study's table (``--csv``) from the cases whose seeds are all done: each case's
+    ensemble.csv rows (mean, 95 % half-widths across the seeds and from the batch means)
+    and the repulsion's direct part (:func:`direct_rows`), with the case's parameters and
+    strain window; then the figures (:func:`figures`) into ``--figures``."""
     rows = []
     for name in names:
-        table = a.root / name / "ensemble.csv"
-        seeds = CASES[name][1]
-        if not table.is_file() or min(_last_strain(a.root / name / f"seed{s}")
-                                       for s in seeds) < a.strain - 1e-9:
+        if not _done(name, a):
             print(f"{name}: not done, left out")
             continue
-        with open(table) as f:
-            for r in csv.DictReader(f):
-                rows.append({"case": name, "from_strain": FROM_STRAIN, "to_strain": a.strain,
-                             **r})
+        c = CASES[name]
+        meta = {"case": name, "disks": c["disks"], "phi": c["phi"], "law": c["law"],
+                "we": c["we"] if c["we"] is not None else math.nan, "n": c["n"],
+                "side": c["side"], "from_strain": FROM_STRAIN, "to_strain": a.strain}
+        with open(a.root / name / "ensemble.csv") as f:
+            table = list(csv.DictReader(f))
+        batches = int(next(r for r in table if r["quantity"] == "eta_r")["batches"])
+        rows += [{**meta, **r} for r in table + direct_rows(name, a.root / name, batches)]
     if not rows:
         print("no case done: no table written")
         return 1
@@ -120,7 +182,150 @@ def report(names: list[str], a) -> int:
         w.writeheader()
         w.writerows(rows)
     print(f"{len(rows)} rows -> {a.csv}")
+    if a.figures is not None:
+        figures(rows, a)
     return 0
+
+
+def figures(rows: list[dict], a) -> None:
+    """study_rheology.png: eta_r and Psi1r with their 95 % intervals against We at phi 0.3
+    and against phi at We 1, beside the one-disk regular array at the same phi (the steady
+    sweep, docs/steady_n50.csv, interpolated linearly in phi) and the 2-D Einstein line
+    1 + 2 phi; study_shift_factor.png: Psi1r / eta_r^2 against 1 / (1 + 2 phi);
+    study_pair_distribution.png: g(r, theta) of each phi = 0.3 fluid."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    a.figures.mkdir(parents=True, exist_ok=True)
+    got = {(r["case"], r["quantity"]): (float(r["mean"]), float(r["ci95"])) for r in rows}
+    cases = {r["case"] for r in rows}
+    array = _regular_array()
+    fig, ax = plt.subplots(2, 2, figsize=(9, 6.4), dpi=120)
+    for j, (q, label) in enumerate([("eta_r", r"$\eta_r$"), ("psi1_r", r"$\Psi_{1r}$")]):
+        # against We at phi = 0.3 (the Newtonian eta_r at We = 0)
+        pts = [(CASES[c]["we"] or 0.0, *got[(c, q)]) for c in cases
+               if CASES[c]["phi"] == 0.3 and CASES[c]["disks"] == 24 and CASES[c]["n"] == 50
+               and CASES[c]["law"] in ("oldroyd_b", "newtonian") and (c, q) in got
+               and np.isfinite(got[(c, q)][0])]
+        if pts:
+            x, m, ci = np.array(sorted(pts)).T
+            ax[j, 0].errorbar(x, m, ci, fmt="o", capsize=3, label="24 random disks")
+        for c in cases:
+            if CASES[c]["law"] == "giesekus" and (c, q) in got:
+                ax[j, 0].errorbar([CASES[c]["we"]], [got[(c, q)][0]], [got[(c, q)][1]],
+                                  fmt="s", capsize=3, label="Giesekus 0.2")
+        we = sorted(w for w in array if w > 0)
+        ax[j, 0].plot(we, [np.interp(0.3, *array[w][q]) for w in we], "k-", lw=0.8,
+                      label="one disk, regular array")
+        if q == "eta_r":
+            ax[j, 0].plot([0], [np.interp(0.3, *array[0.0][q])], "k^", label="(Newtonian)")
+        ax[j, 0].set_xlabel("We")
+        # against phi at We = 1 (and the Newtonian eta_r)
+        for we_, fmt, lab in ((1.0, "o", "random, We 1"), (None, "v", "random, Newtonian")):
+            pts = [(CASES[c]["phi"], *got[(c, q)]) for c in cases if CASES[c]["we"] == we_
+                   and CASES[c]["law"] != "giesekus" and CASES[c]["n"] == 50
+                   and CASES[c]["side"] == 1.0 and (c, q) in got
+                   and np.isfinite(got[(c, q)][0])]
+            if pts:
+                x, m, ci = np.array(sorted(pts)).T
+                ax[j, 1].errorbar(x, m, ci, fmt=fmt, capsize=3, label=lab)
+        for w, ls, lab in ((1.0, "-", "one disk, We 1"), (0.0, "--", "one disk, Newtonian")):
+            if q == "eta_r" or w > 0:
+                ax[j, 1].plot(*array[w][q], "k" + ls, lw=0.8, label=lab)
+        if q == "eta_r":
+            phi = np.linspace(0, 0.35, 8)
+            ax[j, 1].plot(phi, 1 + 2 * phi, ":", color="gray", label="1 + 2 phi (Einstein)")
+        ax[j, 1].set_xlabel(r"$\phi$")
+        ax[j, 1].set_xlim(0, 0.4)
+        for k in (0, 1):
+            ax[j, k].set_ylabel(label)
+            ax[j, k].grid(alpha=0.3)
+            ax[j, k].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(a.figures / "study_rheology.png")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+    for c in sorted(cases):
+        if CASES[c]["we"] == 1.0 and CASES[c]["law"] == "oldroyd_b" and (c, "psi1_r") in got:
+            (e, de), (p, dp) = got[(c, "eta_r")], got[(c, "psi1_r")]
+            y = p / e**2
+            dy = y * np.hypot(dp / p, 2 * de / e)           # the two intervals, combined
+            ax.errorbar([1 / (1 + 2 * CASES[c]["phi"])], [y], [dy], fmt="o", capsize=3,
+                        color="C0")
+    phi, e = array[1.0]["eta_r"]
+    ax.plot(1 / (1 + 2 * phi), array[1.0]["psi1_r"][1] / e**2, "k-", lw=0.8,
+            label="one disk, regular array, We 1")
+    ax.plot([], [], "o", color="C0", label="random disks, We 1")
+    ax.set_xlabel(r"$1/(1 + 2\phi)$")
+    ax.set_ylabel(r"$\Psi_{1r} / \eta_r^2$")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(a.figures / "study_shift_factor.png")
+    plt.close(fig)
+    _pair_panel(sorted(c for c in cases if CASES[c]["phi"] == 0.3 and CASES[c]["disks"] == 24
+                       and CASES[c]["n"] == 50), a, plt)
+
+
+def _regular_array() -> dict[float, dict[str, tuple]]:
+    """The one-disk regular array of the steady sweep at n = 50 (docs/steady_n50.csv):
+    {We (0: Newtonian): {quantity: (phi, values)}}, in increasing phi."""
+    import numpy as np
+
+    with open(ROOT / "docs" / "steady_n50.csv") as f:
+        rows = list(csv.DictReader(f))
+    points: dict[float, dict[str, list]] = {}
+    for r in rows:
+        we = 0.0 if r["law"] == "newtonian" else float(r["We"])
+        d = points.setdefault(we, {"eta_r": [], "psi1_r": []})
+        for q in d:
+            d[q].append((float(r["phi"]), float(r[f"{q}_mean"])))
+    return {we: {q: tuple(np.array(sorted(v)).T) for q, v in d.items()}
+            for we, d in points.items()}
+
+
+def _pair_panel(names: list[str], a, plt) -> None:
+    """study_pair_distribution.png: g(r, theta) in the sheared frame of each case's seeds,
+    from their configurations every strain 0.5 of the window."""
+    import numpy as np
+
+    from fdsusp.parameters import Parameters
+    from fdsusp.post.microstructure import pair_distribution
+    from fdsusp.post.plots import read_series
+
+    if not names:
+        return
+    fig = plt.figure(figsize=(3.2 * len(names), 3.4), dpi=120)
+    for k, name in enumerate(names):
+        c, frames, shifts = CASES[name], [], []
+        for seed in c["seeds"]:
+            folder = a.root / name / f"seed{seed}"
+            P = Parameters.from_file(folder / "parameters.json")
+            s = read_series(folder)
+            at = np.arange(FROM_STRAIN, s["strain"][-1] + 1e-9, 0.5)
+            rows = np.unique(np.searchsorted(s["strain"], at - 1e-9))
+            rows = rows[rows < len(s["strain"])]
+            n = len(P.particles.disks)
+            frames += [np.c_[[s[f"x_{i}"][j] for i in range(n)],
+                             [s[f"y_{i}"][j] for i in range(n)]] for j in rows]
+            shifts += list(s["shift"][rows])
+            radius = float(np.mean([d[2] for d in P.particles.disks]))
+        L = P.numerics.L
+        r_edges, t_edges = np.linspace(0, L / 2, 41), np.linspace(0, 2 * np.pi, 37)
+        g = pair_distribution(frames, L, L, shifts, r_edges, t_edges)
+        ax = fig.add_subplot(1, len(names), k + 1, projection="polar")
+        ax.grid(False)
+        mesh = ax.pcolormesh(t_edges, r_edges / radius, g, cmap="viridis", shading="flat",
+                             vmin=0, vmax=4)
+        ax.set_title(name.replace("phi0.3_", "").replace("_", " "), fontsize=9)
+        ax.set_yticklabels([])
+    fig.colorbar(mesh, ax=fig.axes, label=r"$g(r, \theta)$", shrink=0.8)
+    fig.savefig(a.figures / "study_pair_distribution.png")
+    plt.close(fig)
 
 
 def main(argv=None) -> int:
@@ -135,6 +340,8 @@ def main(argv=None) -> int:
                     help=f"final strain of every seed, > {FROM_STRAIN:g} (default {STRAIN:g})")
     ap.add_argument("--csv", type=Path, default=ROOT / "docs" / "many_disk_study.csv",
                     help="report: the table written (default docs/many_disk_study.csv)")
+    ap.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures",
+                    help="report: the figures' folder (default docs/figures)")
     a = ap.parse_args(argv)
     unknown = [c for c in a.cases if c not in CASES]
     if unknown:
