@@ -84,3 +84,20 @@ def test_bad_input(argv, words, capsys, tmp_path):
         S.main([*argv, "--root", str(tmp_path / "r")])
     assert e.value.code == 2 and words in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_a_study_of_another_commit_refused(tmp_path, monkeypatch, capsys):
+    """A study whose commit.txt names another commit of fdsusp than this checkout's is not
+    gone on with (exit 2, naming --root and --any-commit; no case folder made): its seeds
+    would mix two versions of the numerics."""
+    S = study()
+    if S.commit() is None:
+        pytest.skip("not a git checkout")
+    monkeypatch.setattr(S, "CASES", {"tiny": S.case(4, 0.2, n=10, dt=0.02, seeds=[1])})
+    root = tmp_path / "study"
+    root.mkdir()
+    (root / "commit.txt").write_text("0123abc\n")
+    assert S.main(["run", "--root", str(root)]) == 2
+    err = capsys.readouterr().err
+    assert "0123abc" in err and "--any-commit" in err and "--root" in err
+    assert not (root / "tiny").exists()

@@ -87,8 +87,43 @@ def _last_strain(folder: Path) -> float:
         return 0.0
 
 
+def commit() -> str | None:
+    """The git commit of this checkout (with ``+changes`` if its tracked files differ from
+    it), None outside a git checkout."""
+    def git(*args):
+        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True,
+                              text=True)
+
+    head = git("rev-parse", "HEAD")
+    if head.returncode != 0:
+        return None
+    dirty = git("status", "--porcelain", "--untracked-files=no").stdout.strip()
+    return head.stdout.strip() + ("+changes" if dirty else "")
+
+
+def same_code(a) -> str | None:
+    """Why the study in ``--root`` may not go on with this checkout (None: it may): a study
+    runs on one commit of fdsusp from start to end (``--root``/commit.txt records it), so
+    that no seed mixes two versions of the numerics; ``--any-commit`` overrides."""
+    now, record = commit(), a.root / "commit.txt"
+    if record.is_file():
+        then = record.read_text().strip()
+        if then != now and not a.any_commit:
+            return (f"--root {a.root}: the study was run by fdsusp {then}, this is {now}: "
+                    "run it from a checkout of that commit (git worktree add DIR "
+                    f"{then.split('+')[0]}), or pass --any-commit to mix them")
+    elif now is not None:
+        a.root.mkdir(parents=True, exist_ok=True)
+        record.write_text(now + "\n")
+    return None
+
+
 def run(names: list[str], a) -> int:
     """Run the cases named, one after the other; the worst exit code (5 stops at once)."""
+    why = same_code(a)
+    if why is not None:
+        print(f"many_disk_study.py: error: {why}", file=sys.stderr)
+        return 2
     worst = 0
     for name in names:
         seeds = CASES[name]["seeds"]
@@ -336,6 +371,9 @@ def main(argv=None) -> int:
     ap.add_argument("--root", type=Path, default=Path("results/study"),
                     help="folder of the cases (default results/study)")
     ap.add_argument("--jobs", type=int, default=1, help="seeds of a case at once (default 1)")
+    ap.add_argument("--any-commit", action="store_true", help="run: go on with a study made "
+                    "by another commit of fdsusp (refused otherwise: its seeds would mix two "
+                    "versions of the numerics)")
     ap.add_argument("--strain", type=float, default=STRAIN,
                     help=f"final strain of every seed, > {FROM_STRAIN:g} (default {STRAIN:g})")
     ap.add_argument("--csv", type=Path, default=ROOT / "docs" / "many_disk_study.csv",
