@@ -111,7 +111,7 @@ def arguments(argv=None) -> argparse.Namespace:
     ap.add_argument("--substeps", type=cli.substeps_type, help="stress substeps per flow "
                     f"solve, an integer or auto (default {BASE.numerics.substeps})")
     ap.add_argument("--eta-x", type=float, dest="eta_x", help="both-sides diffusion "
-                    f"(default {BASE.numerics.eta_x:g} = eta_s; 0: none)")
+                    f"(default --eta-s, {BASE.numerics.eta_x:g}; 0: none)")
     ap.add_argument("--points", type=int, help="collocation points per disk, >= 8 (default: "
                     "about one per element along the ring)")
     ap.add_argument("--tol", type=float, default=TOL, help="relative agreement of the last "
@@ -202,6 +202,7 @@ def grid(a: argparse.Namespace) -> tuple[list[Case], dict]:
     petsc = cli.petsc_options_given(a)
     if petsc:
         given["petsc_options"] = petsc
+    given = cli.eta_x_follows(given, BASE)
     base = BASE.replace(n=n, allow_large_dt=a.allow_large_dt, **given)
     out = Path(a.output)
     cases = []

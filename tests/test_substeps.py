@@ -245,3 +245,19 @@ def test_a_body_moving_more_than_a_quarter_cell_is_warned_of(comm, tmp_path):
         assert said[0.1][1] > 0.25 and len(said[0.1][0]) == 1 and "cells in a macro step" in \
             said[0.1][0][0]
         assert said[0.05][1] < 0.25 and not said[0.05][0]
+
+
+@pytest.mark.parametrize("argv, want", [([], 0.5), (["--eta-s", "0.2"], 0.2),
+                                        (["--eta-s", "0.2", "--eta-x", "0.7"], 0.7),
+                                        (["--eta-s", "0.2", "--eta-x", "0"], 0.0),
+                                        (["--eta-x", "0.3"], 0.3)])
+def test_eta_x_follows_eta_s(argv, want):
+    """The demos' both-sides diffusion is eta_x = eta_s by default (the value its limits were
+    measured at): a given --eta-s moves it, a given --eta-x wins; the same in the sweep."""
+    from support import demo
+
+    P, _ = demo("single_particle").arguments(argv)
+    assert P.numerics.eta_x == want
+    S = demo("steady_rheology")
+    cases, _ = S.grid(S.arguments(["--radii", "0.2", "--we", "1", *argv]))
+    assert [c.params.numerics.eta_x for c in cases] == [want]

@@ -129,7 +129,8 @@ def parser(doc: str, defaults: Parameters, particles: bool = True,
     ap.add_argument("--eta-x", type=float, dest="eta_x", help="both-sides diffusion: an extra "
                     "viscosity on the implicit side of the flow solve balanced on the "
                     "extrapolated last velocity; stabilises the coupling of stress and flow "
-                    f"(0: none) (default {D['eta_x']})")
+                    "(0: none) (default " + (f"--eta-s, {D['eta_x']:g}" if D["eta_x"] ==
+                                             D["eta_s"] > 0 else f"{D['eta_x']:g}") + ")")
     ap.add_argument("--solver", choices=[AUTO, *SOLVERS], help="saddle solver: schur (factor "
                     "once, fast), invariant (factor once, K0^-1 looked up: for many disks) or "
                     f"direct (factor every step, the reference); {AUTO_RULE} "
@@ -182,6 +183,16 @@ def _movie_strain(text: str) -> float | str:
         raise argparse.ArgumentTypeError(f"{text}: the strain between frames must be > 0 "
                                          "(leave --movie out for no movie)")
     return value
+
+
+def eta_x_follows(given: dict, base: Parameters) -> dict:
+    """``given`` with eta_x = the eta_s given when eta_x is not given and the base ties them
+    (its eta_x equals its eta_s > 0, as every demo's default does): both-sides diffusion
+    stays eta_x = eta_s, the value its limits were measured at, whatever --eta-s."""
+    if ("eta_s" in given and "eta_x" not in given
+            and base.numerics.eta_x == base.fluid.eta_s > 0):
+        return {**given, "eta_x": given["eta_s"]}
+    return given
 
 
 def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None = None,
@@ -263,6 +274,7 @@ def parameters(args: argparse.Namespace, defaults: Parameters, demo: str | None 
         given["shear_options"] = {**(S.options if shear == S.protocol else {}), **options}
     if demo is not None:
         given["demo"] = demo
+    given = eta_x_follows(given, base)
     movie_auto = given.get("movie") == "auto"
     if movie_auto:
         given.pop("movie")
