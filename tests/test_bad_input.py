@@ -680,7 +680,8 @@ def test_docs_scripts_help_and_missing_input(name, python, tmp_path):
         missing = str(tmp_path / "missing")
         argv = {"image_correction.py": [missing], "long_window.py": ["f.png", missing, "1"],
                 "repulsion.py": ["t.csv", "f.png", "1", "2", missing],
-                "ellipse_onset.py": ["t.csv", "f.png", missing]}[name]
+                "ellipse_onset.py": ["t.csv", "f.png", missing],
+                "many_disk_study.py": ["report", "--root", missing]}[name]
     else:
         missing = str(tmp_path / "site")
         argv = [missing]

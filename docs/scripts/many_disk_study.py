@@ -389,6 +389,8 @@ def main(argv=None) -> int:
         ap.error(f"argument --jobs: must be >= 1, not {a.jobs}")
     if not (math.isfinite(a.strain) and a.strain > FROM_STRAIN):
         ap.error(f"argument --strain: must be a number > {FROM_STRAIN:g}, not {a.strain:g}")
+    if a.what != "run" and not a.root.is_dir():
+        ap.error(f"argument --root: no such folder: {a.root} (run the study first)")
     names = a.cases or list(CASES)
     return {"run": run, "status": status, "report": report}[a.what](names, a)
 

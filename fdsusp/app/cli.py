@@ -189,8 +189,9 @@ def eta_x_follows(given: dict, base: Parameters) -> dict:
     """``given`` with eta_x = the eta_s given when eta_x is not given and the base ties them
     (its eta_x equals its eta_s > 0, as every demo's default does): both-sides diffusion
     stays eta_x = eta_s, the value its limits were measured at, whatever --eta-s."""
-    if ("eta_s" in given and "eta_x" not in given
-            and base.numerics.eta_x == base.fluid.eta_s > 0):
+    eta_s = given.get("eta_s")
+    if (isinstance(eta_s, (int, float)) and math.isfinite(eta_s) and eta_s > 0
+            and "eta_x" not in given and base.numerics.eta_x == base.fluid.eta_s > 0):
         return {**given, "eta_x": given["eta_s"]}
     return given
 

@@ -63,6 +63,7 @@ class Bodies:
     forces: np.ndarray = None
     history: AB2 = field(default_factory=AB2)
     spin_history: AB2 = field(default_factory=AB2)
+    _contacts: tuple | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         self.shapes = list(self.shapes)
@@ -152,13 +153,37 @@ class Bodies:
         """Smallest signed surface gap of every pair over its periodic and Lees-Edwards
         images (:meth:`fdsusp.model.shapes.Shape.contact`), as an (N, N) array (inf on the
         diagonal), the (N, N, 2) unit normals from j to i at it, and the (N, N, 2)
-        separations X_i - X_j' of the centres from that image j' of j."""
+        separations X_i - X_j' of the centres from that image j' of j.
+
+        Pairs of disks are done at once over the candidate images (the same numbers as one
+        pair at a time: the first image of least gap), the others pair by pair; the result
+        is kept until the bodies or the frame move (the repulsion and the overlap check of a
+        step ask for the same)."""
+        key = (self.centers.tobytes(), self.angles.tobytes(), frame.L, frame.H, frame.shift)
+        if self._contacts is not None and self._contacts[0] == key:
+            return self._contacts[1]
         n = len(self)
         g, e, s = np.full((n, n), np.inf), np.zeros((n, n, 2)), np.zeros((n, n, 2))
+        disk = np.array([isinstance(sh, Circle) for sh in self.shapes], dtype=bool)
+        both = disk[:, None] & disk[None, :] & ~np.eye(n, dtype=bool)
+        if both.any():
+            r = np.array([sh.radius if d else 0.0 for sh, d in zip(self.shapes, disk)])
+            cand = np.stack(frame.candidates(self.centers[:, None, :]
+                                             - self.centers[None, :, :]))   # (9, N, N, 2)
+            dist = np.hypot(cand[..., 0], cand[..., 1])
+            gaps = dist - (r[:, None] + r[None, :])
+            k = np.argmin(gaps, axis=0)[None]                # the first image of least gap
+            best = np.take_along_axis(gaps, k, 0)[0]
+            sep = np.take_along_axis(cand, k[..., None], 0)[0]
+            d = np.take_along_axis(dist, k, 0)[0]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                normal = np.where((d > 0)[..., None], sep / d[..., None], [1.0, 0.0])
+            g[both], e[both], s[both] = best[both], normal[both], sep[both]
         for i in range(n):
             for j in range(n):
-                if i != j:
+                if i != j and not both[i, j]:
                     g[i, j], e[i, j], s[i, j] = self._contact(i, j, frame)
+        self._contacts = (key, (g, e, s))
         return g, e, s
 
     def _contact(self, i: int, j: int,
