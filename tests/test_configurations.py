@@ -95,3 +95,31 @@ def test_random_ellipses_refuses():
         random_ellipses(3, 0.9, 2.0)
     with pytest.raises(ValueError, match="no room for ellipse"):
         random_ellipses(30, 0.6, 2.0, min_gap=0.05, tries=50)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_contacts_of_disks_at_once_equal_pair_by_pair(seed):
+    """The pair search of many disks (all pairs over the candidate images at once) gives the
+    numbers of the one-pair-at-a-time search bit for bit (gaps, normals, separations), with
+    a sheared frame, unequal radii and centres a little outside the cell; and its smallest
+    gap is that of a brute search over a 7 x 7 block of Lees-Edwards images."""
+    from fdsusp.model.bodies import Bodies
+    from fdsusp.model.frame import LeesEdwards
+
+    rng = np.random.default_rng(seed)
+    n = 5 + 4 * seed
+    d = np.array(random_disks(n, 0.3, rng.uniform(0.7, 1.3, n), 0.0, seed))
+    d[:, :2] += rng.normal(0, 0.01, (n, 2))
+    shift = rng.uniform(0, 1)
+    frame = LeesEdwards(1.0, 1.0, shift)
+    b = Bodies.disks(d[:, :2], d[:, 2], np.full(n, 16))
+    g, e, s = b.contacts(frame)
+    for i in range(n):
+        for j in range(n):
+            if i != j:
+                got = b._contact(i, j, frame)
+                assert g[i, j] == got[0] and (e[i, j] == got[1]).all() and (s[i, j] == got[2]).all()
+    brute = min(np.hypot(d[i, 0] - d[j, 0] - k - m * shift, d[i, 1] - d[j, 1] - m)
+                - d[i, 2] - d[j, 2] for i in range(n) for j in range(n) if i != j
+                for k in range(-3, 4) for m in range(-3, 4))
+    assert g[np.isfinite(g)].min() == pytest.approx(brute, abs=1e-14)
