@@ -431,9 +431,9 @@ def calibrate(runs: list[dict], direct: list[dict]) -> dict:
                     "nnz": lsq([[r["n"], 1] for r in runs],
                                [r["nnz"] - 18 * r["points"] for r in runs]),
                     "R": int(round(np.mean([r["R"] for r in runs])))}}
-    # memory outside the tables, Gu and S (rss after the steps)
+    # the peak memory outside the tables, Gu and S (the check compares peaks)
     c["base"] = lsq([[nlog(r["n"]), 1] for r in runs],
-                    [r["rss_gb"] * GB - dense_bytes(r, 1)[0] for r in runs])
+                    [r["peak_gb"] * GB - dense_bytes(r, 1)[0] for r in runs])
     if direct:                          # its step at its disks, less their part of the rest
         steps = [d["step"] - c["rest"][1] * d["disks"] - c["rest"][2] * d["disks"] ** 2
                  for d in direct]
