@@ -147,8 +147,9 @@ def main(argv=None) -> int:
     return code
 
 
-# `cli.guard` turns an interrupt or a failure into the documented exit codes
-# ([long runs](../guide/long_runs.md)).
+# `cli.guard` runs `main` with fdsusp's console policy and, under MPI, ends every rank when
+# one fails instead of leaving the others waiting; the exit code is main's
+# ([exit codes](../guide/long_runs.md#exit-codes)).
 
 if __name__ == "__main__":
     sys.exit(cli.guard(main))
