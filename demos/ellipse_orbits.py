@@ -1,30 +1,47 @@
+# # Ellipse orbits against We
+#
 """What the polymer does to a tumbling ellipse: the orbit period T(We)/T_J and the time spent
-near the flow direction, for several aspect ratios.
+near the flow direction, for several aspect ratios."""
 
-Each case is one ellipse of semi-axes a = ``--major`` (default 0.2) and b = a/ratio
-(``--ratios``, default 2 4), centred in the sliding bi-periodic cell, its axis along the flow at
-the start, in the fluid of ``fdsusp`` (eta_s = eta_p = 0.5, Oldroyd-B; We = 0 is the
-Newtonian fluid) at each ``--we-list`` value (default 0 0.25 0.5 1 2), run to ``--periods``
-Jeffery periods T_J = 2 pi (a/b + b/a) (default 2.5; strain, shear rate 1). The usual run
-options (``--n``, ``--dt``, ``--formulation``, ``--frame``, ...) apply to every case.
-
-From the angle phi of each case (:func:`orbit`):
-- T, the time between the last two turns by pi, times two (:func:`ellipse.period`), against
-  T_J and against the Newtonian case's T_0 on the same mesh (the confinement of the cell
-  lengthens both alike);
-- ``near``: the fraction of the last half period (a turn by pi) spent within ``--near``
-  (default pi/8) of the flow direction, beside Jeffery's (2/pi) atan((a/b) tan(near));
-- a case that stops turning (no turn by pi in its last T_J, the angle changing by less than
-  1e-3 rad per unit strain at the end) is reported ``settled`` with its final angle.
-
-Output (``--output``, default results/ellipse_orbits): one run folder per case
-(``ar<ratio>_We<We>``, resumed from its checkpoint when the study is run again, and skipped
-once it reached its strain), ``orbits.csv``, ``orbits.png`` (T/T_J and near against We) and
-``angles.png`` (phi against the strain, one panel per aspect ratio).
-
-Run:  python3 demos/ellipse_orbits.py [--ratios 2 4] [--we-list 0 0.5 1 2] [--n 50]
-      python3 demos/ellipse_orbits.py --n 25 --dt 0.01 --ratios 2 --we-list 0 1
-"""
+# A study built on the [one-ellipse demo](ellipse.md): one ellipse per case, each aspect
+# ratio at each Weissenberg number, run for a few Jeffery periods; from each angle series it
+# measures the period of the orbit and how long the ellipse lingers near the flow
+# direction, and it says when an ellipse stops tumbling. At the defaults (n = 50, ten cases,
+# about 10^5 steps) it takes hours.
+#
+# Run it with
+#
+# ```sh
+# python3 demos/ellipse_orbits.py [--ratios 2 4] [--we-list 0 0.5 1 2] [--n 50]
+# python3 demos/ellipse_orbits.py --n 25 --dt 0.01 --ratios 2 --we-list 0 1
+# ```
+#
+# ## The cases
+#
+# Each case is one ellipse of semi-axes a = `--major` and b = a/ratio (`--ratios`), centred
+# in the sliding bi-periodic cell, its axis along the flow at the start, in the fluid of
+# fdsusp (eta_s = eta_p = 0.5, Oldroyd-B; We = 0 is the Newtonian fluid) at each
+# `--we-list` value, run to `--periods` Jeffery periods T_J = 2 pi (a/b + b/a) (strain,
+# shear rate 1). The usual run options (`--n`, `--dt`, `--formulation`, `--frame`, ...)
+# apply to every case.
+#
+# ## What it measures
+#
+# From the angle phi of each case (`fdsusp.post.orbits.orbit`):
+#
+# - T, the time between the last two turns by pi, times two, against T_J and against the
+#   Newtonian case's T_0 on the same mesh (the confinement of the cell lengthens both
+#   alike);
+# - `near`: the fraction of the last half period (a turn by pi) spent within `--near` of
+#   the flow direction, beside Jeffery's (2/pi) atan((a/b) tan(near));
+# - a case that stops turning (no turn by pi in its last T_J, the angle changing by less
+#   than 1e-3 rad per unit strain at the end) is reported `settled` with its final angle.
+#
+# ## Imports
+#
+# `fdsusp.post.orbits` has Jeffery's period and band and the analysis of an angle series;
+# `check_reach` refuses a case this machine cannot run (too many steps, too little memory)
+# before any case runs.
 
 import csv
 import math
@@ -39,15 +56,39 @@ from fdsusp.post.orbits import NEAR, jeffery_near, jeffery_period, orbit
 from fdsusp.post.plots import read_series
 from fdsusp.run.preflight import check_reach
 
-MAJOR, RATIOS, WES, PERIODS = 0.2, (2.0, 4.0), (0.0, 0.25, 0.5, 1.0, 2.0), 2.5
-DEFAULTS = fdsusp.Parameters.of(n=50, dt=0.01, output="results/ellipse_orbits",
-                                checkpoint_every=400, substeps="auto", eta_x=0.5)
+# ## Parameters
+#
+# The grid of cases, then the defaults of every case's run (everything not named keeps
+# fdsusp's default; each case sets its ellipse, its We and its strain). Each is an option
+# ([the options](#options) below).
+
+# +
+MAJOR = 0.2                         # semi-axis a (--major)
+RATIOS = (2.0, 4.0)                 # aspect ratios a/b (--ratios)
+WES = (0.0, 0.25, 0.5, 1.0, 2.0)    # Weissenberg numbers, 0 the Newtonian fluid (--we-list)
+PERIODS = 2.5                       # Jeffery periods each case runs (--periods)
+DEFAULTS = fdsusp.Parameters.of(
+    n=50,                           # cells per side of the square mesh
+    dt=0.01,                        # macro step: one flow solve per step
+    output="results/ellipse_orbits",  # the study's folder, a run folder per case in it
+    checkpoint_every=400,           # steps between checkpoints (a rerun resumes from them)
+    substeps="auto",                # stress substeps per flow solve, by the Courant number
+    eta_x=0.5,                      # both-sides diffusion, eta_s (0: the paper's scheme)
+)
 #: Why the default time step (``--help``).
 SCHEME = ("The default dt = 0.01 at n = 50 is twice the old 0.005 (2 substeps of 0.005), the "
           "ratio measured on one ellipse at n = 25 (demos/ellipse.py; docs/studies/"
           "substeps.md).")
+#: the columns of orbits.csv, a row per case
 COLUMNS = ["ratio", "we", "n", "strain", "turns", "T", "T_over_TJ", "T_over_T0", "near",
            "near_jeffery", "settled", "final_angle"]
+# -
+
+
+# ## One case
+#
+# The ellipse of a case and its strain: `--periods` Jeffery periods rounded up to whole
+# steps, in the folder `ar<ratio>_We<We>`.
 
 
 def case(P: fdsusp.Parameters, ratio: float, we: float, major: float, periods: float,
@@ -62,10 +103,20 @@ def case(P: fdsusp.Parameters, ratio: float, we: float, major: float, periods: f
         **kw)
 
 
+# A case that stopped goes on from its checkpoint when the study is run again, and one that
+# reached its strain is skipped (the runner does nothing past the end).
+
+
 def run(P: fdsusp.Parameters, comm) -> None:
     """Run a case, or resume it from its checkpoint (nothing is run once it is at its end)."""
     resume = (Path(P.output.folder) / "checkpoint" / "checkpoint.json").exists()
     fdsusp.Runner(fdsusp.Simulation(P, comm)).run(progress=False, resume=resume)
+
+
+# ## The figures
+#
+# `orbits.png`: T/T_J and `near` against We, a line per aspect ratio (dashed: Jeffery's
+# `near`); `angles.png`: phi against the strain, a panel per aspect ratio.
 
 
 def figures(rows: list[dict], series: dict, out: Path) -> None:
@@ -107,6 +158,23 @@ def figures(rows: list[dict], series: dict, out: Path) -> None:
     fig.tight_layout()
     fig.savefig(out / "angles.png")
     plt.close(fig)
+
+
+# ## The study
+#
+# The options every particle demo shares and the study's own. The study goes on when its
+# command is run again, so `--resume` is refused, and so are `--we`, `--strain` and
+# `--newtonian`, which each case sets itself; a bad grid value is refused by name (exit code
+# 2). Every case is checked before the first runs, then they run one after the other, each
+# into its own run folder. Rank 0 then writes `orbits.csv` (the columns above), the two
+# figures, and a line per case. What it gave at a/b = 2 and 4 on three meshes, and where the
+# a/b = 4 ellipse stops tumbling: [ellipse orbits](../studies/ellipse.md).
+#
+# ```{figure} /figures/ellipse_orbits_n25.png
+# :width: 80%
+#
+# T/T_J and the time near the flow direction against We, n = 25
+# ```
 
 
 def main(argv=None) -> int:
@@ -191,6 +259,10 @@ def main(argv=None) -> int:
     print(f"ellipse_orbits.py: orbits.csv, orbits.png, angles.png in {out}")
     return 0
 
+
+# `cli.guard` runs `main` with fdsusp's console policy and, under MPI, ends every rank when
+# one fails instead of leaving the others waiting; the exit code is main's
+# ([exit codes](../guide/long_runs.md#exit-codes)).
 
 if __name__ == "__main__":
     sys.exit(cli.guard(main))
