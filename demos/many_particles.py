@@ -1,50 +1,65 @@
+# # Many disks: long runs, ensembles and intervals
+#
 """Many disks in the sliding cell for long times: the bulk rheology with 95 % confidence
-intervals, and the microstructure.
+intervals, and the microstructure."""
 
-The paper stops at six disks and strain 10 with "too much fluctuations in our data" (section
-4.3). Here ``--disks`` N disks (default 24) of equal radii, or radii spread by ``--polydisperse
-S`` (relative radii uniform in [1 - S, 1 + S], from the seed), at area fraction ``--phi``
-(0.3), start from a seeded random configuration
-(:func:`fdsusp.model.configurations.random_disks`, least gap ``--min-gap`` 0.02), in the
-sliding bi-periodic cell L = H = ``--side`` (1; ``--n`` cells per side) at shear rate 1, eta_s
-= eta_p = 0.5, Oldroyd-B at ``--we`` (1; ``--newtonian``, ``--law giesekus --law-param
-alpha=0.2`` and the other run options apply), n = 50, macro step dt = 0.01 with auto stress
-substeps and both-sides diffusion (``--help``: why) in the balanced frame (``--frame
-balanced``: no Courant limit from a disk at a sliding side), to strain ``--strain`` (50). With
-the paper's scheme (one stress step a flow solve) the step was 0.0025: at dt = 0.005 in the
-point frame, 24 disks (seed 1) warned of the Courant and coupling numbers and overlapped at
-strain 19.59 after a stress blow-up (README).
-
-Contact: the scheme has no collision model, and without one disks overlap in long runs (six
-equal disks by strain 4.7 at n = 50). The demo therefore turns on the short-range repulsion
-by default, ``--repulsion 10 --repulsion-range 0.02``: for a gap g below the range, the force
-strength (1 - g/range)^2 along the normal, on both disks (docs/model.md).
-
-One run per seed: ``--seeds S...`` (default 1), each a case of :mod:`fdsusp.app.sweep` in the
-folder ``seed<S>``, run to the final strain; ``--jobs J`` runs J at once, and under mpirun
-the ranks form groups of ``--ranks-per-case``. Rerunning the command resumes the stopped ones
-and skips the done ones.
-
-After the start-up (from strain ``--from-strain``, 10):
-- eta_r, Psi1r and N1: the mean of the seeds' window means, with two 95 % intervals
-  (:func:`fdsusp.post.intervals.ensemble`): ``ci95`` by Student's t across the seeds' means (two
-  seeds or more), ``ci95_batch`` from the batch means of every seed pooled (``--batches``
-  10 contiguous batches per seed; the only one with one seed);
-- the microstructure of the centres in the time series every ``--sample`` strain (0.5): the
-  pair distribution g(r, theta) in the sheared frame, the nearest-neighbour bond angles, and
-  the fraction of disks in flow-aligned chains (:func:`fdsusp.post.microstructure.chain_fraction`:
-  disks closer than half the mean radius whose bond lies within pi/8 of the flow direction,
-  linked into clusters of three or more), with intervals as for the rheology.
-
-Output (``--output``, default results/many_particles): the run folders, ``ensemble.csv``
-(one row per quantity: its mean, the half-widths ``ci95`` and ``ci95_batch``, the batches
-of the batch means, at most ``--batches``, and the seeds),
-``rheology.png``, ``pair_distribution.png``, ``bond_angles.png``, ``chains.png``;
-``--movie`` adds a movie to each run folder.
-
-Run:  python3 demos/many_particles.py [--disks 24] [--phi 0.3] [--seeds 1 2 3 4] [--jobs 2]
-      python3 demos/many_particles.py --disks 48 --n 100 --dt 0.0025 --we 2 --formulation log
-"""
+# The paper stops at six disks and strain 10 with "too much fluctuations in our data"
+# (section 4.3). This demo goes on from there: tens of disks from seeded random
+# configurations, run to a large strain, one run per seed; after the start-up it averages
+# the bulk rheology over a window with two 95 % confidence intervals and measures the
+# microstructure. At the defaults (24 disks, n = 50, strain 50, one seed) it takes about 40
+# minutes.
+#
+# Run it with
+#
+# ```sh
+# python3 demos/many_particles.py [--disks 24] [--phi 0.3] [--seeds 1 2 3 4] [--jobs 2]
+# python3 demos/many_particles.py --disks 48 --n 100 --dt 0.0025 --we 2 --formulation log
+# ```
+#
+# ## The runs
+#
+# `--disks` N disks of equal radii, or radii spread by `--polydisperse S` (relative radii
+# uniform in [1 - S, 1 + S], from the seed), at area fraction `--phi`, start from a seeded
+# random configuration (`fdsusp.model.configurations.random_disks`, least gap `--min-gap`)
+# in the sliding bi-periodic cell L = H = `--side` (`--n` cells per side) at shear rate 1,
+# eta_s = eta_p = 0.5, Oldroyd-B at `--we` (`--newtonian`, `--law giesekus --law-param
+# alpha=0.2` and the other run options apply), in the balanced frame (`--frame balanced`:
+# no Courant limit from a disk at a sliding side), to strain `--strain`. With the paper's
+# scheme (one stress step a flow solve) the step was 0.0025: at dt = 0.005 in the point
+# frame, 24 disks (seed 1) warned of the Courant and coupling numbers and overlapped at
+# strain 19.59 after a stress blow-up.
+#
+# Contact: the scheme has no collision model, and without one disks overlap in long runs
+# (six equal disks by strain 4.7 at n = 50). The demo therefore turns on the short-range
+# repulsion by default, `--repulsion 10 --repulsion-range 0.02`: for a gap g below the
+# range, the force strength (1 - g/range)^2 along the normal, on both disks
+# ([the model](../model.md#rigid-rings-section-22)).
+#
+# One run per seed: `--seeds S...`, each a case of `fdsusp.app.sweep` in the folder
+# `seed<S>`, run to the final strain; `--jobs J` runs J at once, and under mpirun the ranks
+# form groups of `--ranks-per-case`. Rerunning the command resumes the stopped ones and
+# skips the done ones ([sweeps and ensembles](../guide/sweeps.md#ensembles-of-many-disks)).
+#
+# ## What it measures
+#
+# After the start-up (from strain `--from-strain`):
+#
+# - eta_r, Psi1r and N1: the mean of the seeds' window means, with two 95 % intervals
+#   (`fdsusp.post.intervals.ensemble`): `ci95` by Student's t across the seeds' means (two
+#   seeds or more), `ci95_batch` from the batch means of every seed pooled (`--batches`
+#   contiguous batches per seed; the only one with one seed);
+# - the microstructure of the centres in the time series every `--sample` strain: the pair
+#   distribution g(r, theta) in the sheared frame, the nearest-neighbour bond angles, and
+#   the fraction of disks in flow-aligned chains
+#   (`fdsusp.post.microstructure.chain_fraction`: disks closer than half the mean radius
+#   whose bond lies within pi/8 of the flow direction, linked into clusters of three or
+#   more), with intervals as for the rheology.
+#
+# ## Imports
+#
+# The runs are cases of `fdsusp.app.sweep` (`fdsusp.app.cases`); `fdsusp.post` has the
+# intervals and the microstructure.
 
 import csv
 import math
@@ -63,21 +78,51 @@ from fdsusp.post.intervals import ensemble
 from fdsusp.post.microstructure import bond_angles, chain_fraction, pair_distribution
 from fdsusp.post.plots import read_series
 
+# ## Parameters
+#
+# The configurations, the averages, then the defaults of every seed's run (everything not
+# named keeps fdsusp's default; each seed sets its disks and its folder). Each is an option
+# ([the options](#options) below).
+
+# +
 # Parameters (L = H = 1, shear rate 1, eta_s = eta_p = 0.5)
-DISKS, PHI, MIN_GAP, SEEDS = 24, 0.3, 0.02, [1]
-FROM_STRAIN, SAMPLE, BATCHES = 10.0, 0.5, 10
-DEFAULTS = fdsusp.Parameters.of(n=50, dt=0.01, frame="balanced", we=1.0, strain=50.0,
-                                substeps="auto", eta_x=0.5,
-                         repulsion=10.0, repulsion_range=0.02, checkpoint_every=400,
-                         output="results/many_particles")
+DISKS = 24                          # number of disks (--disks)
+PHI = 0.3                           # area fraction (--phi)
+MIN_GAP = 0.02                      # least gap of the start (--min-gap)
+SEEDS = [1]                         # one run per seed (--seeds)
+FROM_STRAIN = 10.0                  # the averages start here (--from-strain)
+SAMPLE = 0.5                        # strain between configurations of the microstructure
+BATCHES = 10                        # batches of the batch means per seed (--batches)
+DEFAULTS = fdsusp.Parameters.of(
+    n=50,                           # cells per side of the square mesh
+    dt=0.01,                        # macro step: one flow solve per step
+    frame="balanced",               # the sliding sides at +-rate H/2 on average
+    we=1.0,                         # Weissenberg number lam * shear rate
+    strain=50.0,                    # final strain shear_rate * t
+    substeps="auto",                # stress substeps per flow solve, by the Courant number
+    eta_x=0.5,                      # both-sides diffusion, eta_s (0: the paper's scheme)
+    repulsion=10.0,                 # strength of the short-range repulsion
+    repulsion_range=0.02,           # the gap below which it acts
+    checkpoint_every=400,           # steps between checkpoints (a rerun resumes from them)
+    output="results/many_particles",  # the study's folder, seed<S> folders in it
+)
 #: Why the default time step (``--help``).
 SCHEME = ("The default dt = 0.01 at n = 50 is 4 times the old 0.0025 (2 substeps of 0.005): "
           "the bodies bound it, not the stress: at dt 0.02 two disks approaching each other "
           "cross the repulsion range 0.02 in one step and a pair's outcome changes (measured "
           "at n = 25); at 0.01 eta_r moves by 0.9 % over a short window, inside the 24-disk "
           "interval (docs/studies/substeps.md).")
+#: the rows of ensemble.csv
 QUANTITIES = ["eta_r", "psi1_r", "N1", "chain_fraction"]
-NAME = "many_particles.py"
+NAME = "many_particles.py"          # the demo, for messages
+# -
+
+
+# ## The command line
+#
+# The options every particle demo shares and the ensemble's own. A rerun goes on by itself,
+# so `--resume` is refused; every other option is checked by name before anything runs
+# (exit code 2), and the disks are made per seed, below.
 
 
 def arguments(argv=None):
@@ -136,6 +181,12 @@ def arguments(argv=None):
     return P, a
 
 
+# ## The seeds
+#
+# The disks of a seed (its radii, with `--polydisperse`, from the same seed), and a case of
+# the sweep per seed, run in stretches of whole samples.
+
+
 def configuration(P: fdsusp.Parameters, a, seed: int) -> list[list[float]]:
     """The disks of one seed in the cell of ``P``."""
     ratios = None
@@ -153,6 +204,12 @@ def cases(P: fdsusp.Parameters, a) -> list[Case]:
     return [Case(f"seed{s}", P.replace(disks=configuration(P, a, s),
                                              output=str(out / f"seed{s}")),
                        period=a.sample, columns=["eta_r", "psi1_r"]) for s in a.seeds]
+
+
+# ## The statistics
+#
+# Of each run: its series in the window, and the configurations every `--sample` strain for
+# the chains, the bond angles and the pair distribution.
 
 
 def measure(folder: Path, P: fdsusp.Parameters, a) -> dict:
@@ -177,6 +234,10 @@ def measure(folder: Path, P: fdsusp.Parameters, a) -> dict:
     return out
 
 
+# The rows of `ensemble.csv`: per quantity its mean, the half-widths `ci95` and
+# `ci95_batch`, the batches of the batch means (at most `--batches`) and the seeds.
+
+
 def table(runs: dict[int, dict], batches: int) -> list[dict]:
     """The rows of ensemble.csv (:func:`fdsusp.post.intervals.ensemble` of each quantity; the
     chain fraction, sampled every --sample, in at most as many batches as samples)."""
@@ -195,6 +256,12 @@ def table(runs: dict[int, dict], batches: int) -> list[dict]:
                      "ci95_batch": e["ci_batch"], "batches": nb,
                      "seeds": " ".join(str(k) for k in runs)})
     return rows
+
+
+# ## The figures
+#
+# `rheology.png` (eta_r and Psi1r of every seed, the band of the mean and its interval),
+# `pair_distribution.png` and `bond_angles.png` (two disks or more) and `chains.png`.
 
 
 def figures(runs: dict[int, dict], rows: list[dict], P: fdsusp.Parameters, a, out: Path) -> None:
@@ -269,6 +336,24 @@ def _pairs(runs: dict[int, dict], P: fdsusp.Parameters, out: Path, plt) -> None:
     plt.close(fig)
 
 
+# ## The ensemble
+#
+# The cases are checked (and the folder held against a second run into it) before any
+# runs; then the sweep runs every seed, resuming the stopped ones. Rank 0 leaves out a seed
+# that blew up or overlapped (named), measures the others and writes `ensemble.csv`, the
+# figures and a line per quantity; `--movie` adds a movie to each run folder. A stop before
+# every seed finished writes no `ensemble.csv`: it would not be the study's. 24 disks to
+# strain 50 and what the repulsion changes:
+# [six and many disks](../studies/many_disks.md#many-disks-long-runs-and-the-repulsion).
+#
+# ```{figure} /figures/many_particles_seed1_strain12.png
+# :width: 80%
+#
+# eta_r and Psi1r of 24 disks, seed 1, to strain 12 (`--strain 12`; the band: the mean
+# over strain 10-12, from one seed)
+# ```
+
+
 def main(argv=None) -> int:
     comm = MPI.COMM_WORLD
     P, a = arguments(argv)
@@ -340,6 +425,10 @@ def main(argv=None) -> int:
     print(f"{NAME}: ensemble.csv and the figures in {out}")
     return code
 
+
+# `cli.guard` runs `main` with fdsusp's console policy and, under MPI, ends every rank when
+# one fails instead of leaving the others waiting; the exit code is main's
+# ([exit codes](../guide/long_runs.md#exit-codes)).
 
 if __name__ == "__main__":
     sys.exit(cli.guard(main))
