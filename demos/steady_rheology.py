@@ -1,47 +1,44 @@
-"""Steady bulk rheology of a suspension of disks in an Oldroyd-B fluid (paper, section 4.1.3).
+# # Steady rheology of a regular array (section 4.1.3)
+#
+"""Steady bulk rheology of a suspension of disks in an Oldroyd-B fluid (paper, section 4.1.3)."""
 
-One disk of radius r at the centre of the sliding bi-periodic cell L = H = 1 (shear rate 1,
-eta_s = eta_p = 0.5) stands for a regular array of disks at the area fraction
-phi = pi r^2 / (L H). Its configuration, seen from the cell, repeats every strain
-T = L / H = 1, so once the polymer stress has developed every response is periodic
-(Figs. 5, 6). The steady values of Figs. 7-11 are the means over a period of that state.
-
-For every radius of ``--radii`` and every Weissenberg number of ``--we`` (and, with
-``--newtonian``, a Newtonian fluid of viscosity eta_s + eta_p) a case runs whole periods at a
-time, continuing from its checkpoint, until the means of its last two periods of eta_r, Psi1r
-and omega agree to ``--tol`` (relative), or until ``--max-strain`` (then it is flagged as not
-converged). The mesh, time step and collocation points follow the demos' rules: ``--n``
-cells per side, a stable macro step dt by default (per case: a Courant number of 0.25 for the
-macro step, split into auto stress substeps of at most 0.125, with both-sides diffusion
-eta_x = eta_s, and dt <= 3 lam/8; a whole number of steps per period) and about one
-collocation point per element along the ring.
-
-Output (``--output``, default results/steady_rheology):
-
-- one folder per case (``r0.2_We0.5/``, ``r0.2_newtonian/``), as demos/single_particle.py
-  writes it, with ``steady.json`` (the results, written when the case is done);
-- ``steady.csv``: a row per case: r, phi, We, law, n, dt, points, periods, the averaged
-  period, status, and for omega/(-rate), eta_r, Psi1r, sigma12 and N1 the mean and the min
-  and max over the last period, with Psi1r/eta_r and beta = Psi1r/eta_r^2 (47)-(48);
-- the figures ``fig5_r*.png`` (time series of each We at the radius nearest 0.2),
-  ``fig6_We*.png`` (each radius at the We nearest 1, with the particle-free fluid), and
-  ``fig7a_eta_r.png``, ``fig7b_psi1_r.png``, ``fig8_psi1_over_eta.png``,
-  ``fig9_n1_sigma12.png``, ``fig10_beta.png``, ``fig11_omega.png`` (fdsusp.post.plots);
-- ``paper_checks.txt`` (also printed): the statements of section 4.1.3 measured on the table
-  (the Einstein limit, Psi1r -> 1, the slopes of Fig. 9, beta against the second-order fluid,
-  the spin reduction of Fig. 11; :func:`paper_checks`).
-
-The cases are independent: ``--jobs N`` runs N at once on this machine; under
-``mpirun -n N`` the ranks form groups of ``--ranks-per-case`` ranks, each taking cases from the
-queue. Rerunning the same command skips the cases that are done, resumes a stopped one from
-its checkpoint and writes steady.csv and the figures again. ``--paper`` runs the paper's grid
-(radii 0.1 to 0.4, phi from 3.14 % to 50.3 %; We from 0.05 to 2.5 and the Newtonian fluid) at
-n = 50 (so dt = 0.01; ``--n``, ``--dt`` override them).
-
-Run:  python3 demos/steady_rheology.py [--radii 0.1 0.2 0.3] [--we 0.5 1] [--newtonian]
-      python3 demos/steady_rheology.py --paper --n 25 --dt 0.01 [--jobs 2]
-      mpirun -n 4 python3 demos/steady_rheology.py --paper --ranks-per-case 2
-"""
+# Section 4.1.3 of the paper computes the steady bulk rheology of a suspension of disks
+# (Figs. 5-11): eta_r, Psi1r, N1 against sigma12, beta and the spin, over the area fraction
+# and the Weissenberg number. This demo runs that grid as a sweep of independent cases and
+# writes the table, the figures and the paper's statements measured on them. At the
+# defaults (3 radii, We 0.5 and 1) it takes about 10 minutes.
+#
+# Run it with
+#
+# ```sh
+# python3 demos/steady_rheology.py [--radii 0.1 0.2 0.3] [--we 0.5 1] [--newtonian]
+# python3 demos/steady_rheology.py --paper --n 25 --dt 0.01 [--jobs 2]
+# mpirun -n 4 python3 demos/steady_rheology.py --paper --ranks-per-case 2
+# ```
+#
+# ## The problem
+#
+# One disk of radius r at the centre of the sliding bi-periodic cell L = H = 1 (shear rate
+# 1, eta_s = eta_p = 0.5), as in the [one-disk demo](single_particle.md), stands for a
+# regular array of disks at the area fraction phi = pi r^2 / (L H). Its configuration, seen
+# from the cell, repeats every strain T = L / H = 1, so once the polymer stress has
+# developed every response is periodic (Figs. 5, 6). The steady values of Figs. 7-11 are
+# the means over a period of that state.
+#
+# For every radius of `--radii` and every Weissenberg number of `--we` (and, with
+# `--newtonian`, a Newtonian fluid of viscosity eta_s + eta_p) a case runs whole periods at
+# a time, continuing from its checkpoint, until the means of its last two periods of eta_r,
+# Psi1r and omega agree to `--tol` (relative), or until `--max-strain` (then it is flagged
+# as not converged). The mesh, time step and collocation points follow the demos' rules:
+# `--n` cells per side, a stable macro step dt by default (below) and about one collocation
+# point per element along the ring. `--paper` runs the paper's grid (radii 0.1 to 0.4, phi
+# from 3.14 % to 50.3 %; We from 0.05 to 2.5 and the Newtonian fluid) at n = 50 (so
+# dt = 0.01; `--n`, `--dt` override them).
+#
+# ## Imports
+#
+# `fdsusp` first, so that numpy starts with one OpenBLAS thread; the cases and their queue
+# come from `fdsusp.app.cases` and `fdsusp.app.sweep`, the figures from `fdsusp.post.plots`.
 
 import fdsusp  # noqa: I001  (one OpenBLAS thread, set before numpy loads)
 
@@ -60,15 +57,30 @@ from fdsusp.fem.solvers import AUTO, AUTO_RULE
 from fdsusp.model.bodies import default_points
 from fdsusp.post.plots import fig9_units, plot_periodic, plot_steady
 
+# ## Parameters
+#
+# The grid and its settings, the run every case starts from (each case sets its disk, We,
+# step and folder), the paper's grid, the rule of the default step, and the columns of
+# `steady.csv`. The grid and the run's settings are options ([the options](#options)
+# below).
+
+# +
 # Defaults (L = H = 1, shear rate 1, eta_s = eta_p = 0.5, the disk at the centre)
-RADII = [0.1, 0.2, 0.3]
-WE = [0.5, 1.0]
-N = 25
-TOL = 1e-3
-MAX_STRAIN = 40.0
-OUTPUT = "results/steady_rheology"
-BASE = fdsusp.Parameters.of(n=N, dt=0.02, eta_s=0.5, eta_p=0.5, substeps="auto", eta_x=0.5,
-                            demo="single_particle.py")
+RADII = [0.1, 0.2, 0.3]             # disk radii of the grid (--radii)
+WE = [0.5, 1.0]                     # Weissenberg numbers of the grid (--we)
+N = 25                              # cells per side (--n)
+TOL = 1e-3                          # relative agreement of the last two period means (--tol)
+MAX_STRAIN = 40.0                   # most strain of a case (--max-strain)
+OUTPUT = "results/steady_rheology"  # the sweep folder (--output)
+BASE = fdsusp.Parameters.of(
+    n=N,                            # cells per side of the square mesh
+    dt=0.02,                        # macro step (each case sets its own: default_dt below)
+    eta_s=0.5,                      # solvent viscosity
+    eta_p=0.5,                      # polymer viscosity
+    substeps="auto",                # stress substeps per flow solve, by the Courant number
+    eta_x=0.5,                      # both-sides diffusion, eta_s (0: the paper's scheme)
+    demo="single_particle.py",      # each case's folder is a run of the one-disk demo
+)
 # --paper: the grid of section 4.1.3 (its text gives phi from 3.14 % to 50.3 %, We up to 2.5)
 PAPER_RADII = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4]
 PAPER_WE = [0.05, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 2.5]
@@ -81,14 +93,22 @@ PAPER_N = 50
 # both-sides diffusion lifts that limit to c = dt (1 + eta_p/eta_s) / lam = 3 (measured), here
 # 0.75 (3 lam / 8 at eta_s = eta_p), half the checked 1.5.
 COURANT, DT_LAM = 0.25, 0.375
-NAME = "steady_rheology.py"
-FIG5_R, FIG6_WE = 0.2, 1.0
+NAME = "steady_rheology.py"          # the demo, for messages
+FIG5_R, FIG6_WE = 0.2, 1.0          # Fig. 5 at the radius nearest 0.2, Fig. 6 at the We nearest 1
 #: steady.csv: the case, then per response the period mean and the min and max over it.
 RESPONSES = {"omega": "omega_0", "eta_r": "eta_r", "psi1_r": "psi1_r", "sigma12": "sigma12",
              "N1": "N1"}
 HEAD = ["case", "r", "phi", "We", "law", "n", "dt", "points", "eta_s", "eta_p", "periods",
         "strain_from", "strain_to", "status", "converged", "change", "seconds"] + [
     f"{q}_{s}" for q in RESPONSES for s in ("mean", "min", "max")] + ["psi1_eta", "beta"]
+# -
+
+
+# ## The command line
+#
+# The sweep has its own parser: the grid, the settings every case shares and those of the
+# sweep (`--jobs`, `--ranks-per-case`, `--output`); argparse refuses a bad option with exit
+# code 2.
 
 
 def arguments(argv=None) -> argparse.Namespace:
@@ -154,6 +174,12 @@ def arguments(argv=None) -> argparse.Namespace:
     return ap.parse_args(argv)
 
 
+# ## The cases
+#
+# The default macro step of a case: the largest whole fraction of a period within the
+# Courant number 0.25 and 3 lam/8 (the rule in the comment of the parameters).
+
+
 def default_dt(n: int, we: float | None, period: float = 1.0) -> float:
     """The largest macro step dt = period / m (m whole) with Courant number <= 0.25 on the
     n x n cell (|u|max = 1/2) and dt <= 3 lam / 8 (None: a Newtonian fluid, the Courant number
@@ -162,6 +188,11 @@ def default_dt(n: int, we: float | None, period: float = 1.0) -> float:
     if we is not None:
         limit = min(limit, DT_LAM * we)
     return period / math.ceil(period / limit - 1e-12)
+
+
+# The grid of the options: each case the base run with its disk, its We (or the Newtonian
+# fluid), its step and the fields written once per period, in its folder `r<r>_We<We>` or
+# `r<r>_newtonian`; a bad grid is refused by name.
 
 
 def grid(a: argparse.Namespace) -> tuple[list[Case], dict]:
@@ -224,6 +255,14 @@ def _case(base: fdsusp.Parameters, out: Path, r: float, we: float | None) -> Cas
     P = base.replace(we=base.fluid.we if we is None else we, newtonian=we is None,
                 disks=[[0.5, 0.5, r]], output=str(out / name), strain=1.0)
     return Case(name, P)
+
+
+# ## The table
+#
+# `steady.csv`, a row per case done: r, phi, We, law, n, dt, points, periods, the averaged
+# period, status, and for omega/(-rate), eta_r, Psi1r, sigma12 and N1 the mean and the min
+# and max over the last period, with Psi1r/eta_r and beta = Psi1r/eta_r^2 (47)-(48). It is
+# written whole to a temporary file and then moved, so a reader never sees half a table.
 
 
 def table(cases: list[Case], records: list[dict | None]) -> list[dict]:
@@ -290,6 +329,14 @@ def read_table(path) -> list[dict]:
     return out
 
 
+# ## The figures
+#
+# Figs. 7-11 from the table (`fig7a_eta_r.png`, `fig7b_psi1_r.png`,
+# `fig8_psi1_over_eta.png`, `fig9_n1_sigma12.png`, `fig10_beta.png`, `fig11_omega.png`),
+# and the time series of Figs. 5 (`fig5_r*.png`: each We at the radius nearest 0.2) and 6
+# (`fig6_We*.png`: each radius at the We nearest 1, with the particle-free fluid).
+
+
 def figures(cases: list[Case], rows: list[dict], folder: Path) -> list[Path]:
     """Figs. 5-11 of the cases that are done."""
     made = plot_steady(rows, folder)
@@ -313,6 +360,12 @@ def figures(cases: list[Case], rows: list[dict], folder: Path) -> list[Path]:
         plot_periodic(runs, png, f"We = {we6:g}", pure=(we6, P.fluid.eta_s, P.fluid.eta_p))
         made.append(png)
     return made
+
+
+# ## The paper's statements
+#
+# The statements of section 4.1.3 measured on the table, printed and written to
+# `paper_checks.txt`.
 
 
 def paper_checks(rows: list[dict]) -> list[str]:
@@ -379,6 +432,16 @@ def paper_checks(rows: list[dict]) -> list[str]:
     return out
 
 
+# ## The sweep
+#
+# Every option and the whole grid are checked, and the folder held against a second sweep
+# into it, before any case runs (exit code 2). The cases are independent: `--jobs N` runs N
+# at once on this machine; under `mpirun -n N` the ranks form groups of `--ranks-per-case`
+# ranks, each taking cases from the queue. Rerunning the same command skips the cases that
+# are done, resumes a stopped one from its checkpoint and writes `steady.csv` and the
+# figures again ([sweeps and ensembles](../guide/sweeps.md), with the exit codes).
+
+
 def _refuse(comm, msg: str) -> int:
     if comm.rank == 0:
         print(f"{NAME}: error: {msg}", file=sys.stderr, flush=True)
@@ -422,6 +485,19 @@ def main(argv=None) -> int:
     finally:
         if queue is not None:
             queue.close()
+
+
+# Rank 0 then writes the table of every case done in the folder (those of earlier sweeps
+# kept), the figures and the paper's statements, and names the cases left undone or blown
+# up. The paper's grid at n = 25 and 50:
+# [the paper comparisons](../results.md#steady-rheology-coarse-mesh); the densest and most
+# elastic cases, and Psi1r as We -> 0: [steady rheology](../studies/steady.md).
+#
+# ```{figure} /figures/steady_n50_fig7a_eta_r.png
+# :width: 80%
+#
+# Fig. 7a at n = 50: eta_r
+# ```
 
 
 def _sweep(a, cases: list[Case], info: dict, comm) -> int:
@@ -472,6 +548,9 @@ def _sweep(a, cases: list[Case], info: dict, comm) -> int:
     comm.barrier()                                    # the table and figures are written
     return code
 
+
+# `cli.guard` runs `main` with fdsusp's console policy and, under MPI, ends every rank when
+# one fails instead of leaving the others waiting; the exit code is main's.
 
 if __name__ == "__main__":
     sys.exit(cli.guard(main))
