@@ -29,9 +29,9 @@
 # u(x'_k) - U - omega k x (x_k - X) = f'_k,
 # ```
 #
-# x'_k the point relocated into the cell and f'_k the velocity jump of its zone (25), (26),
-# and the force- and torque-free rows (23), (24) as their transposed columns, so that U and
-# omega come out of the same saddle solve ([the model](../model.md#rigid-rings-section-22)).
+# x'_k the point relocated into the cell and f'_k the velocity jump of its zone (25), (26).
+# The force- and torque-free rows (23), (24) are their transposed columns, so U and omega
+# come out of the same saddle solve ([the model](../model.md#rigid-rings-section-22)).
 #
 # ## Imports
 #
