@@ -22,7 +22,7 @@
 # [two-disk demo](two_particles.md). The paper's own configurations are not tabulated in it;
 # the two below were made by
 #
-# ```python
+# ```text
 # fdsusp.model.configurations.random_disks(6, 0.296, ratios, min_gap=0.03, seed=2004)
 # ```
 #

@@ -5,7 +5,7 @@
 # a Giesekus fluid. It steps the run in memory, reads the bulk rheology, looks at a picture
 # of tr A, and finally writes a run folder that ParaView and the plots read.
 #
-# Run it with
+# Run it (about 10 s) with
 #
 #     python3 demos/tutorial.py [OUTPUT_FOLDER]
 #     mpirun -n 2 python3 demos/tutorial.py
@@ -83,6 +83,12 @@ if sim.comm.rank == 0:
 sim.snapshot(f"{OUTPUT}_trA.png")
 sim.close()
 
+# ```{figure} /figures/tutorial_trA.png
+# :width: 60%
+#
+# `results/tutorial_trA.png`: tr A at strain 1.5, two disks in the Giesekus fluid
+# ```
+
 # ## A run that writes its folder
 #
 # `Runner` steps a simulation with the observers of its outputs: the time series, the fields
@@ -109,3 +115,16 @@ if sim.comm.rank == 0:
     print(f"strain {last['strain']:.3g}: eta_r = {last['eta_r']:.5f}, "
           f"Psi1_r = {last['psi1_r']:.5f}, largest |omega_0| = {spin.largest:.5f}")
     print(f"time series, fields.xdmf and parameters.json in {OUTPUT}")
+
+# ## What it prints
+#
+# Serially, `python3 demos/tutorial.py` prints
+#
+# ```text
+# refused: we = -1.0: the Weissenberg number lam * shear_rate must be > 0
+# strain 1: eta_r = 1.09440, Psi1_r = 0.53465
+# disk 0 at (0.33135, 0.55849), disk 1 at (0.66865, 0.44151)
+# smallest gap between strain 1 and 1.5: 0.0918
+# strain 2: eta_r = 1.15376, Psi1_r = 0.74868, largest |omega_0| = 0.40666
+# time series, fields.xdmf and parameters.json in results/tutorial
+# ```

@@ -155,3 +155,48 @@ def test_every_demo_has_a_page():
     index = (ROOT / "docs" / "index.md").read_text()
     pages = set(re.findall(r"demos/(\w+)>?$", index, re.M))
     assert pages == {p.stem for p in (ROOT / "demos").glob("*.py")}
+
+
+def site_extension():
+    """docs/_ext/fdsusp_docs.py, the extension that writes the demos' pages."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("fdsusp_docs_ext",
+                                                  ROOT / "docs" / "_ext" / "fdsusp_docs.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+DEMO_NAMES = sorted(p.stem for p in (ROOT / "demos").glob("*.py"))
+
+
+@pytest.mark.parametrize("name", DEMO_NAMES)
+def test_demo_page_is_its_literate_script(name):
+    """A demo's page opens with its title and its code cells are the whole script: the same
+    syntax tree as the file's (the module docstring aside, which the page shows as text)."""
+    page = site_extension().demo_page(name)
+    assert re.match(r"% generated.*\n\n# \S", page), page[:200]
+    code = "\n".join(re.findall(r"^```python\n(.*?)^```", page, re.M | re.S))
+    tree = ast.parse((ROOT / "demos" / f"{name}.py").read_text())
+    if ast.get_docstring(tree) is not None:
+        tree.body = tree.body[1:]
+    assert ast.dump(ast.parse(code)) == ast.dump(tree)
+
+
+@pytest.mark.parametrize("name", [n for n in DEMO_NAMES if n != "tutorial"])
+def test_demo_parameters_at_the_top(name):
+    """The first statement after a demo's imports is its parameters, and every keyword of its
+    default ``Parameters.of(...)`` stands on a line with a comment."""
+    source = (ROOT / "demos" / f"{name}.py").read_text()
+    lines = source.splitlines()
+    body = [s for s in ast.parse(source).body if not (isinstance(s, ast.Expr)
+                                                        and isinstance(s.value, ast.Constant))]
+    first = next(s for s in body if not isinstance(s, (ast.Import, ast.ImportFrom)))
+    assert isinstance(first, ast.Assign), f"{name}: {ast.dump(first)[:80]} after the imports"
+    calls = [c for s in body if isinstance(s, ast.Assign) for c in ast.walk(s.value)
+             if isinstance(c, ast.Call) and getattr(c.func, "attr", "") == "of"]
+    assert calls, f"{name}: no Parameters.of(...) among the parameters"
+    for call in calls:
+        for kw in call.keywords:
+            assert "  # " in lines[kw.value.lineno - 1], f"{name}: {kw.arg} has no comment"

@@ -4,14 +4,15 @@
   of one column against two others, formatted at build time (the data are never retyped);
 - ``{demo-options} demos/NAME.py``: the options of a demo, read from its argparse parser (the
   demo's ``main`` is called with ``parse_args`` intercepted; nothing runs);
-- at ``builder-inited``, a page per demo in ``docs/demos/`` (generated, not kept in git): the
-  demo's docstring (or its literate comments) as text, ``docs/demo_notes/<name>.md`` if there
-  is one, a figure of its study, its options, then its code;
+- at ``builder-inited``, a page per demo in ``docs/demos/`` (generated, not kept in git) from
+  the literate script ``demos/<name>.py``: its comments as text (figures included), its code
+  in cells, then its options;
 - a name of the public API written with its module path (``fdsusp.run.simulation.Simulation`` in
   a signature) resolves to its top-level spelling (``fdsusp.Simulation``).
 """
 
 import argparse
+import ast
 import csv
 import importlib.util
 import math
@@ -259,30 +260,17 @@ class DemoOptions(Directive):
 
 # ---------------------------------------------------------------- demo pages
 
-#: figures of a demo's page (from the studies), with their caption
-FIGURES = {
-    "startup_shear": [],
-    "single_particle": [("single_particle_eta_r.png", "eta_r of the Fig. 4 study "
-                         "(`--paper`): n = 25, 50, 100")],
-    "two_particles": [("two_particles_orbit.png", "the orbit of the left disk, Fig. 19 study "
-                       "(`--paper`)")],
-    "six_particles": [("six_equal_we0.5_trA_6.png", "tr A at strain 6, six equal disks, "
-                       "We = 0.5, n = 50")],
-    "many_particles": [("many_particles_seed1_strain12.png", "eta_r and Psi1r of 24 disks, "
-                        "seed 1, to strain 12 (`--strain 12`; the band: the mean over "
-                        "strain 10-12, from one seed)")],
-    "ellipse": [("ellipse_angles_n25.png", "the angle against the strain (from "
-                 "`ellipse_orbits.py` at n = 25)")],
-    "ellipse_orbits": [("ellipse_orbits_n25.png", "T/T_J and the time near the flow "
-                        "direction against We, n = 25")],
-    "steady_rheology": [("steady_n50_fig7a_eta_r.png", "Fig. 7a at n = 50: eta_r")],
-    "tutorial": [],
-}
-
-
 def literate(text: str) -> str:
-    """A jupytext "percent" script as MyST Markdown: a ``# +`` ... ``# -`` cell is code;
-    outside cells a paragraph of comment lines is Markdown and any other paragraph code."""
+    """A literate demo script as MyST Markdown: a ``# +`` ... ``# -`` cell is code; outside
+    cells a paragraph of comment lines is Markdown and any other paragraph code. The module
+    docstring (the description of ``--help``) is a paragraph of text."""
+    lines = text.splitlines()
+    tree = ast.parse(text)
+    doc = ast.get_docstring(tree, clean=True)
+    if doc is not None:
+        node = tree.body[0]
+        lines[node.lineno - 1:node.end_lineno] = [f"# {ln}".rstrip()
+                                                  for ln in plain(doc).splitlines()]
     chunks: list[tuple[str, list[str]]] = []
     cell: list[str] | None = None
     paragraph: list[str] = []
@@ -299,7 +287,7 @@ def literate(text: str) -> str:
             add("md" if prose else "code", [ln[2:] for ln in paragraph] if prose else paragraph)
             paragraph.clear()
 
-    for line in text.splitlines():
+    for line in lines:
         if cell is not None:
             if line.strip() == "# -":
                 add("code", cell)
@@ -327,44 +315,15 @@ def plain(text: str) -> str:
                    for i, p in enumerate(parts))
 
 
-def docstring_page(path: Path) -> tuple[str, str]:
-    """(title, Markdown body) of a demo's module docstring: its paragraphs as text, indented
-    blocks as code, the ``Run:`` paragraph as shell commands."""
-    import ast
-
-    doc = ast.get_docstring(ast.parse(path.read_text()), clean=True) or path.stem
-    doc = re.sub(r":\w+:`~?([^`]+)`", r"`\1`", doc)         # roles of reST as plain code
-    title, _, rest = doc.partition("\n")
-    blocks, out = re.split(r"\n\s*\n", rest.strip()), []
-    for block in blocks:
-        if block.startswith("Run:"):
-            lines = [ln.strip() for ln in block[4:].splitlines()]
-            out += ["Run it:", "", "```sh", *lines, "```", ""]
-        elif all(ln.startswith("    ") or not ln.strip() for ln in block.splitlines()):
-            out += ["```text", *(ln[4:] for ln in block.splitlines()), "```", ""]
-        else:
-            out += [plain(block), ""]
-    return plain(title.strip().rstrip(".")), "\n".join(out)
-
-
 def demo_page(name: str) -> str:
-    """The MyST page of ``demos/<name>.py``."""
-    path = DEMOS / f"{name}.py"
-    text = path.read_text()
-    rel = f"../../demos/{name}.py"
-    notes = DOCS / "demo_notes" / f"{name}.md"
-    include = ["```{include} ../demo_notes/" + f"{name}.md", "```", ""] if notes.exists() else []
-    if text.startswith("# #"):
-        lines = [f"% generated from demos/{name}.py by docs/_ext/fdsusp_docs.py", "",
-                 literate(text)]
-        return "\n".join(lines + (["## What it prints", "", *include] if include else []))
-    title, body = docstring_page(path)
-    lines = [f"% generated from demos/{name}.py by docs/_ext/fdsusp_docs.py", "",
-             f"# {title}", "", f"`demos/{name}.py`", "", body]
-    if include:
-        lines += ["## What it gives", "", *include]
-    for fig, caption in FIGURES.get(name, []):
-        lines += [f"```{{figure}} ../figures/{fig}", ":width: 80%", "", caption, "```", ""]
+    """The MyST page of ``demos/<name>.py``: its literate text and code, the source to
+    download under the title, and the options from its parser."""
+    page = literate((DEMOS / f"{name}.py").read_text())
+    title, _, rest = page.partition("\n")
+    if not title.startswith("# "):
+        raise ValueError(f"demos/{name}.py: a literate demo starts with its title (# # ...)")
+    lines = [f"% generated from demos/{name}.py by docs/_ext/fdsusp_docs.py", "", title, "",
+             f"`demos/{name}.py` ({{download}}`download <../../demos/{name}.py>`)", rest]
     if name in parsed_demos():
         shared_note = ""
         if name in PARTICLE_DEMOS or name == "startup_shear":
@@ -374,7 +333,6 @@ def demo_page(name: str) -> str:
         lines += ["## Options", "", "Its own options, and the defaults it sets for the shared "
                   f"ones, from its parser.{shared_note}", "",
                   f"```{{demo-options}} {name}", "```", ""]
-    lines += ["## The code", "", f"```{{literalinclude}} {rel}", ":language: python", "```", ""]
     return "\n".join(lines)
 
 
