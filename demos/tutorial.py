@@ -22,6 +22,7 @@
 
 # +
 import sys
+from pathlib import Path
 
 import fdsusp  # first: one OpenBLAS thread per process (see fdsusp's docstring)
 from fdsusp import Fluid, Numerics, Output, Parameters, Particles, Shear
@@ -78,8 +79,10 @@ if sim.comm.rank == 0:
 # ## A picture
 #
 # `snapshot` draws tr A of the conformation, sampled from the discontinuous stress, with the
-# disks, their images and the collocation points (pyvista, off screen).
+# disks, their images and the collocation points (pyvista, off screen), beside the run's
+# folder (whose parent may not exist yet in a fresh checkout: `results/`).
 
+Path(OUTPUT).parent.mkdir(parents=True, exist_ok=True)
 sim.snapshot(f"{OUTPUT}_trA.png")
 sim.close()
 

@@ -31,10 +31,13 @@ def check(out, stdout):
 
 @pytest.mark.serial
 def test_tutorial_as_a_script(python, tmp_path):
-    """``python3 demos/tutorial.py FOLDER`` runs (exit 0) and gives what :func:`check` asks."""
-    r = run(python, str(tmp_path / "serial"), demo=TUTORIAL)
+    """``python3 demos/tutorial.py FOLDER`` runs (exit 0) and gives what :func:`check` asks,
+    with FOLDER's parent not there yet (as results/ of a fresh checkout: was a traceback at
+    the picture)."""
+    out = tmp_path / "results" / "serial"
+    r = run(python, str(out), demo=TUTORIAL)
     assert r.returncode == 0, r.stderr
-    check(tmp_path / "serial", r.stdout)
+    check(out, r.stdout)
 
 
 @pytest.mark.mpi
