@@ -110,8 +110,9 @@ DEFAULTS = fdsusp.Parameters.of(
 SCHEME = ("The default dt = 0.01 at n = 50 is 4 times the old 0.0025 (2 substeps of 0.005): "
           "the bodies bound it, not the stress: at dt 0.02 two disks approaching each other "
           "cross the repulsion range 0.02 in one step and a pair's outcome changes (measured "
-          "at n = 25); at 0.01 eta_r moves by 0.9 % over a short window, inside the 24-disk "
-          "interval (docs/studies/substeps.md).")
+          "at n = 25); at 0.01 both-sides diffusion, which holds the coupling number (up to "
+          "1.2 with 24 disks), moves eta_r by -0.6 % at the start-up (n = 50, strain 1-2), a "
+          "tenth of the 24-disk interval (docs/studies/substeps.md).")
 #: the rows of ensemble.csv
 QUANTITIES = ["eta_r", "psi1_r", "N1", "chain_fraction"]
 NAME = "many_particles.py"          # the demo, for messages
