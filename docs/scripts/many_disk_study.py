@@ -55,8 +55,11 @@ CASES: dict[str, dict] = {
     "phi0.2_newtonian": case(16, 0.2, None),
     "phi0.1_We1": case(8, 0.1),
     "phi0.1_newtonian": case(8, 0.1, None),
-    # finite size: twice the area at the same phi, radius and h (71 cells of 0.0199)
-    "phi0.3_We1_side1.41": case(48, 0.3, side=math.sqrt(2), n=71, dt=0.007),
+    # time step: both-sides diffusion moves eta_r by -0.6 % at dt 0.01 (substeps.md)
+    "phi0.3_We1_dt0.005": case(24, 0.3, dt=0.005, seeds=[1, 2]),
+    # finite size: twice the area at the same phi, radius and h (71 cells of 0.0199), the
+    # step so that a body at a sliding side (|U| about 0.72) moves a quarter of a cell
+    "phi0.3_We1_side1.41": case(48, 0.3, side=math.sqrt(2), n=71, dt=1 / 150),
     # mesh: seed 1 at n = 100 (the step halved with h: a body moves the same part of a cell)
     "phi0.3_We1_n100": case(24, 0.3, n=100, dt=0.005, seeds=[1]),
 }
@@ -71,7 +74,7 @@ def options(c: dict) -> list[str]:
     if c["side"] != 1.0:
         out += ["--side", f"{c['side']:.12g}"]
     if c["dt"] is not None:
-        out += ["--dt", f"{c['dt']:g}"]
+        out += ["--dt", repr(c["dt"])]
     return out + COMMON
 
 
