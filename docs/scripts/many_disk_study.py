@@ -55,8 +55,6 @@ CASES: dict[str, dict] = {
     "phi0.2_newtonian": case(16, 0.2, None),
     "phi0.1_We1": case(8, 0.1),
     "phi0.1_newtonian": case(8, 0.1, None),
-    # time step: both-sides diffusion moves eta_r by -0.6 % at dt 0.01 (substeps.md)
-    "phi0.3_We1_dt0.005": case(24, 0.3, dt=0.005, seeds=[1, 2]),
     # finite size: twice the area at the same phi, radius and h (71 cells of 0.0199), the
     # step so that a body at a sliding side (|U| about 0.72) moves a quarter of a cell
     "phi0.3_We1_side1.41": case(48, 0.3, side=math.sqrt(2), n=71, dt=1 / 150),
