@@ -37,7 +37,7 @@ import fdsusp
 from fdsusp.app import cli
 from fdsusp.post.orbits import NEAR, jeffery_near, jeffery_period, orbit
 from fdsusp.post.plots import read_series
-from fdsusp.run.preflight import check_reach
+from fdsusp.run.preflight import check_reach, check_study
 
 MAJOR, RATIOS, WES, PERIODS = 0.2, (2.0, 4.0), (0.0, 0.25, 0.5, 1.0, 2.0), 2.5
 DEFAULTS = fdsusp.Parameters.of(n=50, dt=0.01, output="results/ellipse_orbits",
@@ -133,10 +133,13 @@ def main(argv=None) -> int:
         ap.error(f"{', '.join('--' + o for o in fixed)}: each case sets its We (--we-list, 0 "
                  "for the Newtonian fluid) and its strain (--periods) itself; drop "
                  f"{'them' if len(fixed) > 1 else 'it'}")
-    for name, ok, rule in (("--ratios", all(r >= 1 for r in a.ratios), ">= 1"),
-                           ("--we-list", all(w >= 0 for w in a.we_list), ">= 0"),
+    finite = math.isfinite
+    for name, ok, rule in (("--ratios", all(finite(r) and r >= 1 for r in a.ratios),
+                            "finite, >= 1"),
+                           ("--we-list", all(finite(w) and w >= 0 for w in a.we_list),
+                            "finite, >= 0"),
                            ("--major", 0 < a.major < 0.5, "in (0, 1/2)"),
-                           ("--periods", a.periods > 1, "> 1"),
+                           ("--periods", finite(a.periods) and a.periods > 1, "finite, > 1"),
                            ("--near", 0 < a.near < math.pi / 2, "in (0, pi/2)")):
         if not ok:
             print(f"ellipse_orbits.py: error: {name} must be {rule}", file=sys.stderr)
@@ -149,6 +152,7 @@ def main(argv=None) -> int:
         for P in params.values():
             P.check()
             check_reach(P)
+        check_study(out, ["orbits.csv", *(Path(P.output.folder).name for P in params.values())])
     except ValueError as err:
         if comm.rank == 0:
             print(f"ellipse_orbits.py: error: {err}", file=sys.stderr)
@@ -160,7 +164,13 @@ def main(argv=None) -> int:
         if comm.rank == 0:
             print(f"ellipse_orbits.py: a/b = {r:g}, We = {w:g}, n = {P.numerics.n}, "
                   f"to strain {P.shear.strain:g} -> {P.output.folder}", flush=True)
-        run(P, comm)
+        try:
+            run(P, comm)
+        except (fdsusp.BlowUpError, fdsusp.OverlapError) as err:
+            if comm.rank == 0:
+                print(f"ellipse_orbits.py: stopped: a/b = {r:g}, We = {w:g}: {err}; the output "
+                      f"in {P.output.folder} is valid up to the step before", file=sys.stderr)
+            return cli.EXIT["blow-up" if isinstance(err, fdsusp.BlowUpError) else "overlap"]
     if comm.rank != 0:
         return 0
     rows, series, T0 = [], {}, {}

@@ -111,16 +111,18 @@ def arguments(argv=None):
     P = cli.parameters(a, DEFAULTS, demo=NAME, disks=None, phi=None, min_gap=None,
                        polydisperse=None, seeds=None, from_strain=None, sample=None,
                        batches=None, jobs=None, ranks_per_case=None)
-    rules = [("--strain", P.shear.strain > 0, "> 0"), ("--disks", a.disks >= 1, ">= 1"),
-             ("--min-gap", a.min_gap >= 0, ">= 0"),
+    strain = P.shear.strain
+    rules = [("--strain", math.isfinite(strain) and strain > 0, "a finite number > 0"),
+             ("--disks", a.disks >= 1, ">= 1"),
+             ("--min-gap", math.isfinite(a.min_gap) and a.min_gap >= 0, "finite, >= 0"),
              ("--polydisperse", 0 <= a.polydisperse < 1, "in [0, 1)"),
              ("--seed/--seeds", min(a.seeds) >= 0 and len(set(a.seeds)) == len(a.seeds),
               "integers >= 0, each once"),
              ("--from-strain", 0 <= a.from_strain < P.shear.strain,
               f"in [0, --strain {P.shear.strain:g})"),
-             ("--sample", a.sample > 0 and abs(P.shear.strain / a.sample
-                                                - round(P.shear.strain / a.sample)) < 1e-9,
-              f"> 0 and divide --strain {P.shear.strain:g}"),
+             ("--sample", math.isfinite(strain * a.sample) and 0 < a.sample <= strain / 2
+              and abs(strain / a.sample - round(strain / a.sample)) < 1e-9,
+              f"> 0, at most half --strain {strain:g} and divide it"),
              ("--batches", a.batches >= 2, ">= 2"),
              ("--jobs", a.jobs >= 1, ">= 1"), ("--ranks-per-case", a.ranks_per_case >= 1,
                                               ">= 1")]

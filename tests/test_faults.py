@@ -770,17 +770,90 @@ def test_resume_after_the_fields_were_deleted(finished, tmp_path):
     assert _field_times(gone / "run") == [t for t in _field_times(intact / "run") if t > end]
 
 
+def _nan_in_the_stress(sim, monkeypatch):
+    """A NaN in the stress after its update (on rank 0 only)."""
+    if sim.comm.rank == 0:
+        sim.polymer.q.x.array[0] = np.nan
+
+
+def _nan_in_the_flow_load(sim, monkeypatch):
+    """A NaN in the flow solve's load (the explicit side u_x of both-sides diffusion, every
+    rank), the stress finite: the solve's velocity, or the Schur complement's right-hand side,
+    goes non-finite."""
+    passed = sim.pass_velocity
+
+    def poisoned():
+        passed()
+        sim.flow.u_x.x.array[:] = np.nan
+    monkeypatch.setattr(sim, "pass_velocity", poisoned)
+
+
+def _nan_in_the_schur_complement(sim, monkeypatch):
+    """A NaN in the Schur complement of the bodies as it is factored (every rank): SciPy's
+    factorisation refuses it (ValueError, once met as exit 2, 'bad input')."""
+    from fdsusp.fem.solvers import schur_factor
+
+    made = schur_factor.SchurFactor.__init__
+
+    def poisoned(self, S, *args, **kw):
+        S[0, 0] = np.nan
+        made(self, S, *args, **kw)
+    monkeypatch.setattr(schur_factor.SchurFactor, "__init__", poisoned)
+
+
+BLOW_UPS = [("stress", _nan_in_the_stress, "polymer stress is not finite", "schur"),
+            ("stress", _nan_in_the_stress, "polymer stress is not finite", "invariant"),
+            ("stress", _nan_in_the_stress, "polymer stress is not finite", "direct"),
+            ("flow solve", _nan_in_the_flow_load, "(not finite|non-finite)", "schur"),
+            ("flow solve", _nan_in_the_flow_load, "(not finite|non-finite)", "invariant"),
+            ("flow solve", _nan_in_the_flow_load, "(not finite|non-finite)", "direct"),
+            ("Schur complement", _nan_in_the_schur_complement, "non-finite", "schur"),
+            ("Schur complement", _nan_in_the_schur_complement, "non-finite", "invariant")]
+
+
 @pytest.mark.mpi
-@pytest.mark.parametrize("solver", ["schur", "invariant", "direct"])
-def test_a_non_finite_stress_is_a_blow_up_whatever_the_solver(solver, comm):
-    """A NaN in the stress (on one rank): BlowUpError at that step on every rank, with every
-    solver (the dense Schur complement met it as a ValueError of SciPy: exit 2, 'bad input')."""
+@pytest.mark.parametrize("where, inject, words, solver", BLOW_UPS,
+                         ids=[f"{w}-{s}" for w, _, _, s in BLOW_UPS])
+def test_a_non_finite_value_is_a_blow_up_wherever_it_shows(where, inject, words, solver, comm,
+                                                           monkeypatch):
+    """A NaN after two good steps, in the stress, in the flow solve's load or in the Schur
+    complement: BlowUpError at step 3 on every rank, with its cause, whatever the solver (the
+    dense Schur complement met it as a ValueError of SciPy: exit 2, 'bad input')."""
     from fdsusp.run.checks import BlowUpError
 
     sim = Simulation(Parameters.of(n=8, dt=0.02, strain=0.2, disks=[[0.5, 0.5, 0.2]],
-                                   solver=solver), comm)
+                                   solver=solver, eta_x=0.5), comm)
     sim.advance(until=0.04)
-    if comm.rank == 0:
-        sim.polymer.q.x.array[0] = np.nan
-    with pytest.raises(BlowUpError, match="blow-up at step 3 .*polymer stress is not finite"):
+    inject(sim, monkeypatch)
+    with pytest.raises(BlowUpError, match=f"blow-up at step 3 .*{words}.*likely cause"):
         sim.advance(until=0.08)
+
+
+@pytest.mark.serial
+def test_a_blow_up_in_the_schur_complement_is_exit_4(tmp_path, monkeypatch, capsys):
+    """The demo's exit code of a NaN met in the Schur complement: 4 (blow-up) with its cause,
+    not 2 (bad input); the series holds the good steps before it."""
+    from support import demo
+
+    from fdsusp.fem.solvers import schur_factor
+
+    made, count = schur_factor.SchurFactor.__init__, []
+
+    def poisoned(self, S, *args, **kw):            # the third factorisation: step 2
+        count.append(1)
+        if len(count) == 3:
+            S[0, 0] = np.nan
+        made(self, S, *args, **kw)
+    monkeypatch.setattr(schur_factor.SchurFactor, "__init__", poisoned)
+    out = tmp_path / "run"
+    capsys.readouterr()
+    code = demo("single_particle").main(["--n", "8", "--dt", "0.02", "--strain", "0.2",
+                                         "--solver", "schur", "--no-progress", "--output",
+                                         str(out)])
+    err = capsys.readouterr().err
+    assert code == 4, err
+    assert "blow-up at step" in err and "non-finite" in err and "likely cause" in err, err
+    assert "Traceback" not in err
+    step = int(err.split("blow-up at step ")[1].split()[0])
+    data = _series(out)
+    assert data.shape[0] == step and np.isfinite(data).all()

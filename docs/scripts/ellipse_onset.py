@@ -206,4 +206,13 @@ if __name__ == "__main__":
     for path in args.paths:
         if not Path(path).exists():
             ap.error(f"{path}: no such file or folder")
+    for out in (args.csv, args.figure):
+        if Path(out).is_dir():
+            ap.error(f"{out}: a folder; give a file to write")
+    try:
+        if not rows(args.paths):
+            ap.error(f"no case of a/b = {RATIO:g} in {' '.join(args.paths)} (give orbits.csv "
+                     "files or case folders of demos/ellipse_orbits.py)")
+    except (ValueError, KeyError) as err:
+        ap.error(f"{err}: not an orbits.csv or a case folder of demos/ellipse_orbits.py")
     main(args.csv, args.figure, *args.paths)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 import sys
 from pathlib import Path
 
@@ -49,12 +50,13 @@ def compare(folder: Path, start: float, stop: float | None) -> dict:
     """The window's means by both formulas, and the jumps, of one run."""
     P = Parameters.from_file(folder / "parameters.json")
     if P.particles.repulsion == 0:
-        raise SystemExit(f"{folder}: a run without the repulsion: both formulas agree")
+        raise ValueError(f"{folder}: a run without the repulsion: both formulas agree")
     s = read_series(folder)
     stop = s["strain"][-1] if stop is None else stop
     win = np.flatnonzero((s["strain"] >= start - 1e-9) & (s["strain"] <= stop + 1e-9))
     if len(win) < 20:
-        raise SystemExit(f"{folder}: {len(win)} rows in strain [{start:g}, {stop:g}]")
+        raise ValueError(f"{folder}: {len(win)} rows in strain [{start:g}, {stop:g}] (--from, "
+                         "--to), fewer than 20")
     d = np.array([earlier_minus_now(P, s, k) for k in range(len(s["strain"]))])
     g, F = s["shear_rate"], P.fluid
     old = {"eta_r": s["eta_r"] + d[:, 0, 1] / (F.eta0 * g),
@@ -81,9 +83,16 @@ def main(argv=None) -> int:
     for f in args.runs:
         if not (f / "timeseries.csv").is_file() or not (f / "parameters.json").is_file():
             ap.error(f"RUN {f}: no timeseries.csv and parameters.json there")
-    if args.stop is not None and args.stop <= args.start:
+    if not (math.isfinite(args.start) and args.start >= 0):
+        ap.error(f"--from {args.start:g}: give a finite strain >= 0")
+    if args.stop is not None and not args.stop > args.start:
         ap.error(f"--to {args.stop:g} must lie above --from {args.start:g}")
-    rows = [compare(f, args.start, args.stop) for f in args.runs]
+    if args.csv is not None and args.csv.is_dir():
+        ap.error(f"--csv {args.csv}: a folder; give the file to write")
+    try:
+        rows = [compare(f, args.start, args.stop) for f in args.runs]
+    except ValueError as err:
+        ap.error(str(err))
     for r in rows:
         print(f"{r['run']} (strain {r['from']:g}-{r['to']:g}; a pair repels across a side "
               f"in {100 * r['across']:.0f} % of the rows)")

@@ -21,6 +21,8 @@ from fdsusp.post.average import period_means
 from fdsusp.post.intervals import batch_means
 from fdsusp.post.plots import read_series
 
+#: Batches of the batch means of a window (so at least as many whole periods in it).
+BATCHES = 5
 COLUMNS = {"eta_r": r"$\eta_r$ (period means)", "psi1_r": r"$\Psi_{1r}$ (period means)",
            "omega_0": r"$\omega/(-\dot\gamma)$"}
 
@@ -34,13 +36,21 @@ def main(argv: list[str]) -> int:
     figure, rest = args.figure, args.runs
     if len(rest) % 2:
         ap.error(f"a run folder and a start strain each: {rest[-1]} has no start strain")
+    if Path(figure).is_dir():
+        ap.error(f"{figure}: a folder; give the figure's file")
     for folder, start in zip(rest[::2], rest[1::2]):
         if not (Path(folder) / "timeseries.csv").is_file():
             ap.error(f"{folder}: no timeseries.csv (not a run folder)")
         try:
-            float(start)
+            begin = float(start)
         except ValueError:
             ap.error(f"{folder}: start strain {start!r} is not a number")
+        strain = read_series(Path(folder))["strain"]
+        ok = np.isfinite(begin) and begin >= 0 and len(strain) > 0
+        if not (ok and np.floor(strain[-1] - begin + 1e-9) >= BATCHES):
+            ap.error(f"{folder}: start strain {start}: give a strain >= 0 with at least "
+                     f"{BATCHES} whole periods after it (the run ends at strain "
+                     f"{strain[-1] if len(strain) else 0:g})")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -55,7 +65,7 @@ def main(argv: list[str]) -> int:
             y = -p.mean if c == "omega_0" else p.mean
             line, = ax.plot(p.start + 0.5, y, ".-", ms=3, lw=0.8, label=folder.name)
             m = p.start >= start - 1e-9
-            mean, ci = batch_means(y[m], 5)
+            mean, ci = batch_means(y[m], BATCHES)
             ax.axhspan(mean - ci, mean + ci, color=line.get_color(), alpha=0.2)
             drift = np.polyfit(p.start[m], y[m], 1)[0]
             print(f"  {c}: {mean:.4f} +- {ci:.4f} ({m.sum()} periods, spread "

@@ -49,7 +49,7 @@ def measure(folder: Path, start: float, stop: float) -> dict:
     L, H = P.numerics.L, P.numerics.H
     s = read_series(folder)
     if s["strain"][-1] < stop - 1e-9:
-        raise SystemExit(f"{folder}: reaches strain {s['strain'][-1]:g}, not {stop:g}")
+        raise ValueError(f"{folder}: reaches strain {s['strain'][-1]:g}, not {stop:g}")
     win = (s["strain"] >= start - 1e-9) & (s["strain"] <= stop + 1e-9)
     rows = np.unique([int(np.argmin(np.abs(s["strain"] - t)))
                       for t in np.arange(start, stop + 1e-9, SAMPLE)])
@@ -81,15 +81,30 @@ def main(argv: list[str]) -> int:
     table, figure, start, stop = args.table, args.figure, args.start, args.stop
     if not start < stop:
         ap.error(f"the window: start {start:g} must be below stop {stop:g}")
+    if not (np.isfinite(start) and start >= 0):
+        ap.error(f"the window: start {start:g} must be a finite strain >= 0")
+    for out in (table, figure):
+        if out.is_dir():
+            ap.error(f"{out}: a folder; give a file to write")
     for f in args.runs:
         if not (f / "timeseries.csv").is_file() or not (f / "parameters.json").is_file():
             ap.error(f"{f}: no timeseries.csv and parameters.json (not a run folder)")
+        try:
+            disks = Parameters.from_file(f / "parameters.json").particles.count
+        except ValueError as err:
+            ap.error(str(err))
+        if disks < 2:
+            ap.error(f"{f}: a run of {disks} disk(s): the gaps need two or more (a seed "
+                     "folder of demos/many_particles.py)")
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = [measure(f, start, stop) for f in args.runs]
+    try:
+        runs = [measure(f, start, stop) for f in args.runs]
+    except ValueError as err:                   # a window with too few rows for its batches
+        ap.error(f"the window from {start:g} to {stop:g}: {err}")
     keys = [k for k in runs[0] if k != "series"]
     with open(table, "w", newline="") as f:
         w = csv.DictWriter(f, keys)

@@ -53,6 +53,7 @@ from fdsusp.app.cases import (
 )
 from fdsusp.files import EXIT, take_lock, write_text
 from fdsusp.post.average import relative_changes, steady
+from fdsusp.run.preflight import check_study
 
 __all__ = ["Monitor", "hold", "load", "run_case", "sweep", "work"]
 
@@ -169,9 +170,18 @@ def hold(folder, comm):
     sharing its queue and leaving its table without the cases the first one runs.
 
     Raises:
-        ValueError: (every rank) another sweep holds it, naming its pid.
+        ValueError: (every rank) another sweep holds it, naming its pid, or the folder is
+            no place for a sweep (:func:`fdsusp.run.preflight.check_study`).
     """
     f, err = None, None
+    if comm.rank == 0:
+        try:
+            check_study(folder, [SWEEP_FILE, QUEUE])
+        except ValueError as e:
+            err = str(e)
+    err = comm.bcast(err, root=0)
+    if err is not None:
+        raise ValueError(err)
     if comm.rank == 0:
         f, pid = take_lock(Path(folder) / QUEUE)
         if f is None:

@@ -78,7 +78,8 @@ class Limit:
 
     def refusal(self, dt: float) -> str:
         """The message that refuses dt for this limit."""
-        return (f"dt = {dt} is beyond a limit of the explicit stress update: {self.words} "
+        return (f"dt = {dt} (--dt) is beyond a limit of the explicit stress update: "
+                f"{self.words} "
                 f"({self.why}); or pass allow_large_dt (--allow-large-dt)")
 
 

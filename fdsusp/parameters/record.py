@@ -211,6 +211,7 @@ class Parameters:
         _need(S.rate > 0, f"shear_rate = {S.rate:g}: must be > 0 (time is measured in "
               "1/shear_rate; a rate that changes in time or sign is --shear oscillatory, "
               "reversal or table)")
+        _need(S.strain > 0, f"strain = {S.strain:g} (--strain): the final strain must be > 0")
         F.check()
         with np.errstate(all="ignore"):            # quantities the run divides by, as floats
             x = {k: np.float64(v) for k, v in (("L", N.L), ("H", N.H), ("n", N.n),

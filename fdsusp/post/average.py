@@ -264,6 +264,10 @@ def summary(folder, start: float, period: float | str | None = None,
     elif period == "auto":
         period = find_period(strain, s["eta_r"], start)
     out["period"] = None if period is None else float(period)
+    if period is not None and (strain[-1] - max(start, strain[0])) / float(period) > len(strain):
+        raise ValueError(f"--period {float(period):g}: more periods than the {len(strain)} rows "
+                         f"of {folder / 'timeseries.csv'} (strain {strain[0]:g} to "
+                         f"{strain[-1]:g}); give a longer period")
     out["periods"], out["change"] = {}, {}
     if period is not None:
         for c in columns:
@@ -326,8 +330,8 @@ def main(argv=None) -> int:
             period = float(a.period)
         except ValueError:
             period = math.nan
-        if not period > 0:
-            print(f"{ap.prog}: error: --period {a.period}: a number > 0 or 'auto'",
+        if not (math.isfinite(period) and period > 0):
+            print(f"{ap.prog}: error: --period {a.period}: a finite number > 0 or 'auto'",
                   file=sys.stderr)
             return EXIT["bad input"]
     try:

@@ -18,7 +18,7 @@ from fdsusp.parameters.groups import _need
 if TYPE_CHECKING:
     from fdsusp.parameters import Parameters
 
-__all__ = ["check_environment", "check_output", "check_reach"]
+__all__ = ["check_environment", "check_output", "check_reach", "check_study"]
 
 #: Most bytes of one name in a path (Linux's NAME_MAX, that of every common file system).
 NAME_MAX = 255
@@ -83,6 +83,26 @@ def check_output(path) -> None:
         refuse(f"lies under the file {parent}")
     if not os.access(parent, os.W_OK | os.X_OK):
         refuse(f"cannot write in {parent} (read-only, or no permission)")
+
+
+def check_study(path, marks) -> None:
+    """Refuse the output folder of a study of several runs (a sweep, the orbits of
+    ``demos/ellipse_orbits.py``) as :func:`check_output` does, and an existing folder that
+    holds files but none of ``marks`` (the study's own files or case folders): a study gets a
+    folder of its own, so ``--output /`` or a project's folder never receives its runs.
+
+    Raises:
+        ValueError: For a bad folder, naming --output.
+    """
+    check_output(path)
+    p = Path(path)
+    if not p.is_dir():
+        return
+    held = sorted(f.name for f in p.iterdir())
+    if held and not any((p / m).exists() for m in marks):
+        raise ValueError(f"output = {str(path)!r} (--output) holds files that are not this "
+                         f"study's ({', '.join(held[:3])}{', ...' if len(held) > 3 else ''}): "
+                         "a study gets a folder of its own, new or empty")
 
 
 def check_environment(environ=os.environ) -> None:

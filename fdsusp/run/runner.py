@@ -24,7 +24,7 @@ from fdsusp.parameters import Parameters
 from fdsusp.run.checkpoint import Checkpoints, WriteError, raise_any
 from fdsusp.run.checks import BlowUpError
 from fdsusp.run.observers import Checkpointer, Files, Movie, Observer, Pictures, Progress, Stopped
-from fdsusp.run.output import RUN_FILES, kept_rows
+from fdsusp.run.output import LOCKS, RUN_FILES, kept_rows
 from fdsusp.run.preflight import check_output, check_reach
 
 __all__ = ["Runner", "abort"]
@@ -108,6 +108,13 @@ class Runner:
     """
 
     def __init__(self, sim, observers: Sequence[Observer] = ()):
+        if not all(hasattr(sim, a) for a in ("params", "comm", "rows")):
+            raise TypeError(f"Runner(sim): a {type(sim).__name__} where a fdsusp.Simulation "
+                            "goes; give Runner(Simulation(params))")
+        odd = [type(o).__name__ for o in observers if not isinstance(o, Observer)]
+        if odd:
+            raise TypeError(f"Runner(observers=...): {', '.join(odd)} where fdsusp.Observer "
+                            "objects go (subclass Observer and override its methods)")
         self.sim, self.extra = sim, list(observers)
         self.ckpt = Checkpoints(sim.params.output.folder, sim.comm)
 
@@ -153,12 +160,20 @@ class Runner:
             record, arrays, shared = self.ckpt.read()
             sim.restore(record["info"], arrays, shared)
         elif not sim.solved:
-            held = [f for f in RUN_FILES if (self.ckpt.dir.parent / f).exists()]
-            held = comm.bcast(held, root=0)
+            where = self.ckpt.dir.parent
+            held = [f for f in RUN_FILES if (where / f).exists()]
+            strange = [] if held or not where.is_dir() else sorted(
+                f.name for f in where.iterdir() if f.name not in LOCKS)
+            held, strange = comm.bcast((held, strange), root=0)
             if held:
                 raise ValueError(f"output = {P.output.folder!r}: the folder holds a run "
                                  f"({', '.join(held)}); resume it (resume=True), remove it, "
                                  "or give another folder")
+            if strange:
+                raise ValueError(f"output = {P.output.folder!r}: the folder holds files that "
+                                 f"are not a run's ({', '.join(strange[:3])}"
+                                 f"{', ...' if len(strange) > 3 else ''}); a run gets a folder "
+                                 "of its own, new or empty")
         if not resume and sim.solved:                  # goes on from the last run()
             record = self.ckpt.record
             if record is None or record["step"] != sim.step:

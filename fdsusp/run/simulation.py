@@ -16,6 +16,7 @@ the business of :class:`fdsusp.run.runner.Runner` and its observers.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict
 
 from mpi4py import MPI
@@ -37,6 +38,7 @@ from fdsusp.parameters.groups import SUBSTEPS_MAX
 from fdsusp.run.checkpoint import check_time
 from fdsusp.run.checks import BlowUp, BlowUpError, Overlap, blow_up
 from fdsusp.run.output import COLUMNS, trace_A
+from fdsusp.run.preflight import STEPS_MAX
 
 __all__ = ["BlowUpError", "Simulation"]
 
@@ -51,6 +53,12 @@ SUBSTEPS_LOWER_AT = 0.7
 
 #: The stress components reported also by part (hydrodynamic, direct) when bodies repel.
 DIRECT = ("sigma11", "sigma22", "sigma12")
+
+
+def _non_finite(err: ValueError) -> bool:
+    """Whether an error of a solve is SciPy's refusal of a non-finite array (its dense
+    factorisations and solves check their input: ``array must not contain infs or NaNs``)."""
+    return "infs or NaNs" in str(err)
 
 
 class Simulation:
@@ -76,6 +84,13 @@ class Simulation:
     """
 
     def __init__(self, params: Parameters, comm=None):
+        if not isinstance(params, Parameters):
+            raise TypeError(f"Simulation(params): a {type(params).__name__} where a "
+                            "fdsusp.Parameters goes; give Parameters.of(...) (flat names) or "
+                            "Parameters(fluid=..., ...)")
+        if comm is not None and not isinstance(comm, MPI.Comm):
+            raise TypeError(f"Simulation(comm=...): a {type(comm).__name__} where an MPI "
+                            "communicator goes (mpi4py's MPI.COMM_WORLD, or None for it)")
         params.check()
         comm = MPI.COMM_WORLD if comm is None else comm
         self.params, self.comm = params, comm
@@ -153,8 +168,23 @@ class Simulation:
         return self.frame.shift
 
     def steps_to(self, strain: float | None) -> int:
-        """The step of a nominal strain (None: the final strain of the parameters)."""
-        return self.params.steps if strain is None else self.params.steps_to(strain)
+        """The step of a nominal strain (None: the final strain of the parameters).
+
+        Raises:
+            ValueError: a strain that is no finite number, or more than
+                :data:`fdsusp.run.preflight.STEPS_MAX` steps beyond the current one (named
+                ``until``, as :meth:`advance` takes it).
+        """
+        if strain is None:
+            return self.params.steps
+        if isinstance(strain, bool) or not isinstance(strain, numbers.Real) \
+                or not math.isfinite(strain):
+            raise ValueError(f"until = {strain!r}: give the strain to step to, a finite number")
+        step = self.params.steps_to(strain)
+        if step - self.step > STEPS_MAX:
+            raise ValueError(f"until = {strain:g}: {step - self.step:.3g} steps from step "
+                             f"{self.step}, more than {STEPS_MAX:.0e}")
+        return step
 
     def strain_of(self, step: int) -> float:
         """The nominal strain of a step."""
@@ -174,7 +204,12 @@ class Simulation:
             if not self.comm.allreduce(bool(np.isfinite(q).all()), op=MPI.LAND):
                 raise blow_up(self, "the polymer stress is not finite after its update "
                               "(before the flow solve)")
-        U, omega = self.solve_flow(frame, b)
+        try:
+            U, omega = self.solve_flow(frame, b)
+        except ValueError as err:      # SciPy's dense solves check their arrays (the Schur
+            if not _non_finite(err):   # complement of the bodies): a blow-up, whatever met it
+                raise
+            raise blow_up(self, f"the flow solve met a non-finite value ({err})") from None
         if P.numerics.frame == "balanced":
             U = self._balance(U)
         if P.numerics.auto_substeps:
@@ -361,10 +396,10 @@ class Simulation:
         the final strain of the parameters), writing no files: first the current step's,
         unless it was yielded already (or restored from a checkpoint)."""
         self._open()
+        end = self.steps_to(until)
         self.start = self.step
         if not self.solved:
             yield self.solve()
-        end = self.steps_to(until)
         while self.step < end:
             yield self.next_step()
 
