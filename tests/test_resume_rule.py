@@ -4,10 +4,11 @@ that :data:`fdsusp.parameters.record.GOES_ON` allows (how far the run goes, what
 the solver); a hand-edited ``parameters.json`` is caught the same way, with nothing written."""
 
 import json
+import shutil
 from dataclasses import asdict
 
 import pytest
-from support import demo
+from support import ROOT, demo
 
 from fdsusp.parameters import Parameters
 from fdsusp.parameters.record import GOES_ON
@@ -33,9 +34,6 @@ def changed(value):
     return 1.0                                    # None
 
 
-FIELDS = [(g, k) for g, d in asdict(BASE).items() if isinstance(d, dict) for k in d]
-
-
 def refused_resume(name, out, capsys) -> str:
     """The demo's ``--resume`` of ``out`` to strain 0.06: its exit code must be 2 and the run's
     files unchanged; returns its stderr on one line."""
@@ -51,22 +49,6 @@ def refused_resume(name, out, capsys) -> str:
     return err
 
 
-@pytest.mark.parametrize("group, key", FIELDS, ids=[f"{g}.{k}" for g, k in FIELDS])
-def test_every_field_is_compared_or_allowed(group, key):
-    """Each field of the record changed in turn: named with both values, or allowed (by
-    GOES_ON, documented), never dropped."""
-    record = json.loads(json.dumps(asdict(BASE)))
-    before = record[group][key]
-    record[group][key] = changed(before)
-    words = BASE.changes_from(record)
-    if group in GOES_ON or f"{group}.{key}" in GOES_ON:
-        assert words == []
-    else:
-        assert (f"{group}.{key}: {changed(before)!r} in the checkpoint, {before!r} now"
-                in words)
-    assert BASE.changes_from(json.loads(json.dumps(asdict(BASE)))) == []
-
-
 def test_a_reversal_extended_is_the_same_run():
     """--strain extends a reversal that reverses at half its first strain: the same run; a
     reversal elsewhere is another run."""
@@ -75,28 +57,6 @@ def test_a_reversal_extended_is_the_same_run():
     assert P.extended(0.08).changes_from(record) == []
     assert P.replace(shear_options={"reverse_at": 0.03}).changes_from(record) == [
         "shear.options: {'reverse_at': 0.02} in the checkpoint, {'reverse_at': 0.03} now"]
-
-
-@pytest.mark.parametrize("edit, words", [
-    (("fluid", "we", 0.7), "fluid.we: 0.5 in the checkpoint, 0.7 now"),
-    (("fluid", "eta_s", 0.6), "fluid.eta_s: 0.5 in the checkpoint, 0.6 now"),
-    (("numerics", "frame", "balanced"), "numerics.frame: 'point' in the checkpoint"),
-    (("particles", "disks", [[0.5, 0.5, 0.21]]), "particles.disks: [[0.5, 0.5, 0.2]] in the"),
-])
-def test_an_edited_record_is_refused_by_name(tmp_path, capsys, edit, words):
-    """single_particle.py stopped at its checkpoint; its parameters.json edited by hand; then
-    --resume: exit 2 naming the field and both values, the run's files unchanged."""
-    out = tmp_path / "run"
-    argv = ["--n", "8", "--dt", "0.02", "--strain", "0.04", "--checkpoint-every", "1",
-            "--no-progress", "--output", str(out)]
-    assert demo("single_particle").main(argv) == 0
-    path = out / "parameters.json"
-    rec = json.loads(path.read_text())
-    group, key, value = edit
-    rec["parameters"][group][key] = value
-    path.write_text(json.dumps(rec))
-    err = refused_resume("single_particle", out, capsys)
-    assert words in err and "Traceback" not in err, err
 
 
 @pytest.mark.parametrize("name, words", [("many_particles", "each seed from its checkpoint"),
@@ -134,3 +94,117 @@ def test_a_checkpoint_of_an_older_fdsusp_is_refused(tmp_path, capsys):
     del rec["info"]["parameters"]
     path.write_text(json.dumps(rec))
     assert "written by an older fdsusp" in refused_resume("startup_shear", out, capsys)
+
+
+# The end to end rule: a checkpoint of single_particle.py, each field of its record edited in
+# turn (in parameters.json, and in the checkpoint's own copy), then --resume.
+RUN = ["--n", "8", "--dt", "0.02", "--strain", "0.04", "--checkpoint-every", "1",
+       "--no-progress"]
+#: A value of each field that GOES_ON lets change, valid for the run (a field that GOES_ON
+#: allows without one here fails the test).
+GOES_ON_VALUES = {"output.folder": "elsewhere", "output.write_every": 2,
+                  "output.snapshots": [0.06], "output.movie": 0.02,
+                  "output.checkpoint_every": 2, "shear.strain": 0.08,
+                  "numerics.solver": "direct",
+                  "numerics.petsc_options": {"mat_mumps_icntl_14": "50"},
+                  "numerics.allow_large_dt": True}
+
+
+@pytest.fixture(scope="module")
+def stopped(tmp_path_factory):
+    """A run of single_particle.py with its checkpoint at its end (strain 0.04)."""
+    out = tmp_path_factory.mktemp("stopped") / "run"
+    assert demo("single_particle").main([*RUN, "--output", str(out)]) == 0
+    return out
+
+
+def _record_fields(folder):
+    """(group, key) of every field of the record of parameters.json, and ("demo", None)."""
+    rec = json.loads((folder / "parameters.json").read_text())["parameters"]
+    return [(g, k) for g, d in rec.items() if isinstance(d, dict) for k in d] + [("demo", None)]
+
+
+def _edit(path, group, key, value, inside):
+    rec = json.loads(path.read_text())
+    d = rec[inside]
+    if key is None:
+        d[group] = value
+    else:
+        d[group][key] = value
+    path.write_text(json.dumps(rec))
+
+
+@pytest.mark.parametrize("where", ["parameters.json", "checkpoint"])
+def test_resume_refuses_or_allows_every_field_of_the_record(stopped, tmp_path, capsys, where):
+    """Each field of the record (from the record itself, so a new field is covered) changed in
+    turn, then --resume: refused by name (exit 2, the run's files unchanged), or allowed by
+    GOES_ON: then both checks of a resume (the demo's, before DOLFINx, and the simulation's,
+    the same function) take the change, and the guide names it as one that may change."""
+    from fdsusp.run import checkpoint
+
+    guide = (ROOT / "docs" / "guide" / "long_runs.md").read_text()
+    fields = _record_fields(stopped)
+    assert len(fields) > 30 and ("fluid", "we") in fields
+    allowed = []
+    for group, key in fields:
+        name = group if key is None else f"{group}.{key}"
+        out = tmp_path / name
+        shutil.copytree(stopped, out)
+        rec = json.loads((out / "parameters.json").read_text())["parameters"]
+        before = rec[group] if key is None else rec[group][key]
+        goes_on = group in GOES_ON or name in GOES_ON
+        value = GOES_ON_VALUES[name] if goes_on else changed(before)
+        if where == "parameters.json":
+            _edit(out / "parameters.json", group, key, value, "parameters")
+        else:
+            path = out / "checkpoint" / "checkpoint.json"
+            rec = json.loads(path.read_text())
+            (rec["info"]["parameters"] if key is None else rec["info"]["parameters"][group]
+             )[key or group] = value
+            path.write_text(json.dumps(rec))
+        if not goes_on:
+            err = refused_resume("single_particle", out, capsys)
+            old, new = (before, value) if where == "parameters.json" else (value, before)
+            assert "Traceback" not in err, err
+            assert (f"{name}: {old!r} in the checkpoint, {new!r} now" in err
+                    or f"parameters.json: {key} = {value!r}: must be" in err), (name, err)
+            continue
+        allowed.append(name)
+        P, _ = demo("single_particle").arguments(["--resume", str(out), "--no-progress"])
+        got = P.flat() if key is None else asdict(P)[group]
+        if where == "parameters.json" and name != "output.folder":
+            assert got[key] == value, name                 # the change is taken
+        info = checkpoint.record(out)["info"]
+        checkpoint.check_parameters(info, P)              # and the simulation's check too
+        assert f"`{group if group in GOES_ON else name}`" in guide, name
+    assert sorted(allowed) == sorted(n for n in GOES_ON_VALUES
+                                     if any(n == f"{g}.{k}" for g, k in fields))
+
+
+def test_a_resume_goes_on_with_an_allowed_change(stopped, tmp_path, capsys):
+    """The solver changed in parameters.json (GOES_ON): --resume runs on to its strain with it
+    (exit 0) and records it."""
+    out = tmp_path / "run"
+    shutil.copytree(stopped, out)
+    _edit(out / "parameters.json", "numerics", "solver", "direct", "parameters")
+    code = demo("single_particle").main(["--resume", str(out), "--strain", "0.06",
+                                         "--no-progress"])
+    assert code == 0, capsys.readouterr().err
+    rec = json.loads((out / "parameters.json").read_text())["parameters"]
+    assert rec["numerics"]["solver"] == "direct" and rec["shear"]["strain"] == 0.06
+
+
+def test_the_api_refuses_a_resume_with_other_parameters(stopped, tmp_path):
+    """Runner.run(resume=True) of a Simulation of other parameters than its checkpoint's: a
+    ValueError naming the field and both values, the run's files unchanged."""
+    from fdsusp.run.runner import Runner
+    from fdsusp.run.simulation import Simulation
+
+    out = tmp_path / "run"
+    shutil.copytree(stopped, out)
+    files = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    P = Parameters.from_file(out / "parameters.json").replace(we=0.7, strain=0.06,
+                                                           output=str(out))
+    with pytest.raises(ValueError, match=r"fluid\.we: 0\.5 in the checkpoint, 0\.7 now"):
+        Runner(Simulation(P)).run(progress=False, resume=True)
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == files

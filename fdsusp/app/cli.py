@@ -339,6 +339,7 @@ def _resumed(args: argparse.Namespace, extra: dict) -> Parameters:
     ck = checkpoint.record(folder)
     path = folder / "parameters.json"
     P = Parameters.from_file(path)
+    checkpoint.check_parameters(ck["info"], P)      # field by field, before DOLFINx loads
     law = getattr(args, "law", None)
     recorded = P.fluid.law
     if not formfiles.is_shipped(recorded) and (law is None or not _same_file(law, recorded)):

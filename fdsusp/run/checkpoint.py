@@ -63,6 +63,29 @@ def check_time(time, step: int, dt: float, where: str | Path = "") -> None:
                          "run")
 
 
+def check_parameters(info: dict, P) -> None:
+    """Refuse to resume the checkpoint whose facts are ``info`` with the parameters P
+    (:class:`fdsusp.parameters.Parameters`) unless it was written with them, but for what may
+    change when a run goes on (:data:`fdsusp.parameters.record.GOES_ON`).
+
+    Raises:
+        ValueError: a checkpoint that records no parameters (an older fdsusp), or each field
+            that differs, named with both values.
+    """
+    if "parameters" not in info:
+        raise ValueError("--resume: the checkpoint was written by an older fdsusp (before "
+                         "December 2026): its flow had the DEVSS variable untied across "
+                         "x = 0, L, so its solver cache and fields belong to other "
+                         "equations, and it does not record its parameters; start the run "
+                         "again")
+    changed = P.changes_from(info["parameters"])
+    if changed:
+        raise ValueError("--resume: the run's parameters changed since its checkpoint ("
+                         + "; ".join(changed) + "): a resumed run goes on with the "
+                         "parameters it was written with (only how far it runs, what it "
+                         "writes and the solver may change)")
+
+
 def _plain(name, what: str, where: Path) -> str:
     """A file name of the record: a plain name in the checkpoint folder (no path)."""
     if not isinstance(name, str) or not name or name in (".", "..") or "/" in name \

@@ -35,7 +35,7 @@ from fdsusp.model.bodies import net_forces
 from fdsusp.model.frame import LeesEdwards
 from fdsusp.parameters import COURANT_MAX, Parameters
 from fdsusp.parameters.groups import SUBSTEPS_MAX
-from fdsusp.run.checkpoint import check_time
+from fdsusp.run.checkpoint import check_parameters, check_time
 from fdsusp.run.checks import BlowUp, BlowUpError, Overlap, blow_up
 from fdsusp.run.output import COLUMNS, trace_A
 from fdsusp.run.preflight import STEPS_MAX
@@ -499,18 +499,7 @@ class Simulation:
         Raises:
             ValueError: the checkpoint does not fit this run's mesh and partition.
         """
-        if "parameters" not in info:                   # the same on every rank
-            raise ValueError("--resume: the checkpoint was written by an older fdsusp (before "
-                             "December 2026): its flow had the DEVSS variable untied across "
-                             "x = 0, L, so its solver cache and fields belong to other "
-                             "equations, and it does not record its parameters; start the run "
-                             "again")
-        changed = self.params.changes_from(info["parameters"])
-        if changed:                                    # the same on every rank
-            raise ValueError("--resume: the run's parameters changed since its checkpoint ("
-                             + "; ".join(changed) + "): a resumed run goes on with the "
-                             "parameters it was written with (only how far it runs, what it "
-                             "writes and the solver may change)")
+        check_parameters(info, self.params)           # the same on every rank
         msh = self.cell.msh
         ncell = msh.topology.index_map(msh.topology.dim).size_local
         cells = np.asarray(msh.topology.original_cell_index[:ncell])
