@@ -21,12 +21,25 @@
 # that symmetry: disk 1 stays the mirror image of disk 0 through (0.5, 0.5).
 
 # +
-import sys
+import argparse
+from pathlib import Path
 
 import fdsusp  # first: one OpenBLAS thread per process (see fdsusp's docstring)
 from fdsusp import Fluid, Numerics, Output, Parameters, Particles, Shear
+from fdsusp.run.preflight import check_output
 
-OUTPUT = sys.argv[1] if len(sys.argv) > 1 else "results/tutorial"
+ap = argparse.ArgumentParser(description="The tutorial: two disks in a Giesekus fluid, run "
+                             "from Python.")
+ap.add_argument("output", nargs="?", default="results/tutorial",
+                help="the run folder to write, new or empty (default results/tutorial)")
+OUTPUT = ap.parse_args().output
+try:                                  # refused before anything runs, as the demos do
+    check_output(OUTPUT)
+    if Path(OUTPUT).is_dir() and any(Path(OUTPUT).iterdir()):
+        raise ValueError(f"output = {OUTPUT!r}: the folder holds files (a run made before?); "
+                         "give a new or empty folder")
+except ValueError as err:
+    ap.error(str(err).replace(" (--output)", ""))
 RADIUS = 0.12
 
 P = Parameters(

@@ -223,18 +223,6 @@ def test_command(tmp_path, capsys):
     assert "eta_r" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--from-strain", "20"], "no rows after it"),
-    (["--period", "-1"], "--period -1"),
-    (["--period", "often"], "--period often"),
-    (["--columns", "eta_x"], "--columns eta_x"),
-])
-def test_command_refuses(tmp_path, capsys, args, words):
-    one = _run_folder(tmp_path / "one")
-    assert main([str(one), *args]) == 2
-    assert words in capsys.readouterr().err
-
-
 def test_defaults_the_file_lacks_are_left_out(tmp_path, capsys):
     """A time series without psi1_r, sigma12 and N1 (a Newtonian record cut by hand): the
     default columns are those it has, with the statistics of the whole file's; named with
@@ -257,11 +245,6 @@ def test_defaults_the_file_lacks_are_left_out(tmp_path, capsys):
     (cut / "timeseries.csv").write_text("time,strain,shear_rate\n0,0,1\n1,1,1\n")
     assert main([str(cut)]) == 2
     assert "none of the default columns" in capsys.readouterr().err
-
-
-def test_command_no_run(tmp_path, capsys):
-    assert main([str(tmp_path)]) == 2
-    assert "no timeseries.csv" in capsys.readouterr().err
 
 
 @pytest.mark.serial
@@ -289,19 +272,3 @@ def test_plan_with_tol_zero_runs_to_the_max():
         assert done and targets[-1] == k_max
         assert targets[:3] == [cases.FIRST, cases.FIRST + cases.STRETCH_MAX,
                                cases.FIRST + 2 * cases.STRETCH_MAX]
-
-
-@pytest.mark.parametrize("text, words", [
-    ("", "no header with a strain column"),
-    ("a,b\n1,2\n", "no header with a strain column"),
-    ("strain,eta_r\n", "no rows yet"),
-    ("strain,eta_r\n0.1,1\n0.2\n", "row 3 has 1 values, the header 2"),
-    ("strain,eta_r\n0.1,x\n", "row 2 holds a value that is not a number"),
-])
-def test_command_refuses_a_broken_series(tmp_path, capsys, text, words):
-    """An empty, column-less, header-only, ragged or non-numeric timeseries.csv: exit 2,
-    the file and the fault named, no traceback."""
-    (tmp_path / "timeseries.csv").write_text(text)
-    assert main([str(tmp_path)]) == 2
-    err = capsys.readouterr().err
-    assert words in err and str(tmp_path / "timeseries.csv") in err

@@ -104,18 +104,6 @@ def test_seeds_that_blow_up_are_named_not_rerun(python, tmp_path):
     assert "Traceback" not in r.stderr and not (out / "ensemble.csv").exists()
 
 
-@pytest.mark.serial
-def test_refusals_name_the_option(python, tmp_path):
-    for args, words in ((["--disks", "0"], "--disks"), (["--seeds", "1", "1"], "--seeds"),
-                        (["--from-strain", "5"], "--from-strain"),
-                        (["--polydisperse", "1"], "--polydisperse"),
-                        (["--phi", "0.9"], "phi")):
-        r = run(python, *SMALL, *args, "--output", str(tmp_path / "x"),
-                demo=ROOT / "demos" / "many_particles.py")
-        assert r.returncode == 2 and words in r.stderr, (args, r.stderr)
-        assert not (tmp_path / "x" / "seed1" / "timeseries.csv").exists()
-
-
 @pytest.mark.mpi
 def test_long_run_with_repulsion_resumes_bitwise(comm, shared_tmp):
     """Six disks close together with the repulsion on, stopped at its checkpoint and resumed:

@@ -1,15 +1,25 @@
-"""Bad input to every demo is refused (issue 8): exit code 2, the option, parameter or config
-key named on stderr, no traceback, nothing written. A config never makes fdsusp import a law
-file that the command line does not name, and the picture helper imports nothing from the
-working folder.
+"""Hostile input to every entry point, in one table (issues 8, 20, 33): every demo, ``python -m
+fdsusp.post.average`` / ``post.pictures`` / ``app.sweep``, the benchmarks, the docs scripts
+and the Python API. Each row is the input, the exit code expected (2: bad input; 0 for
+``--help``) or the Python exception, and the words the message must hold (the option's own
+name first); every row is also checked for no traceback on stderr, nothing written in the
+test's folder (the output folder absent) and nothing written in /.
 
-The demos run in this process (``main(argv)``, one rank), so each refusal costs milliseconds;
-a wrongly accepted input would run a tiny case (n = 8, 10 steps) and fail the test.
+The rows run in this process (a demo's ``main(argv)``, a command's ``main``, a benchmark's
+``main`` with its argv, a docs script by ``runpy`` as ``__main__``; one rank), grouped by entry
+point into one test each (the suite's per-test clean-up costs a tenth of a second), so a
+refusal costs milliseconds; a wrongly accepted input would run a tiny case (n = 8, 10 steps)
+and fail its row. A sample of rows also runs as a user runs it, in a process of its own
+(``slow``). A config never makes fdsusp import a law file that the command line does not
+name, and the picture helper imports nothing from the working folder.
 """
 
+import importlib
+import importlib.util
 import json
+import math
 import os
-import re
+import runpy
 import subprocess
 import sys
 
@@ -93,6 +103,17 @@ TABLES = {
     "zero": b"time,shear_rate\n0,0\n0.1,0\n",
 }
 T = ["--shear", "table", "--table"]
+# Run folders with a timeseries.csv ({tmp}/NAME): a good short one, and broken ones
+SERIES = {
+    "run": "time,strain,sigma12,N1,eta_r,psi1_r\n" + "".join(
+        f"{t:g},{t:g},1.1,0.5,1.1,0.5\n" for t in (0.0, 0.1, 0.2)),
+    "s_empty": "",
+    "s_nostrain": "a,b\n1,2\n",
+    "s_header": "strain,eta_r\n",
+    "s_ragged": "strain,eta_r\n0.1,1\n0.2\n",
+    "s_words": "strain,eta_r\n0.1,x\n",
+    "s_nodefaults": "time,strain,shear_rate\n0,0,1\n1,1,1\n",
+}
 
 BAD = [
     # not finite where a finite number is meant
@@ -264,6 +285,19 @@ def files(tmp_path, monkeypatch):
         (tmp_path / f"{name}.json").write_text(text)
     for name, data in TABLES.items():
         (tmp_path / f"{name}.csv").write_bytes(data)
+    for name, arrays in (("shots", {"values": np.ones((2, 2)), "L": 1.0, "H": 1.0,
+                                    "centers": np.zeros((0, 2)), "radii": np.zeros(0),
+                                    "shift": 0.0}), ("nokeys", {"values": np.ones((2, 2))})):
+        (tmp_path / name).mkdir()
+        np.savez(tmp_path / name / "shot_000001.npz", **arrays)
+    (tmp_path / "damaged").mkdir()
+    (tmp_path / "damaged" / "shot_000001.npz").write_bytes(b"PK\x03\x04 not a zip")
+    for name, text in SERIES.items():                  # run folders of time series
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "timeseries.csv").write_text(text)
+    Parameters.of(n=8, dt=0.1, strain=0.2, demo="startup_shear.py").save(
+        tmp_path / "run" / "parameters.json")
+    (tmp_path / "dir").mkdir()
 
     def fill(args):
         out = []
@@ -292,21 +326,6 @@ def run_demo(name, argv, capsys):
 
 def test_one_rank():
     assert MPI.COMM_WORLD.size == 1
-
-
-@pytest.mark.parametrize("name, args, words", BAD,
-                         ids=[f"{n}:{' '.join(a)}" for n, a, _ in BAD])
-def test_refused(name, args, words, files, capsys):
-    folder, fill = files
-    before = listing(folder)
-    out = folder / "never"
-    code, err = run_demo(name, [*BASE, "--output", str(out), *fill(args)], capsys)
-    assert code == 2, err
-    for w in words:
-        assert w in err, err
-    assert "Traceback" not in err, err
-    assert not out.exists()
-    assert listing(folder) == before                 # nothing written anywhere in it
 
 
 def test_read_only_output_refused(tmp_path, capsys, monkeypatch):
@@ -467,7 +486,7 @@ ENTRIES = [
     ("average", ["{tmp}/run", "--from-strain", "-1"], ["--from-strain -1", "finite strain >= 0"]),
     ("average", ["{tmp}/run", "--from-strain", "nan"], ["--from-strain nan", "finite strain"]),
     ("average", ["{tmp}/run", "--from-strain", "5"], ["no rows after it", "ends at strain 0.2"]),
-    ("average", ["{tmp}/run", "--period", "0"], ["--period 0", "a number > 0 or 'auto'"]),
+    ("average", ["{tmp}/run", "--period", "0"], ["--period 0", "a finite number > 0 or 'auto'"]),
     ("average", ["{tmp}/run", "--period", "abc"], ["--period abc"]),
     ("average", ["{tmp}/run", "--columns", "nope"], ["--columns nope", "not in"]),
     ("average", ["{tmp}/run", "--batches", "3"], ["unrecognized arguments: --batches"]),
@@ -481,52 +500,6 @@ ENTRIES = [
 #: The modules of the commands: ``python -m fdsusp.<module>`` (the old spelling
 #: ``python -m fdsusp.<entry>`` still runs them).
 MODULES = {"average": "post.average", "pictures": "post.pictures", "sweep": "app.sweep"}
-
-
-@pytest.mark.parametrize("entry, args, words", ENTRIES,
-                         ids=[f"{e}:{' '.join(a)}" for e, a, _ in ENTRIES])
-def test_entry_points_refuse(entry, args, words, files, capsys):
-    """Exit 2 and a line naming the problem (after argparse's usage); no traceback, nothing
-    written."""
-    import importlib
-
-    folder, fill = files
-    shots = folder / "shots"
-    for name, arrays in (("shots", {"values": np.ones((2, 2)), "L": 1.0, "H": 1.0,
-                                    "centers": np.zeros((0, 2)), "radii": np.zeros(0),
-                                    "shift": 0.0}), ("nokeys", {"values": np.ones((2, 2))})):
-        (folder / name).mkdir()
-        np.savez(folder / name / "shot_000001.npz", **arrays)
-    (folder / "run").mkdir()
-    (folder / "run" / "timeseries.csv").write_text(
-        "time,strain,sigma12,N1,eta_r,psi1_r\n" + "".join(f"{t:g},{t:g},1.1,0.5,1.1,0.5\n"
-                                                          for t in (0.0, 0.1, 0.2)))
-    (folder / "damaged").mkdir()
-    (folder / "damaged" / "shot_000001.npz").write_bytes(b"PK\x03\x04 not a zip")
-    before = listing(folder)
-    main = importlib.import_module(f"fdsusp.{MODULES[entry]}").main
-    capsys.readouterr()
-    try:
-        code = main(fill(args))
-    except SystemExit as stop:
-        code = stop.code
-    err = capsys.readouterr().err
-    assert code == 2, err
-    for w in words:
-        assert w in " ".join(err.split()), err
-    said = [line for line in err.strip().splitlines() if not line.startswith(("usage:", " "))]
-    assert "Traceback" not in err and len(said) <= 2, err       # beside argparse's usage
-    assert listing(folder) == before and shots.is_dir()
-
-
-@pytest.mark.parametrize("entry", ["pictures", "sweep", "average"])
-def test_entry_points_help(entry, capsys):
-    import importlib
-
-    with pytest.raises(SystemExit) as stop:
-        importlib.import_module(f"fdsusp.{MODULES[entry]}").main(["--help"])
-    assert stop.value.code == 0 and f"python -m fdsusp.{MODULES[entry]}" in \
-        capsys.readouterr().out
 
 
 @pytest.mark.serial
@@ -562,7 +535,8 @@ OTHERS = [
     ("demo", "many_particles", ["--seed", "1", "2"], ["unrecognized arguments: 2"]),
     ("demo", "many_particles", ["--strain", "-1"], ["--strain", "> 0"]),
     ("demo", "many_particles", ["--from-strain", "60"], ["--from-strain", "[0, --strain 50)"]),
-    ("demo", "many_particles", ["--sample", "0.3"], ["--sample", "divide --strain 50"]),
+    ("demo", "many_particles", ["--sample", "0.3"], ["--sample", "at most half --strain 50",
+                                                      "and divide it"]),
     ("demo", "many_particles", ["--batches", "1"], ["--batches", ">= 2"]),
     ("demo", "many_particles", ["--polydisperse", "1"], ["--polydisperse", "[0, 1)"]),
     ("demo", "many_particles", ["--min-gap", "-0.1"], ["--min-gap", ">= 0"]),
@@ -613,93 +587,6 @@ OTHERS = [
 ]
 
 
-def _bench(name):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(f"fdsusp_bench_{name}",
-                                                  os.path.join(ROOT, "benchmarks", name + ".py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-@pytest.mark.parametrize("kind, name, args, words", OTHERS,
-                         ids=[f"{n}:{' '.join(a)}" for _, n, a, _ in OTHERS])
-def test_others_refuse(kind, name, args, words, tmp_path, capsys, monkeypatch):
-    """Exit 2, the problem named on stderr, no traceback, nothing written."""
-    monkeypatch.chdir(tmp_path)
-    out = tmp_path / "never"
-    capsys.readouterr()
-    try:
-        if kind == "demo":
-            code = demo(name).main(["--output", str(out), *args])
-        else:
-            monkeypatch.syspath_prepend(os.path.join(ROOT, "benchmarks"))
-            monkeypatch.setattr(sys, "argv", [f"{name}.py", *args])
-            code = _bench(name).main()
-    except SystemExit as stop:
-        code = stop.code
-    err = " ".join(capsys.readouterr().err.split())
-    assert code == 2, err
-    for w in words:
-        assert w in err, err
-    assert "Traceback" not in err
-    assert listing(tmp_path) == []
-
-
-BENCHMARKS = sorted(f[:-3] for f in os.listdir(os.path.join(ROOT, "benchmarks"))
-                    if f.endswith(".py") and f != "options.py")
-
-
-@pytest.mark.parametrize("name", BENCHMARKS)
-def test_benchmarks_help(name, capsys, monkeypatch, tmp_path):
-    """Every benchmark has --help (exit 0, its usage) and writes nothing for it."""
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.syspath_prepend(os.path.join(ROOT, "benchmarks"))
-    monkeypatch.setattr(sys, "argv", [f"{name}.py", "--help"])
-    with pytest.raises(SystemExit) as stop:
-        _bench(name).main()
-    assert stop.value.code == 0 and "usage:" in capsys.readouterr().out
-    assert listing(tmp_path) == []
-
-
-DOCS_SCRIPTS = sorted(f for f in os.listdir(os.path.join(ROOT, "docs", "scripts"))
-                      if f.endswith(".py"))
-
-
-@pytest.mark.parametrize("name", DOCS_SCRIPTS)
-def test_docs_scripts_help_and_missing_input(name, python, tmp_path):
-    """Every docs script, run as a user runs it: ``--help`` exits 0 with its usage, and a run
-    folder or file that does not exist exits 2 naming it; neither writes anything nor ends
-    in a traceback."""
-    script = os.path.join(ROOT, "docs", "scripts", name)
-    r = subprocess.run([python, script, "--help"], capture_output=True, text=True,
-                       cwd=tmp_path, timeout=120)
-    assert r.returncode == 0 and "usage:" in r.stdout, r.stderr
-    if name != "check_site.py":                 # its inputs have defaults: a missing site
-        missing = str(tmp_path / "missing")
-        argv = {"image_correction.py": [missing], "long_window.py": ["f.png", missing, "1"],
-                "repulsion.py": ["t.csv", "f.png", "1", "2", missing],
-                "ellipse_onset.py": ["t.csv", "f.png", missing]}[name]
-    else:
-        missing = str(tmp_path / "site")
-        argv = [missing]
-    r = subprocess.run([python, script, *argv], capture_output=True, text=True, cwd=tmp_path,
-                       timeout=120)
-    assert r.returncode == 2 and missing in r.stderr and "Traceback" not in r.stderr, r.stderr
-    assert listing(tmp_path) == []
-
-
-@pytest.mark.parametrize("group, value", [("fluid", {"we": 1.0}), ("numerics", {"n": 8}),
-                                          ("particles", [[0.5, 0.5, 0.1]])])
-def test_api_group_of_the_wrong_type_is_named(group, value):
-    """A dict or a list where a group goes: a TypeError naming the group and the class."""
-    from fdsusp.parameters import GROUPS
-
-    with pytest.raises(TypeError, match=rf"Parameters\({group}=...\).*{GROUPS[group].__name__}"):
-        Parameters(**{group: value})
-
-
 def test_api_step_after_close_is_an_exception(comm):
     """Simulation.advance, rows, next_step and solve after close(): a RuntimeError (was a
     segmentation fault in PETSc); the state stays readable."""
@@ -713,16 +600,6 @@ def test_api_step_after_close_is_an_exception(comm):
         with pytest.raises(RuntimeError, match="close"):
             call()
     assert sim.step == 1 and row["strain"] == pytest.approx(0.02)
-
-
-def test_output_into_a_folder_of_other_files_is_refused(tmp_path, capsys):
-    """--output a folder that holds files but no run (a system folder, a project's folder):
-    exit 2 naming them, nothing written there."""
-    (tmp_path / "notes.txt").write_text("mine")
-    code, err = run_demo("startup_shear", ["--n", "4", "--strain", "0.025", "--no-progress",
-                                           "--output", str(tmp_path)], capsys)
-    assert code == 2 and "holds files that are not a run's (notes.txt)" in err, err
-    assert listing(tmp_path) == ["notes.txt"]
 
 
 def test_overwrite_removes_the_pictures_of_another_demo(tmp_path, capsys):
@@ -749,40 +626,6 @@ def test_runner_into_a_folder_holding_a_run_is_refused(tmp_path):
     with pytest.raises(ValueError, match="the folder holds a run"):
         Runner(Simulation(P)).run(progress=False)
     assert (tmp_path / "run" / "timeseries.csv").read_bytes() == before
-
-
-def test_ellipse_orbits_refuses_too_many_steps(tmp_path, capsys):
-    """--periods so large that a case has more than 1e8 steps: exit 2 before any case runs
-    (was a hang), nothing written."""
-    code, err = run_demo("ellipse_orbits", ["--periods", "1e9", "--n", "4", "--no-progress",
-                                            "--output", str(tmp_path / "o")], capsys)
-    assert code == 2 and "more than 1e+08" in err, err
-    assert listing(tmp_path) == []
-
-
-@pytest.mark.parametrize("name, argv, words", [
-    ("single_particle", ["--paper", "--n", "8", "--dt", "0.01"], "--n, --dt with --paper"),
-    ("many_particles", ["--seed", "2", "--seeds", "1", "3"], "not allowed with argument"),
-    ("ellipse_orbits", ["--we", "1", "--newtonian"], "--we, --newtonian: each case sets"),
-    ("ellipse_orbits", ["--strain", "3"], "--strain: each case sets"),
-    ("ellipse", ["--movie", "0"], "the strain between frames must be > 0"),
-    ("steady_rheology", ["--radii", "0.2", "--we", "0.5", "--petsc-option", "pc_type=lu"],
-     "pc_type (--petsc-option): the saddle solve"),
-    ("steady_rheology", ["--radii", "0.2", "--we", "0.5", "--write-every", "0"],
-     "write_every = 0 must be an integer >= 1"),
-])
-def test_options_that_would_be_ignored_are_refused(tmp_path, capsys, name, argv, words):
-    """An option that the others override is refused by name (exit 2), never dropped."""
-    code, err = run_demo(name, [*argv, "--output", str(tmp_path / "o")], capsys)
-    assert code == 2 and words in err, err
-    assert listing(tmp_path) == []
-
-
-@pytest.mark.parametrize("rate", [0.0, -1.0])
-def test_a_rate_of_zero_or_below_is_named(rate):
-    """shear_rate <= 0 through the API: named as such (was "out of floating-point range")."""
-    with pytest.raises(ValueError, match=rf"shear_rate = {rate:g}: must be > 0 \(time"):
-        Parameters.of(shear_rate=rate).check()
 
 
 def test_sweep_worker_stopped_outside_a_case_is_not_failed(tmp_path, monkeypatch, capsys):
@@ -814,17 +657,6 @@ def _ellipse(a, b, angle=0.0):
 
 
 @pytest.mark.parametrize("body, words", [
-    (_ellipse(0.2, 1e-300), "its smallest half-width 1e-300 is under 0.25 of a cell"),
-    (_ellipse(0.2, 0.01), "bodies[0] (ellipse): its smallest half-width 0.01 is under 0.25"),
-    (_ellipse(0.2, 0.1, 1e9), "angle must be in [-1000, 1000] rad"),
-])
-def test_bodies_get_the_refusals_disks_get(body, words):
-    """The refusals come from the shape (its inner distance), so an ellipse gets a disk's."""
-    with pytest.raises(ValueError, match=re.escape(words)):
-        Parameters.of(n=16, bodies=[body]).check()
-
-
-@pytest.mark.parametrize("body, words", [
     (_ellipse(0.2, 0.05), "bodies[0] (ellipse): its smallest half-width 0.05 is only 0.8 cells"),
     (_ellipse(0.49, 0.2), "its reach 0.49 leaves 0.02 (0.32 cells) between the body and its "
                           "periodic image"),
@@ -835,34 +667,325 @@ def test_bodies_get_the_warnings_disks_get(body, words):
     assert any(words in w for w in P.particles.warnings(1.0, 1.0, 16))
 
 
-@pytest.mark.parametrize("option, words", [
-    ("ksp_type=cg", "ksp_type (--petsc-option): the saddle solve is an LU factorisation"),
-    ("pc_type=jacobi", "pc_type (--petsc-option): the saddle solve"),
-    ("pc_factor_mat_solver_type=superlu", "not change its type"),
-    ("mat_mumps_icntl_14=abc", "mat_mumps_icntl_14 = 'abc' (--petsc-option): MUMPS takes an "
-                               "integer there"),
-    ("mat_mumps_cntl_1=x", "MUMPS takes a number there"),
-])
-def test_petsc_options_that_change_the_solver_or_are_malformed(tmp_path, capsys, option, words):
-    """--petsc-option that would change the solver's type, or a MUMPS value of the wrong kind:
-    exit 2 naming the option, before PETSc sees it (was a traceback of PETSc, or MUMPS blamed
-    for the user's option)."""
-    code, err = run_demo("single_particle", ["--petsc-option", option, "--n", "4", "--strain",
-                                             "0.02", "--output", str(tmp_path / "o")], capsys)
-    assert code == 2 and words in " ".join(err.split()), err
-    assert listing(tmp_path) == []
+# ---------------------------------------------------------------------------------------
+# The table: (entry point, input, exit code or exception, words). The entry points:
+# "demo:NAME" (demos/NAME.py's main, given --output in the test's folder first unless the
+# input resumes), "module:NAME" (python -m fdsusp.<MODULES[NAME]>), "bench:NAME"
+# (benchmarks/NAME.py), "script:NAME" (docs/scripts/NAME.py), "tutorial" (demos/tutorial.py,
+# a script) and "api" (the input is a function of the test's folder). A word starting with
+# "!" must not be in the message (another demo's option, a wrong cause).
+BENCHMARKS = sorted(f[:-3] for f in os.listdir(os.path.join(ROOT, "benchmarks"))
+                    if f.endswith(".py") and f != "options.py")
+DOCS_SCRIPTS = sorted(f[:-3] for f in os.listdir(os.path.join(ROOT, "docs", "scripts"))
+                      if f.endswith(".py"))
+DEMOS = sorted(f[:-3] for f in os.listdir(os.path.join(ROOT, "demos"))
+               if f.endswith(".py") and f != "tutorial.py")
+# a short ensemble of one disk, a short orbit study and a small sweep: run only if wrongly
+# accepted
+MANY = ["--disks", "1", "--n", "8", "--dt", "0.02", "--strain", "0.4", "--from-strain", "0.2",
+        "--sample", "0.2", "--no-progress"]
+ORBITS = ["--n", "25", "--ratios", "2", "--we-list", "0", "--periods", "1.01", "--no-progress"]
+STEADY = ["--radii", "0.2", "--we", "0.5", "--n", "8", "--no-progress"]
+_SIM: list = []
 
 
-@pytest.mark.parametrize("particles, words", [
-    ({"disks": [[]]}, "disks = [[]]: each disk is [x, y, radius], three numbers"),
-    ({"disks": [["0.5", 0.5, 0.1]]},
-     "disks = [['0.5', 0.5, 0.1]]: must be a list of lists of numbers"),
-    ({"bodies": [{}]}, "bodies[0] = {}: give {\"shape\""),
-    ({"bodies": [{"shape": "ellipse", "center": ["a", 0.5], "axes": [0.2, 0.1]}]},
-     "centre must be [x, y] in [0, L)"),
-])
-def test_records_of_bodies_with_holes_are_named(particles, words):
-    """Empty or non-numeric disks and bodies (a record edited by hand, the API): a ValueError
-    naming them (was 'not enough values to unpack', 'could not convert string')."""
-    with pytest.raises(ValueError, match=re.escape(words)):
-        Parameters.of(n=16, **particles).check()
+def _sim():
+    """A small simulation shared by the API's rows (stepped in memory, writing nothing)."""
+    from fdsusp.run.simulation import Simulation
+
+    if not _SIM:
+        _SIM.append(Simulation(Parameters.of(n=4, dt=0.02, strain=0.04)))
+    return _SIM[0]
+
+
+def _runner(folder, **flat):
+    from fdsusp.run.runner import Runner
+    from fdsusp.run.simulation import Simulation
+
+    Runner(Simulation(Parameters.of(n=4, dt=0.02, strain=0.04, **flat))).run(progress=False)
+
+
+def _api(make):
+    def call(folder):
+        from fdsusp.run.runner import Runner
+        from fdsusp.run.simulation import Simulation
+
+        make(folder, Simulation, Runner)
+    return call
+
+
+MORE = [
+    # options that another would make meaningless, or that would be ignored (kind 2)
+    ("demo:single_particle", ["--paper", "--n", "8", "--dt", "0.01"], 2,
+     ["--n, --dt with --paper"]),
+    ("demo:many_particles", ["--seed", "2", "--seeds", "1", "3"], 2,
+     ["--seed", "not allowed with argument"]),
+    ("demo:ellipse_orbits", ["--we", "1", "--newtonian"], 2, ["--we, --newtonian: each case"]),
+    ("demo:ellipse_orbits", ["--strain", "3"], 2, ["--strain: each case sets"]),
+    ("demo:ellipse", ["--movie", "0"], 2, ["--movie", "the strain between frames must be > 0"]),
+    ("demo:steady_rheology", [*STEADY, "--petsc-option", "pc_type=lu"], 2,
+     ["pc_type (--petsc-option): the saddle solve"]),
+    ("demo:steady_rheology", [*STEADY, "--write-every", "0"], 2,
+     ["write_every = 0 must be an integer >= 1"]),
+    # PETSc options that change the solver's type or are malformed (kind 4)
+    ("demo:single_particle", [*BASE, "--petsc-option", "ksp_type=cg"], 2,
+     ["ksp_type (--petsc-option): the saddle solve is an LU factorisation"]),
+    ("demo:single_particle", [*BASE, "--petsc-option", "pc_type=jacobi"], 2,
+     ["pc_type (--petsc-option): the saddle solve"]),
+    ("demo:single_particle", [*BASE, "--petsc-option", "pc_factor_mat_solver_type=superlu"], 2,
+     ["--petsc-option", "not change its type"]),
+    ("demo:single_particle", [*BASE, "--petsc-option", "mat_mumps_icntl_14=abc"], 2,
+     ["mat_mumps_icntl_14 = 'abc' (--petsc-option): MUMPS takes an integer there"]),
+    ("demo:single_particle", [*BASE, "--petsc-option", "mat_mumps_cntl_1=x"], 2,
+     ["--petsc-option", "MUMPS takes a number there"]),
+    # bounds and folders (kind 6)
+    ("demo:ellipse_orbits", ["--periods", "1e9", "--n", "4"], 2, ["more than 1e+08"]),
+    ("demo:startup_shear", [*BASE, "--output", "{tmp}"], 2,
+     ["--output", "holds files that are not a run's", "a folder of its own"]),
+    ("demo:many_particles", [*MANY, "--output", "{tmp}"], 2,
+     ["--output", "holds files that are not this study's"]),
+    ("demo:many_particles", [*MANY, "--output", "{tmp}/file"], 2, ["--output", "existing file"]),
+    ("demo:steady_rheology", [*STEADY, "--output", "{tmp}"], 2,
+     ["--output", "holds files that are not this study's"]),
+    ("demo:steady_rheology", [*STEADY, "--output", "{tmp}/file"], 2,
+     ["--output", "existing file"]),
+    ("demo:ellipse_orbits", [*ORBITS, "--output", "{tmp}"], 2,
+     ["--output", "holds files that are not this study's"]),
+    ("demo:ellipse_orbits", [*ORBITS, "--output", "{tmp}/file"], 2,
+     ["--output", "existing file"]),
+    ("demo:ellipse_orbits", ["--periods", "inf"], 2, ["--periods", "finite"]),
+    ("demo:ellipse_orbits", ["--ratios", "inf"], 2, ["--ratios", "finite"]),
+    ("demo:ellipse_orbits", ["--we-list", "inf"], 2, ["--we-list", "finite"]),
+    ("demo:many_particles", ["--strain", "inf"], 2, ["--strain", "finite"]),
+    ("demo:many_particles", ["--min-gap", "inf"], 2, ["--min-gap", "finite"]),
+    # misleading words (kind 5): the option the user gave, and no other demo's
+    ("demo:many_particles", ["--sample", "inf"], 2, ["--sample", "!--max-strain"]),
+    ("demo:many_particles", ["--sample", "40"], 2, ["--sample", "at most half --strain 50",
+                                                    "!--max-strain"]),
+    ("demo:ellipse_orbits", ["--n", "25", "--ratios", "2", "--we-list", "1e-6"], 2,
+     ["(--dt)", "allowed: dt <= 7.5e-07"]),
+    ("demo:two_particles", [*BASE, "--we", "0.001"], 2, ["(--dt)", "allowed: dt <="]),
+    ("demo:single_particle", [*BASE, "--strain", "0"], 2,
+     ["strain = 0 (--strain)", "must be > 0", "!floating-point"]),
+    ("demo:startup_shear", [*BASE, "--strain", "-1"], 2,
+     ["strain = -1 (--strain)", "!floating-point"]),
+    # the tutorial is a script: --help is help, and its folder is checked before it runs
+    ("tutorial", ["--help"], 0, ["usage:", "output"]),
+    ("tutorial", ["{tmp}/file"], 2, ["{tmp}/file", "existing file", "!--output"]),
+    ("tutorial", ["{tmp}"], 2, ["holds files"]),
+    ("tutorial", ["a", "b"], 2, ["unrecognized arguments: b"]),
+    # --help is help everywhere (kind 7)
+    *[(f"demo:{name}", ["--help"], 0, ["usage:"]) for name in DEMOS],
+    *[(f"module:{m}", ["--help"], 0, [f"python -m fdsusp.{MODULES[m]}"]) for m in MODULES],
+    *[(f"bench:{name}", ["--help"], 0, ["usage:"]) for name in BENCHMARKS],
+    *[(f"script:{name}", ["--help"], 0, ["usage:"]) for name in DOCS_SCRIPTS],
+    # the docs scripts on missing, empty, foreign or too short inputs, folders for files
+    ("script:image_correction", ["{tmp}/missing"], 2, ["{tmp}/missing"]),
+    ("script:image_correction", ["{tmp}/run"], 2, ["a run without the repulsion"]),
+    ("script:image_correction", ["{tmp}/run", "--from", "nan"], 2, ["--from nan"]),
+    ("script:image_correction", ["{tmp}/run", "--to", "nan"], 2, ["--to nan"]),
+    ("script:image_correction", ["{tmp}/run", "--csv", "{tmp}/dir"], 2, ["--csv", "a folder"]),
+    ("script:long_window", ["{tmp}/f.png", "{tmp}/missing", "1"], 2, ["{tmp}/missing"]),
+    ("script:long_window", ["{tmp}/f.png", "{tmp}/run", "nan"], 2, ["start strain nan"]),
+    ("script:long_window", ["{tmp}/f.png", "{tmp}/run", "100"], 2,
+     ["start strain 100", "5 whole periods after it", "ends at strain 0.2"]),
+    ("script:long_window", ["{tmp}/f.png", "{tmp}/run", "abc"], 2,
+     ["start strain 'abc' is not a number"]),
+    ("script:long_window", ["{tmp}/dir", "{tmp}/run", "0"], 2, ["dir: a folder"]),
+    ("script:repulsion", ["{tmp}/t.csv", "{tmp}/f.png", "1", "2", "{tmp}/missing"], 2,
+     ["{tmp}/missing"]),
+    ("script:repulsion", ["{tmp}/t.csv", "{tmp}/f.png", "0.1", "0.2", "{tmp}/run"], 2,
+     ["a run of 0 disk(s)"]),
+    ("script:repulsion", ["{tmp}/t.csv", "{tmp}/f.png", "nan", "0.2", "{tmp}/run"], 2,
+     ["start nan"]),
+    ("script:repulsion", ["{tmp}/t.csv", "{tmp}/f.png", "0.2", "0.1", "{tmp}/run"], 2,
+     ["start 0.2 must be below stop 0.1"]),
+    ("script:repulsion", ["{tmp}/dir", "{tmp}/f.png", "0.1", "0.2", "{tmp}/run"], 2,
+     ["dir: a folder"]),
+    ("script:ellipse_onset", ["{tmp}/t.csv", "{tmp}/f.png", "{tmp}/missing"], 2,
+     ["{tmp}/missing"]),
+    ("script:ellipse_onset", ["{tmp}/o.csv", "{tmp}/o.png", "{tab:empty}"], 2,
+     ["no case of a/b = 4"]),
+    ("script:ellipse_onset", ["{tmp}/o.csv", "{tmp}/o.png", "{tab:words}"], 2,
+     ["'ratio': not an orbits.csv"]),
+    ("script:ellipse_onset", ["{tmp}/o.csv", "{tmp}/o.png", "{tmp}/dir"], 2,
+     ["dir/parameters.json: no such file"]),
+    ("script:ellipse_onset", ["{tmp}/o.csv", "{tmp}/o.png", "{tmp}/run"], 2,
+     ["a run of startup_shear.py, not of ellipse_orbits.py"]),
+    ("script:ellipse_onset", ["{tmp}/dir", "{tmp}/o.png", "{tmp}/run"], 2, ["dir: a folder"]),
+    ("script:check_site", ["{tmp}/site"], 2, ["{tmp}/site"]),
+    ("script:check_site", ["--nope"], 2, ["unrecognized arguments: --nope"]),
+    # python -m fdsusp.post.average on broken or short series (kind 4)
+    ("module:average", ["{tmp}/run", "--period", "-1"], 2, ["--period -1"]),
+    ("module:average", ["{tmp}/run", "--period", "inf"], 2, ["--period inf", "finite"]),
+    ("module:average", ["{tmp}/run", "--period", "1e-300"], 2,
+     ["--period 1e-300", "more periods than the 3 rows"]),
+    ("module:average", ["{tmp}/s_empty"], 2, ["s_empty/timeseries.csv",
+                                              "no header with a strain column"]),
+    ("module:average", ["{tmp}/s_nostrain"], 2, ["no header with a strain column"]),
+    ("module:average", ["{tmp}/s_header"], 2, ["s_header/timeseries.csv", "no rows yet"]),
+    ("module:average", ["{tmp}/s_ragged"], 2, ["row 3 has 1 values, the header 2"]),
+    ("module:average", ["{tmp}/s_words"], 2, ["row 2 holds a value that is not a number"]),
+    ("module:average", ["{tmp}/s_nodefaults"], 2, ["none of the default columns",
+                                                   "--columns"]),
+    # the Python API: an exception naming the argument, never a crash
+    ("api", lambda d: Parameters(fluid={"we": 1.0}), TypeError,
+     ["Parameters(fluid=...)", "Fluid"]),
+    ("api", lambda d: Parameters(numerics={"n": 8}), TypeError,
+     ["Parameters(numerics=...)", "Numerics"]),
+    ("api", lambda d: Parameters(particles=[[0.5, 0.5, 0.1]]), TypeError,
+     ["Parameters(particles=...)", "Particles"]),
+    ("api", lambda d: Parameters.of(shear_rate=0.0).check(), ValueError,
+     ["shear_rate = 0: must be > 0 (time"]),
+    ("api", lambda d: Parameters.of(shear_rate=-1.0).check(), ValueError,
+     ["shear_rate = -1: must be > 0 (time"]),
+    ("api", lambda d: Parameters.of(n="8").check(), ValueError, ["n = '8'", "integer"]),
+    ("api", lambda d: Parameters.of(frobnicate=1), ValueError, ["'frobnicate'"]),
+    ("api", lambda d: Parameters.of(strain=-1.0).check(), ValueError, ["strain = -1", "> 0"]),
+    ("api", lambda d: Parameters.from_file(d / "dir"), ValueError, ["dir: is a folder"]),
+    ("api", lambda d: Parameters.of(n=16, bodies=[_ellipse(0.2, 1e-300)]).check(), ValueError,
+     ["its smallest half-width 1e-300 is under 0.25 of a cell"]),
+    ("api", lambda d: Parameters.of(n=16, bodies=[_ellipse(0.2, 0.01)]).check(), ValueError,
+     ["bodies[0] (ellipse): its smallest half-width 0.01 is under 0.25"]),
+    ("api", lambda d: Parameters.of(n=16, bodies=[_ellipse(0.2, 0.1, 1e9)]).check(),
+     ValueError, ["angle must be in [-1000, 1000] rad"]),
+    ("api", lambda d: Parameters.of(n=16, disks=[[]]).check(), ValueError,
+     ["disks = [[]]: each disk is [x, y, radius], three numbers"]),
+    ("api", lambda d: Parameters.of(n=16, disks=[["0.5", 0.5, 0.1]]).check(), ValueError,
+     ["disks = [['0.5', 0.5, 0.1]]: must be a list of lists of numbers"]),
+    ("api", lambda d: Parameters.of(n=16, bodies=[{}]).check(), ValueError,
+     ['bodies[0] = {}: give {"shape"']),
+    ("api", lambda d: Parameters.of(n=16, bodies=[{"shape": "ellipse", "center": ["a", 0.5],
+                                                   "axes": [0.2, 0.1]}]).check(), ValueError,
+     ["centre must be [x, y] in [0, L)"]),
+    ("api", _api(lambda d, Simulation, Runner: Simulation({"n": 4})), TypeError,
+     ["Simulation(params)", "a dict where a fdsusp.Parameters goes"]),
+    ("api", _api(lambda d, Simulation, Runner: Simulation(Parameters.of(n=4), comm=3)),
+     TypeError, ["Simulation(comm=...)"]),
+    ("api", _api(lambda d, Simulation, Runner: Runner(None)), TypeError, ["Runner(sim)"]),
+    ("api", _api(lambda d, Simulation, Runner: Runner(Parameters.of(n=4))), TypeError,
+     ["Runner(sim)", "a Parameters where a fdsusp.Simulation goes"]),
+    ("api", _api(lambda d, Simulation, Runner: Runner(_sim(), observers=[1])), TypeError,
+     ["Runner(observers=...)"]),
+    ("api", lambda d: _sim().advance(until=math.nan), ValueError, ["until = nan"]),
+    ("api", lambda d: _sim().advance(until=math.inf), ValueError, ["until = inf"]),
+    ("api", lambda d: _sim().advance(until="1"), ValueError, ["until = '1'"]),
+    ("api", lambda d: _sim().advance(until=1e9), ValueError,
+     ["until = 1e+09", "more than 1e+08"]),
+    ("api", lambda d: _runner(d, output=str(d)), ValueError,
+     ["holds files that are not a run's"]),
+    ("api", lambda d: _runner(d, output=str(d / "file")), ValueError, ["existing file"]),
+]
+
+ROWS = ([(f"demo:{name}", [*BASE, *args], 2, words) for name, args, words in BAD]
+        + [(f"module:{entry}", args, 2, words) for entry, args, words in ENTRIES]
+        + [(f"{kind}:{name}", args, 2, words) for kind, name, args, words in OTHERS]
+        + MORE)
+
+
+def _call(entry, argv, folder, monkeypatch):
+    """The exit code of one entry point given argv, in this process (SystemExit's code)."""
+    kind, _, name = entry.partition(":")
+    try:
+        if kind == "demo":
+            given = "--resume" in argv or argv == ["--help"]
+            return demo(name).main(argv if given else ["--output", str(folder / "never"),
+                                                       *argv])
+        if kind == "module":
+            return importlib.import_module(f"fdsusp.{MODULES[name]}").main(argv)
+        if kind == "bench":
+            monkeypatch.setattr(sys, "argv", [f"{name}.py", *argv])
+            spec = importlib.util.spec_from_file_location(
+                f"fdsusp_bench_{name}", os.path.join(ROOT, "benchmarks", name + ".py"))
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            return module.main()
+        path = os.path.join(ROOT, "demos", "tutorial.py") if kind == "tutorial" else \
+            os.path.join(ROOT, "docs", "scripts", name + ".py")
+        monkeypatch.setattr(sys, "argv", [path, *argv])
+        runpy.run_path(path, run_name="__main__")
+        return 0
+    except SystemExit as stop:
+        return stop.code
+
+
+def _row(entry, given, expect, words, folder, fill, capsys, monkeypatch) -> str | None:
+    """Run a row; what is wrong with the outcome, or None."""
+    before, root = listing(folder), sorted(os.listdir("/"))
+    capsys.readouterr()
+    if entry == "api":
+        try:
+            given(folder)
+            said, got = "", "no exception"
+        except Exception as err:                       # the row says which
+            said, got = str(err), type(err)
+        out, err = capsys.readouterr()
+    else:
+        words = fill(words)
+        got = _call(entry, fill(given), folder, monkeypatch)
+        out, err = capsys.readouterr()
+        said = out if expect == 0 else err
+    said = " ".join(said.split())
+    if got != expect:
+        return f"got {got}, not {expect}: {said[-400:]}"
+    wrong = [w for w in words if (w[1:] in said if w.startswith("!") else w not in said)]
+    if wrong:
+        return f"the message lacks (or has) {wrong}: {said[-400:]}"
+    if "Traceback" in err:
+        return f"a traceback: {err[-400:]}"
+    if listing(folder) != before:
+        return f"wrote {sorted(set(listing(folder)) ^ set(before))[:5]}"
+    if sorted(os.listdir("/")) != root:
+        return "wrote into /"
+    return None
+
+
+ENTRY_POINTS = sorted({r[0] for r in ROWS})
+
+
+@pytest.mark.parametrize("entry", ENTRY_POINTS)
+def test_hostile_input(entry, files, capsys, monkeypatch):
+    """Every row of the entry point: the exit code (or exception) and words of its row, no
+    traceback, nothing written."""
+    folder, fill = files
+    monkeypatch.chdir(folder)
+    monkeypatch.syspath_prepend(os.path.join(ROOT, "benchmarks"))
+    rows = [r for r in ROWS if r[0] == entry]
+    failed = [f"{given if entry != 'api' else k}: {why}" for k, (_, given, expect, words)
+              in enumerate(rows)
+              if (why := _row(entry, given, expect, words, folder, fill, capsys, monkeypatch))]
+    assert not failed, "\n".join(failed)
+
+
+def test_every_entry_point_has_rows():
+    """Every demo, command, benchmark and docs script has rows, --help among them."""
+    want = ({f"demo:{d}" for d in DEMOS} | {f"module:{m}" for m in MODULES}
+            | {f"bench:{b}" for b in BENCHMARKS} | {f"script:{s}" for s in DOCS_SCRIPTS}
+            | {"tutorial", "api"})
+    assert want <= set(ENTRY_POINTS)
+    helped = {r[0] for r in ROWS if r[1] == ["--help"] and r[2] == 0}
+    assert want - {"api"} <= helped
+
+
+# A sample of the rows run as a user runs them, each in a process of its own: the process's
+# exit code and its stderr are the point.
+SAMPLE = [("demos/single_particle.py", ["--we", "abc"], 2, "--we"),
+          ("demos/tutorial.py", ["--help"], 0, "usage:"),
+          ("demos/many_particles.py", ["--sample", "inf"], 2, "--sample"),
+          ("benchmarks/steps.py", ["--n", "0"], 2, "--n"),
+          ("docs/scripts/repulsion.py", ["t.csv", "f.png", "0.1", "0.2", "missing"], 2,
+           "missing"),
+          ("-m fdsusp.post.average", ["missing"], 2, "missing")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script, argv, code, word", SAMPLE, ids=[s for s, *_ in SAMPLE])
+def test_a_sample_as_processes(script, argv, code, word, python, tmp_path):
+    """The exit code and the message of the process, no traceback, nothing written."""
+    cmd = [python, *script.split()] if script.startswith("-m") else \
+        [python, os.path.join(ROOT, script)]
+    r = subprocess.run([*cmd, *argv], capture_output=True, text=True, cwd=tmp_path,
+                       timeout=300)
+    said = r.stdout if code == 0 else r.stderr
+    assert r.returncode == code and word in said, r.stderr
+    assert "Traceback" not in r.stderr and listing(tmp_path) == []
