@@ -149,9 +149,12 @@ def main(argv=None) -> int:
     out = Path(P0.output.folder)
     params = {(r, w): case(P0, r, w, a.major, a.periods, out) for r in a.ratios for w in a.we_list}
     try:
-        for P in params.values():
-            P.check()
-            check_reach(P)
+        for (r, w), P in params.items():
+            try:
+                P.check()
+                check_reach(P)
+            except ValueError as err:
+                raise ValueError(f"the case a/b = {r:g}, We = {w:g}: {err}") from None
         check_study(out, ["orbits.csv", *(Path(P.output.folder).name for P in params.values())])
     except ValueError as err:
         if comm.rank == 0:

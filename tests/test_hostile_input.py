@@ -714,6 +714,68 @@ def _api(make):
     return call
 
 
+# The demos' own refusals, once each a process of its own (tests/test_startup_demo.py,
+# test_particle_demo.py, test_steady.py): (input, words)
+PLAIN = ["--substeps", "1", "--eta-x", "0"]
+STARTUP = [
+    (["--we", "-0.5"], ["we = -0.5", "lam", "> 0"]),
+    (["--we", "0"], ["we", "> 0"]),
+    (["--eta-s", "-1"], ["eta_s", ">= 0"]),
+    (["--eta-p", "-0.1"], ["eta_p", ">= 0"]),
+    (["--n", "1"], ["n = 1", ">= 2"]),
+    # the paper's scheme (one stress step a flow solve; auto substeps would take these)
+    (["--dt", "0.5", "--substeps", "1"], ["Courant", "dt <="]),
+    (["--we", "0.05", "--n", "2", "--dt", "0.1", "--substeps", "1"], ["lam", "dt"]),
+    (["--law", "no_such_law"], ["no_such_law", "oldroyd_b"]),
+    (["--frobnicate", "1"], ["unrecognized", "--frobnicate"]),
+]
+PARTICLE = [
+    (["--radius", "0"], ["radius = 0", "(0, 0.5)"]),
+    (["--radius", "-0.1"], ["radius = -0.1", "(0, 0.5)"]),
+    (["--radius", "0.5"], ["radius = 0.5", "(0, 0.5)"]),
+    (["--points", "6"], ["points", ">= 8"]),
+    (["--center", "1.2", "0.5"], ["centre", "[0, 1)"]),
+    (["--we", "0"], ["we", "> 0"]),
+    (["--shear", "reversal", "--reverse-at", "5"], ["reverse_at = 5", "(0, 2)"]),
+    (["--shear", "oscillatory", "--frequency", "0"], ["frequency = 0", "> 0"]),
+    (["--shear", "sideways"], ["--shear", "invalid choice"]),
+    (["--repulsion", "-1", "--repulsion-range", "0.1"], ["repulsion = -1", ">= 0"]),
+    (["--repulsion", "1"], ["repulsion_range", "both"]),
+    (["--snapshots", "3"], ["snapshots", "[0, 2]"]),
+    (["--newtonian", "--snapshots", "1"], ["snapshots", "newtonian"]),
+    (["--newtonian", "--movie"], ["movie", "newtonian"]),
+    # the paper's scheme (one stress step a flow solve, no both-sides diffusion)
+    (["--we", "0.05", "--dt", "0.01", *PLAIN], ["dt = 0.01", "(1 + eta_p/eta_s) = 0.00625",
+                                                "disks"]),
+    (["--we", "0.05", "--dt", "0.005", "--eta-s", "0.2", "--eta-p", "0.8", *PLAIN],
+     ["dt = 0.005", "= 0.0025"]),
+    # the demo's scheme: c = dt (1 + eta_p/eta_s) / lam <= 1.5 with both-sides diffusion
+    (["--we", "0.05", "--dt", "0.05"], ["dt = 0.05", "1.5 lam / (1 + eta_p/eta_s) = 0.0375"]),
+    (["--movie", "-1"], ["movie = -1", "[0.02, 2]"]),            # [dt, strain]
+    (["--movie", "3"], ["movie = 3", "[0.02, 2]"]),
+]
+SWEEP = [
+    (["--radii", "0.5"], ["--radii 0.5", "(0, 0.5)"]),
+    (["--radii", "0", "0.2"], ["--radii 0", "(0, 0.5)"]),
+    (["--radii", "-0.1"], ["--radii -0.1"]),
+    (["--radii"], ["--radii", "expected at least one argument"]),
+    (["--radii", "0.2", "0.2"], ["--radii 0.2 0.2", "twice"]),
+    (["--we", "0"], ["--we 0", "> 0"]),
+    (["--we", "1", "-2"], ["--we -2", "> 0"]),
+    (["--jobs", "0"], ["--jobs 0", ">= 1"]),
+    (["--ranks-per-case", "0"], ["--ranks-per-case 0", "divide"]),
+    (["--ranks-per-case", "3"], ["--ranks-per-case 3", "divide"]),
+    (["--tol", "0"], ["--tol 0", "> 0"]),
+    (["--max-strain", "1"], ["--max-strain 1", "2 periods"]),
+    (["--dt", "0.03"], ["--dt 0.03", "whole number of steps"]),
+    (["--n", "1"], ["n = 1", ">= 2"]),
+    (["--we", "0.01", "--dt", "0.01", "--substeps", "1"],
+     ["dt = 0.01", "dt > 0.005, the limit of law 'oldroyd_b'"]),
+    (["--substeps", "0"], ["substeps = 0", "--substeps"]),
+    (["--points", "6"], ["points", ">= 8"]),
+]
+
+
 MORE = [
     # options that another would make meaningless, or that would be ignored (kind 2)
     ("demo:single_particle", ["--paper", "--n", "8", "--dt", "0.01"], 2,
@@ -769,6 +831,12 @@ MORE = [
      ["strain = 0 (--strain)", "must be > 0", "!floating-point"]),
     ("demo:startup_shear", [*BASE, "--strain", "-1"], 2,
      ["strain = -1 (--strain)", "!floating-point"]),
+    ("demo:single_particle", [*BASE, "--eta-x", "1e300"], 2,
+     ["eta_x = 1e+300 (--eta-x): at most 1e+06 (eta_s + eta_p)"]),
+    ("demo:single_particle", [*BASE, "--n", "99999999999999999999"], 2,
+     ["n = 99999999999999999999 (--n): at most 100000"]),
+    ("demo:ellipse_orbits", [*ORBITS, "--snapshots", "1"], 2,
+     ["the case a/b = 2, We = 0:", "snapshots"]),
     # the tutorial is a script: --help is help, and its folder is checked before it runs
     ("tutorial", ["--help"], 0, ["usage:", "output"]),
     ("tutorial", ["{tmp}/file"], 2, ["{tmp}/file", "existing file", "!--output"]),
@@ -880,6 +948,11 @@ MORE = [
 ROWS = ([(f"demo:{name}", [*BASE, *args], 2, words) for name, args, words in BAD]
         + [(f"module:{entry}", args, 2, words) for entry, args, words in ENTRIES]
         + [(f"{kind}:{name}", args, 2, words) for kind, name, args, words in OTHERS]
+        + [("demo:startup_shear", [*args, "--no-progress"], 2, words) for args, words in STARTUP]
+        + [("demo:single_particle", [*args, "--no-progress"], 2, words)
+           for args, words in PARTICLE]
+        + [("demo:steady_rheology", ["--n", "8", *args, "--no-progress"], 2, words)
+           for args, words in SWEEP]
         + MORE)
 
 

@@ -42,41 +42,6 @@ def test_outputs(python, tmp_path):
         assert (x[:, :2] >= 0).all() and (x[:, :2] <= 1).all()   # relocated into the cell
 
 
-@pytest.mark.serial
-@pytest.mark.parametrize("args, words", [
-    (["--radius", "0"], ["radius = 0", "(0, 0.5)"]),
-    (["--radius", "-0.1"], ["radius = -0.1", "(0, 0.5)"]),
-    (["--radius", "0.5"], ["radius = 0.5", "(0, 0.5)"]),
-    (["--points", "6"], ["points", ">= 8"]),
-    (["--center", "1.2", "0.5"], ["centre", "[0, 1)"]),
-    (["--we", "0"], ["we", "> 0"]),
-    (["--shear", "reversal", "--reverse-at", "5"], ["reverse_at = 5", "(0, 2)"]),
-    (["--shear", "oscillatory", "--frequency", "0"], ["frequency = 0", "> 0"]),
-    (["--shear", "sideways"], ["--shear", "invalid choice"]),
-    (["--repulsion", "-1", "--repulsion-range", "0.1"], ["repulsion = -1", ">= 0"]),
-    (["--repulsion", "1"], ["repulsion_range", "both"]),
-    (["--snapshots", "3"], ["snapshots", "[0, 2]"]),
-    (["--newtonian", "--snapshots", "1"], ["snapshots", "newtonian"]),
-    (["--newtonian", "--movie"], ["movie", "newtonian"]),
-    # the paper's scheme (one stress step a flow solve, no both-sides diffusion)
-    (["--we", "0.05", "--dt", "0.01", *PLAIN], ["dt = 0.01", "(1 + eta_p/eta_s) = 0.00625",
-                                                "disks"]),
-    (["--we", "0.05", "--dt", "0.005", "--eta-s", "0.2", "--eta-p", "0.8", *PLAIN],
-     ["dt = 0.005", "= 0.0025"]),
-    # the demo's scheme: c = dt (1 + eta_p/eta_s) / lam <= 1.5 with both-sides diffusion
-    (["--we", "0.05", "--dt", "0.05"], ["dt = 0.05", "1.5 lam / (1 + eta_p/eta_s) = 0.0375"]),
-    (["--movie", "-1"], ["movie = -1", "[0.02, 2]"]),            # [dt, strain]
-    (["--movie", "3"], ["movie = 3", "[0.02, 2]"]),
-])
-def test_bad_input_refused(python, tmp_path, args, words):
-    out = tmp_path / "never"
-    r = run(python, *args, "--output", str(out), "--no-progress", demo=DEMO)
-    assert r.returncode == 2
-    for w in words:
-        assert w in r.stderr, r.stderr
-    assert not out.exists()
-
-
 @pytest.mark.parametrize("disks", [
     [[0.5, 0.5, 0.2], [0.8, 0.5, 0.15]],                   # plainly
     [[0.5, 0.97, 0.1], [0.52, 0.04, 0.1]],                 # through the top and bottom

@@ -46,27 +46,6 @@ def test_outputs(python, tmp_path):
     assert Parameters.from_file(out / "parameters.json").numerics.n == 4
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--we", "-0.5"], ["we = -0.5", "lam", "> 0"]),
-    (["--we", "0"], ["we", "> 0"]),
-    (["--eta-s", "-1"], ["eta_s", ">= 0"]),
-    (["--eta-p", "-0.1"], ["eta_p", ">= 0"]),
-    (["--n", "1"], ["n = 1", ">= 2"]),
-    # the paper's scheme (one stress step a flow solve; auto substeps would take these)
-    (["--dt", "0.5", "--substeps", "1"], ["Courant", "dt <="]),
-    (["--we", "0.05", "--n", "2", "--dt", "0.1", "--substeps", "1"], ["lam", "dt"]),
-    (["--law", "no_such_law"], ["no_such_law", "oldroyd_b"]),
-    (["--frobnicate", "1"], ["unrecognized", "--frobnicate"]),
-])
-def test_bad_input_refused(python, tmp_path, args, words):
-    out = tmp_path / "never"
-    r = run(python, *args, "--output", str(out), "--no-progress")
-    assert r.returncode == 2
-    for w in words:
-        assert w in r.stderr, r.stderr
-    assert not out.exists()
-
-
 def test_large_dt_override():
     P = Parameters.of(n=4, dt=0.5)
     with pytest.raises(ValueError, match="Courant"):

@@ -234,38 +234,6 @@ def test_rerun_skips_and_refuses_other_parameters(reference, comm, shared_tmp):
                 {k: v for k, v in table.items() if k != "r0.15_newtonian"}, tol=0)
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--radii", "0.5"], ["--radii 0.5", "(0, 0.5)"]),
-    (["--radii", "0", "0.2"], ["--radii 0", "(0, 0.5)"]),
-    (["--radii", "-0.1"], ["--radii -0.1"]),
-    (["--radii"], ["--radii", "expected at least one argument"]),
-    (["--radii", "0.2", "0.2"], ["--radii 0.2 0.2", "twice"]),
-    (["--we", "0"], ["--we 0", "> 0"]),
-    (["--we", "1", "-2"], ["--we -2", "> 0"]),
-    (["--jobs", "0"], ["--jobs 0", ">= 1"]),
-    (["--ranks-per-case", "0"], ["--ranks-per-case 0", "divide"]),
-    (["--ranks-per-case", "3"], ["--ranks-per-case 3", "divide"]),
-    (["--tol", "0"], ["--tol 0", "> 0"]),
-    (["--max-strain", "1"], ["--max-strain 1", "2 periods"]),
-    (["--dt", "0.03"], ["--dt 0.03", "whole number of steps"]),
-    (["--n", "1"], ["n = 1", ">= 2"]),
-    (["--we", "0.01", "--dt", "0.01", "--substeps", "1"],
-     ["dt = 0.01", "dt > 0.005, the limit of law 'oldroyd_b'"]),
-    (["--substeps", "0"], ["substeps = 0", "--substeps"]),
-    (["--points", "6"], ["points", ">= 8"]),
-])
-def test_bad_input_refused(args, words, shared_tmp):
-    out = shared_tmp / "never"
-    code, _, err = call("--n", "8", *args, "--output", out, "--no-progress")
-    assert code == 2
-    from mpi4py import MPI
-
-    if MPI.COMM_WORLD.rank == 0:
-        for w in words:
-            assert w in err, err
-    assert not out.exists()
-
-
 def test_default_dt():
     """The macro step (issue 30): Courant number 0.25 (|u|max = 1/2; the stress in auto
     substeps of 0.125), dt <= 3 lam/8, whole steps per period."""

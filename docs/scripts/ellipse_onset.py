@@ -50,7 +50,6 @@ import argparse
 import csv
 import math
 import runpy
-import sys
 import warnings
 from pathlib import Path
 

@@ -487,6 +487,7 @@ class Numerics:
               f"{SUBSTEPS_MAX:.0e}")
         _finite(self)
         _need(self.n >= 2, f"n = {self.n}: cells per side must be an integer >= 2")
+        _need(self.n <= N_MAX, f"n = {self.n} (--n): at most {N_MAX} cells per side")
         for name in ("L", "H", "dt"):
             v = getattr(self, name)
             _need(v > 0, f"{name} = {v} must be > 0")

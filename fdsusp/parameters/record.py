@@ -42,6 +42,10 @@ from fdsusp.parameters.limits import COURANT_MAX, dt_coupling_max, exceeded, law
 
 __all__ = ["GOES_ON", "Parameters"]
 
+#: The largest both-sides diffusion eta_x, in units of eta_s + eta_p (far beyond it the flow
+#: solve's matrix is dominated by it: 1e300 made MUMPS fail).
+ETA_X_MAX = 1e6
+
 #: What a resumed run may change (by group or group.field): how far it runs, what it writes
 #: and how the flow is solved (the direct solver and its options give the same flow).
 GOES_ON = ("output", "shear.strain", "numerics.solver", "numerics.petsc_options",
@@ -213,6 +217,9 @@ class Parameters:
               "reversal or table)")
         _need(S.strain > 0, f"strain = {S.strain:g} (--strain): the final strain must be > 0")
         F.check()
+        _need(N.eta_x <= ETA_X_MAX * F.eta0, f"eta_x = {N.eta_x:g} (--eta-x): at most "
+              f"{ETA_X_MAX:g} (eta_s + eta_p) = {ETA_X_MAX * F.eta0:g}; both-sides diffusion "
+              "of the order of eta_s stabilises the coupling (docs/model.md)")
         with np.errstate(all="ignore"):            # quantities the run divides by, as floats
             x = {k: np.float64(v) for k, v in (("L", N.L), ("H", N.H), ("n", N.n),
                                                ("shear_rate", S.rate), ("dt", N.dt),
