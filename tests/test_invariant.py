@@ -1,8 +1,9 @@
 """The Schur solver with K0^-1 looked up from the cell's invariance under shifts
 (fdsusp.fem.solvers.invariant) against K0 solves and against the direct solve of the whole
 system (fdsusp.fem.solvers.direct), the reference: the same time series over runs whose rings
-move into other cells and across the sides, with 1, 2, 6 and 24 disks, on any number of ranks;
-resumed equal to uninterrupted; chosen by name; a cell that is not invariant refused."""
+move into other cells and across the sides, with 1, 2, 6 and 24 disks and three bodies, on any
+number of ranks; resumed equal to uninterrupted; chosen by name; a cell that is not invariant
+refused."""
 
 import json
 import os
@@ -28,6 +29,11 @@ CASES = {
     "6 disks": BASE.replace(strain=0.1, disks=random_disks(6, 0.3, min_gap=0.02, seed=1)),
     "24 disks": BASE.replace(n=25, dt=0.01, strain=0.05,
                              disks=random_disks(24, 0.3, min_gap=0.02, seed=2)),
+    # an ellipse across the sliding sides, a disk astride x = 0, an ellipse inside
+    "3 bodies": BASE.replace(strain=0.1, bodies=[
+        {"shape": "ellipse", "center": [0.3, 0.02], "axes": [0.2, 0.1], "angle": 0.3},
+        {"shape": "circle", "center": [0.0, 0.5], "radius": 0.15},
+        {"shape": "ellipse", "center": [0.65, 0.62], "axes": [0.18, 0.09], "angle": -0.5}]),
 }
 
 
@@ -46,19 +52,26 @@ def close(got, ref):
 @pytest.mark.mpi
 @pytest.mark.parametrize("newtonian", [False, True])
 def test_lookup_is_the_inverse(newtonian):
-    """Every entry of the velocity block of K0^-1, looked up, against K0 solves of every unit
-    column (the oracle: the factorisation itself, not the invariance), to 1e-11."""
+    """Every entry of the block of K0^-1 on the unknowns the moving rows may touch (the
+    velocity's and, with e, e's on the sliding sides, which its mortar touches), looked up,
+    against K0 solves of every unit column (the oracle: the factorisation itself, not the
+    invariance), to 1e-11."""
     P = Parameters.of(n=6, dt=0.02, strain=0.02, output="/dev/null", solver="invariant",
                       newtonian=newtonian)
     sim = Simulation(P, MPI.COMM_WORLD)
     s = sim.flow.solver
-    allv = np.arange(len(s.vel))
-    exact = s.inverse_columns(s.vel, s.vel)
-    looked = s.lookup(allv, allv)
+    e = sim.flow.e_nodes
+    sides = [] if newtonian else [e["top"].rows.ravel(), e["bottom"].rows.ravel()]
+    assert sorted(s.keys) == sorted(np.concatenate([s.vel, *sides]))
+    every = np.arange(len(s.keys))
+    exact = s.inverse_columns(s.keys, s.keys)
+    looked = s.lookup(every, every)
     assert np.abs(looked - exact).max() <= 1e-11 * np.abs(exact).max()
     # the invariance is the cell's, not the lookup's: K0^-1 itself is not invariant
-    shift = s.at[(s.gx + 2) % (2 * s.n), s.gy, s.gc]
-    assert np.abs(exact[np.ix_(shift, shift)] - exact).max() > 1e-3 * np.abs(exact).max()
+    v = np.arange(s.nv)
+    shift = s.at[(s.gx[v] + 2) % (2 * s.n), s.gy[v], s.gc[v]]
+    ex = exact[:s.nv, :s.nv]
+    assert np.abs(ex[np.ix_(shift, shift)] - ex).max() > 1e-3 * np.abs(exact).max()
     sim.close()
 
 
@@ -71,8 +84,9 @@ def test_lookup_is_symmetric_entry_by_entry():
     sim = Simulation(P, MPI.COMM_WORLD)
     s = sim.flow.solver
     rng = np.random.default_rng(4)
-    A = rng.permutation(len(s.vel))[:200]
-    B = rng.permutation(len(s.vel))[:150]
+    A = rng.permutation(len(s.keys))[:200]
+    B = rng.permutation(len(s.keys))[:150]
+    assert s.is_e[A].any() and s.is_e[B].any() and not s.is_e[A].all()   # e's and u's
     G = s.lookup(A, B)
     assert np.array_equal(s.lookup(B, A).T, G)
     for _ in range(5):
@@ -99,7 +113,9 @@ def test_invariant_equals_direct(case):
     rest = [k for k in range(len(sim.columns)) if k not in level]
     assert close(got[:, rest], ref[:, rest]) < 1e-10
     assert close(got[:, level], ref[:, level]) < 1e-9
-    stats = sim.flow.solver.stats
+    s = sim.flow.solver
+    assert s.is_e[s.pos[s.used]].any()           # e's mortar: e's unknowns looked up too
+    stats = s.stats
     assert stats["refills"] >= 2, stats
     # S by its single-precision Cholesky factors at every step (fdsusp.fem.solvers.schur_factor),
     # on every rank under MPI (over the ranks: test_schur's over_ranks test), never otherwise

@@ -221,16 +221,15 @@ def mortar_rows(cons: Constraints, top: SideNodes, bottom: SideNodes, top_vertic
 def sliding_periodic(left: SideNodes, right: SideNodes, top: SideNodes, bottom: SideNodes,
                      top_vertices: np.ndarray, bottom_vertices: np.ndarray, frame: LeesEdwards,
                      N: int, pressure_level: bool = True, e_nodes: dict | None = None,
-                     e_mortar: bool = False) -> Constraints:
+                     e_mortar: bool = True) -> Constraints:
     """All rows of the particle-free cell: :func:`fixed_rows`, then :func:`mortar_rows`.
 
     Args:
         e_nodes: The nodes of e on the sides, by name ("left", "right", "top", "bottom"), or
             None (no e: the Newtonian fluid).
-        e_mortar: Tie e across the sliding sides too (its mortar, without a jump). Off: the
-            invariant solver cannot yet look up the e unknowns those rows touch; across
-            x = 0, L e is tied either way, which removes the seam of a translation along x
-            (docs/model.md, "The DEVSS variable across the sides").
+        e_mortar: Tie e across the sliding sides too (its mortar, without a jump; the model's,
+            docs/model.md, "The DEVSS variable across the sides"). False leaves e's traces on
+            Gamma3 and Gamma1 free (a check of what the tie changes).
     """
     e = e_nodes or {}
     cons = fixed_rows(left, right, frame.H, N, pressure_level,

@@ -2,33 +2,37 @@
 invariance under shifts by a cell along x, instead of computed column by column (the solver
 "invariant").
 
-The mesh is a regular n x n grid, periodic in x through the lambda_h rows, so shifting every
-node by one cell along x maps K onto itself. K0 (K with the fixed rows) is not quite
-invariant: the x row of lambda_h at one node is left out (it is redundant only together with
-the mortar) and the reference velocity u(0, H/2) = 0 sits at one node (the DEVSS variable e
-is tied across x = 0, L by fixed rows). Tying the missing pair across the seam (the row R)
-makes the problem invariant but for the reference node:
+The mesh is a regular n x n grid, periodic in x through the lambda_h rows and e's ties, so
+shifting every node by one cell along x maps K onto itself. K0 (K with the fixed rows) is not
+quite invariant: the x row of lambda_h at one node is left out (it is redundant only together
+with the mortar) and the reference velocity u(0, H/2) = 0 sits at one node. Tying the missing
+pair across the seam (the row R, one row) makes the problem invariant but for the reference
+node:
 
-    G   = G'' + U W U^T,        U = (K0^-1 R^T)_u,  W = (R K0^-1 R^T)^-1   (adding rows R),
+    G   = G'' + U W U^T,        U = K0^-1 R^T,  W = (R K0^-1 R^T)^-1   (adding the row R),
     G'' = P K# P^T,             P = I - 1 e^T  (per component, e the reference node),
 
-where G is the velocity block of K0^-1 and K# = (I - 1 w^T) G'' (I - w 1^T) (w uniform over
-the distinct nodes) is invariant: K#[a, b] = K#[a - s, b - s] for every shift s by whole
-cells. K# is kept for the unknowns b of the first column of cells (8 n + 4 columns over all
-the nodes), so any entry of G is a lookup and a rank-|R| correction. The solver checks this
-against K0 solves when it starts and refuses a cell that is not invariant (a non-uniform
-mesh, say). The moving rows' block of G, Gu, is then filled by lookups as rings
-enter other cells, without solves. Gu holds G'' = G - U W U^T, table entries only; the
-rank-|R| rest enters S as one matrix product, (Bm V s)(Bm V)^T, instead of |R| products an
-entry of Gu (at 48 disks and n = 50 the lookups took 0.20 s a step, S 0.18 s).
+where G is the block of K0^-1 on the unknowns the moving rows may touch: the velocity's and
+the DEVSS variable e's on the sliding sides (its mortar's). 1 is the constant velocity of a
+component (K0's null vector without the reference: e = 0 there, so P is the identity on e's
+unknowns), and K# = (I - 1 w^T) G'' (I - w 1^T) (w uniform over the distinct velocity nodes)
+is invariant: K#[a, b] = K#[a - s, b - s] for every shift s by whole cells. K# is kept for the
+unknowns b of the first column of cells: the velocity's (8 n + 4 columns over all the
+velocity nodes, the table Kref) and e's at x = 0 on the two sides (2 x 3 columns over every
+unknown, the table Ke); an entry with an unknown of e is read from e's column. So any entry of
+G is a lookup and a rank-1 correction. The solver checks this against K0 solves when it starts
+and refuses a cell that is not invariant (a non-uniform mesh, say). The moving rows' block of
+G, Gu, is then filled by lookups as rings enter other cells, without solves. Gu holds
+G'' = G - U W U^T, table entries only; the rank-1 rest enters S as one matrix product,
+(Bm V s)(Bm V)^T, instead of a product an entry of Gu.
 
 The lookup is exactly symmetric, entry by entry, whatever else is looked up with it: the
-table holds the mean of K#[a, b] and K#[b, a], the rank-|R| term is sum_k s_k V_ak V_bk
+tables hold the mean of K#[a, b] and K#[b, a], the rank-1 term is sum_k s_k V_ak V_bk
 (W = Q diag(s / |l|) Q^T, V = U Q |l|^-1/2), and every entry is summed in the same order.
 So Gu is known from its unknowns alone: a checkpoint keeps their list, not Gu (321 MB at 24
 disks and n = 50), and a resumed run looks Gu up again and goes on as if it had not stopped
 (under MPI with the tables, saved once). Memory: Gu (dense on the unknowns the rows touch),
-K# (64 n^3 numbers: 0.5 GB at n = 100), V (3n + 4 numbers a velocity unknown).
+Kref (64 n^3 numbers: 0.5 GB at n = 100), Ke (48 n^2 numbers), V (a number an unknown).
 """
 
 from __future__ import annotations
@@ -82,28 +86,62 @@ class InvariantSolver(SchurSolver):
         cell = flow.cell
         n = self.n = cell.n
         idx, x = _owned_nodes(flow.V, flow.numbering[0], comm)
-        gx = np.rint(x[:, 0] / (cell.L / n) * 2).astype(np.int64)
-        gy = np.rint(x[:, 1] / (cell.H / n) * 2).astype(np.int64)
-        # every velocity unknown: its grid node (x index mod 2n: x = L is x = 0) and component
-        self.vel = idx.ravel()
-        self.gx = np.repeat(gx % (2 * n), 2)
-        self.gy = np.repeat(gy, 2)
-        self.gc = np.tile([0, 1], len(idx))
-        self.pos = np.full(self.N, -1, dtype=np.int64)     # unknown -> position in vel
-        self.pos[self.vel] = np.arange(len(self.vel))
-        first = np.repeat(gx < 2 * n, 2)                     # the distinct nodes
-        # at each grid node, the position of its (first) unknown
+        keys = [idx.ravel()]
+        gx = [np.repeat(x[:, 0], 2)]
+        gy = [np.repeat(x[:, 1], 2)]
+        gc = [np.tile([0, 1], len(idx))]
+        self.bs_e = 0                                        # e's components (0: no e)
+        for j, side in enumerate(("bottom", "top") if flow.e_nodes else ()):
+            nodes = flow.e_nodes[side]
+            self.bs_e = bs = nodes.rows.shape[1]
+            keys.append(nodes.rows.ravel())
+            gx.append(np.repeat(nodes.coord, bs))
+            gy.append(np.full(nodes.rows.size, j * cell.H))
+            gc.append(np.tile(np.arange(bs), len(nodes.coord)))
+        #: the unknowns looked up (at positions 0, 1, ...): the velocity's, then e's on the
+        #: sliding sides (those its mortar touches)
+        self.keys = np.concatenate(keys)
+        self.vel = keys[0]
+        nv = self.nv = len(self.vel)
+        self.is_e = np.arange(len(self.keys)) >= nv
+        # each unknown's grid node in half cells (x index mod 2n: x = L is x = 0), component
+        ix = np.rint(np.concatenate(gx) / (cell.L / n) * 2).astype(np.int64)
+        self.gx = ix % (2 * n)
+        self.gy = np.rint(np.concatenate(gy) / (cell.H / n) * 2).astype(np.int64)
+        self.gc = np.concatenate(gc)
+        self.pos = np.full(self.N, -1, dtype=np.int64)     # unknown -> position in keys
+        self.pos[self.keys] = np.arange(len(self.keys))
+        first = ix < 2 * n                                   # the distinct nodes
+        # at each grid node, the position of its (first) unknown: the velocity's, e's
+        v = np.flatnonzero(first & ~self.is_e)
         self.at = np.full((2 * n, 2 * n + 1, 2), -1, dtype=np.int64)
-        self.at[self.gx[first], self.gy[first], self.gc[first]] = np.flatnonzero(first)
-        if (self.at < 0).any():
+        self.at[self.gx[v], self.gy[v], self.gc[v]] = v
+        e = np.flatnonzero(first & self.is_e)
+        self.e_at = np.full((n, 2, self.bs_e), -1, dtype=np.int64)
+        self.e_at[self.gx[e] // 2, self.gy[e] // (2 * n), self.gc[e]] = e
+        if (self.at < 0).any() or (self.e_at < 0).any() or (self.gx[self.is_e] % 2).any():
             raise RuntimeError("the velocity nodes do not form a regular grid: use the "
                                "solver 'schur'")
+        self._layout()
         R = self._seam_rows(flow, B_fixed)
         self._reference(B_fixed)
         self._tables(R, first)
         self._check()
 
     # -- set-up -----------------------------------------------------------------------------
+
+    def _layout(self) -> None:
+        """Where each unknown sits in the table of e's columns, Ke: its row there is
+        base + (x index shifted by the column's cell) * stride, and, for e's unknowns, its
+        column col (docstring of :meth:`_Ke`)."""
+        n, bs = self.n, self.bs_e
+        self.e_rows0 = 2 * n * (2 * n + 1) * 2              # the velocity's rows, then e's
+        rows = self.e_rows0 + 2 * n * bs
+        side = self.gy // (2 * n)
+        self.base = np.where(self.is_e, self.e_rows0 + side * bs + self.gc,
+                             self.gy * 2 + self.gc)
+        self.stride = np.where(self.is_e, bs, 2 * (2 * n + 1))
+        self.col = np.where(self.is_e, (side * bs + self.gc) * rows, -1)
 
     def _seam_rows(self, flow, B_fixed: sp.csr_matrix) -> sp.csr_matrix:
         """Rows u(0, y) - u(L, y) = 0 missing from the fixed rows (the dropped lambda_h x
@@ -130,47 +168,65 @@ class InvariantSolver(SchurSolver):
         self.ref = ref[np.argsort(self.gc[ref])]              # by component
 
     def _tables(self, R: sp.csr_matrix, first: np.ndarray) -> None:
-        """U W, U and K# on the first column of cells (module docstring)."""
-        nv, n = len(self.vel), self.n
+        """U W, U and K# on the first column of cells (module docstring): Kref on the
+        velocity's columns and rows, Ke on e's columns and every row."""
+        nk, nv, n = len(self.keys), self.nv, self.n
         touched = np.unique(R.indices)
-        X = self.solve_columns(R, np.concatenate([self.vel, touched]))
-        U = X[:nv]
+        X = self.solve_columns(R, np.concatenate([self.keys, touched]))
+        U = X[:nk]
         RGR = sp.csr_matrix((R.data, np.searchsorted(touched, R.indices), R.indptr),
-                            shape=(R.shape[0], len(touched))) @ X[nv:]
+                            shape=(R.shape[0], len(touched))) @ X[nk:]
         lam, Q = np.linalg.eigh(0.5 * (RGR + RGR.T))
         UW = (U @ Q / lam) @ Q.T                             # U W
         self.sign = np.sign(lam)
         self.V = U @ Q / np.sqrt(np.abs(lam))                # U W U^T = (V s) V^T
-        # w_c: uniform over the distinct nodes, on component c
-        w = np.zeros((2, nv))
+        # w_c: uniform over the distinct nodes, on velocity component c (1 is 0 on e)
+        w = np.zeros((2, nk))
         for c in range(2):
-            on = first & (self.gc == c)
+            on = first & (self.gc == c) & ~self.is_e
             w[c, on] = 1.0 / np.count_nonzero(on)
-        cols = np.flatnonzero(first & (self.gx < 2))          # the first column of cells
         Wm = sp.lil_matrix((2, self.N))
         for c in range(2):
-            Wm[c, self.vel] = w[c]
-        G2w = self.solve_columns(Wm.tocsr(), self.vel)
+            Wm[c, self.vel] = w[c, :nv]
+        G2w = self.solve_columns(Wm.tocsr(), self.keys)
         G2w -= UW @ (U.T @ w.T)                                # G'' = G - U W U^T
+
+        def sharp(Kb, rows):                                   # (I - 1 w^T) per component
+            for c in range(2):
+                on = (self.gc[rows] == c) & ~self.is_e[rows]
+                Kb[on] -= w[c, rows] @ Kb
+
+        cols = np.flatnonzero(first & (self.gx < 2) & ~self.is_e)  # the first column of cells
+        vel = np.arange(nv)
         self.Kref = np.zeros((2, 2 * n + 1, 2, 2 * n, 2 * n + 1, 2))
         for k in range(0, len(cols), self.block):             # K#[:, b], a block of b at once
             b = cols[k:k + self.block]
             Kb = self.inverse_columns(self.vel[b], self.vel)
-            Kb -= UW @ U[b].T
-            Kb -= G2w[:, self.gc[b]]
-            for c in range(2):                                # (I - 1 w^T) per component
-                on = self.gc == c
-                Kb[on] -= w[c] @ Kb
+            Kb -= UW[:nv] @ U[b].T
+            Kb -= G2w[:nv, self.gc[b]]
+            sharp(Kb, vel)
             # K#[(ia, ja, ca), b] for b = (gx, gy, gc) in the first column of cells
             self.Kref[self.gx[b], self.gy[b], self.gc[b]] = \
                 Kb[self.at].transpose(3, 0, 1, 2)
+        self.Ke = np.zeros((0, 0))
+        if not self.bs_e:
+            return self._symmetrise()
+        # K#[:, b] for e's b at x = 0, every row (1 is 0 at b: no G'' w term)
+        b = self.e_at[0].ravel()
+        Kb = self.inverse_columns(self.keys[b], self.keys)
+        Kb -= UW @ U[b].T
+        sharp(Kb, np.arange(nk))
+        self.Ke = np.concatenate([Kb[self.at.ravel()], Kb[self.e_at.ravel()]]).T.copy()
         self._symmetrise()
 
     def _symmetrise(self) -> None:
         """Each table entry K#[a, b] and its transpose K#[b, a] set to their mean. Entry
-        [p, y, c, X, y', c'] is K#[a, b] for b at (p, y, c) in the first column of cells
-        and a at the x index X shifted by b's cell; K#[b, a] is then [X % 2, y', c',
-        (p - X + X % 2) mod 2n, y, c]."""
+        [p, y, c, X, y', c'] of Kref is K#[a, b] for b at (p, y, c) in the first column of
+        cells and a at the x index X shifted by b's cell; K#[b, a] is then [X % 2, y', c',
+        (p - X + X % 2) mod 2n, y, c]. In Ke, K#[a, b] with a or b of e is read from b's
+        column if b is of e, else from a's (a single entry): only e's rows of e's columns,
+        [s, c, i, s', c'] (side, component, x index shifted, side', component'), have a
+        partner, [s', c', -i mod n, s, c]."""
         K, m = self.Kref, 2 * self.n
         for p in range(2):
             for X in range(m):
@@ -180,19 +236,28 @@ class InvariantSolver(SchurSolver):
                 mean = 0.5 * (K[p, :, :, X] + K[q, :, :, Xq].transpose(2, 3, 0, 1))
                 K[p, :, :, X] = mean
                 K[q, :, :, Xq] = mean.transpose(2, 3, 0, 1)
+        if self.bs_e:
+            n, bs = self.n, self.bs_e
+            E = self.Ke[:, self.e_rows0:].reshape(2, bs, n, 2, bs)
+            E[:] = 0.5 * (E + E[:, :, (-np.arange(n)) % n].transpose(3, 4, 2, 0, 1))
         self._derive()
 
     def _derive(self) -> None:
         """The arrays the lookup reads, from the tables."""
         self.Kref_flat = self.Kref.reshape(-1)
+        self.Ke_flat = self.Ke.reshape(-1)
 
     def _check(self) -> None:
-        """The lookup against K0 solves at three unknowns (inside, on the top and at the
-        seam)."""
+        """The lookup against K0 solves at three velocity unknowns (inside, on the top and at
+        the seam) and two of e (on the top and at the seam on the bottom)."""
         n = self.n
         probe = self.at[[n + 1, 2 * n - 1, 0], [n, 2 * n, 3], [0, 1, 0]]
-        exact = self.inverse_columns(self.vel[probe], self.vel)
-        looked = self.lookup(np.arange(len(self.vel)), probe)
+        if self.bs_e:
+            probe = np.concatenate([probe, self.e_at[[n - 1, 0], [1, 0],
+                                                     [1 % self.bs_e, self.bs_e - 1]]])
+        every = np.arange(len(self.keys))
+        exact = self.inverse_columns(self.keys[probe], self.keys)
+        looked = self.lookup(every, probe)
         err = np.abs(looked - exact).max() / np.abs(exact).max()
         if not err < 1e-9:
             raise RuntimeError(f"the cell is not invariant under shifts by a cell (lookup "
@@ -201,8 +266,8 @@ class InvariantSolver(SchurSolver):
 
     # -- lookups ----------------------------------------------------------------------------
 
-    def _K(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """K#[A, B] (A, B positions in vel): (len(A), len(B))."""
+    def _Kv(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """K#[A, B] (A, B positions of velocity unknowns): (len(A), len(B))."""
         nx, ny = 2 * self.n, 2 * self.n + 1
         pb = self.gx[B] % 2
         # flat index into Kref: the column b's part, then a's node shifted by b's cell
@@ -213,8 +278,29 @@ class InvariantSolver(SchurSolver):
         d += (col[None, :] + (self.gy[A] * 2 + self.gc[A])[:, None])
         return np.take(self.Kref_flat, d)
 
+    def _Ke(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """K#[A, B] (A any positions, B e's): Ke's column of b (its side and component at
+        x = 0), at the row of a's node shifted by b's cell (:meth:`_layout`)."""
+        d = self.gx[A][:, None] - self.gx[B][None, :]
+        d += 2 * self.n * (d < 0)
+        d *= self.stride[A][:, None]
+        d += self.base[A][:, None] + self.col[B][None, :]
+        return np.take(self.Ke_flat, d)
+
+    def _K(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """K#[A, B] (A, B positions in keys): (len(A), len(B)); an entry with an e unknown
+        is read from e's column (b's, else a's), the same entry for K#[b, a]."""
+        ea, eb = self.is_e[A], self.is_e[B]
+        if not (ea.any() or eb.any()):
+            return self._Kv(A, B)
+        out = np.empty((len(A), len(B)))
+        out[np.ix_(~ea, ~eb)] = self._Kv(A[~ea], B[~eb])
+        out[:, eb] = self._Ke(A, B[eb])
+        out[np.ix_(ea, ~eb)] = self._Ke(B[~eb], A[ea]).T
+        return out
+
     def lookup(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """G[A, B] (A, B positions in vel): the transpose of G[B, A] bit for bit, and each
+        """G[A, B] (A, B positions in keys): the transpose of G[B, A] bit for bit, and each
         entry the same whatever else is looked up (einsum sums in a fixed order, BLAS does
         not)."""
         out = self._G2(A, B)
@@ -222,12 +308,21 @@ class InvariantSolver(SchurSolver):
         return out
 
     def _G2(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """G''[A, B] = G[A, B] - (V s V^T)[A, B] (A, B positions in vel): table entries only,
-        the transpose of G''[B, A] bit for bit."""
+        """G''[A, B] = G[A, B] - (V s V^T)[A, B] (A, B positions in keys): table entries
+        only, the transpose of G''[B, A] bit for bit. P = I - 1 e^T is the identity on e's
+        unknowns (the constant velocity, K0's null vector without the reference, has e = 0):
+        the reference terms are multiplied by 0 there, by 1 on the velocity's (exact)."""
         r = self.ref
         out = self._K(A, B)
-        out -= self._K(r, B)[self.gc[A]] + self._K(A, r)[:, self.gc[B]]   # at ref_c(a), ref_c(b)
-        out += self._K(r, r)[np.ix_(self.gc[A], self.gc[B])]
+        ea, eb = self.is_e[A], self.is_e[B]
+        if not (ea.any() or eb.any()):
+            out -= self._K(r, B)[self.gc[A]] + self._K(A, r)[:, self.gc[B]]  # at ref_c(a), ref_c(b)
+            out += self._K(r, r)[np.ix_(self.gc[A], self.gc[B])]
+            return out
+        ca, cb = np.where(ea, 0, self.gc[A]), np.where(eb, 0, self.gc[B])
+        ma, mb = (~ea).astype(float)[:, None], (~eb).astype(float)[None, :]
+        out -= self._K(r, B)[ca] * ma + self._K(A, r)[:, cb] * mb
+        out += self._K(r, r)[np.ix_(ca, cb)] * (ma * mb)
         return out
 
     def _entries(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
@@ -263,7 +358,7 @@ class InvariantSolver(SchurSolver):
     def _BV(self, B: sp.csr_matrix) -> np.ndarray:
         """B V (B's columns at Gu's slots), by rows in B's own order."""
         at = self.pos[self.Gu.key[B.indices]]
-        return sp.csr_matrix((B.data, at, B.indptr), shape=(B.shape[0], len(self.vel))) @ self.V
+        return sp.csr_matrix((B.data, at, B.indptr), shape=(B.shape[0], len(self.keys))) @ self.V
 
     def _hold(self, used: np.ndarray, band, mine: np.ndarray | None = None) -> None:
         """Gu = G''[used, used], the new unknowns' entries by lookup (``band`` is not needed);
@@ -271,7 +366,8 @@ class InvariantSolver(SchurSolver):
         G''[mine, used], a :class:`fdsusp.fem.solvers.schur.Panel`."""
         p = self.pos[used]
         if (p < 0).any():
-            raise RuntimeError("the moving rows touch unknowns other than the velocity's")
+            raise RuntimeError("the moving rows touch unknowns other than the velocity's "
+                               "and e's on the sliding sides")
         if mine is not None:
             if not isinstance(self.Gu, Panel):
                 self.Gu = Panel(self.N, self.Gu.budget)
@@ -283,7 +379,7 @@ class InvariantSolver(SchurSolver):
         self.stats["columns"] += new
         self.stats["refills"] += int(new > 0)
 
-    TABLES = ("Kref", "V", "sign")
+    TABLES = ("Kref", "Ke", "V", "sign")
 
     def state(self) -> dict[str, np.ndarray]:
         """The unknowns of Gu (its entries are looked up again at a resume)."""
