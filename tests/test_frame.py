@@ -1,8 +1,9 @@
-"""The Lees-Edwards frame on its own (docs/model.md, Frame; Hwang et al. 2004, (25), (26), (45)).
+"""The Lees-Edwards frame on its own (docs/model.md, Frame; Hwang et al. 2004, (25), (26), (45)),
+and the balanced frame of a run (the velocity reference).
 
 Every test checks fdsusp.model.frame against an independent oracle: exact rational arithmetic, hand
 computed cases, a simple shear field or brute force over the images
-(x + m Delta + k L, y + m H).
+(x + m Delta + k L, y + m H); the balanced frame against the point frame and Simpson's rule.
 """
 
 import dataclasses
@@ -15,6 +16,8 @@ import numpy as np
 import pytest
 
 from fdsusp.model.frame import LeesEdwards, wrap
+from fdsusp.parameters import Parameters
+from fdsusp.run.simulation import Simulation
 
 L, H = 3.0, 1.7  # a cell that is not square, so that L and H cannot be swapped unnoticed
 
@@ -316,3 +319,53 @@ def test_frame_imports_without_dolfinx(python):
                          cwd=Path(__file__).resolve().parent.parent)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "", f"fdsusp.model.frame loads {out.stdout.strip()}"
+
+
+# the balanced frame of a run (fdsusp.run.simulation.Simulation._balance)
+
+
+def _side_means(sim, comm) -> np.ndarray:
+    """(mean u over Gamma3 + mean u over Gamma1) / 2, each component, by Simpson's rule on
+    the Q2 nodes of the two sides (exact for the Q2 trace), from the nodal values."""
+    V = sim.flow.V
+    nloc = V.dofmap.index_map.size_local
+    x = V.tabulate_dof_coordinates()[:nloc, :2]
+    u = sim.flow.u_h.x.array.reshape(-1, 2)[:nloc]
+    x, u = np.vstack(comm.allgather(x)), np.vstack(comm.allgather(u))
+    L, H = sim.params.numerics.L, sim.params.numerics.H
+    total = np.zeros(2)
+    for level in (0.0, H):
+        on = np.flatnonzero(np.abs(x[:, 1] - level) < 1e-9)
+        order = on[np.argsort(x[on, 0])]
+        f, s = u[order], x[order, 0]
+        assert len(s) % 2 == 1 and np.allclose(np.diff(s), s[1] - s[0])
+        weights = np.ones(len(s))
+        weights[1:-1:2], weights[2:-1:2] = 4.0, 2.0
+        total += (s[1] - s[0]) / 3 * weights @ f / L
+    return total / 2
+
+
+@pytest.mark.mpi
+def test_balanced_frame_is_a_galilean_shift_in_x_and_y(comm, tmp_path):
+    """--frame balanced at the first solve (tau = 0): the flow is the point frame's plus a
+    uniform c = (c_x, c_y), U shifted by the same c, the bulk stress and the spin the same;
+    and in the balanced frame the mean of u over the sliding sides is zero, each component
+    (Simpson's rule on the nodes, not the code's forms)."""
+    rows, flows, sims = {}, {}, {}
+    for frame in ("point", "balanced"):
+        P = Parameters.of(n=8, dt=0.02, strain=0.02, we=0.5, frame=frame,
+                          bodies=[{"shape": "ellipse", "center": [0.4, 0.2], "axes": [0.2, 0.1],
+                                   "angle": 0.5}], output=str(tmp_path / frame))
+        sims[frame] = sim = Simulation(P, comm)
+        rows[frame] = sim.solve()
+        flows[frame] = sim.flow.u_h.x.array.reshape(-1, 2).copy()
+    p, b = rows["point"], rows["balanced"]
+    c = np.array([b["u_0"] - p["u_0"], b["v_0"] - p["v_0"]])
+    assert np.abs(c).min() > 1e-4                   # the ellipse near y = 0 moves the sides
+    for k in ("eta_r", "sigma12", "N1", "omega_0"):
+        assert abs(b[k] - p[k]) < 1e-12 * max(1, abs(p[k])), k
+    assert np.abs(flows["balanced"] - flows["point"] - c).max() < 1e-12
+    assert np.abs(_side_means(sims["point"], comm) + c).max() < 1e-12
+    assert np.abs(_side_means(sims["balanced"], comm)).max() < 1e-12
+    for sim in sims.values():
+        sim.close()

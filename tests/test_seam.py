@@ -8,10 +8,10 @@ astride the sliding sides by 5e-4.
 
 The velocity reference u(0, H/2) = 0 sits at one node, which the translation does not map onto
 itself: the bodies' velocities then differ by one common vector (a Galilean frame), which
-the stress and the spins do not see. Over a run that frame would move the bodies apart, so the
-runs take configurations point-symmetric about the reference point, where it vanishes in both
-placements (to the mortar's small asymmetry, docs/model.md), and the balanced frame, whose x
-part does not depend on where the sides fall."""
+the stress and the spins do not see at the first solve. Over a run that frame moves the bodies
+apart (the point frame: 1e-5 to 2e-2 in the stress after five steps), so the runs take the
+balanced frame, whose c = -(mean u over Gamma3 + over Gamma1)/2 does not depend on where the
+sides fall (balanced in x only, as it was: 2e-5 to 2e-3)."""
 
 import numpy as np
 import pytest
@@ -97,29 +97,16 @@ def test_translation_along_the_sliding_sides_newtonian(shared_tmp):
     assert stress < 1e-10 and spins < 1e-10
 
 
-# point-symmetric about the reference point (0, 1/2), so about (1/2, 1/2) too
-RUNS = {
-    "disk astride x = 0": [disk(0.0, 0.5, 0.2)],
-    "ellipse astride x = 0": [ellipse(0.0, 0.5, 0.2, 0.1, 0.4)],
-    "several bodies": [ellipse(0.75, 0.4, 0.2, 0.1, 0.5), ellipse(0.25, 0.6, 0.2, 0.1, 0.5),
-                       ellipse(0.0, 0.5, 0.08, 0.06, 1.2)],
-}
-
-
-@pytest.mark.parametrize("name", RUNS)
+@pytest.mark.parametrize("name", FIRST)
 def test_translation_over_a_run(name, shared_tmp):
-    """Five steps of a point-symmetric configuration and of its translate by half the cell:
-    the stress, the spins and the velocities the same to 1e-8 at every step (before the ties
-    of e: 1e-5). Not to round-off: at Delta != 0 the mortar's asymmetry leaves the reference
-    point a velocity of 1e-9 (the disk) to 2e-8 (the three bodies) that differs between the
-    two placements, and the bodies drift apart by it. (With a frame balanced in y too, c_y the
-    mean of u_y over Gamma1 and Gamma3, every configuration of FIRST gives 2e-10 over this
-    run: measured with that frame patched in.)"""
-    bodies = RUNS[name]
+    """Five steps of a configuration and of its translate, in the balanced frame: the stress,
+    the spins and the velocities the same to round-off at every step (measured 1e-14 to
+    4e-13), the velocities with no common difference (the frame is the same in both)."""
+    bodies, dx = FIRST[name]
     a = run(bodies, shared_tmp / "a", steps=5, frame="balanced")
-    b = run(moved(bodies, 0.5), shared_tmp / "b", steps=5, frame="balanced")
+    b = run(moved(bodies, dx), shared_tmp / "b", steps=5, frame="balanced")
     stress, spins, frame, departure = differences(a, b, len(bodies))
     print(f"{name}: stress {stress:.1e}, spins {spins:.1e}, frame {np.abs(frame).max():.1e}")
     assert abs(a[-1]["shift"] - 0.05) < 1e-12                # the rows did run
-    assert stress < 1e-8 and spins < 1e-8
-    assert np.abs(frame).max() < 1e-7 and departure < 1e-8
+    assert stress < 1e-11 and spins < 1e-11
+    assert np.abs(frame).max() < 1e-11 and departure < 1e-11

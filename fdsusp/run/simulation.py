@@ -108,7 +108,7 @@ class Simulation:
         self.solved = False                            # the current step's row is out
         self.closed = False                            # close() freed the solver
         self._trA: tuple | None = None                # picture samples: k, X, cells, pixel
-        self._side_mean = None                         # the form of the balanced frame
+        self._side_mean: list | None = None            # the forms of the balanced frame
 
     @property
     def tau(self) -> fem.Function | None:
@@ -276,17 +276,19 @@ class Simulation:
 
     def _balance(self, U: np.ndarray) -> np.ndarray:
         """Move the solution into the balanced frame (:class:`fdsusp.parameters.Numerics`):
-        add (c, 0) to u and to the bodies' U, c = -(mean u_x over Gamma3 + over Gamma1) / 2;
-        return the bodies' U."""
+        add c to u and to the bodies' U, c = -(mean u over Gamma3 + over Gamma1) / 2, each
+        component: c_x centres the sides' mean x velocities at +-shear_rate H/2, c_y makes
+        the mean flow across them zero. Neither depends on where the cell's sides x = 0, L
+        fall (docs/model.md, the velocity reference); return the bodies' U."""
         if self._side_mean is None:
             ds = ufl.Measure("ds", domain=self.cell.msh, subdomain_data=self.cell.facet_tags)
             sides = (SIDE_TAGS["top"], SIDE_TAGS["bottom"])
-            self._side_mean = compat.form(self.flow.u_h[0] * ds(sides))
-        c = -0.5 * self.comm.allreduce(fem.assemble_scalar(self._side_mean), op=MPI.SUM) \
-            / self.params.numerics.L
-        self.flow.u_h.x.array.reshape(-1, 2)[:, 0] += c
+            self._side_mean = [compat.form(self.flow.u_h[i] * ds(sides)) for i in range(2)]
+        c = -0.5 * np.array([self.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM)
+                             for f in self._side_mean]) / self.params.numerics.L
+        self.flow.u_h.x.array.reshape(-1, 2)[:] += c
         U = np.array(U, dtype=float).reshape(-1, 2)
-        U[:, 0] += c
+        U += c
         return U
 
     def next_step(self) -> dict[str, float]:
