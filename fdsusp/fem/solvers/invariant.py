@@ -293,10 +293,12 @@ class InvariantSolver(SchurSolver):
         ea, eb = self.is_e[A], self.is_e[B]
         if not (ea.any() or eb.any()):
             return self._Kv(A, B)
-        out = np.empty((len(A), len(B)))
-        out[np.ix_(~ea, ~eb)] = self._Kv(A[~ea], B[~eb])
-        out[:, eb] = self._Ke(A, B[eb])
-        out[np.ix_(ea, ~eb)] = self._Ke(B[~eb], A[ea]).T
+        r = self.ref[0]                          # e's rows and columns are set after
+        out = self._Kv(np.where(ea, r, A), np.where(eb, r, B))
+        if ea.any():
+            out[ea] = self._Ke(B, A[ea]).T
+        if eb.any():
+            out[:, eb] = self._Ke(A, B[eb])
         return out
 
     def lookup(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -311,18 +313,19 @@ class InvariantSolver(SchurSolver):
         """G''[A, B] = G[A, B] - (V s V^T)[A, B] (A, B positions in keys): table entries
         only, the transpose of G''[B, A] bit for bit. P = I - 1 e^T is the identity on e's
         unknowns (the constant velocity, K0's null vector without the reference, has e = 0):
-        the reference terms are multiplied by 0 there, by 1 on the velocity's (exact)."""
+        no reference term on their side."""
         r = self.ref
-        out = self._K(A, B)
         ea, eb = self.is_e[A], self.is_e[B]
-        if not (ea.any() or eb.any()):
-            out -= self._K(r, B)[self.gc[A]] + self._K(A, r)[:, self.gc[B]]  # at ref_c(a), ref_c(b)
-            out += self._K(r, r)[np.ix_(self.gc[A], self.gc[B])]
-            return out
         ca, cb = np.where(ea, 0, self.gc[A]), np.where(eb, 0, self.gc[B])
-        ma, mb = (~ea).astype(float)[:, None], (~eb).astype(float)[None, :]
-        out -= self._K(r, B)[ca] * ma + self._K(A, r)[:, cb] * mb
-        out += self._K(r, r)[np.ix_(ca, cb)] * (ma * mb)
+        out = self._K(A, B)
+        out -= self._K(r, B)[ca] + self._K(A, r)[:, cb]          # at ref_c(a), ref_c(b)
+        out += self._K(r, r)[np.ix_(ca, cb)]
+        if ea.any():                              # K#[a, b] - K#[a, ref_c(b)]
+            out[ea] = self._K(A[ea], B) - self._K(A[ea], r)[:, cb]
+        if eb.any():                              # K#[a, b] - K#[ref_c(a), b]
+            out[:, eb] = self._K(A, B[eb]) - self._K(r, B[eb])[ca]
+        if ea.any() and eb.any():
+            out[np.ix_(ea, eb)] = self._K(A[ea], B[eb])
         return out
 
     def _entries(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
