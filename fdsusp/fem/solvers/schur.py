@@ -1,19 +1,20 @@
 """The saddle-point system (44) with one factorisation per run: the Schur complement of the
 moving constraint rows on the fixed part K0.
 
-    K0 = [ K   Bf^T ]      fixed rows Bf: lambda_h and the reference velocity
-         [ Bf  0    ]      (they do not change in time);
+    K0 = [ K   Bf^T ]      fixed rows Bf: lambda_h, the reference velocity and e's tie
+         [ Bf  0    ]      across x = 0, L (they do not change in time);
 
-    [ K0  Bm^T ] [y ]   [b0]     moving rows Bm: the mortar at the shift, the rigid rings
-    [ Bm  Dm   ] [mu] = [gm]     and the disk unknowns coupled to them by Dm.
+    [ K0  Bm^T ] [y ]   [b0]     moving rows Bm: the mortars of u and e at the shift, the
+    [ Bm  Dm   ] [mu] = [gm]     rigid rings and the disk unknowns coupled to them by Dm.
 
 K0 is regular and is factored once. Each step:
 
     z  = K0^-1 b0,    S = Dm - Bm G Bm^T,    S mu = gm - Bm z,    y = K0^-1 (b0 - Bm^T mu),
 
-with G = (K0^-1)[C, C] on the velocity unknowns C that the moving rows touch. G is kept from
-step to step: the mortar touches the top and bottom nodes whatever the shift, and a ring only
-the nodes of the cells it crosses. Columns of G are computed in blocks of K0 solves when rows
+with G = (K0^-1)[C, C] on the unknowns C that the moving rows touch (the velocity's, and e's on
+the sliding sides). G is kept from step to step: the mortars touch the top and bottom nodes
+whatever the shift, and a ring only the nodes of the cells it crosses. Columns of G are
+computed in blocks of K0 solves when rows
 first touch an unknown, together with a band of unknowns around each ring (``band``), so a
 disk has to move about a cell before its next block; unknowns no longer near any row are
 dropped then. K0 is symmetric, so a column of K0^-1 is also its row. G, and its part Gu on
