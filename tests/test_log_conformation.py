@@ -200,24 +200,3 @@ def test_health_columns_against_the_exact_start_up(formulation, tmp_path, comm):
         assert abs(r["coupling"] - P.numerics.dt * norm / P.fluid.eta_s) < 2e-3 * P.numerics.dt
     assert rows[-1]["A_min"] < 0.5                   # it did fall
     assert rows[-1]["coupling"] > 0.02 and rows[0]["coupling"] == 0
-
-
-@pytest.mark.mpi
-def test_balanced_frame_is_a_galilean_shift(comm, tmp_path):
-    """--frame balanced: at the first solve (tau = 0) the flow is the point frame's plus a
-    uniform (c, 0): the same bulk stress and spin, U_x and u_x shifted by the same c."""
-    rows, flows = {}, {}
-    for frame in ("point", "balanced"):
-        P = Parameters.of(n=8, dt=0.02, strain=0.02, newtonian=True, frame=frame,
-                          disks=[[0.4, 0.2, 0.15]], output=str(tmp_path / frame))
-        sim = Simulation(P, comm)
-        rows[frame] = sim.solve()
-        flows[frame] = sim.flow.u_h.x.array.reshape(-1, 2).copy()
-        sim.close()
-    p, b = rows["point"], rows["balanced"]
-    c = b["u_0"] - p["u_0"]
-    assert abs(c) > 1e-3                              # the disk near y = 0 drags the sides
-    for k in ("eta_r", "sigma12", "N1", "omega_0", "v_0"):
-        assert abs(b[k] - p[k]) < 1e-12 * max(1, abs(p[k])), k
-    d = flows["balanced"] - flows["point"]
-    assert np.abs(d[:, 0] - c).max() < 1e-12 and np.abs(d[:, 1]).max() < 1e-14

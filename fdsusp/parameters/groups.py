@@ -436,10 +436,12 @@ class Numerics:
             ``{"mat_mumps_icntl_14": "200"}``; they replace the defaults.
         allow_large_dt: Skip the explicit-stability checks on dt.
         frame: The velocity reference: "point", u(0, H/2) = 0 (the paper's), or "balanced":
-            after every solve the constant (c, 0) is added to u and to the bodies' U so that
-            the mean u_x over Gamma3 plus that over Gamma1 is zero, the sides then moving at
-            +-shear_rate H/2 on average. Every row of (44) is invariant to this change of
-            Galilean frame; the bodies' x drift by int c dt against the point frame. A disk
+            after every solve the constant c = (c_x, c_y) is added to u and to the bodies' U
+            so that the mean u over Gamma3 plus that over Gamma1 is zero, the sides then
+            moving at +-shear_rate H/2 on average with no mean flow across them. Every row of
+            (44) is invariant to this change of Galilean frame; the bodies drift by int c dt
+            against the point frame, and a configuration and its translate along x by whole
+            cells run alike (the point frame's reference node is not translated). A disk
             near a sliding side drives the point frame's fluid at y = H to 0.8 shear_rate H,
             beyond the explicit transport limit that the check of dt assumes
             (docs/blowups.md).
