@@ -96,6 +96,30 @@ def test_a_checkpoint_of_an_older_fdsusp_is_refused(tmp_path, capsys):
     assert "written by an older fdsusp" in refused_resume("startup_shear", out, capsys)
 
 
+@pytest.mark.parametrize("version", [None, 1, "x"])
+def test_a_checkpoint_of_other_equations_is_refused(tmp_path, capsys, version):
+    """A checkpoint of another version of the discrete equations (none recorded: version 1,
+    before e's tie across the sliding sides and the balanced frame in y; or an edited one):
+    --resume exit 2 naming both versions, the files unchanged."""
+    from fdsusp.run.checkpoint import EQUATIONS
+
+    out = tmp_path / "run"
+    assert demo("startup_shear").main(["--n", "4", "--dt", "0.02", "--strain", "0.04",
+                                       "--checkpoint-every", "1", "--no-progress", "--output",
+                                       str(out)]) == 0
+    path = out / "checkpoint" / "checkpoint.json"
+    rec = json.loads(path.read_text())
+    assert rec["info"]["equations"] == EQUATIONS
+    if version is None:
+        del rec["info"]["equations"]
+    else:
+        rec["info"]["equations"] = version
+    path.write_text(json.dumps(rec))
+    err = refused_resume("startup_shear", out, capsys)
+    assert f"version {version or 1} of the discrete equations" in err
+    assert f"has version {EQUATIONS}" in err
+
+
 # The end to end rule: a checkpoint of single_particle.py, each field of its record edited in
 # turn (in parameters.json, and in the checkpoint's own copy), then --resume.
 RUN = ["--n", "8", "--dt", "0.02", "--strain", "0.04", "--checkpoint-every", "1",

@@ -63,14 +63,23 @@ def check_time(time, step: int, dt: float, where: str | Path = "") -> None:
                          "run")
 
 
+#: The version of the discrete equations that a checkpoint's fields and solver cache belong
+#: to, raised whenever a change of the code changes the results of the same parameters (each
+#: in docs/changelog.md). 1: the DEVSS variable tied across x = 0, L (checkpoints that record
+#: their parameters but no version); 2: e tied across the sliding sides too, and the
+#: balanced frame balanced in y (issue 37).
+EQUATIONS = 2
+
+
 def check_parameters(info: dict, P) -> None:
     """Refuse to resume the checkpoint whose facts are ``info`` with the parameters P
     (:class:`fdsusp.parameters.Parameters`) unless it was written with them, but for what may
     change when a run goes on (:data:`fdsusp.parameters.record.GOES_ON`).
 
     Raises:
-        ValueError: a checkpoint that records no parameters (an older fdsusp), or each field
-            that differs, named with both values.
+        ValueError: a checkpoint that records no parameters (an older fdsusp), or equations of
+            another version (:data:`EQUATIONS`), or each field that differs, named with both
+            values.
     """
     if "parameters" not in info:
         raise ValueError("--resume: the checkpoint was written by an older fdsusp (before "
@@ -78,6 +87,12 @@ def check_parameters(info: dict, P) -> None:
                          "x = 0, L, so its solver cache and fields belong to other "
                          "equations, and it does not record its parameters; start the run "
                          "again")
+    version = info.get("equations", 1)
+    if version != EQUATIONS:
+        raise ValueError(f"--resume: the checkpoint was written by fdsusp with version {version}"
+                         f" of the discrete equations, this fdsusp has version {EQUATIONS} "
+                         "(docs/changelog.md): going on would mix two discretisations in one "
+                         "run; start the run again, or go on with the fdsusp that began it")
     changed = P.changes_from(info["parameters"])
     if changed:
         raise ValueError("--resume: the run's parameters changed since its checkpoint ("

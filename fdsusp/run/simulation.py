@@ -35,7 +35,7 @@ from fdsusp.model.bodies import net_forces
 from fdsusp.model.frame import LeesEdwards
 from fdsusp.parameters import COURANT_MAX, Parameters
 from fdsusp.parameters.groups import SUBSTEPS_MAX
-from fdsusp.run.checkpoint import check_parameters, check_time
+from fdsusp.run.checkpoint import EQUATIONS, check_parameters, check_time
 from fdsusp.run.checks import BlowUp, BlowUpError, Overlap, blow_up
 from fdsusp.run.output import COLUMNS, trace_A
 from fdsusp.run.preflight import STEPS_MAX
@@ -483,7 +483,7 @@ class Simulation:
             arrays["flow_u_prev"] = self.u_prev
         info = {"step": self.step, "time": self.time, "strain": self.strain,
                 "shift": self.shift, "solver": self.flow.solver.name,
-                "parameters": asdict(self.params)}
+                "parameters": asdict(self.params), "equations": EQUATIONS}
         if self.params.numerics.auto_substeps and isinstance(self.polymer, PolymerStress):
             info["substeps"] = self.substeps
             info["substep_prev"] = self.polymer.history.dt
