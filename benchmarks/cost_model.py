@@ -107,7 +107,8 @@ def cell_nodes(cells: np.ndarray, n: int) -> np.ndarray:
 def counts(disks, n: int, mortar: dict) -> dict:
     """m, na, nb, u, nnz and |R| of the rings and the mortar at zero shift (Q2 cells: a ring
     row touches the 9 nodes of its point's cell; the mortar every node of the top and the
-    bottom; ``mortar``: its rows and entries per n, fitted)."""
+    bottom, of u and of the DEVSS variable e (Q1, 3 components: 6 (n + 1) unknowns);
+    ``mortar``: its rows and entries per n, fitted)."""
     points, cells = ring_cells(disks, n)
     nodes = set((np.concatenate([cell_nodes(c, n) for c in cells]).ravel() if cells
                  else []).tolist())
@@ -116,7 +117,8 @@ def counts(disks, n: int, mortar: dict) -> dict:
     nodes.update((side + 2 * n).tolist())
     mrows = round(mortar["rows"][0] * n + mortar["rows"][1])
     na = 2 * points + mrows
-    return {"m": na + 3 * len(disks), "na": na, "nb": 3 * len(disks), "u": 2 * len(nodes),
+    return {"m": na + 3 * len(disks), "na": na, "nb": 3 * len(disks),
+            "u": 2 * len(nodes) + 6 * (n + 1),
             "nnz": 18 * points + round(mortar["nnz"][0] * n + mortar["nnz"][1]),
             "R": mortar["R"],
             "points": points}
@@ -175,6 +177,8 @@ def lookup_stub(n: int):
     s.pos = np.arange(s.N)                    # the unknowns numbered as the grid
     s.ref = np.array([2 * n * (2 * n + 1) // 2 * 2, 2 * n * (2 * n + 1) // 2 * 2 + 1])
     s.Kref = np.random.default_rng(0).standard_normal((2, 2 * n + 1, 2, 2 * n, 2 * n + 1, 2))
+    s.Ke, s.bs_e = np.zeros((0, 0)), 0           # the velocity's lookups only
+    s.is_e = np.zeros(s.N, dtype=bool)
     s._derive()
     return s
 
