@@ -107,10 +107,11 @@ def case(P: fdsusp.Parameters, ratio: float, we: float, major: float, periods: f
 # reached its strain is skipped (the runner does nothing past the end).
 
 
-def run(P: fdsusp.Parameters, comm) -> None:
-    """Run a case, or resume it from its checkpoint (nothing is run once it is at its end)."""
+def run(P: fdsusp.Parameters, comm, stop: list) -> None:
+    """Run a case, or resume it from its checkpoint (nothing is run once it is at its end);
+    a signal in ``stop`` ends it after the step under way, with a checkpoint there."""
     resume = (Path(P.output.folder) / "checkpoint" / "checkpoint.json").exists()
-    fdsusp.Runner(fdsusp.Simulation(P, comm)).run(progress=False, resume=resume)
+    fdsusp.Runner(fdsusp.Simulation(P, comm)).run(progress=False, resume=resume, stop=stop)
 
 
 # ## The figures
@@ -228,20 +229,29 @@ def main(argv=None) -> int:
         if comm.rank == 0:
             print(f"ellipse_orbits.py: error: {err}", file=sys.stderr)
         return cli.EXIT["bad input"]
-    for (r, w), P in params.items():
-        N = P.numerics
-        for warning in P.particles.warnings(N.L, N.H, N.n) if comm.rank == 0 else []:
-            print(f"ellipse_orbits.py: warning: a/b = {r:g}: {warning}", file=sys.stderr)
-        if comm.rank == 0:
-            print(f"ellipse_orbits.py: a/b = {r:g}, We = {w:g}, n = {P.numerics.n}, "
-                  f"to strain {P.shear.strain:g} -> {P.output.folder}", flush=True)
-        try:
-            run(P, comm)
-        except (fdsusp.BlowUpError, fdsusp.OverlapError) as err:
+    with cli.Stop() as stop:
+        for (r, w), P in params.items():
+            N = P.numerics
+            for warning in P.particles.warnings(N.L, N.H, N.n) if comm.rank == 0 else []:
+                print(f"ellipse_orbits.py: warning: a/b = {r:g}: {warning}", file=sys.stderr)
             if comm.rank == 0:
-                print(f"ellipse_orbits.py: stopped: a/b = {r:g}, We = {w:g}: {err}; the output "
-                      f"in {P.output.folder} is valid up to the step before", file=sys.stderr)
-            return cli.EXIT["blow-up" if isinstance(err, fdsusp.BlowUpError) else "overlap"]
+                print(f"ellipse_orbits.py: a/b = {r:g}, We = {w:g}, n = {P.numerics.n}, "
+                      f"to strain {P.shear.strain:g} -> {P.output.folder}", flush=True)
+            try:
+                run(P, comm, stop)
+            except (fdsusp.BlowUpError, fdsusp.OverlapError) as err:
+                if comm.rank == 0:
+                    print(f"ellipse_orbits.py: stopped: a/b = {r:g}, We = {w:g}: {err}; the "
+                          f"output in {P.output.folder} is valid up to the step before",
+                          file=sys.stderr)
+                return cli.EXIT["blow-up" if isinstance(err, fdsusp.BlowUpError)
+                                else "overlap"]
+            if comm.allreduce(len(stop)):
+                if comm.rank == 0:
+                    print(f"ellipse_orbits.py: stopped by {stop[0]} in the case a/b = {r:g}, "
+                          f"We = {w:g}, with a checkpoint there; run the same command again "
+                          "to go on", file=sys.stderr)
+                return cli.EXIT["stopped"]
     if comm.rank != 0:
         return 0
     rows, series, T0 = [], {}, {}

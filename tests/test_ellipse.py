@@ -188,3 +188,38 @@ def test_orbit_study_runs_and_skips_done_cases(python, tmp_path):
     r = run(python, *args, demo=ROOT / "demos" / "ellipse_orbits.py")
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "o" / "ar2_We0" / "timeseries.csv").read_bytes() == series
+
+
+@pytest.mark.serial                  # starts the demo itself
+def test_orbit_study_stopped_and_resumed(python, tmp_path):
+    """Ctrl-C while a case of the study runs: exit 5 saying so, no traceback, a checkpoint
+    (was a KeyboardInterrupt traceback, and SIGTERM left none); the same command again ends
+    the study, its case's time series byte for byte that of the study run through."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from support import ROOT, run
+
+    demo = ROOT / "demos" / "ellipse_orbits.py"
+    args = ["--n", "8", "--dt", "0.04", "--ratios", "2", "--we-list", "0", "--periods", "1.1"]
+    whole = run(python, *args, "--output", str(tmp_path / "whole"), demo=demo)
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "o"
+    p = subprocess.Popen([sys.executable, str(demo), *args, "--output", str(out)], cwd=ROOT,
+                         text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    series = out / "ar2_We0" / "timeseries.csv"
+    t0 = time.time()
+    while not (series.exists() and len(series.read_text().splitlines()) > 20):
+        assert time.time() - t0 < 300 and p.poll() is None, p.communicate()
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    _, stderr = p.communicate(timeout=300)
+    assert p.returncode == 5 and "stopped by SIGINT" in stderr and "Traceback" not in stderr
+    assert (out / "ar2_We0" / "checkpoint" / "checkpoint.json").exists()
+    assert not (out / "orbits.csv").exists()
+    r = run(python, *args, "--output", str(out), demo=demo)
+    assert r.returncode == 0, r.stderr
+    assert series.read_bytes() == (tmp_path / "whole" / "ar2_We0" / "timeseries.csv").read_bytes()
