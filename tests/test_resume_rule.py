@@ -6,6 +6,7 @@ the solver); a hand-edited ``parameters.json`` is caught the same way, with noth
 import json
 import shutil
 from dataclasses import asdict
+from pathlib import Path
 
 import pytest
 from support import ROOT, demo
@@ -81,18 +82,24 @@ def test_resume_to_a_strain_that_is_no_number_names_it(tmp_path, capsys, strain)
     assert stop.value.code == 2 and f"--strain {strain}: the final strain must be" in err, err
 
 
-def test_a_checkpoint_of_an_older_fdsusp_is_refused(tmp_path, capsys):
-    """A checkpoint without the parameters it was written with (an fdsusp before the DEVSS tie
-    of issue 37, whose solver cache belongs to other equations): --resume exit 2, saying so,
-    the files unchanged."""
+def _checkpoint_edited(tmp_path, edit) -> Path:
+    """A tiny startup_shear run with its checkpoint's facts changed by ``edit(info)``."""
     out = tmp_path / "run"
     assert demo("startup_shear").main(["--n", "4", "--dt", "0.02", "--strain", "0.04",
                                        "--checkpoint-every", "1", "--no-progress", "--output",
                                        str(out)]) == 0
     path = out / "checkpoint" / "checkpoint.json"
     rec = json.loads(path.read_text())
-    del rec["info"]["parameters"]
+    edit(rec["info"])
     path.write_text(json.dumps(rec))
+    return out
+
+
+def test_a_checkpoint_of_an_older_fdsusp_is_refused(tmp_path, capsys):
+    """A checkpoint without the parameters it was written with (an fdsusp before the DEVSS tie
+    of issue 37, whose solver cache belongs to other equations): --resume exit 2, saying so,
+    the files unchanged."""
+    out = _checkpoint_edited(tmp_path, lambda info: info.pop("parameters"))
     assert "written by an older fdsusp" in refused_resume("startup_shear", out, capsys)
 
 
@@ -103,19 +110,12 @@ def test_a_checkpoint_of_other_equations_is_refused(tmp_path, capsys, version):
     --resume exit 2 naming both versions, the files unchanged."""
     from fdsusp.run.checkpoint import EQUATIONS
 
-    out = tmp_path / "run"
-    assert demo("startup_shear").main(["--n", "4", "--dt", "0.02", "--strain", "0.04",
-                                       "--checkpoint-every", "1", "--no-progress", "--output",
-                                       str(out)]) == 0
-    path = out / "checkpoint" / "checkpoint.json"
-    rec = json.loads(path.read_text())
-    assert rec["info"]["equations"] == EQUATIONS
-    if version is None:
-        del rec["info"]["equations"]
-    else:
-        rec["info"]["equations"] = version
-    path.write_text(json.dumps(rec))
-    err = refused_resume("startup_shear", out, capsys)
+    def edit(info):
+        assert info.pop("equations") == EQUATIONS             # as written
+        if version is not None:
+            info["equations"] = version
+
+    err = refused_resume("startup_shear", _checkpoint_edited(tmp_path, edit), capsys)
     assert f"version {version or 1} of the discrete equations" in err
     assert f"has version {EQUATIONS}" in err
 
