@@ -228,7 +228,8 @@ def test_coupling_warning_at_the_stabilised_limit(comm):
 def test_a_body_moving_more_than_a_quarter_cell_is_warned_of(comm, tmp_path):
     """A disk near the top side moves at about 0.36: at dt 0.1, h = 1/8 that is 0.29 cells a
     step (the substeps keep the stress's own limits): warned of once, with the numbers, when
-    the speed of the time series says so; at dt 0.05 not."""
+    the speed of the time series says so, the advised dt below dt and a quarter cell at
+    most at the speed warned of; at dt 0.05 not."""
     import warnings
 
     said = {}
@@ -244,6 +245,10 @@ def test_a_body_moving_more_than_a_quarter_cell_is_warned_of(comm, tmp_path):
     if comm.rank == 0:
         assert said[0.1][1] > 0.25 and len(said[0.1][0]) == 1 and "cells in a macro step" in \
             said[0.1][0][0]
+        text = said[0.1][0][0]
+        speed = float(text.split("|U|max = ")[1].split(",")[0])
+        advised = float(text.split("reduce dt to ")[1].split(" ")[0])
+        assert advised < 0.1 and 0.99 * 0.25 <= advised * speed * 8 <= 0.25 * (1 + 1e-3)
         assert said[0.05][1] < 0.25 and not said[0.05][0]
 
 

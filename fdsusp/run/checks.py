@@ -122,11 +122,13 @@ class BlowUp(Observer):
             return
         self.body_warned = True
         if sim.comm.rank == 0:
-            warnings.warn(f"strain {sim.strain:.4g}: a body moves {speed * dt / h:.3g} cells in "
-                          f"a macro step (|U|max = {speed:.3g}, dt = {dt:g}, h = {h:g}), more "
+            fit = BODY_CELLS_MAX * h / speed              # rounded down, so below dt
+            digits = 3 - math.floor(math.log10(fit)) - 1
+            fit = math.floor(fit * 10**digits) / 10**digits
+            warnings.warn(f"strain {sim.strain:.4g}: a body moves {speed * dt / h:.4g} cells in "
+                          f"a macro step (|U|max = {speed:.4g}, dt = {dt:g}, h = {h:g}), more "
                           f"than {BODY_CELLS_MAX}: its rings and the explicit repulsion lag "
-                          f"behind; reduce dt to {BODY_CELLS_MAX * h / speed:.3g} or less",
-                          RuntimeWarning, stacklevel=5)
+                          f"behind; reduce dt to {fit:g} or less", RuntimeWarning, stacklevel=5)
 
     def _watch(self, sim, key: str, value: float) -> None:
         """Note (and warn of) the first step whose measured number ``key`` is beyond its
