@@ -6,7 +6,7 @@
 # (Figs. 5-11): eta_r, Psi1r, N1 against sigma12, beta and the spin, over the area fraction
 # and the Weissenberg number. This demo runs that grid as a sweep of independent cases and
 # writes the table, the figures and the paper's statements measured on them. At the
-# defaults (3 radii, We 0.5 and 1) it takes about 10 minutes.
+# defaults (3 radii, We 0.5 and 1) it takes about 2 minutes.
 #
 # Run it with
 #
