@@ -10,7 +10,7 @@ Beyond the paper, which has disks only.
 # of its orbit against Jeffery's T_J; the polymer (Oldroyd-B at `--we`, or `--newtonian`)
 # changes both.
 #
-# Run it (about 30 s at the defaults) with
+# Run it with
 #
 # ```sh
 # python3 demos/ellipse.py [--axes 0.2 0.1] [--angle 0] [--we 0.5] [--newtonian]

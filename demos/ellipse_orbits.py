@@ -6,8 +6,7 @@ near the flow direction, for several aspect ratios."""
 # A study built on the [one-ellipse demo](ellipse.md): one ellipse per case, each aspect
 # ratio at each Weissenberg number, run for a few Jeffery periods; from each angle series it
 # measures the period of the orbit and how long the ellipse lingers near the flow
-# direction, and it says when an ellipse stops tumbling. At the defaults (n = 50, ten cases,
-# about 10^5 steps) it takes hours.
+# direction, and it says when an ellipse stops tumbling (ten cases at the defaults).
 #
 # Run it with
 #

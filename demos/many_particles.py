@@ -7,8 +7,7 @@ intervals, and the microstructure."""
 # (section 4.3). This demo goes on from there: tens of disks from seeded random
 # configurations, run to a large strain, one run per seed; after the start-up it averages
 # the bulk rheology over a window with two 95 % confidence intervals and measures the
-# microstructure. At the defaults (24 disks, n = 50, strain 50, one seed) it takes about 40
-# minutes.
+# microstructure.
 #
 # Run it with
 #

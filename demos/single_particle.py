@@ -9,7 +9,7 @@
 # 1 in shear_rate t (in a Newtonian fluid from the start). This demo runs that disk and plots
 # omega, eta_r and Psi1r; `--paper` runs the paper's mesh study of Fig. 4.
 #
-# Run it (about 10 s at the defaults) with
+# Run it with
 #
 # ```sh
 # python3 demos/single_particle.py [--radius 0.2] [--center 0.5 0.5] [--we 0.5] [--newtonian]

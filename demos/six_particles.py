@@ -7,7 +7,7 @@
 # (Figs. 21, 22) and the bulk stress (Fig. 23) to strain 10, where "too much fluctuations"
 # stop it. This demo runs either configuration and plots eta_r and Psi1r against the strain.
 #
-# Run it (about 10 s at the defaults) with
+# Run it with
 #
 # ```sh
 # python3 demos/six_particles.py [--radii unequal] [--we 1] [--snapshots 6]

@@ -9,7 +9,7 @@
 # any particle enters, and what `make demo` runs (its output at the defaults is the README's
 # quick start).
 #
-# Run it (about 5 s at the defaults) with
+# Run it with
 #
 # ```sh
 # python3 demos/startup_shear.py [--n 16] [--we 0.5] [--dt 0.025] [--strain 3]

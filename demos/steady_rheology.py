@@ -5,8 +5,7 @@
 # Section 4.1.3 of the paper computes the steady bulk rheology of a suspension of disks
 # (Figs. 5-11): eta_r, Psi1r, N1 against sigma12, beta and the spin, over the area fraction
 # and the Weissenberg number. This demo runs that grid as a sweep of independent cases and
-# writes the table, the figures and the paper's statements measured on them. At the
-# defaults (3 radii, We 0.5 and 1) it takes about 2 minutes.
+# writes the table, the figures and the paper's statements measured on them.
 #
 # Run it with
 #

@@ -5,7 +5,7 @@
 # a Giesekus fluid. It steps the run in memory, reads the bulk rheology, looks at a picture
 # of tr A, and finally writes a run folder that ParaView and the plots read.
 #
-# Run it (about 10 s) with
+# Run it with
 #
 #     python3 demos/tutorial.py [OUTPUT_FOLDER]
 #     mpirun -n 2 python3 demos/tutorial.py

@@ -9,7 +9,7 @@
 # runs the pair, plots the orbit of the upper-left disk and the bulk stress, and with
 # `--paper` runs the paper's mesh study of Figs. 18-19.
 #
-# Run it (about 20 s at the defaults) with
+# Run it with
 #
 # ```sh
 # python3 demos/two_particles.py [--distance 0.025] [--we 0.5] [--newtonian]
