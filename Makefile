@@ -76,7 +76,7 @@ $(VENV)/.ready: pyproject.toml
 lint: setup
 	$(VPY) -m ruff --version >/dev/null 2>&1 && $(VPY) -m mypy --version >/dev/null 2>&1 \
 	  || $(VPY) -m pip install -q ruff mypy
-	$(VPY) -m ruff check fdsusp forms demos tests benchmarks
+	$(VPY) -m ruff check fdsusp forms demos tests benchmarks docs/scripts docs/_ext docs/conf.py
 	$(VPY) -m mypy
 
 # the factor-once solver against the direct one, serial and then under mpirun -n $(NP)

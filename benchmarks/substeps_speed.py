@@ -10,13 +10,25 @@ of strain. The old scheme is ``--substeps 1 --eta-x 0`` at ``--old-dt``, the new
 ``--substeps auto --eta-x eta_s`` at ``--new-dt``; they alternate ``--repeat`` times. Printed: the
 seconds per unit strain of each run, the substeps auto chose, and the median ratio old / new.
 Nothing is written.
+
+With ``--old-commit REV`` the old scheme runs with fdsusp as it was at the git revision REV
+(a temporary worktree of this repository, removed at the end), the new one with this
+checkout, each in a fresh process in turn: what a run cost before a change (for issue 30,
+4227867, the last commit before the substeps) against now. Serial only.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import shutil
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 from mpi4py import MPI
 
@@ -39,6 +51,53 @@ def per_strain(P: Parameters, window: float) -> tuple[float, int]:
     return seconds / window, substeps
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+#: What a fresh process runs with the fdsusp on its path: per_strain of Parameters.of(**KW).
+SNIPPET = """
+import json, sys, time
+from fdsusp.parameters import Parameters
+from fdsusp.run.simulation import Simulation
+P = Parameters.of(**json.loads(sys.argv[1]))
+window = float(sys.argv[2])
+sim = Simulation(P)
+sim.advance(until=2 * P.step_strain)
+start = time.perf_counter()
+sim.advance(until=2 * P.step_strain + window)
+print(json.dumps([(time.perf_counter() - start) / window, getattr(sim, "substeps", 1)]))
+sim.close()
+"""
+
+
+def per_strain_with(path: Path, kw: dict, window: float) -> tuple[float, int]:
+    """per_strain in a fresh process with the fdsusp of ``path`` (a checkout)."""
+    env = dict(os.environ, PYTHONPATH=str(path))
+    out = subprocess.run([sys.executable, "-c", SNIPPET, json.dumps(kw), repr(window)],
+                         cwd=path, env=env, capture_output=True, text=True)
+    if out.returncode:
+        raise SystemExit(f"substeps_speed.py: the run with {path} failed:\n{out.stderr}")
+    seconds, substeps = json.loads(out.stdout.strip().splitlines()[-1])
+    return seconds, substeps
+
+
+def revision(ap: argparse.ArgumentParser, rev: str) -> None:
+    """Exit 2 naming --old-commit unless ``rev`` is a commit of this repository."""
+    if subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet",
+                       f"{rev}^{{commit}}"], capture_output=True).returncode:
+        ap.error(f"argument --old-commit: {rev!r} is not a commit of {ROOT}")
+    if MPI.COMM_WORLD.size > 1:
+        ap.error("argument --old-commit: serial only (run without mpirun)")
+
+
+def worktree(rev: str) -> Path:
+    """A temporary detached worktree of this repository at ``rev``."""
+    git = ["git", "-C", str(ROOT)]
+    path = Path(tempfile.mkdtemp(prefix="substeps_speed_")) / "old"
+    subprocess.run(git + ["worktree", "add", "--quiet", "--detach", str(path), rev],
+                   check=True, capture_output=True)
+    return path
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--case", choices=list(CASES), default="many24")
@@ -50,7 +109,11 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=at_least(1e-6, float), default=0.1,
                     help="strain timed (default 0.1)")
     ap.add_argument("--repeat", type=at_least(1), default=2, help="pairs of runs (default 2)")
+    ap.add_argument("--old-commit", metavar="REV", dest="old_commit",
+                    help="run the old scheme with fdsusp at this git revision (serial)")
     a = ap.parse_args(argv)
+    if a.old_commit:
+        revision(ap, a.old_commit)
     base = dict(CASES[a.case](), n=a.n, output="/dev/null")
     strain = 2 * max(a.old_dt, a.new_dt) + a.window + max(a.old_dt, a.new_dt)
     old = checked(ap, Parameters.of(**base, dt=a.old_dt, substeps=1, eta_x=0.0,
@@ -58,9 +121,31 @@ def main(argv=None) -> int:
     new = checked(ap, Parameters.of(**base, dt=a.new_dt, substeps="auto",
                                     eta_x=old.fluid.eta_s,
                                     strain=round(strain / a.new_dt) * a.new_dt))
+    old_tree = worktree(a.old_commit) if a.old_commit else None
+    try:
+        return compare(a, base, old, new, old_tree)
+    finally:
+        if old_tree is not None:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
+                            str(old_tree)], capture_output=True)
+            shutil.rmtree(old_tree.parent, ignore_errors=True)
+
+
+def compare(a, base: dict, old: Parameters, new: Parameters, old_tree: Path | None) -> int:
+    """Time the old and the new scheme in turn, ``a.repeat`` times; print the ratios."""
     ratios = []
     for _ in range(a.repeat):
-        (t_old, _), (t_new, m) = per_strain(old, a.window), per_strain(new, a.window)
+        if old_tree is None:
+            t_old, _ = per_strain(old, a.window)
+        else:                         # the old code knows neither substeps nor eta_x
+            t_old, _ = per_strain_with(old_tree, dict(base, dt=a.old_dt,
+                                                      strain=old.shear.strain), a.window)
+        if old_tree is None:
+            t_new, m = per_strain(new, a.window)
+        else:                         # a fresh process too, as the old one
+            t_new, m = per_strain_with(ROOT, dict(base, dt=a.new_dt, substeps="auto",
+                                                  eta_x=new.numerics.eta_x,
+                                                  strain=new.shear.strain), a.window)
         ratios.append(t_old / t_new)
         if MPI.COMM_WORLD.rank == 0:
             print(f"{a.case} n {a.n}: old dt {a.old_dt:g} {t_old:.3g} s per strain, new dt "

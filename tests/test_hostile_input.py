@@ -575,6 +575,8 @@ OTHERS = [
     ("bench", "substeps_order", ["--dts", "0.03"], ["strain = 1.0", "whole number of steps"]),
     ("bench", "substep_cost", ["--case", "three"], ["--case", "invalid choice: 'three'"]),
     ("bench", "substep_cost", ["--steps", "0"], ["--steps", "give at least 1"]),
+    ("bench", "substeps_speed", ["--repeat", "0"], ["--repeat", "give at least 1"]),
+    ("bench", "substeps_speed", ["--old-commit", "no-such-commit"], ["not a commit of"]),
     ("bench", "substeps_compare", ["--path", "1", "nowhere"], ["nowhere: no timeseries.csv"]),
     ("bench", "substeps_compare", ["--window", "2", "1", "x"], ["FROM must be below TO"]),
     ("bench", "formulations", ["--n", "1"], ["--n", "give at least 2"]),
