@@ -166,8 +166,10 @@ def figures(rows: list[dict], series: dict, out: Path) -> None:
 # command is run again, so `--resume` is refused, and so are `--we`, `--strain` and
 # `--newtonian`, which each case sets itself; a bad grid value is refused by name (exit code
 # 2). Every case is checked before the first runs, then they run one after the other, each
-# into its own run folder. Rank 0 then writes `orbits.csv` (the columns above), the two
-# figures, and a line per case. What it gave at a/b = 2 and 4 on three meshes, and where the
+# into its own run folder. A case whose stress blows up or whose ellipse overlaps its image
+# is left out and the others go on; the study then ends with that case's exit code (4 or 3).
+# Rank 0 then writes `orbits.csv` (the columns above), the two figures, and a line per case.
+# What it gave at a/b = 2 and 4 on three meshes, and where the
 # a/b = 4 ellipse stops tumbling: [ellipse orbits](../studies/ellipse.md).
 #
 # ```{figure} /figures/ellipse_orbits_n25.png
@@ -228,6 +230,7 @@ def main(argv=None) -> int:
         if comm.rank == 0:
             print(f"ellipse_orbits.py: error: {err}", file=sys.stderr)
         return cli.EXIT["bad input"]
+    failed: dict[tuple[float, float], int] = {}        # case -> its exit code
     with cli.Stop() as stop:
         for (r, w), P in params.items():
             N = P.numerics
@@ -241,20 +244,24 @@ def main(argv=None) -> int:
             except (fdsusp.BlowUpError, fdsusp.OverlapError) as err:
                 if comm.rank == 0:
                     print(f"ellipse_orbits.py: stopped: a/b = {r:g}, We = {w:g}: {err}; the "
-                          f"output in {P.output.folder} is valid up to the step before",
-                          file=sys.stderr)
-                return cli.EXIT["blow-up" if isinstance(err, fdsusp.BlowUpError)
-                                else "overlap"]
+                          f"output in {P.output.folder} is valid up to the step before; the "
+                          "other cases go on", file=sys.stderr)
+                failed[r, w] = cli.EXIT["blow-up" if isinstance(err, fdsusp.BlowUpError)
+                                        else "overlap"]
+                continue
             if comm.allreduce(len(stop)):
                 if comm.rank == 0:
                     print(f"ellipse_orbits.py: stopped by {stop[0]} in the case a/b = {r:g}, "
                           f"We = {w:g}, with a checkpoint there; run the same command again "
                           "to go on", file=sys.stderr)
                 return cli.EXIT["stopped"]
+    code = next(iter(failed.values()), 0)       # the first case's that failed, if one did
     if comm.rank != 0:
-        return 0
+        return code
     rows, series, T0 = [], {}, {}
     for (r, w), P in sorted(params.items()):
+        if (r, w) in failed:
+            continue
         s = read_series(Path(P.output.folder))
         b = a.major / r
         TJ = jeffery_period(a.major, b)
@@ -264,6 +271,8 @@ def main(argv=None) -> int:
         series[r, w] = (s["strain"], s["angle_0"])
         rows.append({"ratio": r, "we": w, "n": P.numerics.n, "strain": s["strain"][-1],
                      **o, "T_over_TJ": o["T"] / TJ, "near_jeffery": jeffery_near(r, a.near)})
+    if not rows:
+        return code
     for row in rows:
         row["T_over_T0"] = row["T"] / T0.get(row["ratio"], math.nan)
     with open(out / "orbits.csv", "w", newline="") as f:
@@ -279,7 +288,10 @@ def main(argv=None) -> int:
               f"(Jeffery {row['near_jeffery']:.3f})"
               + (f", settled at {row['final_angle']:.4f} rad" if row["settled"] else ""))
     print(f"ellipse_orbits.py: orbits.csv, orbits.png, angles.png in {out}")
-    return 0
+    for r, w in failed:
+        print(f"ellipse_orbits.py: a/b = {r:g}, We = {w:g} is not in them: it stopped (above)",
+              file=sys.stderr)
+    return code
 
 
 # `cli.guard` runs `main` with fdsusp's console policy and, under MPI, ends every rank when

@@ -223,3 +223,37 @@ def test_orbit_study_stopped_and_resumed(python, tmp_path):
     r = run(python, *args, "--output", str(out), demo=demo)
     assert r.returncode == 0, r.stderr
     assert series.read_bytes() == (tmp_path / "whole" / "ar2_We0" / "timeseries.csv").read_bytes()
+
+
+@pytest.mark.serial                  # runs the demo in this process, cases one after another
+def test_orbit_study_goes_on_past_a_case_that_blows_up(tmp_path, monkeypatch, capsys):
+    """A case that blows up is left out of orbits.csv, the other cases run and are written,
+    and the study ends with the blow-up's exit code 4 (it used to end at the first)."""
+    import csv
+    import importlib.util
+
+    from support import ROOT
+
+    import fdsusp
+
+    spec = importlib.util.spec_from_file_location("ellipse_orbits",
+                                                  ROOT / "demos" / "ellipse_orbits.py")
+    demo = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(demo)
+    run = demo.run
+
+    def blow_up_at_we_1(P, comm, stop):
+        if P.fluid.we == 1.0:
+            raise fdsusp.BlowUpError("injected")
+        return run(P, comm, stop)
+
+    monkeypatch.setattr(demo, "run", blow_up_at_we_1)
+    out = tmp_path / "o"
+    code = demo.main(["--n", "8", "--dt", "0.04", "--ratios", "2", "--we-list", "1", "0",
+                      "--periods", "1.1", "--output", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 4, err
+    assert "a/b = 2, We = 1: injected" in err and "a/b = 2, We = 1 is not in them" in err
+    with open(out / "orbits.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert float(row["we"]) == 0 and float(row["T_over_T0"]) == 1.0
