@@ -43,7 +43,7 @@ def _numbers(row: list[str]) -> bool:
 
 
 def plot_series(runs: dict[str, Path], column: str, ylabel: str, png: Path,
-                scale: float = 1.0) -> None:
+                scale: float = 1.0, ylim: tuple[float, float] | None = None) -> None:
     """One panel of ``scale * column`` against the strain, a line per run.
 
     Args:
@@ -52,6 +52,7 @@ def plot_series(runs: dict[str, Path], column: str, ylabel: str, png: Path,
         ylabel: Axis label.
         png: File written.
         scale: Factor on the column (-1 for omega / (-shear rate) at unit rate).
+        ylim: The axis's range (None: all of every line; a run's blow-up leaves the rest flat).
     """
     fig, ax = _axes()
     for label, folder in runs.items():
@@ -59,6 +60,8 @@ def plot_series(runs: dict[str, Path], column: str, ylabel: str, png: Path,
         ax.plot(s["strain"], scale * s[column], label=label)
     ax.set_xlabel(r"$\dot\gamma t$")
     ax.set_ylabel(ylabel)
+    if ylim is not None:
+        ax.set_ylim(*ylim)
     _save(fig, ax, png, len(runs) > 1)
 
 
