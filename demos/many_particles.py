@@ -215,8 +215,12 @@ def cases(P: fdsusp.Parameters, a) -> list[Case]:
 
 
 def measure(folder: Path, P: fdsusp.Parameters, a) -> dict:
-    """The window's series and statistics of one run (:data:`QUANTITIES`, g, bond angles)."""
+    """The window's series and statistics of one run (:data:`QUANTITIES`, g, bond angles):
+    the window from --from-strain to --strain, also of a run that went further (a study
+    asked for a shorter one since)."""
     s = read_series(folder)
+    keep = s["strain"] <= P.shear.strain + 1e-9
+    s = {k: v[keep] for k, v in s.items()}
     d = np.array(P.particles.disks)
     L, H = P.numerics.L, P.numerics.H
     win = s["strain"] >= a.from_strain - 1e-9

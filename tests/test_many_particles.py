@@ -54,6 +54,20 @@ def test_ensemble_of_two_seeds(python, tmp_path):
     assert r.returncode == 0, r.stderr
     assert (out / "ensemble.csv").read_bytes() == before
     assert (out / "seed3" / "timeseries.csv").read_bytes() == series
+    shorter = [("0.8" if k and SMALL[k - 1] == "--strain" else x) for k, x in enumerate(SMALL)]
+    r = run(python, *shorter, "--seeds", "3", "7", "--output", str(out),
+            demo=ROOT / "demos" / "many_particles.py")
+    assert r.returncode == 0, r.stderr          # the seeds went further: the window to 0.8
+    assert (out / "seed3" / "timeseries.csv").read_bytes() == series
+    cut = []
+    for seed, w in zip((3, 7), windows):
+        head, t = table(out / f"seed{seed}")
+        x = t[:, head.index("strain")]
+        cut.append(t[(x >= 0.4 - 1e-9) & (x <= 0.8 + 1e-9), head.index("eta_r")])
+        assert 0 < len(cut[-1]) < len(w)
+    with open(out / "ensemble.csv") as f:
+        rows = {row["quantity"]: row for row in csv.DictReader(f)}
+    assert float(rows["eta_r"]["mean"]) == pytest.approx(ensemble(cut, 4)["mean"], rel=1e-12)
 
 
 @pytest.mark.serial

@@ -27,7 +27,11 @@ DEMO = ROOT / "demos" / "many_particles.py"
 
 # Parameters: disks of radius 0.063 (about 3 cells at n = 50) everywhere; seeds 1-4.
 SEEDS = [1, 2, 3, 4]
-STRAIN, FROM_STRAIN = 50.0, 10.0
+#: Strain 30, the averages over 10-30: seed 1 of phi0.3_We1, run to 50, forecasts 95 %
+#: half-widths across 4 seeds of 3.8 % (eta_r) and 4.7 % (Psi1r) over 10-30, from its batch
+#: means (the seeds' scatter taken as that of one seed's window means); the issue asks for 5 %.
+#: A case whose seeds scatter more is taken further by a larger --strain.
+STRAIN, FROM_STRAIN = 30.0, 10.0
 #: Options of every case: the fields written every strain 1 (not every 10 steps: 50 MB a
 #: seed instead of 500; the series are written every step).
 COMMON = ["--write-every", "100"]
@@ -162,16 +166,17 @@ def _done(name: str, a) -> bool:
         _last_strain(out / f"seed{s}") for s in CASES[name]["seeds"]) >= a.strain - 1e-9
 
 
-def _window(folder: Path, columns: list[str]) -> dict:
-    """The columns of a run's time series over the strain window [FROM_STRAIN, end]."""
+def _window(folder: Path, columns: list[str], to: float) -> dict:
+    """The columns of a run's time series over the strain window [FROM_STRAIN, to] (a seed
+    may have run further, before the study's strain was lowered)."""
     from fdsusp.post.plots import read_series
 
     s = read_series(folder)
-    win = s["strain"] >= FROM_STRAIN - 1e-9
+    win = (s["strain"] >= FROM_STRAIN - 1e-9) & (s["strain"] <= to + 1e-9)
     return {c: s[c][win] for c in columns}
 
 
-def direct_rows(name: str, folder: Path, batches: int) -> list[dict]:
+def direct_rows(name: str, folder: Path, batches: int, to: float) -> list[dict]:
     """The repulsion's direct part of eta_r and Psi1r (sigma12_direct / (eta0 rate),
     N1_direct / (2 eta_p lam rate^2) at rate 1, eta0 = 1, eta_p = 0.5), as the demo's
     ensemble rows: the mean of the seeds' window means and the two 95 % half-widths."""
@@ -179,7 +184,7 @@ def direct_rows(name: str, folder: Path, batches: int) -> list[dict]:
 
     c, out = CASES[name], []
     wins = [_window(folder / f"seed{s}", ["sigma11_direct", "sigma22_direct",
-                                                 "sigma12_direct"]) for s in c["seeds"]]
+                                                 "sigma12_direct"], to) for s in c["seeds"]]
     series = {"eta_r_direct": [w["sigma12_direct"] for w in wins]}
     if c["we"] is not None:
         series["psi1_r_direct"] = [(w["sigma11_direct"] - w["sigma22_direct"]) / c["we"]
@@ -209,7 +214,8 @@ def report(names: list[str], a) -> int:
         with open(a.root / name / "ensemble.csv") as f:
             table = list(csv.DictReader(f))
         batches = int(next(r for r in table if r["quantity"] == "eta_r")["batches"])
-        rows += [{**meta, **r} for r in table + direct_rows(name, a.root / name, batches)]
+        rows += [{**meta, **r}
+                 for r in table + direct_rows(name, a.root / name, batches, a.strain)]
     if not rows:
         print("no case done: no table written")
         return 1
