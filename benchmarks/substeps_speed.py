@@ -8,7 +8,8 @@ Each run builds its simulation, takes two macro steps (the first solve, the solv
 and a first refill are not what a long run pays for), then times ``advance`` over ``--window``
 of strain. The old scheme is ``--substeps 1 --eta-x 0`` at ``--old-dt``, the new one
 ``--substeps auto --eta-x eta_s`` at ``--new-dt``; they alternate ``--repeat`` times. Printed: the
-seconds per unit strain of each run, the substeps auto chose, and the median ratio old / new.
+seconds per unit strain of each run (wall and cpu: the cpu time is the sturdier under load),
+the substeps auto chose, and the median ratios old / new.
 Nothing is written.
 
 With ``--old-commit REV`` the old scheme runs with fdsusp as it was at the git revision REV
@@ -39,16 +40,18 @@ from fdsusp.parameters import Parameters
 from fdsusp.run.simulation import Simulation
 
 
-def per_strain(P: Parameters, window: float) -> tuple[float, int]:
-    """(seconds per unit strain over ``window`` after two macro steps, the substeps then)."""
+def per_strain(P: Parameters, window: float) -> tuple[float, float, int]:
+    """(wall and cpu seconds per unit strain over ``window`` after two macro steps, the
+    substeps then); the cpu time is the process's, the largest over the ranks."""
     sim = Simulation(P)
     sim.advance(until=2 * P.step_strain)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     sim.advance(until=2 * P.step_strain + window)
-    seconds = MPI.COMM_WORLD.allreduce(time.perf_counter() - start, op=MPI.MAX)
+    wall, cpu = (MPI.COMM_WORLD.allreduce(t, op=MPI.MAX)
+                 for t in (time.perf_counter() - start, time.process_time() - cpu))
     substeps = getattr(sim, "substeps", 1)
     sim.close()
-    return seconds / window, substeps
+    return wall / window, cpu / window, substeps
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,22 +65,23 @@ P = Parameters.of(**json.loads(sys.argv[1]))
 window = float(sys.argv[2])
 sim = Simulation(P)
 sim.advance(until=2 * P.step_strain)
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 sim.advance(until=2 * P.step_strain + window)
-print(json.dumps([(time.perf_counter() - start) / window, getattr(sim, "substeps", 1)]))
+print(json.dumps([(time.perf_counter() - start) / window, (time.process_time() - cpu) / window,
+                  getattr(sim, "substeps", 1)]))
 sim.close()
 """
 
 
-def per_strain_with(path: Path, kw: dict, window: float) -> tuple[float, int]:
+def per_strain_with(path: Path, kw: dict, window: float) -> tuple[float, float, int]:
     """per_strain in a fresh process with the fdsusp of ``path`` (a checkout)."""
     env = dict(os.environ, PYTHONPATH=str(path))
     out = subprocess.run([sys.executable, "-c", SNIPPET, json.dumps(kw), repr(window)],
                          cwd=path, env=env, capture_output=True, text=True)
     if out.returncode:
         raise SystemExit(f"substeps_speed.py: the run with {path} failed:\n{out.stderr}")
-    seconds, substeps = json.loads(out.stdout.strip().splitlines()[-1])
-    return seconds, substeps
+    wall, cpu, substeps = json.loads(out.stdout.strip().splitlines()[-1])
+    return wall, cpu, substeps
 
 
 def revision(ap: argparse.ArgumentParser, rev: str) -> None:
@@ -133,26 +137,29 @@ def main(argv=None) -> int:
 
 def compare(a, base: dict, old: Parameters, new: Parameters, old_tree: Path | None) -> int:
     """Time the old and the new scheme in turn, ``a.repeat`` times; print the ratios."""
-    ratios = []
+    ratios, cpu_ratios = [], []
     for _ in range(a.repeat):
         if old_tree is None:
-            t_old, _ = per_strain(old, a.window)
+            t_old, c_old, _ = per_strain(old, a.window)
         else:                         # the old code knows neither substeps nor eta_x
-            t_old, _ = per_strain_with(old_tree, dict(base, dt=a.old_dt,
+            t_old, c_old, _ = per_strain_with(old_tree, dict(base, dt=a.old_dt,
                                                       strain=old.shear.strain), a.window)
         if old_tree is None:
-            t_new, m = per_strain(new, a.window)
+            t_new, c_new, m = per_strain(new, a.window)
         else:                         # a fresh process too, as the old one
-            t_new, m = per_strain_with(ROOT, dict(base, dt=a.new_dt, substeps="auto",
+            t_new, c_new, m = per_strain_with(ROOT, dict(base, dt=a.new_dt, substeps="auto",
                                                   eta_x=new.numerics.eta_x,
                                                   strain=new.shear.strain), a.window)
         ratios.append(t_old / t_new)
+        cpu_ratios.append(c_old / c_new)
         if MPI.COMM_WORLD.rank == 0:
-            print(f"{a.case} n {a.n}: old dt {a.old_dt:g} {t_old:.3g} s per strain, new dt "
-                  f"{a.new_dt:g} (substeps {m}) {t_new:.3g} s per strain, old/new "
-                  f"{ratios[-1]:.2f}", flush=True)
+            print(f"{a.case} n {a.n}: old dt {a.old_dt:g} {t_old:.3g} s per strain (cpu "
+                  f"{c_old:.3g}), new dt {a.new_dt:g} (substeps {m}) {t_new:.3g} s per strain "
+                  f"(cpu {c_new:.3g}), old/new {ratios[-1]:.2f} (cpu {cpu_ratios[-1]:.2f})",
+                  flush=True)
     if MPI.COMM_WORLD.rank == 0:
-        print(f"median old/new over {a.repeat}: {statistics.median(ratios):.2f}")
+        print(f"median old/new over {a.repeat}: {statistics.median(ratios):.2f} (cpu "
+              f"{statistics.median(cpu_ratios):.2f})")
     return 0
 
 
