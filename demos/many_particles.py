@@ -174,6 +174,10 @@ def arguments(argv=None):
              ("--sample", math.isfinite(strain * a.sample) and 0 < a.sample <= strain / 2
               and abs(strain / a.sample - round(strain / a.sample)) < 1e-9,
               f"> 0, at most half --strain {strain:g} and divide it"),
+             ("--sample", math.isfinite(a.sample / P.numerics.dt) and abs(
+                 a.sample / P.numerics.dt - round(a.sample / P.numerics.dt)) < 1e-9,
+              f"a whole number of steps of dt {P.numerics.dt:g} (the runs go in whole "
+              "samples)"),
              ("--batches", a.batches >= 2, ">= 2"),
              ("--jobs", a.jobs >= 1, ">= 1"), ("--ranks-per-case", a.ranks_per_case >= 1,
                                               ">= 1")]

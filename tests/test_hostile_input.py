@@ -527,6 +527,8 @@ OTHERS = [
     ("demo", "steady_rheology", ["--dt", "nan"], ["--dt nan", "finite number > 0"]),
     ("demo", "steady_rheology", ["--ranks-per-case", "0"], ["--ranks-per-case 0"]),
     ("demo", "many_particles", ["--disks", "0"], ["--disks", ">= 1"]),
+    ("demo", "many_particles", ["--sample", "0.025", "--dt", "0.01"],
+     ["--sample", "whole number of steps of dt 0.01", "!period"]),
     ("demo", "many_particles", ["--phi", "0.95"], ["phi = 0.95", "(0, pi/4)"]),
     ("demo", "many_particles", ["--phi", "0"], ["phi = 0.0", "(0, pi/4)"]),
     ("demo", "many_particles", ["--phi", "0.6"], ["phi = 0.6", "random sequential addition"]),
