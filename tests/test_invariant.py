@@ -15,6 +15,7 @@ import pytest
 from support import run, series, table
 
 from fdsusp.fem.solvers import solver_class
+from fdsusp.fem.solvers.invariant import InvariantSolver
 from fdsusp.model.configurations import random_disks
 from fdsusp.parameters import Parameters
 from fdsusp.run.runner import Runner
@@ -97,12 +98,15 @@ def test_lookup_is_symmetric_entry_by_entry():
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("case", CASES)
-def test_invariant_equals_direct(case):
+@pytest.mark.parametrize("case, height", [(c, 512) for c in CASES]
+                         + [("2 crossing", 8), ("24 disks", 64)])
+def test_invariant_equals_direct(case, height, monkeypatch):
     """Every column of the time series (bulk stress, rheology, disk motion) to 1e-10
     relative, as rings move into other cells (new unknowns looked up, old ones dropped). The
     reference is the direct solve on one rank (each rank's own): under MPI the direct solve
-    differs from itself in serial by up to 3.4e-10 (6 disks), this solver by 2.3e-12."""
+    differs from itself in serial by up to 3.4e-10 (6 disks), this solver by 2.3e-12. Gu by
+    block rows of ``height`` slots: one at these sizes, or many (S from them all)."""
+    monkeypatch.setattr(InvariantSolver, "height", height)
     P = CASES[case]
     ref, _ = series(P, "direct", MPI.COMM_SELF)
     got, sim = series(P, "invariant")
@@ -114,6 +118,7 @@ def test_invariant_equals_direct(case):
     assert close(got[:, rest], ref[:, rest]) < 1e-10
     assert close(got[:, level], ref[:, level]) < 1e-9
     s = sim.flow.solver
+    assert len(s.Gu.M.rows) >= (5 if height < 512 else 1)       # block rows of Gu
     assert s.is_e[s.pos[s.used]].any()           # e's mortar: e's unknowns looked up too
     stats = s.stats
     assert stats["refills"] >= 2, stats
@@ -135,11 +140,14 @@ def test_particle_free():
 
 
 @pytest.mark.mpi
-def test_resume_equals_uninterrupted(shared_tmp, comm):
-    """A run stopped half-way and resumed (its checkpoint with Gu's unknowns, not Gu) gives
-    the time series of the run that went through: byte for byte serially; under MPI within
+@pytest.mark.parametrize("height", [512, 8])
+def test_resume_equals_uninterrupted(shared_tmp, comm, height, monkeypatch):
+    """A run stopped half-way and resumed (its checkpoint with Gu's unknowns by slot, not Gu)
+    gives the time series of the run that went through: byte for byte serially, also with Gu
+    in many block rows (S from them depends on the slots in the last bits); under MPI within
     1e-12 plus twice the difference between two uninterrupted runs (MUMPS's parallel
     factorisation, test_faults.py)."""
+    monkeypatch.setattr(InvariantSolver, "height", height)
     P = CROSSING.replace(n=8, dt=0.02, strain=0.4, solver="invariant", write_every=3,
                          checkpoint_every=7, output=str(shared_tmp / "whole"))
     Runner(Simulation(P, comm)).run(progress=False)

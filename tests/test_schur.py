@@ -7,10 +7,12 @@ from mpi4py import MPI
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from support import series
 from test_invariant import used_factors
 
-from fdsusp.fem.solvers.schur import Panel, Slots
+from fdsusp.fem.solvers import CacheFull
+from fdsusp.fem.solvers.schur import HalfSlots, Panel, Slots
 from fdsusp.parameters import Parameters
 from fdsusp.run.simulation import Simulation
 
@@ -94,6 +96,44 @@ def test_slots_hold_the_entries(spare):
         pos = s.slot[keys]
         assert np.array_equal(s.M[np.ix_(pos, pos)], A[np.ix_(keys, keys)])
     assert grown["in place"] >= 1 and grown["new buffer"] >= 1, grown
+
+
+def test_half_slots_hold_the_entries():
+    """HalfSlots over random sets of unknowns coming and going (growing by block rows) hold
+    the entries of a fixed symmetric matrix at the unknowns held, each on or below the
+    diagonal of its slots, and take place()'d layouts slot for slot; the lower triangle of
+    B M B^T from them equals the dense product (the oracle: B A B^T by matrix products)."""
+    rng = np.random.default_rng(4)
+    A = rng.standard_normal((700, 700))
+    A += A.T
+    s = HalfSlots(700, height=32)
+    rows = []
+    for it in range(50):
+        count = min(600, 15 + 9 * it + int(rng.integers(0, 40)))
+        keys = np.sort(rng.choice(700, count, replace=False))
+        s.keep(keys)
+        s.add(keys, lambda rows, cols: A[np.ix_(rows, cols)], block=11)
+        rows.append(len(s.M.rows))
+        assert s.size == len(keys) and s.has(keys).all()
+        pos = s.slot[keys]
+        i, j = np.maximum.outer(pos, pos), np.minimum.outer(pos, pos)
+        held = np.array([[s.M.rows[a // 32][a % 32, b] for a, b in zip(ra, rb)]
+                         for ra, rb in zip(i, j)])
+        assert np.array_equal(held, A[np.ix_(keys, keys)])
+        B = sp.random(45, 700, density=0.04, random_state=it, format="csr")[:, keys]
+        Bs = sp.csr_matrix((B.data, pos[B.indices], B.indptr), shape=(45, len(s.key)))
+        low = np.tril_indices(45)
+        ref = B @ (B @ A[np.ix_(keys, keys)]).T
+        S = s.M.lower_product(Bs, block=8)
+        assert np.abs(S[low] - ref[low]).max() <= 1e-13 * np.abs(ref).max()
+    assert rows[-1] > rows[0] > 0 and s.M.nbytes == 8 * 32**2 * rows[-1] * (rows[-1] + 1) // 2
+    again = HalfSlots(700, height=32)
+    again.place(s.key, lambda rows, cols: A[np.ix_(rows, cols)], block=13)
+    assert np.array_equal(again.key, s.key) and np.array_equal(again.slot, s.slot)
+    assert np.array_equal(again.M.lower_product(Bs, block=8)[low], S[low])
+    with pytest.raises(CacheFull, match="cached unknowns"):
+        HalfSlots(700, budget=8.0 * 32**2 * 3, height=32).add(
+            np.arange(100), lambda rows, cols: A[np.ix_(rows, cols)])
 
 
 def test_panel_holds_the_entries():

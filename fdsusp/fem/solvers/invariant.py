@@ -31,8 +31,10 @@ tables hold the mean of K#[a, b] and K#[b, a], the rank-1 term is sum_k s_k V_ak
 (W = Q diag(s / |l|) Q^T, V = U Q |l|^-1/2), and every entry is summed in the same order.
 So Gu is known from its unknowns alone: a checkpoint keeps their list, not Gu (321 MB at 24
 disks and n = 50), and a resumed run looks Gu up again and goes on as if it had not stopped
-(under MPI with the tables, saved once). Memory: Gu (dense on the unknowns the rows touch),
-Kref (64 n^3 numbers: 0.5 GB at n = 100), Ke (48 n^2 numbers), V (a number an unknown).
+(under MPI with the tables, saved once; serially its slots too, as S depends on them in the
+last bits). Memory: Gu (its lower block triangle on the unknowns the rows touch, 1.6 GB at 48
+disks and n = 100), Kref (64 n^3 numbers: 0.5 GB at n = 100), Ke (48 n^2 numbers), V (a number
+an unknown).
 """
 
 from __future__ import annotations
@@ -43,7 +45,14 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import blas
 
-from fdsusp.fem.solvers.schur import Panel, SchurSolver, Slots, cache_budget, mirror_lower
+from fdsusp.fem.solvers.schur import (
+    HalfSlots,
+    Lower,
+    Panel,
+    SchurSolver,
+    cache_budget,
+    mirror_lower,
+)
 
 __all__ = ["InvariantSolver"]
 
@@ -75,14 +84,16 @@ class InvariantSolver(SchurSolver):
 
     name = "invariant"
     needs_flow = True
+    #: rows of a block row of Gu (:class:`fdsusp.fem.solvers.schur.Lower`)
+    height = 512
 
     def __init__(self, K: PETSc.Mat, comm, B_fixed: sp.csr_matrix, options: dict | None = None,
                  flow=None, block: int = 256):
         if flow is None:
             raise ValueError("the invariant solver needs the flow (its spaces)")
         super().__init__(K, comm, B_fixed, options, block)
-        # refills are cheap here: little to spare
-        self.Gu = Slots(self.N, cache_budget(comm), spare=1.05)
+        # refills are cheap here: Gu by its lower block triangle (half the memory)
+        self.Gu = HalfSlots(self.N, cache_budget(comm), self.height)
         cell = flow.cell
         n = self.n = cell.n
         idx, x = _owned_nodes(flow.V, flow.numbering[0], comm)
@@ -333,13 +344,14 @@ class InvariantSolver(SchurSolver):
         :meth:`product`)."""
         return self._G2(self.pos[rows], self.pos[cols])
 
-    def product(self, B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
+    def product(self, B: sp.csr_matrix, M: np.ndarray | Lower, rows: int = 128) -> np.ndarray:
         """B G B^T from Gu = G''[used, used] (B's columns at Gu's slots): the lower triangle
-        of B G'' B^T (:meth:`fdsusp.fem.solvers.schur.SchurSolver.lower_product`), plus the
+        of B G'' B^T (:meth:`fdsusp.fem.solvers.schur.Lower.lower_product`, or of a dense
+        Gu: :meth:`fdsusp.fem.solvers.schur.SchurSolver.lower_product`), plus the
         rank-|R| rest (B V s)(B V)^T by two symmetric rank-k updates (BLAS dsyrk, one per sign
-        of s; B V by rows in B's own order, so that S does not depend on the slots and a
-        resumed run forms the same S), mirrored."""
-        S = SchurSolver.lower_product(B, M, rows)
+        of s; B V by rows in B's own order), mirrored. S depends on the slots of Gu in the last
+        bits (its block rows): a resumed run takes them as they were (:meth:`restore`)."""
+        S = M.lower_product(B) if isinstance(M, Lower) else SchurSolver.lower_product(B, M, rows)
         BV = self._BV(B)
         for s in (1.0, -1.0):                  # into S's lower triangle (Fortran's upper)
             part = np.ascontiguousarray(BV[:, self.sign == s])
@@ -376,7 +388,7 @@ class InvariantSolver(SchurSolver):
                 self.Gu = Panel(self.N, self.Gu.budget)
             new = self.Gu.hold(mine, used, self._entries, self.block)
         else:
-            assert isinstance(self.Gu, Slots)
+            assert isinstance(self.Gu, HalfSlots)
             self.Gu.keep(used)
             new = self.Gu.add(used, self._entries, self.block)
         self.stats["columns"] += new
@@ -385,8 +397,9 @@ class InvariantSolver(SchurSolver):
     TABLES = ("Kref", "Ke", "V", "sign")
 
     def state(self) -> dict[str, np.ndarray]:
-        """The unknowns of Gu (its entries are looked up again at a resume)."""
-        return {"Gu_keys": np.sort(self.Gu.key[self.Gu.key >= 0])}
+        """The unknowns of Gu by slot, -1 where free (its entries are looked up again at a
+        resume, into the same slots)."""
+        return {"Gu_keys": self.Gu.key.copy()}
 
     def shared_state(self) -> dict[str, np.ndarray] | None:
         """Under MPI, once: the tables K#, V and s (rank 0's; {} on the others), so that a
@@ -411,8 +424,8 @@ class InvariantSolver(SchurSolver):
         if "Gu_keys" in cache and self.distributed:   # looked up at the next rows
             self.Gu = Panel(self.N, self.Gu.budget)
         elif "Gu_keys" in cache:
-            self.Gu = Slots(self.N, self.Gu.budget, self.Gu.spare)
-            self.Gu.add(cache["Gu_keys"], self._entries, self.block)
+            self.Gu = HalfSlots(self.N, self.Gu.budget, self.height)
+            self.Gu.place(cache["Gu_keys"], self._entries, self.block)
 
     def report(self) -> str:
         s = self.stats

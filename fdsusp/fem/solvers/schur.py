@@ -40,7 +40,8 @@ from fdsusp.fem.solvers.direct import SaddleSolver
 from fdsusp.fem.solvers.scalapack import ScalapackFactor
 from fdsusp.fem.solvers.schur_factor import SchurFactor
 
-__all__ = ["Panel", "SchurSolver", "Slots", "cache_budget", "mirror_lower"]
+__all__ = ["HalfSlots", "Lower", "Panel", "SchurSolver", "Slots", "cache_budget",
+           "mirror_lower"]
 
 
 def cache_budget(comm) -> float:
@@ -168,6 +169,152 @@ class Slots:
             self.M[held[:, None], slots[k:k + step]] = part
             self.M[slots[k:k + step, None], held] = part.T
         return len(new)
+
+
+class Lower:
+    """A symmetric matrix M held by its lower block triangle: block row k (rows k h to
+    (k + 1) h - 1) as one (h, (k + 1) h) array up to and with its diagonal block, so that M
+    takes about half the memory of the whole and grows by new block rows without moving the
+    others. Only the lower triangle of a diagonal block is read (:meth:`lower_product`).
+
+    Args:
+        height: Rows h of a block row.
+    """
+
+    def __init__(self, height: int = 512):
+        self.h = height
+        self.rows: list[np.ndarray] = []
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        c = self.h * len(self.rows)
+        return (c, c)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(P.nbytes for P in self.rows)
+
+    def bytes_for(self, k: int) -> float:
+        """Bytes of ``k`` block rows."""
+        return 8.0 * self.h**2 * k * (k + 1) / 2
+
+    def grow(self, k: int) -> None:
+        """At least ``k`` block rows (new ones zero; their untouched pages are not resident)."""
+        while len(self.rows) < k:
+            self.rows.append(np.zeros((self.h, (len(self.rows) + 1) * self.h)))
+
+    def put(self, rows: np.ndarray, cols: np.ndarray, part: np.ndarray) -> None:
+        """M[rows, cols] = part and M[cols, rows] = part^T, where held (``rows`` ascending)."""
+        h = self.h
+        lo = np.searchsorted(rows, h * np.arange(len(self.rows) + 1))
+        for k, P in enumerate(self.rows):
+            a, b = k * h, (k + 1) * h
+            r = slice(lo[k], lo[k + 1])                    # rows in block row k
+            c = cols < b
+            if lo[k + 1] > lo[k] and c.any():
+                P[np.ix_(rows[r] - a, cols[c])] = part[r][:, c]
+            c = (cols >= a) & (cols < b)                   # columns in block row k: as rows
+            if c.any() and lo[k + 1]:
+                P[np.ix_(cols[c] - a, rows[:lo[k + 1]])] = part[:lo[k + 1], c].T
+
+    def lower_product(self, B: sp.csr_matrix, block: int = 256) -> np.ndarray:
+        """The lower triangle of B M B^T (the upper one is not set), B sparse with M's columns.
+
+        With M = L + L^T, L the block rows with the upper triangle of their diagonal blocks
+        left out and the diagonal halved, B M B^T = X + X^T, X = sum_k B_k L_k B_{<=k}^T
+        (B_k: B's columns of block row k, B_{<=k}: those up to its end). Each block row is read
+        once, by the rows of B that touch it, so about half the memory traffic of B M B^T
+        with M whole; the lower triangle is X + X^T there, exactly symmetric."""
+        m, h = B.shape[0], self.h
+        Bc = B.tocsc()
+        X = np.zeros((m, m))
+        for k, P in enumerate(self.rows):
+            a, b = k * h, (k + 1) * h
+            Bk = Bc[:, a:b]
+            rk = np.unique(Bk.indices)                     # the rows of B that touch it
+            if not len(rk):
+                continue
+            Bk = Bk.tocsr()[rk]
+            W = Bk @ P                                     # (B_k L_k)[rk], diagonal block next
+            D = np.tril(P[:, a:b], -1)
+            D[np.diag_indices(h)] = 0.5 * np.diagonal(P[:, a:b])
+            W[:, a:] = Bk @ D
+            Ble = Bc[:, :b].tocsr()
+            for r, w in zip(rk, W):                        # X[rk] += W B_{<=k}^T, by rows (W^T
+                X[r] += Ble @ w                            # whole would be a transposed copy)
+        for i in range(0, m, block):                      # lower triangle of X + X^T
+            for j in range(0, i + 1, block):
+                X[i:i + block, j:j + block] += X[j:j + block, i:i + block].T
+        return X
+
+
+class HalfSlots(Slots):
+    """:class:`Slots` with M held by its lower block triangle (:class:`Lower`): half the
+    memory, and growth by new block rows, never a copy. Slots are numbered as in
+    :class:`Slots`, so B M B^T depends on which slot holds which unknown only in the last
+    bits (the split by block rows): :meth:`place` restores a layout.
+
+    Args:
+        N: Number of unknowns (keys are 0 <= key < N).
+        budget: Bytes M may take (:class:`fdsusp.fem.solvers.CacheFull` beyond).
+        height: Rows of a block row of M.
+    """
+
+    M: Lower                                               # type: ignore[assignment]
+
+    def __init__(self, N: int, budget: float = np.inf, height: int = 512):
+        super().__init__(N, budget, spare=1.0)
+        self.M = Lower(height)
+
+    def take(self, keys: np.ndarray, M: np.ndarray) -> None:
+        raise NotImplementedError("HalfSlots are looked up again (place), not copied")
+
+    def _room(self, cap: int) -> None:
+        """Block rows for at least ``cap`` slots (the new slots free).
+
+        Raises:
+            CacheFull: M would outgrow the budget.
+        """
+        k = -(-cap // self.M.h)
+        if self.M.bytes_for(k) > self.budget:
+            raise CacheFull(f"{cap} cached unknowns need {1e-9 * self.M.bytes_for(k):.1f} GB")
+        self.M.grow(k)
+        key = np.full(k * self.M.h, -1, dtype=np.int64)
+        key[:len(self.key)] = self.key
+        self.key = key
+
+    def _fill(self, slots: np.ndarray, entries: Callable, block: int | None) -> None:
+        """The entries of the unknowns at ``slots`` with every unknown held."""
+        held = np.flatnonzero(self.key >= 0)
+        step = block or len(slots)
+        for k in range(0, len(slots), step):
+            part = slots[k:k + step]
+            self.M.put(held, part, entries(self.key[held], self.key[part]))
+
+    def add(self, keys: np.ndarray, entries: Callable, block: int | None = None) -> int:
+        """As :meth:`Slots.add` (the new unknowns in the lowest free slots)."""
+        new = keys[self.slot[keys] < 0]
+        if not len(new):
+            return 0
+        free = np.flatnonzero(self.key < 0)
+        if len(free) < len(new):
+            self._room(len(self.key) - len(free) + len(new))
+            free = np.flatnonzero(self.key < 0)
+        slots = free[:len(new)]
+        self.key[slots], self.slot[new] = new, slots
+        self._fill(slots, entries, block)
+        return len(new)
+
+    def place(self, key: np.ndarray, entries: Callable, block: int | None = None) -> None:
+        """Hold the unknowns ``key`` at those slots (-1: free), as :attr:`key` was: a layout
+        kept (a checkpoint's), so that B M B^T is formed as it was bit for bit."""
+        self.slot[:] = -1
+        self.key = np.zeros(0, dtype=np.int64)
+        self._room(len(key))
+        self.key[:len(key)] = key
+        held = np.flatnonzero(self.key >= 0)
+        self.slot[self.key[held]] = held
+        self._fill(held, entries, block)
 
 
 class Panel:
@@ -358,7 +505,10 @@ class SchurSolver(Solver):
         touch = np.diff(Bm.indptr) > 0
         order = np.concatenate([np.flatnonzero(touch), np.flatnonzero(~touch)])
         self.moving, Bm = moving[order], Bm[order]
-        used = np.unique(Bm.indices)                    # touched unknowns
+        # the touched unknowns, in the order the rows first touch them (given slots in that
+        # order, a ring's unknowns sit together: InvariantSolver's S from Gu's block rows)
+        first = np.unique(Bm.indices, return_index=True)[1]
+        used = Bm.indices[np.sort(first)]
         mine = None
         if self.distributed:                            # this rank's rows of S, and unknowns
             lo, hi = ScalapackFactor.rows(int(np.count_nonzero(touch)), self.comm)
@@ -367,11 +517,12 @@ class SchurSolver(Solver):
         self.used = used
         # Bm with its columns at the slots of Gu
         self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
-                                shape=(len(self.moving), self.Gu.M.shape[1]))
+                                shape=(len(self.moving), len(self.Gu.key)))
         Dm = None if D is None else D[self.moving][:, self.moving].tocoo()
         if self.distributed:
             return self._factor_over_ranks(int(np.count_nonzero(touch)), Dm)
-        S = -self.product(self.Bc, self.Gu.M)
+        S = self.product(self.Bc, self.Gu.M)
+        np.negative(S, out=S)                           # in place: no second S
         if Dm is not None:                              # its few entries, not a dense copy
             S[Dm.row, Dm.col] += Dm.data
         self.factor = SchurFactor(S, int(np.count_nonzero(~touch)))
@@ -543,7 +694,7 @@ class SchurSolver(Solver):
         """
         gf, gm = g[self.fixed], g[self.moving]
         z, _ = self.K0.solve(b, gf)
-        zu = np.zeros(self.Gu.M.shape[1])
+        zu = np.zeros(len(self.Gu.key))
         zu[self.Gu.slot[self.used]] = self._gather_x(z, self.used)
         f = self.factor
         mu = f.solve(gm - self.Bc @ zu)
