@@ -7,9 +7,12 @@ its own. A step is split where the solver is called: the lookups of the unknowns
 enter (``_hold``), forming S = Dm - Bm G Bm^T (``product``), the rest of ``set_rows`` (its
 factorisation), the two solves with K0 and S (``solve``), the DG update (``polymer.step``)
 and the rest (assembly, bodies, output). Seconds per step over ``--steps`` steps after the
-set-up and the first solve; ratios are the earlier revision's over this one's.
+set-up and the first solve, and the CPU seconds of the process per step (``cpu``: on a machine
+shared with other runs, closer to what an idle one gives than the wall time); ratios are the
+earlier revision's over this one's, of the same round (``--repeat`` rounds, the two revisions
+in turn, and their medians).
 
-    nice -n 10 python3 benchmarks/schur_floor.py --cases 24:50 48:50 [--steps 5]
+    nice -n 10 python3 benchmarks/schur_floor.py --cases 24:50 48:50 [--steps 5] [--repeat 3]
     nice -n 10 python3 benchmarks/schur_floor.py --kernels 1134 1782 3418
     python3 benchmarks/schur_floor.py --cases 2:12 --steps 2 --before HEAD   # toy size
 """
@@ -71,14 +74,15 @@ def child(spec: dict) -> None:
     setup = time.perf_counter() - t0
     clock.update(dict.fromkeys(clock, 0.0))
     columns = s.stats["columns"]
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     for _ in rows:
         pass
     step = (time.perf_counter() - t1) / steps
+    cpu = (time.process_time() - c1) / steps
     out = {k: v / steps for k, v in clock.items()}
     out["factor"] = out.pop("set_rows") - out["lookups"] - out["form_S"]
     out["rest"] = step - sum(out[p] for p in PARTS[:-1])
-    out.update(step=step, setup=setup, peak_gb=status_kb("VmHWM") / 1e6,
+    out.update(step=step, cpu=cpu, setup=setup, peak_gb=status_kb("VmHWM") / 1e6,
                rows=len(s.moving), used=len(s.used), nnz=s.Bc.nnz,
                new=(s.stats["columns"] - columns) / steps, module=fdsusp.__file__,
                report=s.report())
@@ -147,6 +151,8 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=at_least(0), default=1, help="configuration seed (1)")
     ap.add_argument("--steps", type=at_least(1), default=5, help="timed steps (5)")
     ap.add_argument("--before", default="main", help="the revision compared (main)")
+    ap.add_argument("--repeat", type=at_least(1), default=1,
+                    help="rounds of the two revisions in turn, and their medians (1)")
     ap.add_argument("--kernels", type=at_least(8), nargs="*", default=None, metavar="M",
                     help="only time the dense kernels of S at these sizes (e.g. 1782 3418)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
@@ -166,23 +172,46 @@ def main(argv=None) -> None:
                                  capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
         print(f"{'case':>10} {'code':>7} " + " ".join(f"{p:>8}" for p in PARTS)
-              + f" {'step':>7} {'ratio':>6} {'peak GB':>7} {'rows':>5} {'used':>6}",
+              + f" {'step':>7} {'cpu':>7} {'ratio':>6} {'peak GB':>7} {'rows':>5} {'used':>6}",
               flush=True)
+        codes = ((a.before[:7], tmp), ("this", str(ROOT)))
         for disks, n in a.cases:
             spec = {"n": n, "disks": disks, "phi": a.phi, "seed": a.seed, "steps": a.steps}
-            res = {}
-            for code, path in ((a.before[:7], tmp), ("this", str(ROOT))):
-                res[code] = r = run_case(spec, path)
-                name = f"{disks}:{n}"
-                if "error" in r:
-                    print(f"{name:>10} {code:>7} {r['error']}", flush=True)
-                    continue
-                before = res[a.before[:7]]
-                ratio = before["step"] / r["step"] if "step" in before else float("nan")
-                print(f"{name:>10} {code:>7} " + " ".join(f"{r[p]:8.4f}" for p in PARTS)
-                      + f" {r['step']:7.4f} {ratio:5.2f}x {r['peak_gb']:7.2f} "
-                      f"{r['rows']:5d} {r['used']:6d}", flush=True)
-                print(f"{'':>18} {r['report']}", flush=True)
+            name = f"{disks}:{n}"
+            rounds = []
+            for _ in range(a.repeat):
+                res: dict = {}
+                for code, path in codes:
+                    res[code] = r = run_case(spec, path)
+                    if "error" in r:
+                        print(f"{name:>10} {code:>7} {r['error']}", flush=True)
+                        continue
+                    before = res[a.before[:7]]
+                    ratio = before["step"] / r["step"] if "step" in before else float("nan")
+                    print(f"{name:>10} {code:>7} " + " ".join(f"{r[p]:8.4f}" for p in PARTS)
+                          + f" {r['step']:7.4f} {r['cpu']:7.4f} {ratio:5.2f}x "
+                          f"{r['peak_gb']:7.2f} {r['rows']:5d} {r['used']:6d}", flush=True)
+                    print(f"{'':>18} {r['report']}", flush=True)
+                rounds.append(res)
+            if a.repeat > 1:
+                medians(name, [c for c, _ in codes], rounds)
+
+
+def medians(name: str, codes: list[str], rounds: list[dict]) -> None:
+    """The medians over the rounds of a case: step, cpu and peak of each revision, and of the
+    ratios of the step and of the cpu (the earlier revision's over this one's, a round each)."""
+    import statistics
+
+    ok = [r for r in rounds if all("step" in r[c] for c in codes)]
+    if not ok:
+        return
+    for c in codes:
+        med = {k: statistics.median(r[c][k] for r in ok) for k in ("step", "cpu", "peak_gb")}
+        print(f"{name:>10} {c:>7} median of {len(ok)}: step {med['step']:.4f} cpu "
+              f"{med['cpu']:.4f} peak {med['peak_gb']:.2f} GB", flush=True)
+    for k in ("step", "cpu"):
+        ratio = statistics.median(r[codes[0]][k] / r[codes[1]][k] for r in ok)
+        print(f"{name:>10} median ratio of the {k}: {ratio:.2f}x", flush=True)
 
 
 if __name__ == "__main__":

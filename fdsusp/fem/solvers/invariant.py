@@ -257,6 +257,9 @@ class InvariantSolver(SchurSolver):
         """The arrays the lookup reads, from the tables."""
         self.Kref_flat = self.Kref.reshape(-1)
         self.Ke_flat = self.Ke.reshape(-1)
+        # the grid indices in the narrowest integers that index Kref (fewer bytes to move)
+        small = np.int32 if self.Kref_flat.size < 2**31 else np.int64
+        self.grid = tuple(g.astype(small) for g in (self.gx, self.gy, self.gc))
 
     def _check(self) -> None:
         """The lookup against K0 solves at three velocity unknowns (inside, on the top and at
@@ -279,14 +282,18 @@ class InvariantSolver(SchurSolver):
 
     def _Kv(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """K#[A, B] (A, B positions of velocity unknowns): (len(A), len(B))."""
-        nx, ny = 2 * self.n, 2 * self.n + 1
-        pb = self.gx[B] % 2
-        # flat index into Kref: the column b's part, then a's node shifted by b's cell
-        col = ((pb * ny + self.gy[B]) * 2 + self.gc[B]) * (nx * ny * 2)
-        d = self.gx[A][:, None] - (self.gx[B] - pb)[None, :]
-        d += nx * (d < 0)
-        d *= ny * 2
-        d += (col[None, :] + (self.gy[A] * 2 + self.gc[A])[:, None])
+        gx, gy, gc = self.grid
+        nx, ny = gx.dtype.type(2 * self.n), gx.dtype.type(2 * self.n + 1)
+        pb = gx[B] % 2
+        # flat index into Kref: the column b's part, then a's node shifted by b's cell; the
+        # first two by x index (nx rows), then at each a's
+        col = ((pb * ny + gy[B]) * 2 + gc[B]) * (nx * ny * 2)
+        off = np.arange(nx, dtype=gx.dtype)[:, None] - (gx[B] - pb)[None, :]
+        off += nx * (off < 0)
+        off *= ny * 2
+        off += col[None, :]
+        d = off[gx[A]]
+        d += (gy[A] * 2 + gc[A])[:, None]
         return np.take(self.Kref_flat, d)
 
     def _Ke(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -329,8 +336,10 @@ class InvariantSolver(SchurSolver):
         ea, eb = self.is_e[A], self.is_e[B]
         ca, cb = np.where(ea, 0, self.gc[A]), np.where(eb, 0, self.gc[B])
         out = self._K(A, B)
-        out -= self._K(r, B)[ca] + self._K(A, r)[:, cb]          # at ref_c(a), ref_c(b)
-        out += self._K(r, r)[np.ix_(ca, cb)]
+        at_ref = np.take(self._K(A, r), cb, axis=1)               # at ref_c(b), ref_c(a)
+        at_ref += np.take(self._K(r, B), ca, axis=0)
+        out -= at_ref
+        out += np.take(np.take(self._K(r, r), ca, axis=0), cb, axis=1)
         if ea.any():                              # K#[a, b] - K#[a, ref_c(b)]
             out[ea] = self._K(A[ea], B) - self._K(A[ea], r)[:, cb]
         if eb.any():                              # K#[a, b] - K#[ref_c(a), b]

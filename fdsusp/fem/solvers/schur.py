@@ -36,6 +36,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from fdsusp.fem.solvers import CacheFull, Solver, memory_budget
+
+try:                          # y += A x in place: SciPy's own kernel, private, so with a fallback
+    from scipy.sparse._sparsetools import csr_matvec
+except ImportError:                                         # pragma: no cover
+    csr_matvec = None
 from fdsusp.fem.solvers.direct import SaddleSolver
 from fdsusp.fem.solvers.scalapack import ScalapackFactor
 from fdsusp.fem.solvers.schur_factor import SchurFactor
@@ -241,7 +246,10 @@ class Lower:
             W[:, a:] = Bk @ D
             Ble = Bc[:, :b].tocsr()
             for r, w in zip(rk, W):                        # X[rk] += W B_{<=k}^T, by rows (W^T
-                X[r] += Ble @ w                            # whole would be a transposed copy)
+                if csr_matvec is None:                     # whole would be a transposed copy)
+                    X[r] += Ble @ w
+                else:                                      # X[r] += Ble w in place
+                    csr_matvec(m, b, Ble.indptr, Ble.indices, Ble.data, w, X[r])
         for i in range(0, m, block):                      # lower triangle of X + X^T
             for j in range(0, i + 1, block):
                 X[i:i + block, j:j + block] += X[j:j + block, i:i + block].T
