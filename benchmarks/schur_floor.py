@@ -7,10 +7,10 @@ its own. A step is split where the solver is called: the lookups of the unknowns
 enter (``_hold``), forming S = Dm - Bm G Bm^T (``product``), the rest of ``set_rows`` (its
 factorisation), the two solves with K0 and S (``solve``), the DG update (``polymer.step``)
 and the rest (assembly, bodies, output). Seconds per step over ``--steps`` steps after the
-set-up and the first solve, and the CPU seconds of the process per step (``cpu``: on a machine
-shared with other runs, closer to what an idle one gives than the wall time); ratios are the
-earlier revision's over this one's, of the same round (``--repeat`` rounds, the two revisions
-in turn, and their medians).
+set-up and the first solve (dt = 0.25/n, or ``--dt`` with substeps "auto"), and the CPU
+seconds of the process per step (``cpu``: on a machine shared with other runs, closer to what
+an idle one gives than the wall time); ratios are the earlier revision's over this one's, of
+the same round (``--repeat`` rounds, the two revisions in turn, and their medians).
 
     nice -n 10 python3 benchmarks/schur_floor.py --cases 24:50 48:50 [--steps 5] [--repeat 3]
     nice -n 10 python3 benchmarks/schur_floor.py --kernels 1134 1782 3418
@@ -56,10 +56,10 @@ def child(spec: dict) -> None:
     from steps import timed
 
     n, k, steps = spec["n"], spec["disks"], spec["steps"]
-    dt = 0.25 / n
+    dt = spec.get("dt") or 0.25 / n
     disks = random_disks(k, spec["phi"], min_gap=0.02, seed=spec["seed"])
     P = Parameters.of(n=n, dt=dt, disks=disks, solver="invariant", strain=steps * dt,
-                      output="/dev/null")
+                      output="/dev/null", substeps="auto" if spec.get("dt") else 1)
     t0 = time.perf_counter()
     sim = Simulation(P, MPI.COMM_WORLD)
     s = sim.flow.solver
@@ -150,6 +150,9 @@ def main(argv=None) -> None:
                     help="area fraction (0.3)")
     ap.add_argument("--seed", type=at_least(0), default=1, help="configuration seed (1)")
     ap.add_argument("--steps", type=at_least(1), default=5, help="timed steps (5)")
+    ap.add_argument("--dt", type=at_least(1e-6, float, 0.1), default=None,
+                    help="macro step, the stress substeps by the Courant number (default "
+                    "0.25/n, one substep; the many_particles demo's: 0.01)")
     ap.add_argument("--before", default="main", help="the revision compared (main)")
     ap.add_argument("--repeat", type=at_least(1), default=1,
                     help="rounds of the two revisions in turn, and their medians (1)")
@@ -176,7 +179,8 @@ def main(argv=None) -> None:
               flush=True)
         codes = ((a.before[:7], tmp), ("this", str(ROOT)))
         for disks, n in a.cases:
-            spec = {"n": n, "disks": disks, "phi": a.phi, "seed": a.seed, "steps": a.steps}
+            spec = {"n": n, "disks": disks, "phi": a.phi, "seed": a.seed, "steps": a.steps,
+                    "dt": a.dt}
             name = f"{disks}:{n}"
             rounds = []
             for _ in range(a.repeat):

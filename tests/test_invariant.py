@@ -322,6 +322,8 @@ def test_floor_benchmark_runs(python):
 @pytest.mark.parametrize("args, words", [(["--cases", "2x8"], "--cases"),
                                          (["--cases", "0:8"], "--cases"),
                                          (["--steps", "0"], "--steps"),
+                                         (["--dt", "0"], "--dt"),
+                                         (["--repeat", "0"], "--repeat"),
                                          (["--before", "no-such-revision"], "--before")])
 def test_floor_benchmark_refuses_bad_input(python, args, words):
     """Bad options: exit 2 and a message naming the option, before anything runs."""
