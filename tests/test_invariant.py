@@ -226,7 +226,7 @@ def test_chosen_by_name_and_refused_where_not_invariant(monkeypatch):
 def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
     while its tables, 1100 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
-    bytes over the ranks, fit the budget of a rank (FDSUSP_SCHUR_GB, else a quarter of the
+    bytes (half on one rank, its lower triangle; over the ranks on several), fit the budget of a rank (FDSUSP_SCHUR_GB, else a quarter of the
     memory shared by the ranks); else schur while the block fits whole; else direct; and
     schur without bodies. The edges are computed here from those numbers, not taken from
     the code."""
@@ -239,8 +239,9 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     sim.close()
     tables, block = 1100 * 50**3, 8 * (2.7 * 50 * 24)**2     # n = 50, 24 bodies
     for ranks in (1, 2):
-        for gb, chosen in ((1.001 * (tables + block / ranks), "invariant"),
-                           (0.999 * (tables + block / ranks), "schur"),
+        share = block / max(2, ranks)
+        for gb, chosen in ((1.001 * (tables + share), "invariant"),
+                           (0.999 * (tables + share), "schur"),
                            (0.999 * block, "direct")):
             monkeypatch.setenv("FDSUSP_SCHUR_GB", str(gb / 1e9))
             assert default_solver(24, 50, ranks) == chosen, (ranks, chosen)

@@ -48,7 +48,8 @@ BODY_UNKNOWNS = 2.7
 AUTO_RULE = ("auto takes, with bodies, invariant if its tables "
              f"({TABLE_BYTES} n^3 bytes a rank) and its share of the block of K0^-1 the "
              f"bodies touch (at least 8 ({BODY_UNKNOWNS} n "
-             "bodies)^2 bytes over the ranks) fit the cache budget (a quarter of the memory "
+             "bodies)^2 bytes: its lower half on one rank, over the ranks on several) fit the "
+             "cache budget (a quarter of the memory "
              "shared by the ranks, or FDSUSP_SCHUR_GB a rank), else schur if that block "
              "fits it whole, else direct; without bodies schur")
 
@@ -72,7 +73,8 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
     """
     budget = memory_budget(ranks) if budget is None else budget
     block = 8.0 * (BODY_UNKNOWNS * n * bodies)**2
-    if bodies and TABLE_BYTES * n**3 + block / ranks <= budget:
+    share = block / max(2, ranks)            # one rank keeps its lower block triangle
+    if bodies and TABLE_BYTES * n**3 + share <= budget:
         return "invariant"
     return "schur" if block <= budget else "direct"
 
