@@ -227,9 +227,9 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
     while its tables, 1100 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
     bytes (half on one rank, its lower triangle; over the ranks on several), fit the budget
-    of a rank (FDSUSP_SCHUR_GB, else a quarter of the memory shared by the ranks); else schur while the block fits whole; else direct; and
-    schur without bodies. The edges are computed here from those numbers, not taken from
-    the code."""
+    of a rank (FDSUSP_SCHUR_GB, else a quarter of the memory shared by the ranks); else
+    schur while the block fits whole; else direct; and schur without bodies. The edges are
+    computed here from those numbers, not taken from the code."""
     from fdsusp.fem.solvers import AUTO, AUTO_RULE, default_solver
 
     assert Parameters.of().numerics.solver == AUTO and "1100 n^3" in AUTO_RULE
