@@ -252,6 +252,38 @@ def test_a_body_moving_more_than_a_quarter_cell_is_warned_of(comm, tmp_path):
         assert said[0.05][1] < 0.25 and not said[0.05][0]
 
 
+def test_a_body_at_the_speed_of_a_side_a_quarter_cell_a_step_is_not_warned_of():
+    """At the many-disk demo's step (n = 50, dt 0.01) a sliding side moves exactly a quarter
+    cell a step, and a body beside it about as far: within 2 % of the quarter cell no
+    warning (the many-disk study's runs warned at |U| 0.5000x: 'reduce dt to 0.01');
+    beyond, one warning naming the speed."""
+    import types
+    import warnings
+
+    from mpi4py import MPI
+
+    from fdsusp.run.checks import BlowUp
+
+    class Bodies:
+        def __init__(self, U):
+            self.U = U
+
+        def __len__(self):
+            return len(self.U)
+
+    P = Parameters.of(n=50, dt=0.01)
+    for speed, warned in ((0.5 * (1 + 1e-6), False), (0.5 * 1.019, False), (0.5 * 1.021, True)):
+        sim = types.SimpleNamespace(bodies=Bodies(np.array([[0.0, speed]])), params=P,
+                                    strain=1.0, comm=MPI.COMM_SELF)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            BlowUp()._watch_bodies(sim)
+        said = [str(w.message) for w in caught if "a body moves" in str(w.message)]
+        assert bool(said) == warned, (speed, said)
+        if warned:
+            assert f"|U|max = {speed:.4g}" in said[0]
+
+
 @pytest.mark.parametrize("argv, want", [([], 0.5), (["--eta-s", "0.2"], 0.2),
                                         (["--eta-s", "0.2", "--eta-x", "0.7"], 0.7),
                                         (["--eta-s", "0.2", "--eta-x", "0"], 0.0),

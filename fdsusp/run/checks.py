@@ -39,6 +39,9 @@ BLOWUP = 1e6
 #: A body that moves more than this many cells in one macro step is warned of (the issue's
 #: quarter cell: its ring rows and the explicit repulsion lag behind).
 BODY_CELLS_MAX = 0.25
+#: ... by more than this part of it: a body by a sliding side moves about as fast as the
+#: side, which the many-disk demo's step (n = 50, dt 0.01) moves exactly a quarter cell.
+BODY_CELLS_SLACK = 0.02
 
 
 def measured_max(P) -> dict[str, float]:
@@ -111,14 +114,16 @@ class BlowUp(Observer):
                 self.peak[key] = max(self.peak[key], value)
 
     def _watch_bodies(self, sim) -> None:
-        """Warn once of a body moving more than :data:`BODY_CELLS_MAX` cells a macro step."""
+        """Warn once of a body moving more than :data:`BODY_CELLS_MAX` cells a macro step
+        (by more than :data:`BODY_CELLS_SLACK` of it)."""
         b, P = sim.bodies, sim.params
         if self.body_warned or not len(b):
             return
         with np.errstate(all="ignore"):
             speed = float(np.sqrt((b.U**2).sum(axis=1)).max())
         dt, h = P.numerics.dt, P.numerics.h
-        if not (math.isfinite(speed) and speed * dt > BODY_CELLS_MAX * h):
+        if not (math.isfinite(speed)
+                and speed * dt > BODY_CELLS_MAX * (1 + BODY_CELLS_SLACK) * h):
             return
         self.body_warned = True
         if sim.comm.rank == 0:
