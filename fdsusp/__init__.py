@@ -31,16 +31,33 @@ problem and its ``solvers``); ``parameters`` and ``post``; ``run``; ``app``.
 
 OpenBLAS runs one thread per process unless OPENBLAS_NUM_THREADS (or OMP_NUM_THREADS) says
 otherwise: with a thread per core, MPI ranks or other work on the same cores make its threads
-spin against each other (set-up ten times slower, measured). This takes effect when fdsusp is
-imported before numpy, as the demos do.
+spin against each other (set-up ten times slower, measured). Imported before numpy, fdsusp
+sets OPENBLAS_NUM_THREADS; after it, it asks the OpenBLAS already loaded for one thread.
 """
 
 import importlib
 import os
+import sys
 from importlib import metadata
 
-if not any(k in os.environ for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")):
+
+def _one_blas_thread() -> None:
+    """One OpenBLAS thread: by the environment before numpy loads it, else by OpenBLAS's
+    own call (the library found only if already loaded, nothing loaded here)."""
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    if "numpy" not in sys.modules:
+        return
+    import ctypes
+
+    try:
+        blas = ctypes.CDLL("libopenblas.so.0", mode=os.RTLD_NOLOAD)
+        blas.openblas_set_num_threads(1)
+    except (OSError, AttributeError):           # another BLAS, or none loaded yet
+        pass
+
+
+if not any(k in os.environ for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")):
+    _one_blas_thread()
 
 try:
     __version__ = metadata.version("fdsusp")
