@@ -2,7 +2,14 @@
 naming the option, before anything runs."""
 
 import argparse
+import contextlib
 import math
+import subprocess
+import tempfile
+from pathlib import Path
+
+#: The repository the benchmarks belong to.
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def at_least(low: float, kind=int, below: float | None = None):
@@ -28,3 +35,24 @@ def checked(ap: argparse.ArgumentParser, P):
     except ValueError as err:
         ap.error(str(err))
     return P
+
+
+def commit(ap: argparse.ArgumentParser, option: str, rev: str) -> None:
+    """Exit 2 naming ``option`` unless ``rev`` is a commit of this repository."""
+    if subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet",
+                       f"{rev}^{{commit}}"], capture_output=True).returncode:
+        ap.error(f"argument {option}: {rev!r} is not a commit of {ROOT}")
+
+
+@contextlib.contextmanager
+def worktree(rev: str):
+    """A temporary detached worktree of this repository at ``rev``, removed at the end."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "old"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "-q", "--detach",
+                        str(path), rev], check=True, capture_output=True)
+        try:
+            yield path
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
+                            str(path)], capture_output=True)

@@ -17,8 +17,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from options import ROOT, commit, worktree
 
-ROOT = Path(__file__).resolve().parent.parent
 DEMOS = ("startup_shear", "single_particle", "two_particles", "six_particles", "steady_rheology")
 #: Options of a demo's run (the sweep: the small grid of tests/test_steady.py, whose table
 #: steady.csv is compared too).
@@ -54,30 +54,20 @@ def main() -> int:
     ap.add_argument("--against", required=True, help="the commit to compare with")
     ap.add_argument("--demos", nargs="+", default=DEMOS, choices=DEMOS)
     a = ap.parse_args()
-    known = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet",
-                            f"{a.against}^{{commit}}"], capture_output=True)
-    if known.returncode:
-        ap.error(f"--against {a.against}: not a commit of {ROOT}")
-    with tempfile.TemporaryDirectory() as tmp:
-        old = Path(tmp) / "old"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "-q", "--detach", str(old),
-                        a.against], check=True)
-        try:
-            for demo in a.demos:
-                x = series(old, demo, Path(tmp) / f"{demo}_old")
-                y = series(ROOT, demo, Path(tmp) / f"{demo}_new")
-                common = [c for c in x if c in y]          # a newer version may add columns
-                same = all(x[c].shape == y[c].shape for c in common)
-                X = np.concatenate([x[c] for c in common]) if same else np.full(1, np.nan)
-                Y = np.concatenate([y[c] for c in common]) if same else np.full(1, np.nan)
-                keep = np.isfinite(X) | np.isfinite(Y)
-                diff = np.nanmax(np.abs(X[keep] - Y[keep])) / np.nanmax(np.abs(X[keep]))
-                print(f"{demo:16s} {len(common)} columns in common of {len(x)} vs {len(y)}, "
-                      f"{len(x[common[0]])} rows: max |difference| / max |value| = {diff:.3g}",
-                      flush=True)
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)],
-                           check=False)
+    commit(ap, "--against", a.against)
+    with tempfile.TemporaryDirectory() as tmp, worktree(a.against) as old:
+        for demo in a.demos:
+            x = series(old, demo, Path(tmp) / f"{demo}_old")
+            y = series(ROOT, demo, Path(tmp) / f"{demo}_new")
+            common = [c for c in x if c in y]          # a newer version may add columns
+            same = all(x[c].shape == y[c].shape for c in common)
+            X = np.concatenate([x[c] for c in common]) if same else np.full(1, np.nan)
+            Y = np.concatenate([y[c] for c in common]) if same else np.full(1, np.nan)
+            keep = np.isfinite(X) | np.isfinite(Y)
+            diff = np.nanmax(np.abs(X[keep] - Y[keep])) / np.nanmax(np.abs(X[keep]))
+            print(f"{demo:16s} {len(common)} columns in common of {len(x)} vs {len(y)}, "
+                  f"{len(x[common[0]])} rows: max |difference| / max |value| = {diff:.3g}",
+                  flush=True)
     return 0
 
 

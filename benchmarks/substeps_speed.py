@@ -23,17 +23,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 from mpi4py import MPI
 
-from options import at_least, checked
+from options import ROOT, at_least, checked, commit, worktree
 from substep_cost import CASES
 
 from fdsusp.parameters import Parameters
@@ -53,8 +51,6 @@ def per_strain(P: Parameters, window: float) -> tuple[float, float, int]:
     sim.close()
     return wall / window, cpu / window, substeps
 
-
-ROOT = Path(__file__).resolve().parents[1]
 
 #: What a fresh process runs with the fdsusp on its path: per_strain of Parameters.of(**KW).
 SNIPPET = """
@@ -84,24 +80,6 @@ def per_strain_with(path: Path, kw: dict, window: float) -> tuple[float, float, 
     return wall, cpu, substeps
 
 
-def revision(ap: argparse.ArgumentParser, rev: str) -> None:
-    """Exit 2 naming --old-commit unless ``rev`` is a commit of this repository."""
-    if subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet",
-                       f"{rev}^{{commit}}"], capture_output=True).returncode:
-        ap.error(f"argument --old-commit: {rev!r} is not a commit of {ROOT}")
-    if MPI.COMM_WORLD.size > 1:
-        ap.error("argument --old-commit: serial only (run without mpirun)")
-
-
-def worktree(rev: str) -> Path:
-    """A temporary detached worktree of this repository at ``rev``."""
-    git = ["git", "-C", str(ROOT)]
-    path = Path(tempfile.mkdtemp(prefix="substeps_speed_")) / "old"
-    subprocess.run(git + ["worktree", "add", "--quiet", "--detach", str(path), rev],
-                   check=True, capture_output=True)
-    return path
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--case", choices=list(CASES), default="many24")
@@ -117,7 +95,9 @@ def main(argv=None) -> int:
                     help="run the old scheme with fdsusp at this git revision (serial)")
     a = ap.parse_args(argv)
     if a.old_commit:
-        revision(ap, a.old_commit)
+        commit(ap, "--old-commit", a.old_commit)
+        if MPI.COMM_WORLD.size > 1:
+            ap.error("argument --old-commit: serial only (run without mpirun)")
     base = dict(CASES[a.case](), n=a.n, output="/dev/null")
     strain = 2 * max(a.old_dt, a.new_dt) + a.window + max(a.old_dt, a.new_dt)
     old = checked(ap, Parameters.of(**base, dt=a.old_dt, substeps=1, eta_x=0.0,
@@ -125,14 +105,10 @@ def main(argv=None) -> int:
     new = checked(ap, Parameters.of(**base, dt=a.new_dt, substeps="auto",
                                     eta_x=old.fluid.eta_s,
                                     strain=round(strain / a.new_dt) * a.new_dt))
-    old_tree = worktree(a.old_commit) if a.old_commit else None
-    try:
+    if not a.old_commit:
+        return compare(a, base, old, new, None)
+    with worktree(a.old_commit) as old_tree:
         return compare(a, base, old, new, old_tree)
-    finally:
-        if old_tree is not None:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
-                            str(old_tree)], capture_output=True)
-            shutil.rmtree(old_tree.parent, ignore_errors=True)
 
 
 def compare(a, base: dict, old: Parameters, new: Parameters, old_tree: Path | None) -> int:
@@ -141,12 +117,11 @@ def compare(a, base: dict, old: Parameters, new: Parameters, old_tree: Path | No
     for _ in range(a.repeat):
         if old_tree is None:
             t_old, c_old, _ = per_strain(old, a.window)
+            t_new, c_new, m = per_strain(new, a.window)
         else:                         # the old code knows neither substeps nor eta_x
             t_old, c_old, _ = per_strain_with(old_tree, dict(base, dt=a.old_dt,
                                                       strain=old.shear.strain), a.window)
-        if old_tree is None:
-            t_new, c_new, m = per_strain(new, a.window)
-        else:                         # a fresh process too, as the old one
+            # a fresh process too, as the old one
             t_new, c_new, m = per_strain_with(ROOT, dict(base, dt=a.new_dt, substeps="auto",
                                                   eta_x=new.numerics.eta_x,
                                                   strain=new.shear.strain), a.window)
