@@ -55,17 +55,23 @@ def child(spec: dict) -> None:
     from memory import status_kb
     from steps import timed
 
+    from fdsusp.fem.solvers.schur import SchurSolver
+
+    comm = MPI.COMM_WORLD
+    if "over_ranks" in spec:
+        SchurSolver.over_ranks = spec["over_ranks"]
     n, k, steps = spec["n"], spec["disks"], spec["steps"]
     dt = spec.get("dt") or 0.25 / n
     disks = random_disks(k, spec["phi"], min_gap=0.02, seed=spec["seed"])
     P = Parameters.of(n=n, dt=dt, disks=disks, solver="invariant", strain=steps * dt,
                       output="/dev/null", substeps="auto" if spec.get("dt") else 1)
     t0 = time.perf_counter()
-    sim = Simulation(P, MPI.COMM_WORLD)
+    sim = Simulation(P, comm)
     s = sim.flow.solver
     clock = dict.fromkeys(("lookups", "form_S", "set_rows", "solve", "dg"), 0.0)
     timed(s, "_hold", clock, "lookups")
-    timed(s, "product", clock, "form_S")
+    timed(s, "product", clock, "form_S")               # S whole
+    timed(s, "row_product", clock, "form_S")           # a rank's rows of S
     timed(s, "set_rows", clock, "set_rows")
     timed(s, "solve", clock, "solve")
     timed(sim.polymer, "step", clock, "dg")
@@ -75,18 +81,22 @@ def child(spec: dict) -> None:
     clock.update(dict.fromkeys(clock, 0.0))
     columns = s.stats["columns"]
     t1, c1 = time.perf_counter(), time.process_time()
-    for _ in rows:
-        pass
+    last = {}
+    for row in rows:
+        last = row
     step = (time.perf_counter() - t1) / steps
     cpu = (time.process_time() - c1) / steps
     out = {k: v / steps for k, v in clock.items()}
     out["factor"] = out.pop("set_rows") - out["lookups"] - out["form_S"]
     out["rest"] = step - sum(out[p] for p in PARTS[:-1])
-    out.update(step=step, cpu=cpu, setup=setup, peak_gb=status_kb("VmHWM") / 1e6,
+    out = {k: comm.allreduce(v, op=MPI.MAX) for k, v in out.items()}   # the slowest rank
+    out.update(step=step, cpu=cpu, setup=setup, ranks=comm.size,
+               peak_gb=comm.allreduce(status_kb("VmHWM"), op=MPI.MAX) / 1e6,
                rows=len(s.moving), used=len(s.used), nnz=s.Bc.nnz,
                new=(s.stats["columns"] - columns) / steps, module=fdsusp.__file__,
-               report=s.report())
-    print(json.dumps(out), flush=True)
+               report=s.report(), last={k: float(v) for k, v in last.items()})
+    if comm.rank == 0:
+        print(json.dumps(out), flush=True)
 
 
 def kernels(sizes: list[int], repeat: int = 3) -> None:
@@ -128,10 +138,13 @@ def kernels(sizes: list[int], repeat: int = 3) -> None:
               f"{f.steps[0]:5d}", flush=True)
 
 
-def run_case(spec: dict, path: str) -> dict:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([path, str(HERE)])}
-    r = subprocess.run([sys.executable, __file__, "--child", json.dumps(spec)], env=env,
-                       capture_output=True, text=True, cwd=path)
+def run_case(spec: dict, path: str, ranks: int = 1) -> dict:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([path, str(HERE)]),
+           "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
+    cmd = [sys.executable, __file__, "--child", json.dumps(spec)]
+    if ranks > 1:
+        cmd = ["mpirun", "--oversubscribe", "-n", str(ranks), *cmd]
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=path)
     lines = [x for x in r.stdout.splitlines() if x.startswith("{")]
     if not lines:
         tail = r.stderr.strip().splitlines()
@@ -158,6 +171,9 @@ def main(argv=None) -> None:
                     help="rounds of the two revisions in turn, and their medians (1)")
     ap.add_argument("--kernels", type=at_least(8), nargs="*", default=None, metavar="M",
                     help="only time the dense kernels of S at these sizes (e.g. 1782 3418)")
+    ap.add_argument("--ranks", type=at_least(2), default=None, metavar="P",
+                    help="this checkout on 1 rank and on P, with S whole on every rank and "
+                    "split over them (instead of two revisions)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
@@ -166,6 +182,10 @@ def main(argv=None) -> None:
     if a.kernels is not None:
         kernels(a.kernels or [1134, 1782, 3418])
         return
+    if a.ranks:
+        codes = [("1 rank", str(ROOT), 1, None), (f"{a.ranks} whole", str(ROOT), a.ranks, False),
+                 (f"{a.ranks} split", str(ROOT), a.ranks, True)]
+        return compare(a, codes)
     r = subprocess.run(["git", "rev-parse", "--verify", "--quiet", a.before + "^{commit}"],
                        cwd=ROOT, capture_output=True, text=True)
     if r.returncode:
@@ -174,31 +194,47 @@ def main(argv=None) -> None:
         archive = subprocess.run(["git", "archive", a.before], cwd=ROOT, check=True,
                                  capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
-        print(f"{'case':>10} {'code':>7} " + " ".join(f"{p:>8}" for p in PARTS)
-              + f" {'step':>7} {'cpu':>7} {'ratio':>6} {'peak GB':>7} {'rows':>5} {'used':>6}",
-              flush=True)
-        codes = ((a.before[:7], tmp), ("this", str(ROOT)))
-        for disks, n in a.cases:
-            spec = {"n": n, "disks": disks, "phi": a.phi, "seed": a.seed, "steps": a.steps,
-                    "dt": a.dt}
-            name = f"{disks}:{n}"
-            rounds = []
-            for _ in range(a.repeat):
-                res: dict = {}
-                for code, path in codes:
-                    res[code] = r = run_case(spec, path)
-                    if "error" in r:
-                        print(f"{name:>10} {code:>7} {r['error']}", flush=True)
-                        continue
-                    before = res[a.before[:7]]
-                    ratio = before["step"] / r["step"] if "step" in before else float("nan")
-                    print(f"{name:>10} {code:>7} " + " ".join(f"{r[p]:8.4f}" for p in PARTS)
-                          + f" {r['step']:7.4f} {r['cpu']:7.4f} {ratio:5.2f}x "
-                          f"{r['peak_gb']:7.2f} {r['rows']:5d} {r['used']:6d}", flush=True)
-                    print(f"{'':>18} {r['report']}", flush=True)
-                rounds.append(res)
-            if a.repeat > 1:
-                medians(name, [c for c, _ in codes], rounds)
+        compare(a, [(a.before[:7], tmp, 1, None), ("this", str(ROOT), 1, None)])
+
+
+def difference(ref: dict, got: dict) -> float:
+    """The largest difference of the last rows' quantities, each over max(1, |ref|)."""
+    keys = [k for k in ref if k in got and k != "step"]
+    return max((abs(got[k] - ref[k]) / max(1.0, abs(ref[k])) for k in keys), default=0.0)
+
+
+def compare(a, codes: list[tuple[str, str, int, bool | None]]) -> None:
+    """The cases run by each code (label, checkout, ranks, S over the ranks or not), in turn
+    for ``--repeat`` rounds; ratios to the first code's step, peak memory and last row."""
+    print(f"{'case':>10} {'code':>9} " + " ".join(f"{p:>8}" for p in PARTS)
+          + f" {'step':>7} {'cpu':>7} {'ratio':>6} {'peak GB':>7} {'mem':>5} {'diff':>8}"
+          f" {'rows':>5} {'used':>6}", flush=True)
+    for disks, n in a.cases:
+        spec = {"n": n, "disks": disks, "phi": a.phi, "seed": a.seed, "steps": a.steps,
+                "dt": a.dt}
+        name = f"{disks}:{n}"
+        rounds = []
+        for _ in range(a.repeat):
+            res: dict = {}
+            for code, path, ranks, over in codes:
+                one = spec if over is None else {**spec, "over_ranks": over}
+                res[code] = r = run_case(one, path, ranks)
+                if "error" in r:
+                    print(f"{name:>10} {code:>9} {r['error']}", flush=True)
+                    continue
+                first = res[codes[0][0]]
+                nan = float("nan")
+                ratio = first["step"] / r["step"] if "step" in first else nan
+                mem = r["peak_gb"] / first["peak_gb"] if "step" in first else nan
+                diff = difference(first["last"], r["last"]) if "step" in first else nan
+                print(f"{name:>10} {code:>9} " + " ".join(f"{r[p]:8.4f}" for p in PARTS)
+                      + f" {r['step']:7.4f} {r['cpu']:7.4f} {ratio:5.2f}x "
+                      f"{r['peak_gb']:7.2f} {mem:5.2f} {diff:8.1e} {r['rows']:5d} "
+                      f"{r['used']:6d}", flush=True)
+                print(f"{'':>20} {r['report']}", flush=True)
+            rounds.append(res)
+        if a.repeat > 1:
+            medians(name, [c for c, *_ in codes], rounds)
 
 
 def medians(name: str, codes: list[str], rounds: list[dict]) -> None:
@@ -213,9 +249,10 @@ def medians(name: str, codes: list[str], rounds: list[dict]) -> None:
         med = {k: statistics.median(r[c][k] for r in ok) for k in ("step", "cpu", "peak_gb")}
         print(f"{name:>10} {c:>7} median of {len(ok)}: step {med['step']:.4f} cpu "
               f"{med['cpu']:.4f} peak {med['peak_gb']:.2f} GB", flush=True)
-    for k in ("step", "cpu"):
-        ratio = statistics.median(r[codes[0]][k] / r[codes[1]][k] for r in ok)
-        print(f"{name:>10} median ratio of the {k}: {ratio:.2f}x", flush=True)
+    for c in codes[1:]:
+        for k in ("step", "cpu"):
+            ratio = statistics.median(r[codes[0]][k] / r[c][k] for r in ok)
+            print(f"{name:>10} {c:>9} median ratio of the {k}: {ratio:.2f}x", flush=True)
 
 
 if __name__ == "__main__":

@@ -98,15 +98,20 @@ def test_lookup_is_symmetric_entry_by_entry():
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("case, height", [(c, 512) for c in CASES]
-                         + [("2 crossing", 8), ("24 disks", 64)])
-def test_invariant_equals_direct(case, height, monkeypatch):
+@pytest.mark.parametrize("case, height, over", [(c, 512, False) for c in CASES]
+                         + [("2 crossing", 8, False), ("24 disks", 64, False),
+                            ("2 crossing", 8, True), ("6 disks", 64, True),
+                            ("24 disks", 64, True)])
+def test_invariant_equals_direct(case, height, over, monkeypatch):
     """Every column of the time series (bulk stress, rheology, disk motion) to 1e-10
     relative, as rings move into other cells (new unknowns looked up, old ones dropped). The
     reference is the direct solve on one rank (each rank's own): under MPI the direct solve
     differs from itself in serial by up to 3.4e-10 (6 disks), this solver by 2.3e-12. Gu by
-    block rows of ``height`` slots: one at these sizes, or many (S from them all)."""
+    block rows of ``height`` slots: one at these sizes, or many (S from them all); with
+    ``over`` under MPI, Gu's block rows shared over the ranks and S factored over them
+    (ScaLAPACK)."""
     monkeypatch.setattr(InvariantSolver, "height", height)
+    monkeypatch.setattr(InvariantSolver, "over_ranks", over)
     P = CASES[case]
     ref, _ = series(P, "direct", MPI.COMM_SELF)
     got, sim = series(P, "invariant")
@@ -123,8 +128,12 @@ def test_invariant_equals_direct(case, height, monkeypatch):
     stats = s.stats
     assert stats["refills"] >= 2, stats
     # S by its single-precision Cholesky factors at every step (fdsusp.fem.solvers.schur_factor),
-    # on every rank under MPI (over the ranks: test_schur's over_ranks test), never otherwise
-    assert used_factors(sim) == {"single": len(got)}
+    # on every rank under MPI, or over them (fdsusp.fem.solvers.scalapack)
+    split = over and MPI.COMM_WORLD.size > 1
+    assert used_factors(sim) == {"scalapack" if split else "single": len(got)}
+    if split:                                     # each rank holds its block rows of Gu
+        held = [P is not None for P in s.Gu.M.rows]
+        assert (np.sum(MPI.COMM_WORLD.allgather(held), axis=0) == 1).all()
     if case == "2 crossing":               # some ring point was relocated
         y = got[:, [sim.columns.index(f"y_{i}") for i in range(2)]]
         assert ((y + 0.15 > 1) | (y - 0.15 < 0)).any()
@@ -140,14 +149,15 @@ def test_particle_free():
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("height", [512, 8])
-def test_resume_equals_uninterrupted(shared_tmp, comm, height, monkeypatch):
+@pytest.mark.parametrize("height, over", [(512, False), (8, False), (8, True)])
+def test_resume_equals_uninterrupted(shared_tmp, comm, height, over, monkeypatch):
     """A run stopped half-way and resumed (its checkpoint with Gu's unknowns by slot, not Gu)
     gives the time series of the run that went through: byte for byte serially, also with Gu
     in many block rows (S from them depends on the slots in the last bits); under MPI within
     1e-12 plus twice the difference between two uninterrupted runs (MUMPS's parallel
     factorisation, test_faults.py)."""
     monkeypatch.setattr(InvariantSolver, "height", height)
+    monkeypatch.setattr(InvariantSolver, "over_ranks", over)      # Gu shared over the ranks
     P = CROSSING.replace(n=8, dt=0.02, strain=0.4, solver="invariant", write_every=3,
                          checkpoint_every=7, output=str(shared_tmp / "whole"))
     Runner(Simulation(P, comm)).run(progress=False)

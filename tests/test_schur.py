@@ -12,7 +12,7 @@ from support import series
 from test_invariant import used_factors
 
 from fdsusp.fem.solvers import CacheFull
-from fdsusp.fem.solvers.schur import HalfSlots, Panel, Slots
+from fdsusp.fem.solvers.schur import HalfSlots, Slots
 from fdsusp.parameters import Parameters
 from fdsusp.run.simulation import Simulation
 
@@ -136,30 +136,67 @@ def test_half_slots_hold_the_entries():
             np.arange(100), lambda rows, cols: A[np.ix_(rows, cols)])
 
 
-def test_panel_holds_the_entries():
-    """A Panel over random sets of rows and columns coming and going (with growth) holds
-    exactly the entries of a fixed symmetric matrix at the rows x columns held, each entry
-    asked for once while held."""
-    rng = np.random.default_rng(5)
-    A = rng.standard_normal((500, 500))
+class Ranks:
+    """The size and the rank of a communicator, for what needs no messages."""
+
+    def __init__(self, size: int, rank: int):
+        self.size, self.rank = size, rank
+
+
+def test_half_slots_over_the_ranks(comm):
+    """HalfSlots shared over P ranks (3 simulated here, and the real ones under MPI): the
+    block rows are each held by one rank, the shares of the triangle equal to a block row,
+    each rank's held entries are those of a fixed symmetric matrix as unknowns come and go,
+    the ranks' terms summed give the lower triangle of the dense B A B^T, and each rank's
+    rows of B M B^T (one reduce-scatter) are those of the dense product."""
+    rng = np.random.default_rng(6)
+    A = rng.standard_normal((700, 700))
     A += A.T
-    asked = []
 
     def entries(rows, cols):
-        asked.append(len(rows) * len(cols))
         return A[np.ix_(rows, cols)]
 
-    s = Panel(500)
-    for it in range(40):
-        cols = np.sort(rng.choice(500, min(400, 30 + 9 * it), replace=False))
-        rows = np.sort(rng.choice(cols, len(cols) // 2, replace=False))
-        before = (np.count_nonzero(s.row_slot[rows] >= 0), np.count_nonzero(s.slot[cols] >= 0))
-        asked.clear()
-        s.hold(rows, cols, entries, block=37)
-        assert sum(asked) == len(rows) * len(cols) - before[0] * before[1]
-        assert np.array_equal(s.M[np.ix_(s.row_slot[rows], s.slot[cols])], A[np.ix_(rows, cols)])
-        assert np.count_nonzero(s.row_key >= 0) == len(rows)
-        assert np.count_nonzero(s.key >= 0) == len(cols)
+    sets = [np.sort(rng.choice(700, min(600, 40 + 23 * it), replace=False)) for it in range(12)]
+    B = sp.random(45, 700, density=0.04, random_state=1, format="csr")
+    for ranks in [[Ranks(3, r) for r in range(3)], [comm]]:
+        shares = [HalfSlots(700, height=32, comm=c) for c in ranks]
+        for keys in sets:
+            for s in shares:
+                s.keep(keys)
+                s.add(keys, entries, block=11)
+        keys, s = sets[-1], shares[0]
+        pos = s.slot[keys]
+        assert all(np.array_equal(t.slot, s.slot) for t in shares)
+        owners = [[P is not None for P in t.M.rows] for t in shares]
+        if len(ranks) == 1:
+            owners = comm.allgather(owners[0])
+        assert (np.sum(owners, axis=0) == 1).all()      # each block row on one rank
+        for t in shares:                            # the entries a rank holds
+            for k, P in enumerate(t.M.rows):
+                if P is None:
+                    continue
+                held = pos[(pos >= 32 * k) & (pos < 32 * (k + 1))]
+                for a in held:
+                    cols = pos[pos <= a]
+                    assert np.array_equal(P[a - 32 * k, cols],
+                                          A[s.key[a], s.key[cols]])
+        Bs = sp.csr_matrix((B[:, keys].data, pos[B[:, keys].indices], B[:, keys].indptr),
+                           shape=(45, len(s.key)))
+        ref = B[:, keys] @ (B[:, keys] @ A[np.ix_(keys, keys)]).T
+        if len(ranks) > 1:                          # simulated: the terms summed
+            X = sum(t.M._terms(Bs) for t in shares)
+            low = np.tril_indices(45)
+            assert np.abs((X + X.T)[low] - ref[low]).max() <= 1e-13 * np.abs(ref).max()
+            area = [t.M.nbytes for t in shares]
+            assert max(area) - min(area) <= 8 * 32**2 * len(s.M.rows)
+        else:
+            lo, hi = 15 * comm.rank // comm.size * 3, 15 * (comm.rank + 1) // comm.size * 3
+            counts = comm.allgather(hi - lo)
+            assert sum(counts) == 45
+            rows = s.M.row_product(Bs, lo, hi, block=8)
+            assert np.abs(rows - ref[lo:hi]).max() <= 1e-13 * np.abs(ref).max()
+            assert comm.allreduce(s.M.nbytes) == HalfSlots(700, height=32).M.bytes_for(
+                len(s.M.rows))
 
 
 def test_over_budget_goes_on_direct(monkeypatch):
@@ -235,10 +272,11 @@ def test_schur_factor_falls_back_to_lu():
 
 @pytest.mark.parametrize("cond", [1e4, 1e9])
 def test_scalapack_factor_solves_over_the_ranks(cond, comm):
-    """The factors of S over the ranks (ScaLAPACK's Cholesky of the scaled A, double) solve
-    the hand-built S with a known x on every rank alike: normwise backward error within
-    sqrt(m) eps (LAPACK's dsposv bound) and so the error in x within cond(S) times it; the
-    same x on every rank, bit for bit."""
+    """The factors of S over the ranks (ScaLAPACK's Cholesky of the scaled A, single
+    precision refined in double) solve the hand-built S with a known x on every rank alike:
+    normwise backward error within sqrt(m) eps (LAPACK's dsposv bound) and so the error in x
+    within cond(S) times it; the same x on every rank, bit for bit. Single precision serves
+    at cond 1e4; at 1e9 it does not reach the bound and A is factored again in double."""
     from fdsusp.fem.solvers.scalapack import ScalapackFactor
     from fdsusp.fem.solvers.schur_factor import EPS
 
@@ -249,7 +287,8 @@ def test_scalapack_factor_solves_over_the_ranks(cond, comm):
     f = ScalapackFactor(na, comm)
     f.factor(S[f.lo:f.hi, :na].copy(), S[:na, na:], S[na:, na:])
     x = f.solve(r)
-    assert f.kind == "scalapack" and comm.allreduce(f.hi - f.lo) == na
+    assert f.kind == ("scalapack" if cond < 1e6 else "scalapack_double")
+    assert comm.allreduce(f.hi - f.lo) == na
     m = na + nb
     berr = np.abs(S @ x - r).max() / (np.abs(S).sum(axis=1).max() * np.abs(x).max())
     assert berr <= np.sqrt(m) * EPS

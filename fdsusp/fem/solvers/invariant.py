@@ -48,7 +48,6 @@ from scipy.linalg import blas
 from fdsusp.fem.solvers.schur import (
     HalfSlots,
     Lower,
-    Panel,
     SchurSolver,
     cache_budget,
     mirror_lower,
@@ -92,8 +91,9 @@ class InvariantSolver(SchurSolver):
         if flow is None:
             raise ValueError("the invariant solver needs the flow (its spaces)")
         super().__init__(K, comm, B_fixed, options, block)
-        # refills are cheap here: Gu by its lower block triangle (half the memory)
-        self.Gu = HalfSlots(self.N, cache_budget(comm), self.height)
+        # refills are cheap here: Gu by its lower block triangle (half the memory), over
+        # the ranks each rank's block rows of it
+        self.Gu = self._half_slots()
         cell = flow.cell
         n = self.n = cell.n
         idx, x = _owned_nodes(flow.V, flow.numbering[0], comm)
@@ -370,11 +370,20 @@ class InvariantSolver(SchurSolver):
         mirror_lower(S)
         return S
 
-    def row_product(self, B: sp.csr_matrix, M: np.ndarray, lo: int, hi: int,
+    def _half_slots(self) -> HalfSlots:
+        """An empty Gu: whole here, or each rank's block rows (:attr:`distributed`)."""
+        return HalfSlots(self.N, cache_budget(self.comm), self.height,
+                         self.comm if self.distributed else None)
+
+    def row_product(self, B: sp.csr_matrix, M: np.ndarray | Lower, lo: int, hi: int,
                     rows: int = 128) -> np.ndarray:
-        """Rows lo:hi of B G B^T from Gu = G''[used, used]: those of B G'' B^T and of the
+        """Rows lo:hi of B G B^T from Gu = G''[used, used] (each rank's block rows of it:
+        :meth:`fdsusp.fem.solvers.schur.Lower.row_product`): those of B G'' B^T and of the
         rank-|R| rest (B V s)(B V)^T (one product)."""
-        out = SchurSolver.row_product(self, B, M, lo, hi, rows)
+        if isinstance(M, Lower):
+            out = M.row_product(B, lo, hi)
+        else:
+            out = SchurSolver.row_product(self, B, M, lo, hi, rows)
         BV = self._BV(B)
         out += (BV[lo:hi] * self.sign) @ BV.T
         return out
@@ -384,22 +393,15 @@ class InvariantSolver(SchurSolver):
         at = self.pos[self.Gu.key[B.indices]]
         return sp.csr_matrix((B.data, at, B.indptr), shape=(B.shape[0], len(self.keys))) @ self.V
 
-    def _hold(self, used: np.ndarray, band, mine: np.ndarray | None = None) -> None:
-        """Gu = G''[used, used], the new unknowns' entries by lookup (``band`` is not needed);
-        under MPI (``mine`` given: the unknowns this rank's rows of S touch) only its rows
-        G''[mine, used], a :class:`fdsusp.fem.solvers.schur.Panel`."""
+    def _hold(self, used: np.ndarray, band) -> None:
+        """Gu = G''[used, used], the new unknowns' entries by lookup (``band`` is not
+        needed)."""
         p = self.pos[used]
         if (p < 0).any():
             raise RuntimeError("the moving rows touch unknowns other than the velocity's "
                                "and e's on the sliding sides")
-        if mine is not None:
-            if not isinstance(self.Gu, Panel):
-                self.Gu = Panel(self.N, self.Gu.budget)
-            new = self.Gu.hold(mine, used, self._entries, self.block)
-        else:
-            assert isinstance(self.Gu, HalfSlots)
-            self.Gu.keep(used)
-            new = self.Gu.add(used, self._entries, self.block)
+        self.Gu.keep(used)
+        new = self.Gu.add(used, self._entries, self.block)
         self.stats["columns"] += new
         self.stats["refills"] += int(new > 0)
 
@@ -430,10 +432,8 @@ class InvariantSolver(SchurSolver):
                 setattr(self, k, cache[f"invariant_{k}"].copy())
             self._derive()
             self._tables_saved = True
-        if "Gu_keys" in cache and self.distributed:   # looked up at the next rows
-            self.Gu = Panel(self.N, self.Gu.budget)
-        elif "Gu_keys" in cache:
-            self.Gu = HalfSlots(self.N, self.Gu.budget, self.height)
+        if "Gu_keys" in cache:
+            self.Gu = self._half_slots()
             self.Gu.place(cache["Gu_keys"], self._entries, self.block)
 
     def report(self) -> str:

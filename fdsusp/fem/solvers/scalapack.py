@@ -1,5 +1,6 @@
-"""The moving rows' Schur complement S factored over the ranks, by ScaLAPACK through PETSc's
-MATSCALAPACK (double precision: PETSc here has double scalars only).
+"""The moving rows' Schur complement S factored over the ranks by ScaLAPACK, in single
+precision refined against S in double, as :mod:`fdsusp.fem.solvers.schur_factor` does on one
+rank.
 
 S has the sign structure of :mod:`fdsusp.fem.solvers.schur_factor`,
 
@@ -7,9 +8,10 @@ S has the sign structure of :mod:`fdsusp.fem.solvers.schur_factor`,
         [ C^T  Z ]     (the bodies' unknowns, 3 a disk),
 
 so the bulk of the work is the Cholesky factor of the scaled A^ = -d A d (d = |diag A|^-1/2),
-which ScaLAPACK computes in its 2-D block-cyclic layout over the ranks; each rank sets only
-its own contiguous rows of A (PETSc moves them into that layout). C and Z come from the
-bodies' coupling alone and are small: every rank holds them, and the Schur complement of A,
+which ScaLAPACK's ``p?potrf`` computes in its 2-D block-cyclic layout over a grid of the
+ranks. Each rank hands over its own contiguous rows of A (:meth:`ScalapackFactor.rows`), which
+ScaLAPACK's ``p?gemr2d`` moves into that layout. C and Z come from the bodies' coupling alone
+and are small: every rank holds them, and the Schur complement of A,
 
     T = Z + c^T A^-1 c,   c = d C   (Y = A^-1 c by one distributed multi-right-hand-side solve),
 
@@ -17,136 +19,240 @@ is factored on every rank. A solve then is one distributed solve with A^:
 
     y = A^-1 (d r_a),   x_b = T^-1 (r_b + c^T y),   x_a = -d (y - Y x_b).
 
-Each solve is refined against S in double (S x by each rank's rows of A): the elimination
-through T alone leaves backward errors of 2e-13 at cond A = 1e4, 5e-8 at 1e9 (hand-built S).
-Every rank gets the whole x, the same bit for bit. Where A^ is not definite (ScaLAPACK's
-Cholesky fails), the rows are gathered and S goes to :class:`SchurFactor` on every rank.
+Each solve is refined against S in double (S x from each rank's rows of A) to the bound of
+:class:`fdsusp.fem.solvers.schur_factor.SchurFactor`; where single precision does not reach it,
+A^ is factored again in double. Every rank gets the whole x, the same bit for bit. Where A^ is
+not definite (the Cholesky fails in double), the rows are gathered and S goes to
+:class:`SchurFactor` on every rank.
+
+ScaLAPACK is the library PETSc itself links (Debian's ``libscalapack-openmpi``), called
+through ctypes (PETSc's MATSCALAPACK has double scalars only: 3.9 times the time of the
+single-precision factor on one rank).
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+
 from mpi4py import MPI
-from petsc4py import PETSc
+from petsc4py import PETSc  # noqa: F401  (loads PETSc, and with it ScaLAPACK)
 
 import numpy as np
 import scipy.linalg as sla
 
-from fdsusp.fem.solvers.schur_factor import SchurFactor, refine
+from fdsusp.fem.solvers.schur_factor import EPS, SchurFactor, refine
 
-__all__ = ["ScalapackFactor"]
+__all__ = ["Grid", "ScalapackFactor"]
+
+_int = ctypes.c_int
+
+
+def _library() -> ctypes.CDLL:
+    """The ScaLAPACK library: the one this process has loaded (with PETSc), else found."""
+    with open("/proc/self/maps") as maps:
+        for line in maps:
+            if "libscalapack" in line:
+                return ctypes.CDLL(line.split()[-1])
+    name = ctypes.util.find_library("scalapack-openmpi") or ctypes.util.find_library("scalapack")
+    if name is None:
+        raise RuntimeError("ScaLAPACK is not installed (Debian: libscalapack-openmpi2.2)")
+    return ctypes.CDLL(name)
+
+
+def _ref(v: int):
+    return ctypes.byref(_int(v))
+
+
+class Grid:
+    """A BLACS process grid over ``comm``: ``rows`` x ``cols`` ranks in row-major order, and
+    block-cyclic layouts on it (one made per communicator and shape, kept for the run).
+
+    Args:
+        comm: The communicator.
+        rows: Process rows (``cols`` = comm.size / rows).
+    """
+
+    _made: dict = {}
+
+    def __init__(self, comm, rows: int):
+        self.lib = L = _library()
+        L.numroc_.restype = _int
+        self.P, self.rank = comm.size, comm.rank
+        self.rows, self.cols = rows, comm.size // rows
+        self.ctxt = _int(L.Csys2blacs_handle(ctypes.c_void_p(MPI._handleof(comm))))
+        L.Cblacs_gridinit(ctypes.byref(self.ctxt), b"R", self.rows, self.cols)
+        at = [_int() for _ in range(4)]
+        L.Cblacs_gridinfo(self.ctxt, *(ctypes.byref(a) for a in at))
+        self.myrow, self.mycol = at[2].value, at[3].value
+
+    @classmethod
+    def of(cls, comm, rows: int | None = None) -> Grid:
+        """The grid of ``comm`` with ``rows`` process rows (default: the most, at most
+        sqrt(P), that divide P)."""
+        P = comm.size
+        if rows is None:
+            rows = max(r for r in range(1, int(np.sqrt(P)) + 1) if P % r == 0)
+        key = (MPI._handleof(comm), rows)
+        if key not in cls._made:
+            cls._made[key] = cls(comm, rows)
+        return cls._made[key]
+
+    def local(self, n: int, nb: int, along: str) -> np.ndarray:
+        """The global indices, in order, of this rank's rows (``along`` "rows") or columns
+        ("cols") of an n-long dimension in blocks of nb."""
+        me, procs = (self.myrow, self.rows) if along == "rows" else (self.mycol, self.cols)
+        k = self.lib.numroc_(_ref(n), _ref(nb), _ref(me), _ref(0), _ref(procs))
+        i = np.arange(k)
+        return (i // nb * procs + me) * nb + i % nb
+
+    def descriptor(self, m: int, n: int, mb: int, nb: int):
+        """ScaLAPACK's descriptor of an m x n matrix in mb x nb blocks on this grid."""
+        desc, info = (_int * 9)(), _int()
+        lld = max(1, len(self.local(m, mb, "rows")))
+        self.lib.descinit_(desc, _ref(m), _ref(n), _ref(mb), _ref(nb), _ref(0), _ref(0),
+                           ctypes.byref(self.ctxt), _ref(lld), ctypes.byref(info))
+        assert info.value == 0, f"descinit: {info.value}"
+        return desc
+
+
+def _p(a: np.ndarray):
+    return a.ctypes.data_as(ctypes.c_void_p)
 
 
 class ScalapackFactor:
-    """S factored over the ranks of ``comm`` (module docstring). Made in two stages: the
-    distributed matrix first, whose rows ``lo:hi`` this rank then computes and hands to
-    :meth:`factor`.
+    """S factored over the ranks of ``comm`` (module docstring). This rank computes the rows
+    ``lo:hi`` of A (:meth:`rows`) and hands them to :meth:`factor`.
 
     Args:
         na: The rows of S that touch velocities (A's size).
         comm: The communicator.
         iterations: Refinement steps at most.
+        block: ScaLAPACK's block size.
     """
 
     kind = "scalapack"
 
-    def __init__(self, na: int, comm, iterations: int = 30):
-        self.na, self.comm, self.iterations = na, comm, iterations
-        self.M = PETSc.Mat().create(comm=comm)
+    def __init__(self, na: int, comm, iterations: int = 30, block: int = 64):
+        self.na, self.comm, self.iterations, self.nb_ = na, comm, iterations, block
         self.lo, self.hi = self.rows(na, comm)
-        own = self.hi - self.lo
-        self.M.setSizes([(own, na), (own, na)])
-        self.M.setType("scalapack")
-        self.M.setUp()
-        assert self.M.getOwnershipRange() == (self.lo, self.hi)
+        self.grid = Grid.of(comm)
+        self.column = Grid.of(comm, comm.size)          # P x 1: the rows as handed over
         #: the refinement steps of each solve, as SchurFactor's
         self.steps: list[int] = []
         self.serial: SchurFactor | None = None
+        self.dtype = np.float32
 
     @staticmethod
     def rows(na: int, comm) -> tuple[int, int]:
-        """The rows lo:hi of A on this rank: equal blocks, the last rank's the rest (as
-        MATSCALAPACK requires)."""
+        """The rows lo:hi of A on this rank: equal blocks, the last rank's the rest."""
         block = -(-na // comm.size)
         lo = min(comm.rank * block, na)
         return lo, min(lo + block, na)
 
     def _gather(self, part: np.ndarray) -> np.ndarray:
         """The rows of all ranks, in order, on every rank (part: this rank's rows)."""
-        parts = self.comm.allgather(part)
-        return np.concatenate(parts, axis=0)
+        return np.concatenate(self.comm.allgather(part), axis=0)
 
     def factor(self, A_rows: np.ndarray, C: np.ndarray, Z: np.ndarray) -> None:
         """Factor S.
 
         Args:
-            A_rows: (hi - lo, na) this rank's rows of A.
+            A_rows: (hi - lo, na) this rank's rows of A (kept: the exact operator).
             C: (na, nb) every rank's copy.
             Z: (nb, nb) every rank's copy.
         """
         na, lo, hi = self.na, self.lo, self.hi
         self.nb = C.shape[1]
+        self.A_rows, self.C, self.Z = A_rows, C, Z
         diag = -self._gather(A_rows[np.arange(hi - lo), np.arange(lo, hi)])
         ok = self.comm.allreduce(bool((diag > 0).all()), op=MPI.LAND)
         if ok:
-            self.d = d = 1.0 / np.sqrt(diag)
-            rows = np.arange(lo, hi, dtype=PETSc.IntType)
-            self.M.setValues(rows, np.arange(na, dtype=PETSc.IntType),
-                             -(d[lo:hi, None] * A_rows * d[None, :]))
-            self.M.assemble()
-            self.M.setOption(PETSc.Mat.Option.SYMMETRIC, True)
-            try:
-                self.M.factorCholesky(self.M.getOrdering("natural")[0])
-            except PETSc.Error:
-                ok = False
-            ok = self.comm.allreduce(ok, op=MPI.LAND)
+            self.d = 1.0 / np.sqrt(diag)
+            ok = self._factor(np.float32) or self._factor(np.float64)
         if not ok:                                 # every rank then holds S and factors it
             S = np.block([[self._gather(A_rows), C], [C.T, Z]])
             self.serial = SchurFactor(S, self.nb)
             self.kind = "gathered"
             return
-        self.A_rows, self.C, self.Z = A_rows, C, Z     # the exact operator, for refinement
-        self.x = self.M.createVecRight()
-        self.b = self.M.createVecLeft()
+        m = na + self.nb
+        rows_a = np.abs(A_rows).sum(axis=1) + np.abs(C[lo:hi]).sum(axis=1)
+        size = max(self.comm.allreduce(rows_a.max(initial=0.0), op=MPI.MAX),
+                   (np.abs(C).sum(axis=0) + np.abs(Z).sum(axis=1)).max(initial=0.0))
+        self.bound = np.sqrt(m) * EPS * size               # sqrt(m) eps |S|_inf
+
+    def _call(self, name: str, *args) -> int:
+        """ScaLAPACK's routine p<s|d><name> with ``args`` (then info and the hidden lengths
+        of its one-character arguments)."""
+        info = _int()
+        f = getattr(self.grid.lib, f"p{'s' if self.dtype == np.float32 else 'd'}{name}_")
+        f(*args, ctypes.byref(info), ctypes.c_size_t(1))
+        return info.value
+
+    def _factor(self, dtype) -> bool:
+        """A^'s Cholesky factor over the grid in ``dtype``, and T; whether A^ is definite
+        there (the same answer on every rank)."""
+        na, lo, hi, g, d = self.na, self.lo, self.hi, self.grid, self.d
+        self.dtype, nb = dtype, self.nb_
+        src = np.empty(self.A_rows.shape, dtype=dtype, order="F")
+        src[...] = self.A_rows                             # -d A d, in Fortran order
+        dp = d.astype(dtype)
+        src *= -dp[lo:hi, None]
+        src *= dp[None, :]
+        self.ri, ci = g.local(na, nb, "rows"), g.local(na, nb, "cols")
+        self.L = np.zeros((len(self.ri), len(ci)), dtype=dtype, order="F")
+        self.desc = g.descriptor(na, na, nb, nb)
+        block = -(-na // self.comm.size)
+        src_desc = self.column.descriptor(na, na, block, na)
+        gemr2d = getattr(g.lib, f"p{'s' if dtype == np.float32 else 'd'}gemr2d_")
+        gemr2d(_ref(na), _ref(na), _p(src), _ref(1), _ref(1), src_desc,
+               _p(self.L), _ref(1), _ref(1), self.desc, ctypes.byref(self.column.ctxt))
+        del src
+        info = self._call("potrf", b"L", _ref(na), _p(self.L), _ref(1), _ref(1), self.desc)
+        if not self.comm.allreduce(info == 0, op=MPI.LAND):
+            return False
+        self.kind = "scalapack" if dtype == np.float32 else "scalapack_double"
         if self.nb:
-            self.c = d[:, None] * C
+            self.c = d[:, None] * self.C
             self.Y = self._solve_columns(self.c)
-            T = Z + self.c.T @ self.Y
+            T = self.Z + self.c.T @ self.Y
             try:
                 self.T = ("cho", sla.cho_factor(T, lower=True))
             except np.linalg.LinAlgError:
                 self.T = ("lu", sla.lu_factor(T))
+        return True
 
     def _solve_columns(self, R: np.ndarray) -> np.ndarray:
-        """A^-1 R on every rank (R (na, k) on every rank), by one distributed solve."""
-        lo, hi = self.lo, self.hi
-        B = PETSc.Mat().createDense([(hi - lo, self.na), (PETSc.DECIDE, R.shape[1])],
-                                    comm=self.comm)
-        B.setUp()
-        B.getDenseArray()[:] = R[lo:hi]
-        B.assemble()
-        Bs = B.convert("scalapack")
-        Xs = Bs.duplicate()
-        self.M.matSolve(Bs, Xs)
-        X = Xs.convert("dense")
-        out = self._gather(X.getDenseArray().copy())
-        for mat in (B, Bs, Xs, X):
-            mat.destroy()
-        return out
-
-    def _solve_A(self, r: np.ndarray) -> np.ndarray:
-        """A^-1 r on every rank (r (na,) on every rank)."""
-        self.b.getArray()[:] = r[self.lo:self.hi]
-        self.M.solve(self.b, self.x)
-        return self._gather(self.x.getArray().copy())
+        """A^-1 R on every rank (R (na, k) or (na,) on every rank), by one distributed
+        solve in the factors' precision."""
+        na, g, nb = self.na, self.grid, self.nb_
+        R2 = R.reshape(na, -1)
+        k = R2.shape[1]
+        cj = g.local(k, nb, "cols")
+        X = np.asfortranarray(R2[np.ix_(self.ri, cj)], dtype=self.dtype)
+        if not X.size:                                  # ScaLAPACK reads the first entry
+            X = np.zeros((max(1, len(self.ri)), max(1, len(cj))), dtype=self.dtype, order="F")
+        desc = g.descriptor(na, k, nb, nb)
+        info = self._call("potrs", b"L", _ref(na), _ref(k), _p(self.L), _ref(1), _ref(1),
+                          self.desc, _p(X), _ref(1), _ref(1), desc)
+        assert info == 0, f"p?potrs: {info}"
+        out = np.zeros((na, k))
+        out[np.ix_(self.ri, cj)] = X[:len(self.ri), :len(cj)]
+        out = self.comm.allreduce(out, op=MPI.SUM)      # one rank holds each entry
+        return out.reshape(R.shape)
 
     def solve(self, r: np.ndarray) -> np.ndarray:
         """S^-1 r (r on every rank; the result too), refined against S in double as
-        :class:`SchurFactor`'s solves are."""
+        :class:`SchurFactor`'s solves are (factored again in double when single precision
+        does not reach the bound)."""
         if self.serial is not None:
             x = self.serial.solve(r)
             self.steps.append(self.serial.steps[-1])
             return x
-        x, _, k = refine(r, self._approx, self._apply, self.iterations)
+        x, size, k = refine(r, self._approx, self._apply, self.iterations)
+        if size > self.bound * np.abs(x).max() and self.dtype == np.float32 \
+                and self._factor(np.float64):
+            return self.solve(r)
         self.steps.append(k)
         return x
 
@@ -163,7 +269,7 @@ class ScalapackFactor:
     def _approx(self, r: np.ndarray) -> np.ndarray:
         """S^-1 r through the factors."""
         na, d = self.na, self.d
-        y = self._solve_A(d * r[:na])
+        y = self._solve_columns(d * r[:na])
         x = np.empty(len(r))
         if self.nb:
             how, f = self.T
@@ -174,7 +280,4 @@ class ScalapackFactor:
         return x
 
     def destroy(self) -> None:
-        """Free the PETSc objects."""
-        for obj in (self.M, getattr(self, "x", None), getattr(self, "b", None)):
-            if obj is not None:
-                obj.destroy()
+        """Nothing to free (the grids are kept for the run)."""

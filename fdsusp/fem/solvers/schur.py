@@ -45,7 +45,7 @@ from fdsusp.fem.solvers.direct import SaddleSolver
 from fdsusp.fem.solvers.scalapack import ScalapackFactor
 from fdsusp.fem.solvers.schur_factor import SchurFactor
 
-__all__ = ["HalfSlots", "Lower", "Panel", "SchurSolver", "Slots", "cache_budget",
+__all__ = ["HalfSlots", "Lower", "SchurSolver", "Slots", "cache_budget",
            "mirror_lower"]
 
 
@@ -182,13 +182,21 @@ class Lower:
     takes about half the memory of the whole and grows by new block rows without moving the
     others. Only the lower triangle of a diagonal block is read (:meth:`lower_product`).
 
+    Over the ranks of ``comm``, each rank holds only its own block rows (:meth:`owner`: each
+    new one to the rank with the least so far, so that the ranks' shares of the triangle are
+    equal to a block row); the others are None.
+
     Args:
         height: Rows h of a block row.
+        comm: The ranks sharing M (None: M whole here).
     """
 
-    def __init__(self, height: int = 512):
-        self.h = height
-        self.rows: list[np.ndarray] = []
+    def __init__(self, height: int = 512, comm=None):
+        self.h, self.comm = height, comm
+        self.P = 1 if comm is None else comm.size
+        self.rank = 0 if comm is None else comm.rank
+        self.rows: list[np.ndarray | None] = []
+        self.owners: list[int] = []                        # of the block rows so far
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -197,22 +205,38 @@ class Lower:
 
     @property
     def nbytes(self) -> int:
-        return sum(P.nbytes for P in self.rows)
+        return sum(P.nbytes for P in self.rows if P is not None)
+
+    def owner(self, k: int) -> int:
+        """The rank holding block row k."""
+        area = [0] * self.P
+        for j, r in enumerate(self.owners):
+            area[r] += j + 1
+        while len(self.owners) <= k:
+            r = int(np.argmin(area))
+            area[r] += len(self.owners) + 1
+            self.owners.append(r)
+        return self.owners[k]
 
     def bytes_for(self, k: int) -> float:
-        """Bytes of ``k`` block rows."""
-        return 8.0 * self.h**2 * k * (k + 1) / 2
+        """Bytes of this rank's share of ``k`` block rows."""
+        mine = [j + 1 for j in range(k) if self.owner(j) == self.rank]
+        return 8.0 * self.h**2 * sum(mine)
 
     def grow(self, k: int) -> None:
         """At least ``k`` block rows (new ones zero; their untouched pages are not resident)."""
         while len(self.rows) < k:
-            self.rows.append(np.zeros((self.h, (len(self.rows) + 1) * self.h)))
+            j = len(self.rows)
+            own = self.owner(j) == self.rank
+            self.rows.append(np.zeros((self.h, (j + 1) * self.h)) if own else None)
 
     def put(self, rows: np.ndarray, cols: np.ndarray, part: np.ndarray) -> None:
         """M[rows, cols] = part and M[cols, rows] = part^T, where held (``rows`` ascending)."""
         h = self.h
         lo = np.searchsorted(rows, h * np.arange(len(self.rows) + 1))
         for k, P in enumerate(self.rows):
+            if P is None:
+                continue
             a, b = k * h, (k + 1) * h
             r = slice(lo[k], lo[k + 1])                    # rows in block row k
             c = cols < b
@@ -230,10 +254,41 @@ class Lower:
         (B_k: B's columns of block row k, B_{<=k}: those up to its end). Each block row is read
         once, by the rows of B that touch it, so about half the memory traffic of B M B^T
         with M whole; the lower triangle is X + X^T there, exactly symmetric."""
+        X = self._terms(B)
+        for i in range(0, len(X), block):                 # lower triangle of X + X^T
+            for j in range(0, i + 1, block):
+                X[i:i + block, j:j + block] += X[j:j + block, i:i + block].T
+        return X
+
+    def row_product(self, B: sp.csr_matrix, lo: int, hi: int, block: int = 256) -> np.ndarray:
+        """Rows lo:hi of B M B^T (B sparse with M's columns), M shared over the ranks: each
+        rank's sum of its block rows' terms X (:meth:`lower_product`), made symmetric, X +
+        X^T, and summed over the ranks into each rank's rows (one reduce-scatter)."""
+        X = self._terms(B)
+        m = len(X)
+        for i in range(0, m, block):                      # X + X^T in place
+            for j in range(0, i, block):
+                T = X[i:i + block, j:j + block] + X[j:j + block, i:i + block].T
+                X[i:i + block, j:j + block] = T
+                X[j:j + block, i:i + block] = T.T
+            D = X[i:i + block, i:i + block]
+            D += D.T.copy()
+        if self.comm is None or self.P == 1:
+            return X[lo:hi].copy()
+        counts = np.array(self.comm.allgather(hi - lo)) * m
+        out = np.empty((hi - lo, m))
+        self.comm.Reduce_scatter([X, MPI.DOUBLE], [out, MPI.DOUBLE], recvcounts=counts,
+                                 op=MPI.SUM)
+        return out
+
+    def _terms(self, B: sp.csr_matrix) -> np.ndarray:
+        """X = sum_k B_k L_k B_{<=k}^T over this rank's block rows (:meth:`lower_product`)."""
         m, h = B.shape[0], self.h
         Bc = B.tocsc()
         X = np.zeros((m, m))
         for k, P in enumerate(self.rows):
+            if P is None:
+                continue
             a, b = k * h, (k + 1) * h
             Bk = Bc[:, a:b]
             rk = np.unique(Bk.indices)                     # the rows of B that touch it
@@ -250,9 +305,6 @@ class Lower:
                     X[r] += Ble @ w
                 else:                                      # X[r] += Ble w in place
                     csr_matvec(m, b, Ble.indptr, Ble.indices, Ble.data, w, X[r])
-        for i in range(0, m, block):                      # lower triangle of X + X^T
-            for j in range(0, i + 1, block):
-                X[i:i + block, j:j + block] += X[j:j + block, i:i + block].T
         return X
 
 
@@ -262,17 +314,21 @@ class HalfSlots(Slots):
     :class:`Slots`, so B M B^T depends on which slot holds which unknown only in the last
     bits (the split by block rows): :meth:`place` restores a layout.
 
+    Over the ranks of ``comm`` the slots are the same on every rank and each rank holds
+    and fills only its own block rows (:class:`Lower`): its share of the entries.
+
     Args:
         N: Number of unknowns (keys are 0 <= key < N).
-        budget: Bytes M may take (:class:`fdsusp.fem.solvers.CacheFull` beyond).
+        budget: Bytes M may take (:class:`fdsusp.fem.solvers.CacheFull` beyond; a rank's).
         height: Rows of a block row of M.
+        comm: The ranks sharing M (None: M whole here).
     """
 
     M: Lower                                               # type: ignore[assignment]
 
-    def __init__(self, N: int, budget: float = np.inf, height: int = 512):
+    def __init__(self, N: int, budget: float = np.inf, height: int = 512, comm=None):
         super().__init__(N, budget, spare=1.0)
-        self.M = Lower(height)
+        self.M = Lower(height, comm)
 
     def take(self, keys: np.ndarray, M: np.ndarray) -> None:
         raise NotImplementedError("HalfSlots are looked up again (place), not copied")
@@ -292,12 +348,50 @@ class HalfSlots(Slots):
         self.key = key
 
     def _fill(self, slots: np.ndarray, entries: Callable, block: int | None) -> None:
-        """The entries of the unknowns at ``slots`` with every unknown held."""
+        """The entries of the unknowns at ``slots`` with every unknown held (over the
+        ranks: in this rank's block rows only)."""
         held = np.flatnonzero(self.key >= 0)
         step = block or len(slots)
+        if self.M.P > 1:
+            return self._fill_mine(held, np.sort(slots), entries, step)
         for k in range(0, len(slots), step):
             part = slots[k:k + step]
             self.M.put(held, part, entries(self.key[held], self.key[part]))
+
+    def _fill_mine(self, held: np.ndarray, slots: np.ndarray, entries: Callable,
+                   step: int, group: int = 64) -> None:
+        """:meth:`_fill` in this rank's block rows. The new unknowns z by groups of block
+        rows (at least ``group`` of them, at most ``step``), each group in one lookup with
+        its partners: this rank's held rows from the group's first block row on (rows of
+        block row k at the z before its end), and the others before the end of the group's
+        last block row of this rank (z's own rows there). The lookup gives each entry the
+        same bit for bit, whatever is looked up with it, and G[b, a] = G[a, b]; it is
+        fastest with many rows and few columns."""
+        M, h, key = self.M, self.M.h, self.key
+        mine = np.array([P is not None for P in M.rows])
+        own = held[mine[held // h]]                       # this rank's held rows
+        old = np.setdiff1d(held, slots, assume_unique=True)
+        at = slots // h
+        first = 0
+        while first < len(slots):                         # z = slots[first:last]
+            last = min(first + step, len(slots))
+            last = min(max(np.searchsorted(at, at[min(first + group, len(slots)) - 1],
+                                           side="right"), first + 1), last)
+            z, blocks = slots[first:last], np.unique(at[first:last])
+            first = last
+            ends = (blocks[mine[blocks]] + 1) * h
+            rows = own[own >= blocks[0] * h]
+            if len(ends):
+                rows = np.union1d(rows, old[old < ends[-1]])
+            E = entries(key[rows], key[z])                 # (rows, z)
+            cut = np.searchsorted(rows, h * np.arange(len(M.rows) + 1))
+            for k in np.flatnonzero(mine[blocks[0]:]) + blocks[0]:
+                r, c = slice(cut[k], cut[k + 1]), z < (k + 1) * h
+                M.rows[k][np.ix_(rows[r] - k * h, z[c])] = E[r][:, c]
+            for b in ends:                                 # z's own rows, to their end
+                c = (z >= b - h) & (z < b)
+                part = rows < b
+                M.rows[b // h - 1][np.ix_(z[c] - (b - h), rows[part])] = E[part][:, c].T
 
     def add(self, keys: np.ndarray, entries: Callable, block: int | None = None) -> int:
         """As :meth:`Slots.add` (the new unknowns in the lowest free slots)."""
@@ -325,85 +419,6 @@ class HalfSlots(Slots):
         self._fill(held, entries, block)
 
 
-class Panel:
-    """Rows R x columns C of a symmetric matrix, R and C changing sets of unknowns, each held
-    in a slot (a row or a column of M), so that unknowns come and go without moving the
-    others: a rank's share of :class:`Slots` (its rows of B G B^T need only the rows of G at
-    the unknowns its rows of B touch). The columns are named as in :class:`Slots` (``slot``,
-    ``key``), the rows ``row_slot``, ``row_key``.
-
-    Args:
-        N: Number of unknowns (keys are 0 <= key < N).
-        budget: Bytes M may take (:class:`fdsusp.fem.solvers.CacheFull` beyond).
-        spare: Slots allocated per slot needed when M grows.
-    """
-
-    def __init__(self, N: int, budget: float = np.inf, spare: float = 1.05):
-        self.budget, self.spare = budget, spare
-        self.row_slot = np.full(N, -1, dtype=np.int64)
-        self.row_key = np.zeros(0, dtype=np.int64)
-        self.slot = np.full(N, -1, dtype=np.int64)
-        self.key = np.zeros(0, dtype=np.int64)
-        self.M = np.zeros((0, 0))
-
-    @staticmethod
-    def _free(slot: np.ndarray, key: np.ndarray, keys: np.ndarray) -> None:
-        out = (key >= 0) & ~np.isin(key, keys)
-        slot[key[out]] = -1
-        key[out] = -1
-
-    def _grow(self, rows: int, cols: int) -> None:
-        """Room for ``rows`` and ``cols`` held unknowns, the held ones moved to the front."""
-        hr, hc = np.flatnonzero(self.row_key >= 0), np.flatnonzero(self.key >= 0)
-        rcap = max(len(self.row_key), int(self.spare * rows))
-        ccap = max(len(self.key), int(self.spare * cols))
-        if 8.0 * (rcap * ccap + self.M.size) > self.budget:
-            rcap, ccap = max(rows, len(self.row_key)), max(cols, len(self.key))
-            if 8.0 * (rcap * ccap + self.M.size) > self.budget:
-                raise CacheFull(f"{rows} x {cols} cached entries need "
-                                f"{8e-9 * rows * cols:.1f} GB")
-        M = np.zeros((rcap, ccap))
-        for i in range(0, len(hr), 1024):               # by rows: no third copy of M
-            part = hr[i:i + 1024]
-            M[i:i + len(part), :len(hc)] = self.M[part][:, hc]
-        self.M = M
-        for name, held, cap in (("row_", hr, rcap), ("", hc, ccap)):
-            key = np.full(cap, -1, dtype=np.int64)
-            key[:len(held)] = getattr(self, f"{name}key")[held]
-            setattr(self, f"{name}key", key)
-            getattr(self, f"{name}slot")[key[:len(held)]] = np.arange(len(held))
-
-    def hold(self, rows: np.ndarray, cols: np.ndarray, entries: Callable,
-             block: int = 256) -> int:
-        """Hold exactly the rows ``rows`` and the columns ``cols`` (the new entries from
-        entries(rows, cols)). Returns the number of new columns.
-
-        Raises:
-            CacheFull: M would outgrow the budget.
-        """
-        self._free(self.row_slot, self.row_key, rows)
-        self._free(self.slot, self.key, cols)
-        new_r = rows[self.row_slot[rows] < 0]
-        new_c = cols[self.slot[cols] < 0]
-        if (np.count_nonzero(self.row_key < 0) < len(new_r)
-                or np.count_nonzero(self.key < 0) < len(new_c)):
-            self._grow(len(rows), len(cols))
-        old_r = np.flatnonzero(self.row_key >= 0)
-        for slot, key, new in ((self.row_slot, self.row_key, new_r),
-                               (self.slot, self.key, new_c)):
-            free = np.flatnonzero(key < 0)[:len(new)]
-            key[free], slot[new] = new, free
-        cs = self.slot[new_c]
-        for k in range(0, len(new_c), block):           # the rows held before: new columns
-            part = cs[k:k + block]
-            self.M[old_r[:, None], part] = entries(self.row_key[old_r], self.key[part])
-        held_c = np.flatnonzero(self.key >= 0)
-        for k in range(0, len(new_r), block):           # the new rows: all columns
-            part = self.row_slot[new_r[k:k + block]]
-            self.M[part[:, None], held_c] = entries(self.row_key[part], self.key[held_c])
-        return len(new_c)
-
-
 class SchurSolver(Solver):
     """Solves of K bordered by fixed and moving constraint rows, K0 factored once (the
     solver "schur"; it raises :class:`fdsusp.fem.solvers.CacheFull` when the cache of K0^-1
@@ -426,13 +441,14 @@ class SchurSolver(Solver):
         self.N = K.getSize()[0]
         self.lo, self.hi = self.K0.A.getOwnershipRange()
         self.G = Slots(self.N, cache_budget(comm))   # (K0^-1)[C, C] on the cached unknowns C
-        # its copy on the unknowns the moving rows touch now (a rank's rows of it: Panel)
-        self.Gu: Slots | Panel = Slots(self.N)
+        # its copy on the unknowns the moving rows touch now
+        self.Gu: Slots = Slots(self.N)
         #: columns of K0^-1 computed, the blocks of them, the seconds they took, and the
         #: columns dropped from the cache
         self.stats = {"columns": 0, "refills": 0, "seconds": 0.0, "dropped": 0}
         #: the factorisations of S by precision (SchurFactor.kind) and refinement steps
-        self.factors = {"single": 0, "double": 0, "lu": 0, "scalapack": 0, "gathered": 0,
+        self.factors = {"single": 0, "double": 0, "lu": 0, "scalapack": 0,
+                        "scalapack_double": 0, "gathered": 0,
                         "steps": 0, "solves": 0}
         self._saved_refills = -1                        # at the last shared_state()
         #: S factored over the ranks (ScaLAPACK), not on every rank whole
@@ -517,11 +533,7 @@ class SchurSolver(Solver):
         # order, a ring's unknowns sit together: InvariantSolver's S from Gu's block rows)
         first = np.unique(Bm.indices, return_index=True)[1]
         used = Bm.indices[np.sort(first)]
-        mine = None
-        if self.distributed:                            # this rank's rows of S, and unknowns
-            lo, hi = ScalapackFactor.rows(int(np.count_nonzero(touch)), self.comm)
-            mine = np.unique(Bm[lo:hi].indices)
-        self._hold(used, band, mine)
+        self._hold(used, band)
         self.used = used
         # Bm with its columns at the slots of Gu
         self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
@@ -558,12 +570,8 @@ class SchurSolver(Solver):
 
     def row_product(self, B: sp.csr_matrix, M: np.ndarray, lo: int, hi: int,
                     rows: int = 128) -> np.ndarray:
-        """Rows lo:hi of B M B^T for a sparse B and a symmetric dense M (or, when Gu is a
-        :class:`Panel`, its rows at the unknowns B[lo:hi] touches)."""
+        """Rows lo:hi of B M B^T for a sparse B and a symmetric dense M."""
         Br = B[lo:hi]
-        if isinstance(self.Gu, Panel):                  # B's columns at the panel's rows
-            Br = sp.csr_matrix((Br.data, self.Gu.row_slot[self.Gu.key[Br.indices]], Br.indptr),
-                               shape=(hi - lo, M.shape[0]))
         out = np.empty((hi - lo, B.shape[0]))
         for i in range(0, hi - lo, rows):
             BM = Br[i:i + rows] @ M
@@ -589,10 +597,8 @@ class SchurSolver(Solver):
             S[i:, i:i + rows] = B[i:] @ np.ascontiguousarray(BM.T)
         return S
 
-    def _hold(self, used: np.ndarray, band: Callable[[], np.ndarray] | None,
-              mine: np.ndarray | None = None) -> None:
-        """Hold (K0^-1)[used, used] in Gu, from the cache G (refilled when needed; ``mine``,
-        the unknowns this rank's rows of S touch, is not used: Gu is whole here)."""
+    def _hold(self, used: np.ndarray, band: Callable[[], np.ndarray] | None) -> None:
+        """Hold (K0^-1)[used, used] in Gu, from the cache G (refilled when needed)."""
         if not self.G.has(used).all():
             self._refill(used if band is None else np.union1d(used, band()), used)
         # the touched unknowns change only when a ring point enters another cell
