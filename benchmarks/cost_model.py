@@ -6,9 +6,12 @@ at small size and their counts, checked against whole steps measured here.
 The kernels, each timed on its own with the solvers' own code:
 
 - ``lookup``: seconds per entry of K0^-1 looked up into Gu (``InvariantSolver._entries``
-  through ``Slots.add``, tables of the real shape at each n);
+  through ``HalfSlots.add``, tables of the real shape at each n);
 - ``form``: S = B G'' B^T + (B V s)(B V)^T (``InvariantSolver.product``; B with the rings'
-  real sparsity): seconds per nnz(B) (u + m/2) and per m^2 |R|;
+  real sparsity, its columns at Gu's slots in the order the rows first touch them): from
+  Gu's lower block triangle (``Lower.lower_product``, one rank) seconds per nnz(B) (u + m)/2,
+  the rest per m^2 (|R| + 1); from Gu whole (``SchurSolver.lower_product``, the Panel's
+  route over P ranks) seconds per nnz(B) (u + m/2);
 - ``factor``: ``SchurFactor`` on a synthetic S of m rows (3 % body rows): seconds per flop
   of its single precision Cholesky (na^3 / 3 + na^2 nb);
 - ``refine``: seconds per m^2 of one refinement step of ``SchurFactor.solve``;
@@ -22,7 +25,8 @@ The counts (rows m, body rows nb, touched unknowns u, nnz(B), seam rows |R|) fol
 configuration and the mesh (:func:`counts`: the rings' points and the cells they cross; the
 mortar's rows and entries fitted on the calibration runs), and the unknowns entering per step
 are the fraction ``nu`` of u the calibration runs measure. :func:`predict` composes them
-into seconds per step and GB per rank on P ranks (the MPI route as built: each rank its rows
+into seconds per step and GB per rank on P ranks (one rank: Gu by its lower block
+triangle, :func:`gu_bytes`; the MPI route as built: each rank its rows
 of S and of Gu, ScaLAPACK's Cholesky, the tables and the rest whole on every rank; the
 network by ``--latency`` and ``--bandwidth``, assumed). Writes the predicted table
 (``--csv``) and its figure (``--figure``); prints the check, measured over predicted.
@@ -124,20 +128,36 @@ def counts(disks, n: int, mortar: dict) -> dict:
             "points": points}
 
 
-def ring_matrix(disks, n: int, seed: int = 0):
-    """B (2 points x u, sparse) with the rings' sparsity (9 entries a row in its point's
-    cell, random values), its columns numbered over the unknowns it touches."""
-    import scipy.sparse as sp
-
+def ring_rows(disks, n: int) -> np.ndarray:
+    """(2 points, 9) the velocity unknowns (grid numbering: 2 node + component) of each ring
+    row: a point's x row then its y row, disk after disk (as
+    :func:`fdsusp.fem.constraints.rigid_rings` orders them)."""
     _, cells = ring_cells(disks, n)
     node = cell_nodes(np.concatenate(cells), n)
-    cols = np.concatenate([2 * node, 2 * node + 1])              # both components' rows
-    _, cols = np.unique(cols, return_inverse=True)
-    cols = cols.reshape(2 * len(node), 9)
+    return np.stack([2 * node, 2 * node + 1], axis=1).reshape(2 * len(node), 9)
+
+
+def ring_unknowns(disks, n: int) -> np.ndarray:
+    """The unknowns the rings touch, in the order their rows first touch them (the order of
+    Gu's slots: :meth:`fdsusp.fem.solvers.schur.SchurSolver.set_rows`)."""
+    cols = ring_rows(disks, n).ravel()
+    return cols[np.sort(np.unique(cols, return_index=True)[1])]
+
+
+def ring_matrix(disks, n: int, seed: int = 0):
+    """B (2 points x u, sparse) with the rings' sparsity (9 entries a row in its point's
+    cell, random values), its columns numbered over the unknowns it touches in the order of
+    :func:`ring_unknowns` (as Gu's slots)."""
+    import scipy.sparse as sp
+
+    cols = ring_rows(disks, n)
+    used = ring_unknowns(disks, n)
+    number = np.empty(cols.max() + 1, dtype=np.int64)
+    number[used] = np.arange(len(used))
+    cols = np.sort(number[cols], axis=1)
     rng = np.random.default_rng(seed)
-    B = sp.csr_matrix((rng.standard_normal(cols.size), cols.ravel(),
-                       9 * np.arange(len(cols) + 1)))
-    return B.tocsr()
+    return sp.csr_matrix((rng.standard_normal(cols.size), cols.ravel(),
+                          9 * np.arange(len(cols) + 1)), shape=(len(cols), len(used)))
 
 
 # -- kernels ----------------------------------------------------------------------------------
@@ -187,8 +207,10 @@ def kernels(sizes: list[int], meshes: list[int], forms: list[tuple[int, int]], p
             seed: int, repeat: int = 3) -> dict:
     """Each kernel timed at its sizes (module docstring), the coefficients fitted by least
     squares (:func:`coefficients`). Returns {"samples": {...}}."""
+    import scipy.sparse as sp
+
     from fdsusp.fem.solvers.invariant import InvariantSolver
-    from fdsusp.fem.solvers.schur import SchurSolver
+    from fdsusp.fem.solvers.schur import HalfSlots, SchurSolver
     from fdsusp.fem.solvers.schur_factor import SchurFactor
 
     samples: dict[str, list] = {"factor": [], "refine": [], "lookup": [], "form": []}
@@ -205,7 +227,7 @@ def kernels(sizes: list[int], meshes: list[int], forms: list[tuple[int, int]], p
               flush=True)
     for n in meshes:
         s = lookup_stub(n)
-        used = np.array(sorted(ring_unknowns(configuration(12, phi, seed), n)), np.int64)
+        used = ring_unknowns(configuration(12, phi, seed), n)
         rng = np.random.default_rng(seed)
         new = rng.choice(used, min(256, len(used) // 4), replace=False)
         t = min(lookup_time(s, used, new) for _ in range(repeat))
@@ -220,17 +242,25 @@ def kernels(sizes: list[int], meshes: list[int], forms: list[tuple[int, int]], p
         M = X @ X.T                                       # a dense symmetric u x u
         R = 1                                             # the seam rows (issue 37)
         stub = product_stub(np.random.default_rng(3).standard_normal((m, R)))
-        t_low = best(partial(SchurSolver.lower_product, B, M), repeat)
-        t_all = best(partial(InvariantSolver.product, stub, B, M), repeat)
-        samples["form"].append((k, n, m, u, B.nnz, t_low, t_all - t_low, R))
-        print(f"  form S {k}:{n} (m {m}, u {u}): {t_low:.4f} s + {t_all - t_low:.4f} s "
-              f"(rank-|R| rest)", flush=True)
+        t_dense = best(partial(SchurSolver.lower_product, B, M), repeat)     # the Panel's
+        # one rank: Gu by its lower block triangle, B's columns at its slots (B's own order)
+        G = HalfSlots(u, height=InvariantSolver.height)
+        G.add(np.arange(u), lambda rows, cols, M=M: M[np.ix_(rows, cols)], 1024)
+        B = sp.csr_matrix((B.data, B.indices, B.indptr), shape=(m, len(G.key)))
+        t_half = best(partial(G.M.lower_product, B), repeat)
+        t_all = best(partial(InvariantSolver.product, stub, B, G.M), repeat)
+        samples["form"].append((k, n, m, u, B.nnz, t_dense, t_all - t_half, R, t_half))
+        print(f"  form S {k}:{n} (m {m}, u {u}): block rows {t_half:.4f} s + "
+              f"{t_all - t_half:.4f} s (rank-|R| rest); Gu whole {t_dense:.4f} s", flush=True)
     return {"samples": samples}
 
 
 def coefficients(samples: dict) -> dict:
     """The kernels' coefficients (module docstring) from their timings: the factor's
-    seconds per flop by least squares, the rest at the largest size timed (out of cache)."""
+    seconds per flop by least squares, the rest at the largest size timed (out of cache).
+    Forming S from Gu's block rows streams half of Gu per nnz(B), and its second product
+    (by rows) half of B per row: "form_half" per nnz (u + m)/2; from Gu whole (the Panel's,
+    over P ranks) "form_sparse" per nnz (u + m/2)."""
     fa = np.array([x[4] for x in samples["factor"]])
     ft = np.array([x[3] for x in samples["factor"]])
     big = max(samples["form"], key=lambda x: x[2])
@@ -238,6 +268,7 @@ def coefficients(samples: dict) -> dict:
             "refine": samples["refine"][-1][1] / samples["refine"][-1][2],
             "lookup": {int(x[0]): x[1] for x in samples["lookup"]},
             "form_sparse": big[5] / (big[4] * (big[3] + big[2] / 2)),
+            "form_half": big[8] / (big[4] * (big[3] + big[2]) / 2),
             "form_rank": big[6] / (big[2] ** 2 * (big[7] + 1))}
 
 
@@ -252,23 +283,18 @@ def product_stub(BV: np.ndarray):
 
 
 def lookup_time(s, used: np.ndarray, new: np.ndarray) -> float:
-    """Seconds to add the unknowns ``new`` to a Slots holding the rest of ``used`` (in the
-    free slots of those that left, as in a run), entries by the solver ``s``'s lookup."""
-    from fdsusp.fem.solvers.schur import Slots
+    """Seconds to add the unknowns ``new`` to the HalfSlots (Gu's, as the solver holds it)
+    holding the rest of ``used`` (in the free slots of those that left, as in a run: keep,
+    then add all ``used``), entries by the solver ``s``'s lookup."""
+    from fdsusp.fem.solvers.invariant import InvariantSolver
+    from fdsusp.fem.solvers.schur import HalfSlots
 
-    G = Slots(s.N, spare=1.05)
-    G.take(used, np.zeros((len(used), len(used))))
+    G = HalfSlots(s.N, height=InvariantSolver.height)
+    G.add(used, lambda rows, cols: np.zeros((len(rows), len(cols))))
     G.keep(np.setdiff1d(used, new))
     t0 = time.perf_counter()
-    G.add(new, s._entries, 256)
+    G.add(used, s._entries, 256)
     return time.perf_counter() - t0
-
-
-def ring_unknowns(disks, n: int) -> set:
-    """The velocity unknowns (grid numbering: 2 node + component) the rings touch."""
-    _, cells = ring_cells(disks, n)
-    node = cell_nodes(np.concatenate(cells), n).ravel()
-    return set((2 * node).tolist()) | set((2 * node + 1).tolist())
 
 
 def lookup_per_entry(coef: dict, n: int) -> float:
@@ -413,11 +439,17 @@ def run(spec: dict, ranks: int = 1) -> dict:
     return json.loads(lines[-1])
 
 
-def calibrate(runs: list[dict], direct: list[dict]) -> dict:
-    """The mesh parts' coefficients from whole steps (module docstring), least squares."""
+def calibrate(runs: list[dict], direct: list[dict], height: int) -> dict:
+    """The mesh parts' coefficients from whole steps (module docstring), least squares;
+    ``height``: that of Gu's block rows."""
+    from scipy.optimize import nnls
+
     def lsq(A, b):
         return [float(x) for x in np.linalg.lstsq(np.array(A, float), np.array(b, float),
                                                   rcond=None)[0]]
+
+    def nonnegative(A, b):
+        return [float(x) for x in nnls(np.array(A, float), np.array(b, float))[0]]
 
     def nlog(n):
         return n * n * np.log(n)
@@ -425,8 +457,10 @@ def calibrate(runs: list[dict], direct: list[dict]) -> dict:
     c = {"K0": lsq([[nlog(r["n"])] for r in runs],
                    [r["K0_solve"] / max(r["solves"], 1) for r in runs])[0],
          "dg": lsq([[r["n"] ** 2] for r in runs], [r["dg"] for r in runs])[0],
-         "rest": lsq([[r["n"] ** 2, r["disks"], r["disks"] ** 2] for r in runs],
-                     [r["rest"] for r in runs]),
+         # none negative: the k^2 term (the pair search, now cheap) fitted at 48 disks or
+         # fewer came out below zero and made the rest negative at 384 disks
+         "rest": nonnegative([[r["n"] ** 2, r["disks"], r["disks"] ** 2] for r in runs],
+                             [r["rest"] for r in runs]),
          "nu": float(np.mean([r["new"] / r["u"] for r in runs])),
          "solves": float(np.mean([r["solves"] for r in runs])),
          "refine": float(np.mean([r["refine"] for r in runs])),
@@ -437,7 +471,7 @@ def calibrate(runs: list[dict], direct: list[dict]) -> dict:
                     "R": int(round(np.mean([r["R"] for r in runs])))}}
     # the peak memory outside the tables, Gu and S (the check compares peaks)
     c["base"] = lsq([[nlog(r["n"]), 1] for r in runs],
-                    [r["peak_gb"] * GB - dense_bytes(r, 1)[0] for r in runs])
+                    [r["peak_gb"] * GB - dense_bytes(r, 1, height)[0] for r in runs])
     if direct:                          # its step at its disks, less their part of the rest
         steps = [d["step"] - c["rest"][1] * d["disks"] - c["rest"][2] * d["disks"] ** 2
                  for d in direct]
@@ -448,14 +482,23 @@ def calibrate(runs: list[dict], direct: list[dict]) -> dict:
 
 # -- the model --------------------------------------------------------------------------------
 
-def dense_bytes(c: dict, P: int) -> tuple[float, float]:
+def gu_bytes(u: int, height: int) -> float:
+    """Bytes of Gu on one rank holding u unknowns: its lower block triangle, ceil(u / h)
+    block rows of h rows, block row k of (k + 1) h columns (as ``HalfSlots`` allocates them:
+    :class:`fdsusp.fem.solvers.schur.Lower`)."""
+    k = -(-u // height)
+    return 8.0 * height**2 * k * (k + 1) / 2
+
+
+def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
     """(tables + dense arrays, tables) bytes a rank of the counts c on P ranks: the tables
-    K# and V (whole on every rank), Gu (1.05 spare a side; on P > 1 a Panel of u/P rows), S
-    (8 m^2; on P > 1 this rank's rows and its ScaLAPACK block) and the single factor."""
+    K# and V (whole on every rank), Gu (on one rank its lower block triangle in block rows of
+    ``height``, :func:`gu_bytes`; on P > 1 a Panel of u/P rows, 1.05 spare a side), S (8 m^2;
+    on P > 1 this rank's rows and its ScaLAPACK block) and the single factor."""
     n, m, na, nb, u, R = c["n"], c["m"], c["na"], c["nb"], c["u"], c["R"]
     tables = 8.0 * (16 * n * (2 * n + 1) ** 2 + 2 * (2 * n + 1) ** 2 * R)
     if P == 1:
-        dense = 8 * (1.05 * u) ** 2 + 8 * m * m + 4 * na * na + 8 * na * nb + 8 * m * R
+        dense = gu_bytes(u, height) + 8 * m * m + 4 * na * na + 8 * na * nb + 8 * m * R
     else:
         dense = (8 * (1.05 * u / P) * (1.05 * u) + 8 * m * na / P + 8 * na * na / P
                  + 16 * na * nb + 8 * m * R)
@@ -474,7 +517,7 @@ def predict(c: dict, k: int, P: int, K: dict, net: dict) -> dict:
     per_entry = lookup_per_entry(co, n)
     if P == 1:
         lookups = per_entry * new * u
-        form = co["form_sparse"] * nnz * (u + m / 2) + co["form_rank"] * m * m * (R + 1)
+        form = co["form_half"] * nnz * (u + m) / 2 + co["form_rank"] * m * m * (R + 1)
         factor = co["factor"] * (na ** 3 / 3 + na * na * nb)
         solve = solves * (1 + refine) * co["refine"] * m * m
     else:
@@ -492,7 +535,7 @@ def predict(c: dict, k: int, P: int, K: dict, net: dict) -> dict:
     rest_k = cal["rest"][1] * k + cal["rest"][2] * k * k      # the disks' part of the rest
     mesh = (solves * cal["K0"] * n * n * np.log(n) + cal["dg"] * n * n
             + cal["rest"][0] * n * n + rest_k) / P
-    total, tables = dense_bytes(c, P)
+    total, tables = dense_bytes(c, P, K["height"])
     base = cal["base"][0] * n * n * np.log(n) / P + cal["base"][1]
     d = cal.get("direct", [0.0, 0.0])
     return {"disks": k, "n": n, "ranks": P, "rows": m, "used": u, "lookups_s": lookups,
@@ -652,6 +695,9 @@ def main(argv=None) -> int:
             M = json.loads(Path(a.load).read_text())
         except (OSError, ValueError) as err:
             ap.error(f"--load {a.load}: {err}")
+        if "height" not in M:
+            ap.error(f"--load {a.load}: measured by an older cost_model.py (Gu held whole); "
+                     "measure again")
     else:
         M = measure(a)
         if "error" in M:
@@ -673,15 +719,18 @@ def measure(a) -> dict:
         [(3, 10, 1)] if toy else
         [(24, 50, 1), (48, 50, 1), (96, 50, 1), (24, 100, 1), (48, 100, 1), (24, 50, 2),
          (48, 50, 2)])
+    from fdsusp.fem.solvers.invariant import InvariantSolver
+
     print(f"kernels (load {os.getloadavg()[0]:.1f}):", flush=True)
     M = kernels(sizes=[60, 120] if toy else [500, 1000, 2000],
                 meshes=[6, 8] if toy else [25, 50, 100],
-                forms=[(2, 8), (4, 8)] if toy else [(12, 25), (24, 50), (48, 50)],
+                forms=[(2, 8), (4, 8)] if toy else [(12, 25), (24, 50), (48, 50), (48, 100)],
                 phi=a.phi, seed=a.seed, repeat=1 if toy else 3)
     r = subprocess.run([sys.executable, __file__, "--scalapack-child",
                         json.dumps([60, 120] if toy else [500, 1000, 2000])],
                        capture_output=True, text=True,
                        env={**os.environ, "PYTHONPATH": str(ROOT)})
+    M["height"] = InvariantSolver.height
     M["pd_runs"] = json.loads([x for x in r.stdout.splitlines() if x.startswith("[")][-1])
     for p in M["pd_runs"]:
         print(f"  ScaLAPACK on 1 rank, m {p['m']}: factor {p['factor']:.4f} s, a refined "
@@ -718,7 +767,8 @@ def report(M: dict, a) -> None:
     table (``--csv``) and the figure (``--figure``)."""
     pd = M["pd_runs"]
     fl = np.array([p["na"] ** 3 / 3 + 2 * p["na"] ** 2 * p["nb"] for p in pd])
-    K = {"coef": coefficients(M["samples"]), "cal": calibrate(M["cal_runs"], M["direct_runs"]),
+    K = {"coef": coefficients(M["samples"]), "height": M["height"],
+         "cal": calibrate(M["cal_runs"], M["direct_runs"], M["height"]),
          "pd": {"factor": float(fl @ np.array([p["factor"] for p in pd]) / (fl @ fl)),
                 "refine": pd[-1]["solve"] / (1 + pd[-1]["steps"]) / (2 * pd[-1]["m"] ** 2)}}
     net = {"latency": a.latency, "bandwidth": a.bandwidth}
@@ -740,8 +790,10 @@ def report(M: dict, a) -> None:
         print(f"{'':>9}  measured: " + " ".join(f"{x:.4g}" for x in meas)
               + "; predicted: " + " ".join(f"{pred[y]:.4g}" for y in keys), flush=True)
         geo = counts(configuration(k, a.phi, a.seed), n, K["cal"]["mortar"])
+        gu = f"; Gu {res['gu_gb']:.3f} GB ({gu_bytes(res['u'], K['height']) / GB:.3f})" \
+            if ranks == 1 else ""
         print(f"{'':>9}  counts m {res['m']} (geometric {geo['m']:.0f}), u {res['u']} "
-              f"({geo['u']}), nnz {res['nnz']} ({geo['nnz']:.0f}); {res['report']}",
+              f"({geo['u']}), nnz {res['nnz']} ({geo['nnz']:.0f}){gu}; {res['report']}",
               flush=True)
     rows = []
     for k in ([2, 4] if a.toy else DISKS):

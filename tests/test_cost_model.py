@@ -56,3 +56,39 @@ def test_cost_model_refuses_bad_input(tmp_path, python, args, words):
                        cwd=tmp_path, timeout=120)
     assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("height, u", [(8, 1), (8, 8), (8, 9), (8, 30), (512, 1500)])
+def test_gu_bytes_are_those_halfslots_allocate(height, u):
+    """The model's Gu on one rank (its lower block triangle) against the bytes a HalfSlots
+    allocates for u unknowns, and against the count by hand: ceil(u / h) block rows, row k
+    of h (k + 1) columns."""
+    import importlib.util
+
+    import numpy as np
+
+    from fdsusp.fem.solvers.schur import HalfSlots
+
+    spec = importlib.util.spec_from_file_location("cost_model", SCRIPT)
+    model = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(model)
+    G = HalfSlots(u + 5, height=height)
+    G.add(np.arange(u), lambda rows, cols: np.ones((len(rows), len(cols))))
+    k = -(-u // height)
+    by_hand = 8 * sum(height * height * (j + 1) for j in range(k))
+    assert G.M.nbytes == by_hand == model.gu_bytes(u, height)
+
+
+@pytest.mark.serial
+def test_cost_model_refuses_measurements_of_gu_whole(tmp_path, python):
+    """--load of measurements without Gu's block height (an older script's, Gu held whole):
+    exit 2 naming --load, nothing written."""
+    old = tmp_path / "old.json"
+    old.write_text('{"samples": {}, "pd_runs": [], "cal_runs": [], "check_runs": []}')
+    out = tmp_path / "out"
+    out.mkdir()
+    r = subprocess.run([python, SCRIPT, "--load", str(old), "--csv", str(out / "c.csv"),
+                        "--figure", str(out / "c.png")], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2 and "--load" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert list(out.iterdir()) == []
