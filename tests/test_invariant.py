@@ -236,7 +236,7 @@ def test_chosen_by_name_and_refused_where_not_invariant(monkeypatch):
 def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
     while its tables, 1100 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
-    bytes (half on one rank, its lower triangle; over the ranks on several), fit the budget
+    bytes (half, its lower triangle, on every rank), fit the budget
     of a rank (FDSUSP_SCHUR_GB, else a quarter of the memory shared by the ranks); else
     schur while the block fits whole; else direct; and schur without bodies. The edges are
     computed here from those numbers, not taken from the code."""
@@ -249,7 +249,7 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     sim.close()
     tables, block = 1100 * 50**3, 8 * (2.7 * 50 * 24)**2     # n = 50, 24 bodies
     for ranks in (1, 2):
-        share = block / max(2, ranks)
+        share = block / 2
         for gb, chosen in ((1.001 * (tables + share), "invariant"),
                            (0.999 * (tables + share), "schur"),
                            (0.999 * block, "direct")):

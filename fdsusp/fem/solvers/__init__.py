@@ -48,7 +48,7 @@ BODY_UNKNOWNS = 2.7
 AUTO_RULE = ("auto takes, with bodies, invariant if its tables "
              f"({TABLE_BYTES} n^3 bytes a rank) and its share of the block of K0^-1 the "
              f"bodies touch (at least 8 ({BODY_UNKNOWNS} n "
-             "bodies)^2 bytes: its lower half on one rank, over the ranks on several) fit the "
+             "bodies)^2 bytes: the lower half every rank keeps) fit the "
              "cache budget (a quarter of the memory "
              "shared by the ranks, or FDSUSP_SCHUR_GB a rank), else schur if that block "
              "fits it whole, else direct; without bodies schur")
@@ -73,7 +73,7 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
     """
     budget = memory_budget(ranks) if budget is None else budget
     block = 8.0 * (BODY_UNKNOWNS * n * bodies)**2
-    share = block / max(2, ranks)            # one rank keeps its lower block triangle
+    share = block / 2                        # each rank keeps its lower block triangle
     if bodies and TABLE_BYTES * n**3 + share <= budget:
         return "invariant"
     return "schur" if block <= budget else "direct"
