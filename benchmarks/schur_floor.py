@@ -12,9 +12,16 @@ seconds of the process per step (``cpu``: on a machine shared with other runs, c
 an idle one gives than the wall time); ratios are the earlier revision's over this one's, of
 the same round (``--repeat`` rounds, the two revisions in turn, and their medians).
 
+With ``--ranks P`` it runs this checkout instead on one rank and on P (``mpirun``), with S
+whole on every rank and split over them (``SchurSolver.over_ranks``): each part of the step
+is the slowest rank's, the peak memory the largest rank's, ``mem`` its ratio to one rank's,
+and ``diff`` the largest difference of the last row of the time series from one rank's
+(each quantity over max(1, |value|)).
+
     nice -n 10 python3 benchmarks/schur_floor.py --cases 24:50 48:50 [--steps 5] [--repeat 3]
     nice -n 10 python3 benchmarks/schur_floor.py --kernels 1134 1782 3418
     python3 benchmarks/schur_floor.py --cases 2:12 --steps 2 --before HEAD   # toy size
+    nice -n 10 python3 benchmarks/schur_floor.py --cases 48:100 --ranks 2 [--repeat 2]
 """
 
 import argparse
@@ -89,12 +96,14 @@ def child(spec: dict) -> None:
     out = {k: v / steps for k, v in clock.items()}
     out["factor"] = out.pop("set_rows") - out["lookups"] - out["form_S"]
     out["rest"] = step - sum(out[p] for p in PARTS[:-1])
-    out = {k: comm.allreduce(v, op=MPI.MAX) for k, v in out.items()}   # the slowest rank
+    each = comm.allgather(out)                        # the ranks' parts
+    out = {k: max(o[k] for o in each) for k in out}   # the slowest rank's
     out.update(step=step, cpu=cpu, setup=setup, ranks=comm.size,
                peak_gb=comm.allreduce(status_kb("VmHWM"), op=MPI.MAX) / 1e6,
                rows=len(s.moving), used=len(s.used), nnz=s.Bc.nnz,
                new=(s.stats["columns"] - columns) / steps, module=fdsusp.__file__,
-               report=s.report(), last={k: float(v) for k, v in last.items()})
+               report=s.report(), last={k: float(v) for k, v in last.items()},
+               each=each)
     if comm.rank == 0:
         print(json.dumps(out), flush=True)
 
@@ -139,8 +148,10 @@ def kernels(sizes: list[int], repeat: int = 3) -> None:
 
 
 def run_case(spec: dict, path: str, ranks: int = 1) -> dict:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([path, str(HERE)]),
-           "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
+    # not the variables of an MPI process that started this one (mpirun refuses them)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}
+    env.update(PYTHONPATH=os.pathsep.join([path, str(HERE)]), OMPI_ALLOW_RUN_AS_ROOT="1",
+               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     cmd = [sys.executable, __file__, "--child", json.dumps(spec)]
     if ranks > 1:
         cmd = ["mpirun", "--oversubscribe", "-n", str(ranks), *cmd]

@@ -330,7 +330,27 @@ def test_floor_benchmark_runs(python):
 
 
 @pytest.mark.serial
+def test_floor_benchmark_over_ranks(python):
+    """schur_floor.py --ranks 2 at toy size: a row for one rank, two with S whole on every
+    rank and two with it split over them, each with the same last row of the time series as
+    one rank's to 1e-9 (the oracle: the serial solve)."""
+    import subprocess
+
+    from support import ROOT
+
+    r = subprocess.run([python, str(ROOT / "benchmarks" / "schur_floor.py"), "--cases", "2:8",
+                        "--steps", "2", "--ranks", "2"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rows = [line.split() for line in r.stdout.splitlines() if line.split()[:1] == ["2:8"]]
+    assert [row[1:3] for row in rows] == [["1", "rank"], ["2", "whole"], ["2", "split"]]
+    assert all(len(row) == 17 for row in rows), r.stdout
+    assert all(float(row[-3]) <= 1e-9 for row in rows), r.stdout      # the diff column
+    assert "S factored 3 scalapack" in r.stdout.splitlines()[-1], r.stdout     # 2 steps + t = 0
+
+
+@pytest.mark.serial
 @pytest.mark.parametrize("args, words", [(["--cases", "2x8"], "--cases"),
+                                         (["--ranks", "1"], "--ranks"),
                                          (["--cases", "0:8"], "--cases"),
                                          (["--steps", "0"], "--steps"),
                                          (["--dt", "0"], "--dt"),

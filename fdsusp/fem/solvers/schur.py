@@ -457,9 +457,9 @@ class SchurSolver(Solver):
 
     name = "schur"
     #: Under MPI, S formed by rows and factored over the ranks
-    #: (:mod:`fdsusp.fem.solvers.scalapack`) rather than whole on every rank: half the memory
-    #: of S and of the invariant solver's Gu a rank, but slower today (two disks, n 16, two
-    #: ranks: 1.2-1.4 times the step of S whole in single precision on every rank), so off.
+    #: (:mod:`fdsusp.fem.solvers.scalapack`) rather than whole on every rank, and the
+    #: invariant solver's Gu shared by block rows: less memory a rank (0.77 of one rank's at
+    #: 48 disks, n = 100, two ranks) but slower at the sizes measured here, so off.
     over_ranks = False
 
     def state(self) -> dict[str, np.ndarray]:
