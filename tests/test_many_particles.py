@@ -74,17 +74,19 @@ def test_ensemble_of_two_seeds(python, tmp_path):
 def test_movie_of_a_run(python, tmp_path):
     """--movie gives each run a movie with a frame at every movie strain; each frame's disks
     sit at the centres of the time series at its strain, drawn as circles of their radii
-    (the outlines are kept relative to the centres)."""
+    (the outlines are kept relative to the centres). --snapshots beyond the first stretch of
+    the run (a sample, 0.1) are taken too."""
     import imageio.v3 as iio
 
     out = tmp_path / "movie"
     args = {"1.2": "0.4", "0.4": "0.1", "4": "2"}      # strain, start of the window, batches
     small = [args.get(a, a) if k and SMALL[k - 1] in ("--strain", "--from-strain", "--batches")
              else a for k, a in enumerate(SMALL)]
-    r = run(python, *small, "--seeds", "2", "--movie", "0.1", "--output", str(out),
-            demo=ROOT / "demos" / "many_particles.py")
+    r = run(python, *small, "--seeds", "2", "--movie", "0.1", "--snapshots", "0.3",
+            "--output", str(out), demo=ROOT / "demos" / "many_particles.py")
     assert r.returncode == 0, r.stderr
     run_dir = out / "seed2"
+    assert (run_dir / "trA_0.3.png").is_file()
     assert len(iio.imread(run_dir / "movie.mp4", index=None)) == 5      # strains 0 .. 0.4
     head, t = table(run_dir)
     radii = [d[2] for d in Parameters.from_file(run_dir / "parameters.json").particles.disks]

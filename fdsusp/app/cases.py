@@ -156,8 +156,11 @@ def check_cases(cases: list[Case], tol: float, max_strain: float, ranks: int,
                              f"number of steps, not {steps:.6g}; e.g. dt = "
                              f"{T / (rate * max(1, math.ceil(steps))):.6g}")
         for strain in (T, whole_periods(max_strain, T) * T):
+            # the first stretch (its simulation is made for the last: pictures at later
+            # strains are taken then)
+            shots = [x for x in P.output.snapshots if x <= strain]
             try:
-                P.replace(strain=strain).check()
+                P.replace(strain=strain, snapshots=shots).check()
                 check_reach(P.replace(strain=strain))
             except ValueError as err:
                 raise ValueError(f"case {c.name}: {err}") from None

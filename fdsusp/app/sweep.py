@@ -121,7 +121,9 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
             if comm.allreduce(len(stop)):
                 return None
             if sim is None:                   # one simulation, continued stretch by stretch
-                sim = Simulation(P.extended(k * T), comm)
+                # made for the most strain, so that what it checks against the final strain
+                # (pictures at later strains) holds; each stretch records its own strain
+                sim = Simulation(P.extended(k_max * T), comm)
                 runner = Runner(sim)
             try:
                 runner.run(until=k * T, progress=False,
