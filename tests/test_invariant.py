@@ -108,13 +108,12 @@ def test_invariant_equals_direct(case, height, over, monkeypatch):
     reference is the direct solve on one rank (each rank's own): under MPI the direct solve
     differs from itself in serial by up to 3.4e-10 (6 disks), this solver by 2.3e-12. Gu by
     block rows of ``height`` slots: one at these sizes, or many (S from them all); with
-    ``over`` under MPI, Gu's block rows shared over the ranks and S factored over them
-    (ScaLAPACK)."""
+    ``over`` the solver "invariant-split": under MPI Gu's block rows shared over the ranks
+    and S factored over them (ScaLAPACK)."""
     monkeypatch.setattr(InvariantSolver, "height", height)
-    monkeypatch.setattr(InvariantSolver, "over_ranks", over)
     P = CASES[case]
     ref, _ = series(P, "direct", MPI.COMM_SELF)
-    got, sim = series(P, "invariant")
+    got, sim = series(P, "invariant-split" if over else "invariant")
     # sigma11 and sigma22 carry the pressure level, the worst-conditioned direction (set by
     # one collocation row): 24 disks at n = 25 give 5e-11 there serially, 1.2e-10 on two
     # ranks, while N1 = sigma11 - sigma22 and every other column agree to 4e-12
@@ -157,8 +156,8 @@ def test_resume_equals_uninterrupted(shared_tmp, comm, height, over, monkeypatch
     1e-12 plus twice the difference between two uninterrupted runs (MUMPS's parallel
     factorisation, test_faults.py)."""
     monkeypatch.setattr(InvariantSolver, "height", height)
-    monkeypatch.setattr(InvariantSolver, "over_ranks", over)      # Gu shared over the ranks
-    P = CROSSING.replace(n=8, dt=0.02, strain=0.4, solver="invariant", write_every=3,
+    name = "invariant-split" if over else "invariant"             # Gu shared over the ranks
+    P = CROSSING.replace(n=8, dt=0.02, strain=0.4, solver=name, write_every=3,
                          checkpoint_every=7, output=str(shared_tmp / "whole"))
     Runner(Simulation(P, comm)).run(progress=False)
     half = P.replace(output=str(shared_tmp / "half"), strain=0.2)
@@ -168,7 +167,7 @@ def test_resume_equals_uninterrupted(shared_tmp, comm, height, over, monkeypatch
     assert "Gu" not in kept.files and len(kept["Gu_keys"]) > 0       # Gu: looked up again
     sim = Simulation(half.replace(strain=P.shear.strain), comm)
     Runner(sim).run(progress=False, resume=True)
-    assert sim.step == P.steps and sim.flow.solver.name == "invariant"
+    assert sim.step == P.steps and sim.flow.solver.name == name
     a, b = table(shared_tmp / "whole")[1], table(shared_tmp / "half")[1]
     assert a.shape == b.shape and a.shape[0] == P.steps + 1
     if comm.size == 1:
@@ -237,7 +236,8 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
     while its tables, 1100 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
     bytes (half, its lower triangle, on every rank), fit the budget
-    of a rank (FDSUSP_SCHUR_GB, else a quarter of the memory shared by the ranks); else
+    of a rank (FDSUSP_SCHUR_GB, else a quarter of the memory shared by the ranks); else on
+    several ranks invariant-split while the tables and a rank's share of that half fit; else
     schur while the block fits whole; else direct; and schur without bodies. The edges are
     computed here from those numbers, not taken from the code."""
     from fdsusp.fem.solvers import AUTO, AUTO_RULE, default_solver
@@ -248,17 +248,20 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     assert sim.flow.solver.name == "invariant" and "looked up" in sim.flow.solver.report()
     sim.close()
     tables, block = 1100 * 50**3, 8 * (2.7 * 50 * 24)**2     # n = 50, 24 bodies
-    for ranks in (1, 2):
-        share = block / 2
-        for gb, chosen in ((1.001 * (tables + share), "invariant"),
-                           (0.999 * (tables + share), "schur"),
-                           (0.999 * block, "direct")):
+    for ranks in (1, 2, 3):
+        half = block / 2
+        edges = [(1.001 * (tables + half), "invariant")]
+        if ranks > 1:                                # its share of the half fits a rank
+            edges += [(0.999 * (tables + half), "invariant-split"),
+                      (1.001 * (tables + half / ranks), "invariant-split")]
+        edges += [(0.999 * (tables + half / ranks), "schur"), (0.999 * block, "direct")]
+        for gb, chosen in edges:
             monkeypatch.setenv("FDSUSP_SCHUR_GB", str(gb / 1e9))
-            assert default_solver(24, 50, ranks) == chosen, (ranks, chosen)
+            assert default_solver(24, 50, ranks) == chosen, (ranks, gb, chosen)
     monkeypatch.delenv("FDSUSP_SCHUR_GB")
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     n = int((memory / 4 / 1.5 / 1100) ** (1 / 3))      # fits one rank's budget, not two's
-    assert [default_solver(1, n, r) for r in (1, 2)] == ["invariant", "schur"]
+    assert [default_solver(1, n, r) for r in (1, 2)] == ["invariant", "schur"]   # the tables
     assert default_solver(0, 50, 1) == "schur"               # without bodies
 
 

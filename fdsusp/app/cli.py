@@ -132,8 +132,9 @@ def parser(doc: str, defaults: Parameters, particles: bool = True,
                     "(0: none) (default " + (f"--eta-s, {D['eta_x']:g}" if D["eta_x"] ==
                                              D["eta_s"] > 0 else f"{D['eta_x']:g}") + ")")
     ap.add_argument("--solver", choices=[AUTO, *SOLVERS], help="saddle solver: schur (factor "
-                    "once, fast), invariant (factor once, K0^-1 looked up: for many disks) or "
-                    f"direct (factor every step, the reference); {AUTO_RULE} "
+                    "once, fast), invariant (factor once, K0^-1 looked up: for many disks), "
+                    "invariant-split (its dense work shared over the ranks: less memory a "
+                    f"rank) or direct (factor every step, the reference); {AUTO_RULE} "
                     f"(default {D['solver']})")
     ap.add_argument("--petsc-option", action="append", dest="petsc_option",
                     metavar="KEY=VALUE", help="a PETSc option of the saddle solve, without "

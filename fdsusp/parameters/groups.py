@@ -428,7 +428,8 @@ class Numerics:
             fixed part of (44) once and solves each step through the Schur complement of the
             moving rows (:mod:`fdsusp.fem.solvers.schur`); "invariant" does the same with K0^-1
             looked up from the cell's invariance under shifts instead of solved for
-            (:mod:`fdsusp.fem.solvers.invariant`, for many disks); "direct" factors the whole
+            (:mod:`fdsusp.fem.solvers.invariant`, for many disks); "invariant-split" shares
+            its dense work over the ranks (less memory a rank); "direct" factors the whole
             system at every step (the reference, slow); "auto" chooses by the bodies, the
             mesh and the ranks (:func:`fdsusp.fem.solvers.default_solver`).
         petsc_options: Extra PETSc options of the saddle solve, {key: value} without the

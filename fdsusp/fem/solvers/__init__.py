@@ -25,10 +25,12 @@ __all__ = ["AUTO", "AUTO_RULE", "SOLVERS", "CacheFull", "Solver", "default_solve
 
 #: The saddle solvers: factor once and solve through the Schur complement of the moving rows,
 #: K0^-1 cached by columns (:mod:`fdsusp.fem.solvers.schur`) or looked up from the cell's invariance
-#: under shifts (:mod:`fdsusp.fem.solvers.invariant`), or factor the whole system at every step, the
-#: reference (:mod:`fdsusp.fem.solvers.direct`).
+#: under shifts (:mod:`fdsusp.fem.solvers.invariant`; "invariant-split" with the dense work shared
+#: over the ranks), or factor the whole system at every step, the reference
+#: (:mod:`fdsusp.fem.solvers.direct`).
 SOLVERS = {"schur": "fdsusp.fem.solvers.schur:SchurSolver",
            "invariant": "fdsusp.fem.solvers.invariant:InvariantSolver",
+           "invariant-split": "fdsusp.fem.solvers.invariant:SplitInvariantSolver",
            "direct": "fdsusp.fem.solvers.direct:SaddleSolver"}
 
 
@@ -50,8 +52,9 @@ AUTO_RULE = ("auto takes, with bodies, invariant if its tables "
              f"bodies touch (at least 8 ({BODY_UNKNOWNS} n "
              "bodies)^2 bytes: the lower half every rank keeps) fit the "
              "cache budget (a quarter of the memory "
-             "shared by the ranks, or FDSUSP_SCHUR_GB a rank), else schur if that block "
-             "fits it whole, else direct; without bodies schur")
+             "shared by the ranks, or FDSUSP_SCHUR_GB a rank), else on several ranks "
+             "invariant-split if the tables and a rank's share of that half fit it, else "
+             "schur if the block fits it whole, else direct; without bodies schur")
 
 
 def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None) -> str:
@@ -63,7 +66,10 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
     solver after the set-up: so direct at once. Without bodies (only the mortar rows move)
     both Schur solvers do the same work a step, and the invariant one's tables only cost:
     3 times the set-up and 2.6 times the memory of the schur solver at n = 100 (120 s and
-    2.7 GB against 42 s and 1.0 GB, benchmarks/solvers.py --disks 0).
+    2.7 GB against 42 s and 1.0 GB, benchmarks/solvers.py --disks 0). Where the invariant
+    solver's half of the block does not fit a rank but its share over the ranks does,
+    "invariant-split" (at 48 disks and n = 100 on two ranks 1.05-1.25 times the speed of one
+    rank, faster than the schur or direct solve that would fit).
 
     Args:
         bodies: The number of bodies of the run.
@@ -73,9 +79,11 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
     """
     budget = memory_budget(ranks) if budget is None else budget
     block = 8.0 * (BODY_UNKNOWNS * n * bodies)**2
-    share = block / 2                        # each rank keeps its lower block triangle
-    if bodies and TABLE_BYTES * n**3 + share <= budget:
+    half = block / 2                         # each rank keeps its lower block triangle
+    if bodies and TABLE_BYTES * n**3 + half <= budget:
         return "invariant"
+    if bodies and ranks > 1 and TABLE_BYTES * n**3 + half / ranks <= budget:
+        return "invariant-split"             # slower at 2 ranks, but it fits
     return "schur" if block <= budget else "direct"
 
 

@@ -53,7 +53,7 @@ from fdsusp.fem.solvers.schur import (
     mirror_lower,
 )
 
-__all__ = ["InvariantSolver"]
+__all__ = ["InvariantSolver", "SplitInvariantSolver"]
 
 
 def _owned_nodes(V, rows: np.ndarray, comm) -> tuple[np.ndarray, np.ndarray]:
@@ -438,5 +438,15 @@ class InvariantSolver(SchurSolver):
 
     def report(self) -> str:
         s = self.stats
-        return (f"invariant solver: {s['columns']} unknowns looked up in {s['refills']} "
+        return (f"{self.name} solver: {s['columns']} unknowns looked up in {s['refills']} "
                 f"blocks (lookup checked to {self.check_error:.1e}); {self.factor_report()}")
+
+
+class SplitInvariantSolver(InvariantSolver):
+    """:class:`InvariantSolver` with Gu's block rows, the rows of S and its factors shared over
+    the ranks (:class:`fdsusp.fem.solvers.schur.Lower`,
+    :mod:`fdsusp.fem.solvers.scalapack`): less memory a rank, the same results (the solver
+    "invariant-split"; on one rank it is "invariant")."""
+
+    name = "invariant-split"
+    over_ranks = True
