@@ -103,6 +103,30 @@ def test_movie_of_a_run(python, tmp_path):
 
 
 @pytest.mark.serial
+def test_newtonian_movie_of_the_disks(python, tmp_path):
+    """A Newtonian run has no tr A: its movie and pictures show the disks alone, a frame at
+    every movie strain, the disks where the time series has them."""
+    import imageio.v3 as iio
+
+    out = tmp_path / "newtonian"
+    small = [{"1.2": "0.4", "0.4": "0.1", "4": "2"}.get(a, a)
+             if k and SMALL[k - 1] in ("--strain", "--from-strain", "--batches") else a
+             for k, a in enumerate(SMALL)]
+    r = run(python, *small, "--newtonian", "--seeds", "2", "--movie", "0.1", "--snapshots",
+            "0.3", "--output", str(out), demo=ROOT / "demos" / "many_particles.py")
+    assert r.returncode == 0, r.stderr
+    run_dir = out / "seed2"
+    assert len(iio.imread(run_dir / "movie.mp4", index=None)) == 5
+    assert (run_dir / "trA_0.3.png").is_file()
+    head, t = table(run_dir)
+    last = np.load(sorted((run_dir / "movie").glob("shot_*.npz"))[-1])
+    assert last["values"].size == 0 and "Newtonian" in str(last["title"])
+    row = np.flatnonzero(np.isclose(t[:, head.index("strain")], 0.4))[0]
+    xy = [[t[row, head.index(f"x_{i}")], t[row, head.index(f"y_{i}")]] for i in range(4)]
+    assert np.allclose(last["centers"], xy, atol=1e-12)
+
+
+@pytest.mark.serial
 def test_seeds_that_blow_up_are_named_not_rerun(python, tmp_path):
     """dt eight times lam/2 (--we 0.005, --allow-large-dt) with the paper's scheme (one
     stress step a flow solve; auto substeps would take it): the explicit stress update is

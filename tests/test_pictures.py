@@ -38,6 +38,7 @@ SCRIPT = textwrap.dedent("""
     snapshot(values, L, H, centers, radii, shift, "titled.png", size=(320, 240),
              clim=(0, 2), title="strain 1", cmap="magma")
     snapshot(values, L, H, centers, radii, shift, "points.png", size=size, points=points)
+    snapshot(np.zeros((0, 0)), L, H, centers, radii, shift, "alone.png", size=size)
     t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
     R = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
     ring = (R @ np.array([a * np.cos(t), b * np.sin(t)])).T
@@ -68,7 +69,8 @@ def pictures(tmp_path_factory):
                          env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
     images = {name: matplotlib.image.imread(folder / f"{name}.png")[..., :3]
-              for name in ("disks", "field", "titled", "after_dolfinx", "points", "ellipse")}
+              for name in ("disks", "field", "titled", "after_dolfinx", "points", "ellipse",
+                           "alone")}
     images["movie"] = np.load(folder / "movie.npy") / 255.0
     images["gif"] = np.load(folder / "gif.npy")[..., :3] / 255.0
     return images
@@ -175,6 +177,30 @@ def test_outline_bar_and_points(pictures):
     for x, y in POINTS:
         assert dark_near(pictures["points"], x, y), (x, y)
         assert np.min(pixel(pictures["field"], x, y)) > 0.05       # not dark without them
+
+
+def test_bodies_alone(pictures):
+    """No field (a Newtonian fluid, values (0, 0)): the disks' outlines and the cell's are
+    drawn as with one, the cell white elsewhere, and no scalar bar right of the cell."""
+    from fdsusp.post.pictures import layout
+
+    image = pictures["alone"]
+    h, w = image.shape[:2]
+    x0, y0, scale = layout(L, H, w, h)
+
+    def lined(x, y):                                 # a grey or black pixel near (x, y)
+        j, i = int(round(h - 1 - (y0 + y * scale))), int(round(x0 + x * scale))
+        return bool(image[j - 2:j + 3, i - 2:i + 3].max(axis=2).min() < 0.6)
+
+    (x, y), r = CENTERS[0], RADII[0]
+    assert all(lined(x + r * np.cos(t), y + r * np.sin(t)) for t in np.linspace(0, 6, 7))
+    assert white(pixel(image, x, y)) and white(pixel(image, x + 1.3 * r, y))
+    for x, y in [(0.0, 0.5), (L, 0.5), (0.7, 0.0)]:
+        assert dark_near(image, x, y), (x, y)
+    for x, y in [(0.2, 0.8), (1.0, 0.5), (0.9, 0.25)]:
+        assert white(pixel(image, x, y))
+    right = int(x0 + L * scale) + 8
+    assert not [i for i in range(right, w) if np.ptp(image[h // 2, i]) > 0.3]
 
 
 @pytest.mark.parametrize("kind", ["movie", "gif"])

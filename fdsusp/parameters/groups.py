@@ -528,10 +528,11 @@ class Output:
         folder: Output folder (``output``, ``--output``).
         write_every: Write the fields every this many steps (the time series every step).
         snapshots: Nominal strains shear_rate * t at which to write a PNG of tr A with the
-            disks (``trA_<strain>.png``, at the first step at or after each).
-        movie: Nominal strain between the frames of ``movie.mp4``, an animation of tr A over
-            the run (0: none), from the first step, and the last; the pictures are kept in
-            ``movie/`` (:mod:`fdsusp.post.pictures`).
+            disks (``trA_<strain>.png``, at the first step at or after each; in a Newtonian
+            fluid the disks alone).
+        movie: Nominal strain between the frames of ``movie.mp4``, an animation of tr A (in
+            a Newtonian fluid the disks alone) over the run (0: none), from the first step,
+            and the last; the pictures are kept in ``movie/`` (:mod:`fdsusp.post.pictures`).
         checkpoint_every: Write a checkpoint every this many steps (0: never; None: about
             every five minutes of work), and at the end (:mod:`fdsusp.run.checkpoint`).
     """
@@ -542,10 +543,10 @@ class Output:
     movie: float = 0.0
     checkpoint_every: int | None = None
 
-    def check(self, strain: float, step: float, pictures: bool) -> None:
-        """Refuse bad output settings for a run to ``strain`` in steps of ``step`` strain;
-        ``pictures``: whether tr A exists to be drawn. The folder itself is checked only when
-        a run starts (:func:`fdsusp.run.preflight.check_output`)."""
+    def check(self, strain: float, step: float) -> None:
+        """Refuse bad output settings for a run to ``strain`` in steps of ``step`` strain.
+        The folder itself is checked only when a run starts
+        (:func:`fdsusp.run.preflight.check_output`)."""
         _finite(self)
         _need(self.write_every >= 1, f"write_every = {self.write_every} must be an integer >= 1")
         _need(self.checkpoint_every is None or self.checkpoint_every >= 0,
@@ -556,9 +557,6 @@ class Output:
         _need(self.movie == 0 or strain / self.movie <= MOVIE_MAX,
               f"movie = {self.movie} (--movie) makes {strain / max(self.movie, 1e-300):.0f}"
               f" frames: at most {MOVIE_MAX}, a strain between frames >= {strain / MOVIE_MAX:g}")
-        if not pictures:
-            _need(not self.snapshots and not self.movie, "snapshots and movie (pictures of "
-                  "tr A) need a polymer stress: not with newtonian")
         _need(all(0 <= s <= strain for s in self.snapshots),
               f"snapshots = {self.snapshots}: strains must be in [0, strain] = [0, {strain:g}]")
 

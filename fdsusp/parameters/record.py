@@ -248,7 +248,7 @@ class Parameters:
               f"must be a whole number of steps; the nearest allowed strain is "
               f"{round(steps) * step:.10g}")
         self.particles.check(N.L, N.H, N.n)
-        out.check(S.strain, step, pictures=not F.newtonian)
+        out.check(S.strain, step)
         if F.newtonian:
             return
         law = load_law(F.law)

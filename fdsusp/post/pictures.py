@@ -98,7 +98,8 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
 
     Args:
         values: (ny, nx) samples; row j holds the samples of y in [j H/ny, (j+1) H/ny],
-            column i those of x in [i L/nx, (i+1) L/nx].
+            column i those of x in [i L/nx, (i+1) L/nx]; (0, 0): none, the bodies alone on
+            white (a Newtonian fluid), without the scalar bar.
         L: width of the cell.
         H: height of the cell.
         centers: (N, 2) disk centres.
@@ -155,8 +156,10 @@ def frames(shots: Sequence[dict], path: str | os.PathLike, size: Sequence[int] =
         movie = path.suffix.lower() in (".mp4", ".gif")
         if movie:
             # one colour scale for the whole movie, unless the shots bring their own
-            low = min(float(np.min(s["values"])) for s in shots)
-            high = max(float(np.max(s["values"])) for s in shots)
+            low = min((float(np.min(s["values"])) for s in shots if np.size(s["values"])),
+                      default=0.0)
+            high = max((float(np.max(s["values"])) for s in shots if np.size(s["values"])),
+                       default=1.0)
             shots = [s if s.get("clim") is not None else dict(s, clim=(low, high))
                      for s in shots]
             if path.suffix.lower() == ".gif":
@@ -206,16 +209,12 @@ def layout(L: float, H: float, w: int, h: int) -> tuple[float, float, float]:
     return margin, margin + (h - 2 * margin - band - scale * H) / 2, scale
 
 
-def _draw(plotter, shot: dict, w: int, h: int, cmap: str, disk_color: str) -> None:
-    """One picture of :func:`frames` into the plotter."""
-    L, H = float(shot["L"]), float(shot["H"])
-    values = np.asarray(shot["values"], dtype=float)
-    clim = shot.get("clim")
-    plotter.background_color = pv.Color("white")
+def _field(plotter, values: np.ndarray, L: float, H: float, clim, cmap: str, w: int, h: int,
+           x0: float, scale: float) -> None:
+    """The samples of tr A as flat pixels of the cell, and their scalar bar to its right."""
     ny, nx = values.shape
     grid = pv.ImageData(dimensions=(nx + 1, ny + 1, 1), spacing=(L / nx, H / ny, 1.0))
     grid.cell_data["tr A"] = values.ravel()
-    x0, y0, scale = layout(L, H, w, h)
     plotter.add_mesh(grid, scalars="tr A", preference="cell", cmap=cmap,
                      clim=None if clim is None else (float(clim[0]), float(clim[1])),
                      lighting=False, scalar_bar_args={
@@ -227,6 +226,17 @@ def _draw(plotter, shot: dict, w: int, h: int, cmap: str, disk_color: str) -> No
     # the bar's title above its top label (VTK's own title sits on that label)
     plotter.add_text("tr A", position=(int(x0 + scale * L + 0.04 * w), int(0.88 * h)),
                      font_size=max(8, h // 60), color="black", render=False)
+
+
+def _draw(plotter, shot: dict, w: int, h: int, cmap: str, disk_color: str) -> None:
+    """One picture of :func:`frames` into the plotter."""
+    L, H = float(shot["L"]), float(shot["H"])
+    values = np.asarray(shot["values"], dtype=float)
+    clim = shot.get("clim")
+    plotter.background_color = pv.Color("white")
+    x0, y0, scale = layout(L, H, w, h)
+    if values.size:
+        _field(plotter, values, L, H, clim, cmap, w, h, x0, scale)
     z = 1e-3 * max(L, H)
     fill, outline = _disk_pieces(np.asarray(shot["centers"], dtype=float).reshape(-1, 2),
                                  np.asarray(shot["radii"], dtype=float).reshape(-1),

@@ -425,6 +425,8 @@ class Simulation:
         """
         P, comm, msh = self.params, self.comm, self.cell.msh
         n, L, H = P.numerics.n, P.numerics.L, P.numerics.H
+        if P.fluid.newtonian:                      # no tr A: the bodies alone
+            return None if comm.rank else self._bodies_shot(np.zeros((0, 0)), "Newtonian")
         k = samples or max(2, -(-400 // n))
         if self._trA is None or self._trA[0] != k:
             t = (np.arange(k) + 0.5) / k
@@ -442,10 +444,14 @@ class Simulation:
         image = np.zeros((n * k, n * k))
         for ij, v in parts:
             image[ij[:, 1], ij[:, 0]] = v
-        b = self.bodies
-        shot = dict(values=image, L=L, H=H, shift=self.shift,
-                    title=f"strain {self.strain:.4g}, We {P.fluid.we:g}",
-                    centers=b.centers, radii=b.reach)
+        return self._bodies_shot(image, f"We {P.fluid.we:g}")
+
+    def _bodies_shot(self, image: np.ndarray, fluid: str) -> dict:
+        """A picture's keywords: the samples ``image`` with the bodies over them."""
+        P, b = self.params, self.bodies
+        shot = dict(values=image, L=P.numerics.L, H=P.numerics.H, shift=self.shift,
+                    title=f"strain {self.strain:.4g}, {fluid}", centers=b.centers,
+                    radii=b.reach)
         if not len(b):
             return shot
         return dict(shot, outlines=b.outlines(), points=b.points_in_cell(self.frame)[0])
