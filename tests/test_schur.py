@@ -189,6 +189,7 @@ def test_half_slots_over_the_ranks(comm):
             assert np.abs((X + X.T)[low] - ref[low]).max() <= 1e-13 * np.abs(ref).max()
             area = [t.M.nbytes for t in shares]
             assert max(area) - min(area) <= 8 * 32**2 * len(s.M.rows)
+            assert all(t.M.bytes_for(len(s.M.rows)) == max(area) for t in shares)  # a budget
         else:
             lo, hi = 15 * comm.rank // comm.size * 3, 15 * (comm.rank + 1) // comm.size * 3
             counts = comm.allgather(hi - lo)
@@ -197,6 +198,7 @@ def test_half_slots_over_the_ranks(comm):
             assert np.abs(rows - ref[lo:hi]).max() <= 1e-13 * np.abs(ref).max()
             assert comm.allreduce(s.M.nbytes) == HalfSlots(700, height=32).M.bytes_for(
                 len(s.M.rows))
+            assert comm.allreduce(s.M.nbytes, op=MPI.MAX) == s.M.bytes_for(len(s.M.rows))
 
 
 def test_over_budget_goes_on_direct(monkeypatch):

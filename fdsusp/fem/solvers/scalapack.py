@@ -65,38 +65,35 @@ def _ref(v: int):
 
 
 class Grid:
-    """A BLACS process grid over ``comm``: ``rows`` x ``cols`` ranks in row-major order, and
-    block-cyclic layouts on it (one made per communicator and shape, kept for the run).
+    """A BLACS process grid over ``comm`` (collective): ``rows`` x ``cols`` ranks in
+    row-major order, and block-cyclic layouts on it; :meth:`exit` frees it.
 
     Args:
         comm: The communicator.
-        rows: Process rows (``cols`` = comm.size / rows).
+        rows: Process rows (``cols`` = comm.size / rows; default: the most, at most sqrt(P),
+            that divide P).
     """
 
-    _made: dict = {}
-
-    def __init__(self, comm, rows: int):
+    def __init__(self, comm, rows: int | None = None):
+        P = comm.size
+        if rows is None:
+            rows = max(r for r in range(1, int(np.sqrt(P)) + 1) if P % r == 0)
         self.lib = L = _library()
         L.numroc_.restype = _int
-        self.P, self.rank = comm.size, comm.rank
-        self.rows, self.cols = rows, comm.size // rows
-        self.ctxt = _int(L.Csys2blacs_handle(ctypes.c_void_p(MPI._handleof(comm))))
+        self.rows, self.cols = rows, P // rows
+        self.handle = L.Csys2blacs_handle(ctypes.c_void_p(MPI._handleof(comm)))
+        self.ctxt = _int(self.handle)
         L.Cblacs_gridinit(ctypes.byref(self.ctxt), b"R", self.rows, self.cols)
         at = [_int() for _ in range(4)]
         L.Cblacs_gridinfo(self.ctxt, *(ctypes.byref(a) for a in at))
         self.myrow, self.mycol = at[2].value, at[3].value
 
-    @classmethod
-    def of(cls, comm, rows: int | None = None) -> Grid:
-        """The grid of ``comm`` with ``rows`` process rows (default: the most, at most
-        sqrt(P), that divide P)."""
-        P = comm.size
-        if rows is None:
-            rows = max(r for r in range(1, int(np.sqrt(P)) + 1) if P % r == 0)
-        key = (MPI._handleof(comm), rows)
-        if key not in cls._made:
-            cls._made[key] = cls(comm, rows)
-        return cls._made[key]
+    def exit(self) -> None:
+        """Free the grid and BLACS's handle of the communicator (collective)."""
+        if self.ctxt is not None:
+            self.lib.Cblacs_gridexit(self.ctxt)
+            self.lib.Cfree_blacs_system_handle(self.handle)
+            self.ctxt = None
 
     def local(self, n: int, nb: int, along: str) -> np.ndarray:
         """The global indices, in order, of this rank's rows (``along`` "rows") or columns
@@ -129,19 +126,28 @@ class ScalapackFactor:
         comm: The communicator.
         iterations: Refinement steps at most.
         block: ScaLAPACK's block size.
+        grids: (the 2-D grid, the P x 1 one) of ``comm`` to use (kept: the caller frees
+            them); None: made here, freed by :meth:`destroy`.
     """
 
     kind = "scalapack"
 
-    def __init__(self, na: int, comm, iterations: int = 30, block: int = 64):
+    def __init__(self, na: int, comm, iterations: int = 30, block: int = 64,
+                 grids: tuple[Grid, Grid] | None = None):
         self.na, self.comm, self.iterations, self.nb_ = na, comm, iterations, block
         self.lo, self.hi = self.rows(na, comm)
-        self.grid = Grid.of(comm)
-        self.column = Grid.of(comm, comm.size)          # P x 1: the rows as handed over
+        self.own = grids is None
+        # the factor's grid, and P x 1 for the rows as handed over
+        self.grid, self.column = grids or self.grids(comm)
         #: the refinement steps of each solve, as SchurFactor's
         self.steps: list[int] = []
         self.serial: SchurFactor | None = None
         self.dtype = np.float32
+
+    @staticmethod
+    def grids(comm) -> tuple[Grid, Grid]:
+        """The grids of a factor over ``comm``: the 2-D one and P x 1 (collective)."""
+        return Grid(comm), Grid(comm, comm.size)
 
     @staticmethod
     def rows(na: int, comm) -> tuple[int, int]:
@@ -280,4 +286,8 @@ class ScalapackFactor:
         return x
 
     def destroy(self) -> None:
-        """Nothing to free (the grids are kept for the run)."""
+        """Free the grids if made here (collective)."""
+        if self.own:
+            for g in (self.grid, self.column):
+                g.exit()
+            self.own = False

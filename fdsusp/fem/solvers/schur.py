@@ -219,9 +219,12 @@ class Lower:
         return self.owners[k]
 
     def bytes_for(self, k: int) -> float:
-        """Bytes of this rank's share of ``k`` block rows."""
-        mine = [j + 1 for j in range(k) if self.owner(j) == self.rank]
-        return 8.0 * self.h**2 * sum(mine)
+        """Bytes of the largest rank's share of ``k`` block rows (the same on every rank, so
+        that a budget refuses them on all ranks alike)."""
+        area = [0] * self.P
+        for j in range(k):
+            area[self.owner(j)] += j + 1
+        return 8.0 * self.h**2 * max(area)
 
     def grow(self, k: int) -> None:
         """At least ``k`` block rows (new ones zero; their untouched pages are not resident)."""
@@ -454,6 +457,7 @@ class SchurSolver(Solver):
         #: S factored over the ranks (ScaLAPACK), not on every rank whole
         self.distributed = comm.size > 1 and self.over_ranks
         self.factor: SchurFactor | ScalapackFactor | None = None      # that of this step
+        self.grids: tuple | None = None                 # BLACS's, when S is over the ranks
 
     name = "schur"
     #: Under MPI, S formed by rows and factored over the ranks
@@ -553,7 +557,9 @@ class SchurSolver(Solver):
         each rank forming its own rows of A = Dm[a, a] - Ba G Ba^T, and C, Z (from Dm)."""
         if self.factor is not None:
             self.factor.destroy()
-        F = ScalapackFactor(na, self.comm)
+        if self.grids is None:                          # made once, freed by destroy()
+            self.grids = ScalapackFactor.grids(self.comm)
+        F = ScalapackFactor(na, self.comm, grids=self.grids)
         lo, hi = F.lo, F.hi
         Ba = self.Bc[:na]
         A_rows = -self.row_product(Ba, self.Gu.M, lo, hi)
@@ -695,6 +701,9 @@ class SchurSolver(Solver):
         self.K0.destroy()
         if self.factor is not None:
             self.factor.destroy()
+        for g in self.grids or ():
+            g.exit()
+        self.grids = None
 
     def solve(self, b: PETSc.Vec, g: np.ndarray):
         """Solve with the rows of :meth:`set_rows`.
