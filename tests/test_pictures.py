@@ -49,6 +49,7 @@ SCRIPT = textwrap.dedent("""
     shots = [dict(values=np.full((3, 3), v), L=L, H=H, centers=centers, radii=radii,
                   shift=shift, title=f"frame {{v}}") for v in (1.0, 2.0, 3.0)]
     frames(shots, "movie.mp4", size=size)
+    frames(shots, "last.png", size=size)        # a PNG of several shots: the last one
     import imageio.v3 as iio
     np.save("movie.npy", iio.imread("movie.mp4", index=None))
     frames(shots, "movie.gif", size=size)
@@ -70,7 +71,7 @@ def pictures(tmp_path_factory):
     assert run.returncode == 0, run.stdout + run.stderr
     images = {name: matplotlib.image.imread(folder / f"{name}.png")[..., :3]
               for name in ("disks", "field", "titled", "after_dolfinx", "points", "ellipse",
-                           "alone")}
+                           "alone", "last")}
     images["movie"] = np.load(folder / "movie.npy") / 255.0
     images["gif"] = np.load(folder / "gif.npy")[..., :3] / 255.0
     return images
@@ -177,6 +178,17 @@ def test_outline_bar_and_points(pictures):
     for x, y in POINTS:
         assert dark_near(pictures["points"], x, y), (x, y)
         assert np.min(pixel(pictures["field"], x, y)) > 0.05       # not dark without them
+
+
+def test_last_of_several_shots(pictures):
+    """A PNG of several shots is the last one drawn whole: its disks white, the cell's outline
+    dark (drawn after other shots, the bodies and the outline had been lost)."""
+    image = pictures["last"]
+    for x, y in CENTERS[:1]:
+        assert white(pixel(image, x, y))
+    for x, y in [(0.0, 0.5), (L, 0.5)]:
+        assert dark_near(image, x, y), (x, y)
+    assert not white(pixel(image, 0.2, 0.8))
 
 
 def test_bodies_alone(pictures):

@@ -129,7 +129,7 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
 def frames(shots: Sequence[dict], path: str | os.PathLike, size: Sequence[int] = (960, 800),
            cmap: str = "viridis", disk_color: str = "white", fps: int = 15) -> Path:
     """Draw pictures as :func:`snapshot` does, one per dict of its arguments (values, L, H,
-    centers, radii, shift; optional clim, title, outlines, points), into one PNG (a single
+    centers, radii, shift; optional clim, title, outlines, points), into one PNG (the last
     shot) or into the frames of a movie (``.mp4``, by imageio's ffmpeg plugin, ``fps``
     frames a second; ``.gif`` by Pillow), drawn by one renderer.
 
@@ -154,6 +154,8 @@ def frames(shots: Sequence[dict], path: str | os.PathLike, size: Sequence[int] =
     plotter = pv.Plotter(off_screen=True, window_size=[w, h])
     try:
         movie = path.suffix.lower() in (".mp4", ".gif")
+        if not movie:                                   # a PNG: the last shot alone
+            shots = shots[-1:]
         if movie:
             # one colour scale for the whole movie, unless the shots bring their own
             low = min((float(np.min(s["values"])) for s in shots if np.size(s["values"])),
