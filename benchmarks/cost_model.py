@@ -1,7 +1,8 @@
 """A cost model of the many-body step of the dense Schur route (the solver "invariant",
-S factored by :mod:`fdsusp.fem.solvers.schur_factor` on one rank and by
-:mod:`fdsusp.fem.solvers.scalapack` with its Panel over several), from its kernels measured
-at small size and their counts, checked against whole steps measured here.
+S factored by :mod:`fdsusp.fem.solvers.schur_factor` on one rank; over several, with
+``SchurSolver.over_ranks``, Gu's block rows shared over the ranks and S factored by
+:mod:`fdsusp.fem.solvers.scalapack` in single precision), from its kernels measured at small
+size and their counts, checked against whole steps measured here.
 
 The kernels, each timed on its own with the solvers' own code:
 
@@ -9,13 +10,16 @@ The kernels, each timed on its own with the solvers' own code:
   through ``HalfSlots.add``, tables of the real shape at each n);
 - ``form``: S = B G'' B^T + (B V s)(B V)^T (``InvariantSolver.product``; B with the rings'
   real sparsity, its columns at Gu's slots in the order the rows first touch them): from
-  Gu's lower block triangle (``Lower.lower_product``, one rank) seconds per nnz(B) (u + m)/2,
-  the rest per m^2 (|R| + 1); from Gu whole (``SchurSolver.lower_product``, the Panel's
-  route over P ranks) seconds per nnz(B) (u + m/2);
+  Gu's lower block triangle (``Lower.lower_product``) seconds per nnz(B) (u + m)/2, the rest
+  per m^2 (|R| + 1);
+- ``symmetrise``: over P ranks, each rank's sum X of its block rows' terms zeroed and made
+  X + X^T (``Lower.row_product`` with no block rows), seconds per m^2;
 - ``factor``: ``SchurFactor`` on a synthetic S of m rows (3 % body rows): seconds per flop
   of its single precision Cholesky (na^3 / 3 + na^2 nb);
 - ``refine``: seconds per m^2 of one refinement step of ``SchurFactor.solve``;
-- ``pd``: ``ScalapackFactor`` over one rank (its Cholesky and one refined solve, double);
+- ``ps``: ``ScalapackFactor`` on one and two ranks (``--scalapack-child`` under mpirun):
+  its single-precision Cholesky (p?potrf), the solve for Y (nb right-hand sides), the rest
+  of the factor, and a refined solve with its solves of one right-hand side;
 - the mesh parts, from whole steps of small calibration runs: the two K0 solves of each
   solve (per n^2 log n), the DG update (per n^2), the rest of the step (per n^2 and per
   disk), the memory outside the dense arrays (per n^2 log n), and the step of ``direct``
@@ -26,12 +30,14 @@ configuration and the mesh (:func:`counts`: the rings' points and the cells they
 mortar's rows and entries fitted on the calibration runs), and the unknowns entering per step
 are the fraction ``nu`` of u the calibration runs measure. :func:`predict` composes them
 into seconds per step and GB per rank on P ranks (one rank: Gu by its lower block
-triangle, :func:`gu_bytes`; the MPI route as built: each rank its rows
-of S and of Gu, ScaLAPACK's Cholesky, the tables and the rest whole on every rank; the
-network by ``--latency`` and ``--bandwidth``, assumed). Writes the predicted table
-(``--csv``) and its figure (``--figure``); prints the check, measured over predicted.
+triangle, :func:`gu_bytes`; the route over the ranks as built: the largest rank's block rows
+of Gu, :func:`gu_shares`, X whole on every rank, one reduce-scatter to each rank's rows of
+S, ScaLAPACK's Cholesky, the tables and the rest whole on every rank; the network by
+``--latency`` and ``--bandwidth``, assumed). Writes the predicted table (``--csv``) and its
+figure (``--figure``); prints the check, measured over predicted (on 2-4 ranks with S over
+the ranks).
 
-    nice -n 10 python3 benchmarks/cost_model.py                 # about 15 min, loaded
+    nice -n 10 python3 benchmarks/cost_model.py                 # about 10 min, loaded
     python3 benchmarks/cost_model.py --far-rank 48:50          # S's far blocks: their rank
     python3 benchmarks/cost_model.py --toy --csv /tmp/c.csv --figure /tmp/c.png   # seconds
 """
@@ -203,17 +209,18 @@ def lookup_stub(n: int):
     return s
 
 
-def kernels(sizes: list[int], meshes: list[int], forms: list[tuple[int, int]], phi: float,
-            seed: int, repeat: int = 3) -> dict:
+def kernels(sizes: list[int], meshes: list[int], forms: list[tuple[int, int]],
+            symmetrise: list[int], phi: float, seed: int, repeat: int = 3) -> dict:
     """Each kernel timed at its sizes (module docstring), the coefficients fitted by least
     squares (:func:`coefficients`). Returns {"samples": {...}}."""
     import scipy.sparse as sp
 
     from fdsusp.fem.solvers.invariant import InvariantSolver
-    from fdsusp.fem.solvers.schur import HalfSlots, SchurSolver
+    from fdsusp.fem.solvers.schur import HalfSlots, Lower
     from fdsusp.fem.solvers.schur_factor import SchurFactor
 
-    samples: dict[str, list] = {"factor": [], "refine": [], "lookup": [], "form": []}
+    samples: dict[str, list] = {"factor": [], "refine": [], "lookup": [], "form": [],
+                                "symmetrise": []}
     for m in sizes:
         S, nb = synthetic_S(m)
         na = m - nb
@@ -242,16 +249,20 @@ def kernels(sizes: list[int], meshes: list[int], forms: list[tuple[int, int]], p
         M = X @ X.T                                       # a dense symmetric u x u
         R = 1                                             # the seam rows (issue 37)
         stub = product_stub(np.random.default_rng(3).standard_normal((m, R)))
-        t_dense = best(partial(SchurSolver.lower_product, B, M), repeat)     # the Panel's
-        # one rank: Gu by its lower block triangle, B's columns at its slots (B's own order)
+        # Gu by its lower block triangle, B's columns at its slots (B's own order)
         G = HalfSlots(u, height=InvariantSolver.height)
         G.add(np.arange(u), lambda rows, cols, M=M: M[np.ix_(rows, cols)], 1024)
         B = sp.csr_matrix((B.data, B.indices, B.indptr), shape=(m, len(G.key)))
         t_half = best(partial(G.M.lower_product, B), repeat)
         t_all = best(partial(InvariantSolver.product, stub, B, G.M), repeat)
-        samples["form"].append((k, n, m, u, B.nnz, t_dense, t_all - t_half, R, t_half))
+        samples["form"].append((k, n, m, u, B.nnz, t_all - t_half, R, t_half))
         print(f"  form S {k}:{n} (m {m}, u {u}): block rows {t_half:.4f} s + "
-              f"{t_all - t_half:.4f} s (rank-|R| rest); Gu whole {t_dense:.4f} s", flush=True)
+              f"{t_all - t_half:.4f} s (rank-|R| rest)", flush=True)
+    for m in symmetrise:              # over P ranks: X zeroed and made X + X^T, no block rows
+        B = sp.csr_matrix((m, 1))
+        t = best(partial(Lower(InvariantSolver.height).row_product, B, 0, 0), repeat)
+        samples["symmetrise"].append((m, t))
+        print(f"  X zeroed and X + X^T, m {m}: {t:.4f} s", flush=True)
     return {"samples": samples}
 
 
@@ -259,17 +270,42 @@ def coefficients(samples: dict) -> dict:
     """The kernels' coefficients (module docstring) from their timings: the factor's
     seconds per flop by least squares, the rest at the largest size timed (out of cache).
     Forming S from Gu's block rows streams half of Gu per nnz(B), and its second product
-    (by rows) half of B per row: "form_half" per nnz (u + m)/2; from Gu whole (the Panel's,
-    over P ranks) "form_sparse" per nnz (u + m/2)."""
+    (by rows) half of B per row: "form_half" per nnz (u + m)/2; X zeroed and made X + X^T
+    (over P ranks) "symmetrise" per m^2."""
     fa = np.array([x[4] for x in samples["factor"]])
     ft = np.array([x[3] for x in samples["factor"]])
     big = max(samples["form"], key=lambda x: x[2])
     return {"factor": float(fa @ ft / (fa @ fa)),
             "refine": samples["refine"][-1][1] / samples["refine"][-1][2],
             "lookup": {int(x[0]): x[1] for x in samples["lookup"]},
-            "form_sparse": big[5] / (big[4] * (big[3] + big[2] / 2)),
-            "form_half": big[8] / (big[4] * (big[3] + big[2]) / 2),
-            "form_rank": big[6] / (big[2] ** 2 * (big[7] + 1))}
+            "form_half": big[7] / (big[4] * (big[3] + big[2]) / 2),
+            "form_rank": big[5] / (big[2] ** 2 * (big[6] + 1)),
+            "symmetrise": samples["symmetrise"][-1][1] / samples["symmetrise"][-1][0] ** 2}
+
+
+def scalapack_coefficients(runs: list[dict]) -> dict:
+    """ScaLAPACK's coefficients from :func:`scalapack_kernels` on one rank: seconds per flop
+    of p?potrf (na^3 / 3, least squares) and of the solve for Y (2 na^2 nb), the rest of
+    the factor (the rows to single precision and to the grid, T) per na^2, a solve with one
+    right-hand side per na^2 and the rest of a refinement step (S x from the rows) per m^2,
+    these at the largest size timed; and, for the record, p?potrf's seconds per flop of a
+    rank on two ranks (na^3 / 6 each)."""
+    one = [x for x in runs if x["ranks"] == 1]
+    big = max(one, key=lambda x: x["m"])
+
+    def fit(xs, key, flops):
+        f = np.array([flops(x) for x in xs])
+        return float(f @ np.array([x[key] for x in xs]) / (f @ f))
+
+    out = {"potrf": fit(one, "potrf", lambda x: x["na"] ** 3 / 3),
+           "Y": fit(one, "Y", lambda x: 2 * x["na"] ** 2 * x["nb"])}
+    two = [x for x in runs if x["ranks"] == 2]
+    if two:
+        out["potrf_2"] = fit(two, "potrf", lambda x: x["na"] ** 3 / 6)
+    out["rest"] = (big["factor"] - big["potrf"] - big["Y"]) / big["na"] ** 2
+    out["rhs1"] = big["rhs1"] / big["na"] ** 2
+    out["apply"] = (big["solve"] / (1 + big["steps"]) - big["rhs1"]) / big["m"] ** 2
+    return out
 
 
 def product_stub(BV: np.ndarray):
@@ -312,8 +348,10 @@ def lookup_per_entry(coef: dict, n: int) -> float:
 
 
 def scalapack_kernels(sizes: list[int], repeat: int = 2) -> list[dict]:
-    """ScalapackFactor's factor and one refined solve on this communicator (one rank: the
-    model's c_pd and c_pr)."""
+    """ScalapackFactor (single precision) on this communicator, by part, the slowest rank's:
+    the whole factor, its Cholesky (p?potrf), its solve for Y (p?potrs, nb right-hand
+    sides), one refined solve and its solves with one right-hand side (the model's c_ps,
+    c_Y, c_g, c_pr and c_pa)."""
     from mpi4py import MPI
 
     comm = MPI.COMM_WORLD
@@ -322,25 +360,52 @@ def scalapack_kernels(sizes: list[int], repeat: int = 2) -> list[dict]:
         S, nb = synthetic_S(m)
         na = m - nb
         r = np.random.default_rng(1).standard_normal(m)
-        comm.barrier()
-        t = min(scalapack_factor(S, na, comm)[1] for _ in range(repeat))
-        F = scalapack_factor(S, na, comm)[0]
+        runs = []
+        for _ in range(repeat):
+            comm.barrier()
+            runs.append(scalapack_factor(S, na, comm))
+        F, t, clock = min(runs, key=lambda x: x[1])
+        part = {k: clock[k] for k in ("potrf", "Y")}
         F.solve(r)
+        for k in clock:
+            clock[k] = 0.0
         ts = best(partial(F.solve, r), repeat)
-        out.append({"m": m, "na": na, "nb": nb, "factor": comm.allreduce(t, op=MPI.MAX),
-                    "solve": comm.allreduce(ts, op=MPI.MAX), "steps": F.steps[-1]})
-        F.destroy()
+        calls = (1 + F.steps[-1]) * repeat               # solves with one right-hand side
+        res = {"m": m, "na": na, "nb": nb, "ranks": comm.size, "factor": t, **part,
+               "solve": ts, "steps": F.steps[-1], "rhs1": clock["rhs1"] / calls,
+               "kind": F.kind}
+        out.append({k: comm.allreduce(v, op=MPI.MAX) if isinstance(v, float) else v
+                    for k, v in res.items()})
     return out
 
 
 def scalapack_factor(S: np.ndarray, na: int, comm):
-    """(ScalapackFactor of S, the seconds it took), each rank setting its own rows."""
+    """(ScalapackFactor of S, the seconds it took, the seconds of its parts: "potrf", "Y"
+    (the solve with the nb right-hand sides), "rhs1" (solves with one)), each rank setting
+    its own rows."""
     from fdsusp.fem.solvers.scalapack import ScalapackFactor
 
+    clock = {"potrf": 0.0, "Y": 0.0, "rhs1": 0.0}
     t0 = time.perf_counter()
     F = ScalapackFactor(na, comm)
+    call, columns = F._call, F._solve_columns
+
+    def timed_call(name, *args):
+        t = time.perf_counter()
+        info = call(name, *args)
+        if name == "potrf":
+            clock["potrf"] += time.perf_counter() - t
+        return info
+
+    def timed_columns(R):
+        t = time.perf_counter()
+        X = columns(R)
+        clock["rhs1" if R.ndim == 1 else "Y"] += time.perf_counter() - t
+        return X
+
+    F._call, F._solve_columns = timed_call, timed_columns
     F.factor(S[F.lo:F.hi, :na].copy(), S[:na, na:].copy(), S[na:, na:].copy())
-    return F, time.perf_counter() - t0
+    return F, time.perf_counter() - t0, clock
 
 
 # -- whole steps ------------------------------------------------------------------------------
@@ -362,7 +427,8 @@ def child(spec: dict) -> None:
 
     comm = MPI.COMM_WORLD
     n, k, steps, solver = spec["n"], spec["disks"], spec["steps"], spec["solver"]
-    SchurSolver.over_ranks = comm.size > 1
+    # S over the ranks (the route modelled on P > 1), as schur_floor.py sets it
+    SchurSolver.over_ranks = spec.get("over_ranks", comm.size > 1)
     dt = 0.25 / n
     disks = configuration(k, spec["phi"], spec["seed"])
     P = Parameters.of(n=n, dt=dt, disks=disks, solver=solver, strain=steps * dt,
@@ -412,7 +478,8 @@ def child(spec: dict) -> None:
                    solves=(f["solves"] - solves["solves"]) / steps,
                    refine=(f["steps"] - solves["steps"]) / max(f["solves"] - solves["solves"], 1),
                    tables_gb=(s.Kref.nbytes + s.V.nbytes) / GB,
-                   gu_gb=s.Gu.M.nbytes / GB, report=s.report())
+                   gu_gb=comm.allreduce(s.Gu.M.nbytes, op=MPI.MAX) / GB,
+                   double=f["scalapack_double"], report=s.report())
         out["nb"] = out["m"] - out["na"]
         out["K0_solve"] = out["solve"] - out["S_solve"]
         out["factor"] = out["set_rows"] - out["lookups"] - out["form_S"]
@@ -424,15 +491,28 @@ def child(spec: dict) -> None:
         print(json.dumps(out), flush=True)
 
 
+def scalapack_run(sizes: list[int], ranks: int) -> list[dict] | dict:
+    """:func:`scalapack_kernels` on ``ranks`` processes; its list, or {"error": ...}."""
+    return child_run(["--scalapack-child", json.dumps(sizes)], ranks, "[")
+
+
 def run(spec: dict, ranks: int = 1) -> dict:
     """A child run (``ranks`` processes); its JSON line, or {"error": ...}."""
-    cmd = [sys.executable, __file__, "--child", json.dumps(spec)]
+    return child_run(["--child", json.dumps(spec)], ranks, "{")
+
+
+def child_run(args: list[str], ranks: int, first: str):
+    """The last JSON line (starting with ``first``) of this script run with ``args`` on
+    ``ranks`` processes, or {"error": ...}."""
+    cmd = [sys.executable, __file__, *args]
     if ranks > 1:
         cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-n", str(ranks), *cmd]
-    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
-           "PYTHONPATH": os.pathsep.join([str(ROOT), str(HERE)])}
+    # not this process's own MPI (a singleton's: mpirun would take it for its own job)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}
+    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               PYTHONPATH=os.pathsep.join([str(ROOT), str(HERE)]))
     r = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    lines = [x for x in r.stdout.splitlines() if x.startswith("{")]
+    lines = [x for x in r.stdout.splitlines() if x.startswith(first)]
     if not lines:
         tail = r.stderr.strip().splitlines()
         return {"error": f"exit {r.returncode}: {tail[-1] if tail else 'no output'}"[:300]}
@@ -482,26 +562,58 @@ def calibrate(runs: list[dict], direct: list[dict], height: int) -> dict:
 
 # -- the model --------------------------------------------------------------------------------
 
-def gu_bytes(u: int, height: int) -> float:
-    """Bytes of Gu on one rank holding u unknowns: its lower block triangle, ceil(u / h)
-    block rows of h rows, block row k of (k + 1) h columns (as ``HalfSlots`` allocates them:
-    :class:`fdsusp.fem.solvers.schur.Lower`)."""
+def block_owners(k: int, P: int) -> list[int]:
+    """The rank of each of k block rows of Gu on P ranks, as
+    :meth:`fdsusp.fem.solvers.schur.Lower.owner` assigns them: each new block row (row j of
+    j + 1 blocks) to the rank with the least blocks so far, the lowest such rank."""
+    area, owners = [0] * P, []
+    for j in range(k):
+        r = int(np.argmin(area))
+        area[r] += j + 1
+        owners.append(r)
+    return owners
+
+
+def gu_shares(u: int, height: int, P: int = 1) -> tuple[float, float]:
+    """(bytes, lookups) of the largest rank's share of Gu holding u unknowns on P ranks:
+    its block rows of Gu's lower block triangle (ceil(u / h) block rows of h rows, block row
+    k of (k + 1) h columns, as ``HalfSlots`` allocates them, shared by
+    :func:`block_owners`), and the fraction of a new unknown's u entries it looks up (a new
+    unknown in block row j: the h entries of each of its block rows k > j, and, where block
+    row j is its own, the (j + 1) h of its row; over j uniform, (2k + 1) h / K per block row
+    k)."""
     k = -(-u // height)
-    return 8.0 * height**2 * k * (k + 1) / 2
+    if k == 0:
+        return 0.0, 0.0
+    owners = np.array(block_owners(k, P))
+    j = np.arange(k)
+    area = np.bincount(owners, weights=j + 1, minlength=P)
+    entries = np.bincount(owners, weights=2 * j + 1, minlength=P)
+    return 8.0 * height**2 * float(area.max()), float(entries.max()) / k**2
+
+
+def gu_bytes(u: int, height: int, P: int = 1) -> float:
+    """Bytes of the largest rank's share of Gu (:func:`gu_shares`; one rank: all of it)."""
+    return gu_shares(u, height, P)[0]
 
 
 def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
     """(tables + dense arrays, tables) bytes a rank of the counts c on P ranks: the tables
-    K# and V (whole on every rank), Gu (on one rank its lower block triangle in block rows of
-    ``height``, :func:`gu_bytes`; on P > 1 a Panel of u/P rows, 1.05 spare a side), S (8 m^2;
-    on P > 1 this rank's rows and its ScaLAPACK block) and the single factor."""
+    K# and V (whole on every rank), Gu (its lower block triangle in block rows of
+    ``height``; on P > 1 the largest rank's block rows, :func:`gu_bytes`), and at the peak:
+    on one rank S (8 m^2) and its single factor; on P > 1 the rank's sum X of its block
+    rows' terms (8 na^2, whole on every rank) during the reduce-scatter, which takes a copy
+    of X and two blocks of its rows (OpenMPI 4.1's ring: 8 na^2 (1 + 2 / P); 1.36-1.62 X
+    measured at 3-5 ranks, 1.45 X at 2), into the rank's rows of A (8 na^2 / P), while the previous
+    step's factor (its rows of A in double and its block of the single factor: 12 na^2 / P)
+    is still held; the small blocks C, c, Y (and T)."""
     n, m, na, nb, u, R = c["n"], c["m"], c["na"], c["nb"], c["u"], c["R"]
     tables = 8.0 * (16 * n * (2 * n + 1) ** 2 + 2 * (2 * n + 1) ** 2 * R)
     if P == 1:
         dense = gu_bytes(u, height) + 8 * m * m + 4 * na * na + 8 * na * nb + 8 * m * R
     else:
-        dense = (8 * (1.05 * u / P) * (1.05 * u) + 8 * m * na / P + 8 * na * na / P
-                 + 16 * na * nb + 8 * m * R)
+        dense = (gu_bytes(u, height, P) + 8 * na * na * (2 + 2 / P) + 20 * na * na / P
+                 + 8 * (3 * na * nb + nb * nb) + 8 * m * R)
     return tables + dense, tables
 
 
@@ -521,15 +633,22 @@ def predict(c: dict, k: int, P: int, K: dict, net: dict) -> dict:
         factor = co["factor"] * (na ** 3 / 3 + na * na * nb)
         solve = solves * (1 + refine) * co["refine"] * m * m
     else:
-        pd = K["pd"]
-        lookups = per_entry * 2 * new * u / P                   # the Panel: rows and columns
-        form = (co["form_sparse"] * nnz * (u + m) + co["form_rank"] * m * m * (R + 1)) / P
+        ps = K["ps"]
+        lookups = per_entry * new * u * gu_shares(u, K["height"], P)[1]   # its block rows
+        # its block rows' terms, X + X^T (and X zeroed) over na^2 on every rank, the
+        # reduce-scatter (its sums), the rank-|R| term of its rows
+        form = (co["form_half"] * nnz * (u + m) / 2 / P + co["form_rank"] * m * na * R / P
+                + co["symmetrise"] * na * na * (1 + (P - 1) / P)
+                + alpha * lg + beta * 8 * na * na * (P - 1) / P)
         blocks = na / 64                                         # ScaLAPACK's block size
-        factor = (pd["factor"] * (na ** 3 / 3 + 2 * na * na * nb) / P
-                  + beta * 8 * na * na * (1 + lg / 4) / np.sqrt(P) + alpha * blocks * (6 + lg)
-                  + beta * 8 * (na * nb + m * na / P) * lg)
-        step = (pd["refine"] * 2 * m * m / P + 2 * alpha * blocks * (1 + lg)
-                + 2 * (alpha * lg + beta * 8 * m))                # two triangular solves, gathers
+        factor = ((ps["potrf"] * na ** 3 / 3 + ps["Y"] * 2 * na * na * nb
+                   + ps["rest"] * na * na) / P
+                  + beta * 4 * na * na * (1 + lg / 4) / np.sqrt(P) + alpha * blocks * (6 + lg)
+                  + beta * 4 * na * na / P + alpha * (P - 1)     # gemr2d: rows to the grid
+                  + 2 * alpha * blocks * (1 + lg) + beta * 16 * na * nb + alpha * lg)   # Y
+        step = ((ps["rhs1"] * na * na + ps["apply"] * m * m) / P
+                + 2 * alpha * blocks * (1 + lg)                  # two triangular solves
+                + 2 * alpha * lg + beta * 8 * (2 * na + m))       # y summed, S x gathered
         solve = solves * (1 + refine) * step
     cal = K["cal"]
     rest_k = cal["rest"][1] * k + cal["rest"][2] * k * k      # the disks' part of the rest
@@ -650,7 +769,7 @@ def main(argv=None) -> int:
                     help="runs the mesh parts are fitted on (6:25 24:25 48:25 6:50 12:50)")
     ap.add_argument("--check", type=case, nargs="*", default=None, metavar="DISKS:N[:RANKS]",
                     help="runs checked against the model (24:50 48:50 96:50 24:100 48:100 "
-                         "24:50:2 48:50:2)")
+                         "24:50:2 48:50:2 48:100:2; on 2-4 ranks S over the ranks)")
     ap.add_argument("--steps", type=at_least(1), default=5, help="timed steps a run (5)")
     ap.add_argument("--phi", type=at_least(0.01, float, 0.5), default=0.3,
                     help="area fraction (0.3)")
@@ -698,6 +817,9 @@ def main(argv=None) -> int:
         if "height" not in M:
             ap.error(f"--load {a.load}: measured by an older cost_model.py (Gu held whole); "
                      "measure again")
+        if "ps_runs" not in M:
+            ap.error(f"--load {a.load}: measured by an older cost_model.py (ScaLAPACK in "
+                     "double through PETSc); measure again")
     else:
         M = measure(a)
         if "error" in M:
@@ -716,25 +838,29 @@ def measure(a) -> dict:
     cal_cases = a.calibrate or ([(2, 8, 1), (4, 8, 1), (2, 12, 1)] if toy else
                                 [(6, 25, 1), (24, 25, 1), (48, 25, 1), (6, 50, 1), (12, 50, 1)])
     check_cases = a.check if a.check is not None else (
-        [(3, 10, 1)] if toy else
+        [(3, 10, 1), (3, 10, 2)] if toy else
         [(24, 50, 1), (48, 50, 1), (96, 50, 1), (24, 100, 1), (48, 100, 1), (24, 50, 2),
-         (48, 50, 2)])
+         (48, 50, 2), (48, 100, 2)])
     from fdsusp.fem.solvers.invariant import InvariantSolver
 
     print(f"kernels (load {os.getloadavg()[0]:.1f}):", flush=True)
     M = kernels(sizes=[60, 120] if toy else [500, 1000, 2000],
                 meshes=[6, 8] if toy else [25, 50, 100],
                 forms=[(2, 8), (4, 8)] if toy else [(12, 25), (24, 50), (48, 50), (48, 100)],
-                phi=a.phi, seed=a.seed, repeat=1 if toy else 3)
-    r = subprocess.run([sys.executable, __file__, "--scalapack-child",
-                        json.dumps([60, 120] if toy else [500, 1000, 2000])],
-                       capture_output=True, text=True,
-                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+                symmetrise=[60, 120] if toy else [1000, 2000, 4000], phi=a.phi,
+                seed=a.seed, repeat=1 if toy else 3)
     M["height"] = InvariantSolver.height
-    M["pd_runs"] = json.loads([x for x in r.stdout.splitlines() if x.startswith("[")][-1])
-    for p in M["pd_runs"]:
-        print(f"  ScaLAPACK on 1 rank, m {p['m']}: factor {p['factor']:.4f} s, a refined "
-              f"solve {p['solve']:.4f} s ({p['steps']} steps)", flush=True)
+    M["ps_runs"] = []
+    for ranks in (1, 2):
+        res = scalapack_run([60, 120] if toy else [500, 1000, 2000, 3000], ranks)
+        if isinstance(res, dict):
+            return {"error": f"ScaLAPACK on {ranks} ranks: {res['error']}"}
+        M["ps_runs"] += res
+        for p in res:
+            print(f"  ScaLAPACK on {ranks} rank(s), m {p['m']} ({p['kind']}): factor "
+                  f"{p['factor']:.4f} s (pspotrf {p['potrf']:.4f} s, Y {p['Y']:.4f} s), a "
+                  f"refined solve {p['solve']:.4f} s ({p['steps']} steps; one right-hand "
+                  f"side {p['rhs1']:.5f} s)", flush=True)
     spec = {"phi": a.phi, "seed": a.seed, "steps": a.steps}
     print("calibration runs:", flush=True)
     M["cal_runs"], M["direct_runs"], M["check_runs"] = [], [], []
@@ -765,12 +891,9 @@ def measure(a) -> dict:
 def report(M: dict, a) -> None:
     """The model from the measurements M: the check (measured / predicted), the predicted
     table (``--csv``) and the figure (``--figure``)."""
-    pd = M["pd_runs"]
-    fl = np.array([p["na"] ** 3 / 3 + 2 * p["na"] ** 2 * p["nb"] for p in pd])
     K = {"coef": coefficients(M["samples"]), "height": M["height"],
          "cal": calibrate(M["cal_runs"], M["direct_runs"], M["height"]),
-         "pd": {"factor": float(fl @ np.array([p["factor"] for p in pd]) / (fl @ fl)),
-                "refine": pd[-1]["solve"] / (1 + pd[-1]["steps"]) / (2 * pd[-1]["m"] ** 2)}}
+         "ps": scalapack_coefficients(M["ps_runs"])}
     net = {"latency": a.latency, "bandwidth": a.bandwidth}
     print("check, measured / predicted (the counts as measured):", flush=True)
     head = ("case", "lookups", "form_S", "factor", "solve", "mesh", "step", "GB/rank", "load",
@@ -790,8 +913,8 @@ def report(M: dict, a) -> None:
         print(f"{'':>9}  measured: " + " ".join(f"{x:.4g}" for x in meas)
               + "; predicted: " + " ".join(f"{pred[y]:.4g}" for y in keys), flush=True)
         geo = counts(configuration(k, a.phi, a.seed), n, K["cal"]["mortar"])
-        gu = f"; Gu {res['gu_gb']:.3f} GB ({gu_bytes(res['u'], K['height']) / GB:.3f})" \
-            if ranks == 1 else ""
+        gu = (f"; Gu {res['gu_gb']:.3f} GB a rank "
+              f"({gu_bytes(res['u'], K['height'], ranks) / GB:.3f})")
         print(f"{'':>9}  counts m {res['m']} (geometric {geo['m']:.0f}), u {res['u']} "
               f"({geo['u']}), nnz {res['nnz']} ({geo['nnz']:.0f}){gu}; {res['report']}",
               flush=True)
@@ -814,7 +937,7 @@ def report(M: dict, a) -> None:
                        for x in FIELDS), flush=True)
     plot(rows, checks, Path(a.figure))
     print(f"coefficients: {json.dumps(K['coef'])}\ncalibration: {json.dumps(K['cal'])}\n"
-          f"ScaLAPACK: {json.dumps(K['pd'])}\nwrote {a.csv} and {a.figure}", flush=True)
+          f"ScaLAPACK: {json.dumps(K['ps'])}\nwrote {a.csv} and {a.figure}", flush=True)
 
 
 if __name__ == "__main__":
