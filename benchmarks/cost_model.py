@@ -492,8 +492,9 @@ def child(spec: dict) -> None:
 
 
 def scalapack_run(sizes: list[int], ranks: int) -> list[dict] | dict:
-    """:func:`scalapack_kernels` on ``ranks`` processes; its list, or {"error": ...}."""
-    return child_run(["--scalapack-child", json.dumps(sizes)], ranks, "[")
+    """:func:`scalapack_kernels` on ``ranks`` processes (under mpirun, also one); its list,
+    or {"error": ...}."""
+    return child_run(["--scalapack-child", json.dumps(sizes)], ranks, "[", mpirun=True)
 
 
 def run(spec: dict, ranks: int = 1) -> dict:
@@ -501,11 +502,11 @@ def run(spec: dict, ranks: int = 1) -> dict:
     return child_run(["--child", json.dumps(spec)], ranks, "{")
 
 
-def child_run(args: list[str], ranks: int, first: str):
+def child_run(args: list[str], ranks: int, first: str, mpirun: bool = False):
     """The last JSON line (starting with ``first``) of this script run with ``args`` on
-    ``ranks`` processes, or {"error": ...}."""
+    ``ranks`` processes (under mpirun if more than one, or ``mpirun``), or {"error": ...}."""
     cmd = [sys.executable, __file__, *args]
-    if ranks > 1:
+    if ranks > 1 or mpirun:
         cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-n", str(ranks), *cmd]
     # not this process's own MPI (a singleton's: mpirun would take it for its own job)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}
