@@ -235,11 +235,12 @@ def test_chosen_by_name_and_refused_where_not_invariant(monkeypatch):
 def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
     while its tables, 1100 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
-    bytes (half, its lower triangle, on every rank), fit the budget
-    of a rank (FDSUSP_SCHUR_GB, else a quarter of the memory shared by the ranks); else on
-    several ranks invariant-split while the tables and a rank's share of that half fit; else
-    schur while the block fits whole; else direct; and schur without bodies. The edges are
-    computed here from those numbers, not taken from the code."""
+    bytes (half, its lower triangle, on every rank), fit the budget of a rank
+    (FDSUSP_SCHUR_GB, else a quarter of the memory shared by the ranks), on several ranks as
+    invariant-split once the block is 0.2 GB or more; else on several ranks invariant-split
+    while the tables and a rank's share of that half fit; else schur while the block fits
+    whole; else direct; and schur without bodies. The edges are computed here from those
+    numbers, not taken from the code."""
     from fdsusp.fem.solvers import AUTO, AUTO_RULE, default_solver
 
     assert Parameters.of().numerics.solver == AUTO and "1100 n^3" in AUTO_RULE
@@ -263,6 +264,11 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     n = int((memory / 4 / 1.5 / 1100) ** (1 / 3))      # fits one rank's budget, not two's
     assert [default_solver(1, n, r) for r in (1, 2)] == ["invariant", "schur"]   # the tables
     assert default_solver(0, 50, 1) == "schur"               # without bodies
+    # a block of 0.2 GB or more (here 48 bodies at n = 50: 8 (2.7 50 48)^2 = 0.34 GB): shared
+    # over several ranks, whole on one
+    assert "0.2 GB" in AUTO_RULE and 8 * (2.7 * 50 * 48)**2 > 0.2e9 > 8 * (2.7 * 50 * 24)**2
+    assert [default_solver(48, 50, r) for r in (1, 2)] == ["invariant", "invariant-split"]
+    assert default_solver(24, 50, 2) == "invariant"
 
 
 @pytest.mark.serial

@@ -20,7 +20,7 @@ from __future__ import annotations
 import importlib
 import os
 
-__all__ = ["AUTO", "AUTO_RULE", "SOLVERS", "CacheFull", "Solver", "default_solver",
+__all__ = ["AUTO", "AUTO_RULE", "SOLVERS", "SPLIT_BLOCK", "CacheFull", "Solver", "default_solver",
            "memory_budget", "solver_class"]
 
 #: The saddle solvers: factor once and solve through the Schur complement of the moving rows,
@@ -46,15 +46,22 @@ TABLE_BYTES = 1100
 #: K0^-1 on them takes at least 8 (2.7 n bodies)^2 bytes.
 BODY_UNKNOWNS = 2.7
 
+#: Bytes of the block of K0^-1 the bodies touch (8 (2.7 n bodies)^2) from which, on several
+#: ranks, the invariant solver's dense work is shared over them: measured on two ranks, at 48
+#: disks, n = 50 and 24 disks, n = 100 (0.34 GB) 1.23 and 1.35 times the speed of S whole on
+#: every rank, at 24 disks, n = 50 (0.08 GB) 0.89 times (benchmarks/schur_floor.py --ranks 2).
+SPLIT_BLOCK = 0.2e9
+
 #: The rule of :func:`default_solver`, as ``--help`` and the guide state it.
 AUTO_RULE = ("auto takes, with bodies, invariant if its tables "
              f"({TABLE_BYTES} n^3 bytes a rank) and its share of the block of K0^-1 the "
              f"bodies touch (at least 8 ({BODY_UNKNOWNS} n "
              "bodies)^2 bytes: the lower half every rank keeps) fit the "
              "cache budget (a quarter of the memory "
-             "shared by the ranks, or FDSUSP_SCHUR_GB a rank), else on several ranks "
-             "invariant-split if the tables and a rank's share of that half fit it, else "
-             "schur if the block fits it whole, else direct; without bodies schur")
+             "shared by the ranks, or FDSUSP_SCHUR_GB a rank), on several ranks as "
+             f"invariant-split once the block is {SPLIT_BLOCK / 1e9:g} GB or more, or where "
+             "only a rank's share of that half fits; else schur if the block fits whole, "
+             "else direct; without bodies schur")
 
 
 def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None) -> str:
@@ -66,10 +73,10 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
     solver after the set-up: so direct at once. Without bodies (only the mortar rows move)
     both Schur solvers do the same work a step, and the invariant one's tables only cost:
     3 times the set-up and 2.6 times the memory of the schur solver at n = 100 (120 s and
-    2.7 GB against 42 s and 1.0 GB, benchmarks/solvers.py --disks 0). Where the invariant
-    solver's half of the block does not fit a rank but its share over the ranks does,
-    "invariant-split" (at 48 disks and n = 100 on two ranks 1.05-1.25 times the speed of one
-    rank, faster than the schur or direct solve that would fit).
+    2.7 GB against 42 s and 1.0 GB, benchmarks/solvers.py --disks 0). On several ranks
+    "invariant-split" from :data:`SPLIT_BLOCK` on (at 48 disks and n = 100 on two ranks 1.4
+    times the speed of S whole on every rank, 1.05-1.25 times that of one rank), and where
+    the invariant solver's half of the block does not fit a rank but its share does.
 
     Args:
         bodies: The number of bodies of the run.
@@ -80,10 +87,11 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
     budget = memory_budget(ranks) if budget is None else budget
     block = 8.0 * (BODY_UNKNOWNS * n * bodies)**2
     half = block / 2                         # each rank keeps its lower block triangle
+    split = ranks > 1 and block >= SPLIT_BLOCK
     if bodies and TABLE_BYTES * n**3 + half <= budget:
-        return "invariant"
+        return "invariant-split" if split else "invariant"
     if bodies and ranks > 1 and TABLE_BYTES * n**3 + half / ranks <= budget:
-        return "invariant-split"             # slower at 2 ranks, but it fits
+        return "invariant-split"             # its share fits where the whole half does not
     return "schur" if block <= budget else "direct"
 
 

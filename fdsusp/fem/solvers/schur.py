@@ -544,6 +544,9 @@ class SchurSolver(Solver):
         self.Bc = sp.csr_matrix((Bm.data, self.Gu.slot[Bm.indices], Bm.indptr),
                                 shape=(len(self.moving), len(self.Gu.key)))
         Dm = None if D is None else D[self.moving][:, self.moving].tocoo()
+        if self.factor is not None:                     # freed before the next S is formed
+            self.factor.destroy()
+            self.factor = None
         if self.distributed:
             return self._factor_over_ranks(int(np.count_nonzero(touch)), Dm)
         S = self.product(self.Bc, self.Gu.M)
@@ -555,8 +558,6 @@ class SchurSolver(Solver):
     def _factor_over_ranks(self, na: int, Dm: sp.coo_matrix | None) -> None:
         """S factored over the ranks (:class:`fdsusp.fem.solvers.scalapack.ScalapackFactor`),
         each rank forming its own rows of A = Dm[a, a] - Ba G Ba^T, and C, Z (from Dm)."""
-        if self.factor is not None:
-            self.factor.destroy()
         if self.grids is None:                          # made once, freed by destroy()
             self.grids = ScalapackFactor.grids(self.comm)
         F = ScalapackFactor(na, self.comm, grids=self.grids)
