@@ -100,8 +100,8 @@ def test_lookup_is_symmetric_entry_by_entry():
 @pytest.mark.mpi
 @pytest.mark.parametrize("case, height, over", [(c, 512, False) for c in CASES]
                          + [("2 crossing", 8, False), ("24 disks", 64, False),
-                            ("2 crossing", 8, True), ("6 disks", 64, True),
-                            ("24 disks", 64, True)])
+                            ("1 disk", 8, True), ("2 crossing", 8, True),
+                            ("6 disks", 64, True), ("24 disks", 64, True)])
 def test_invariant_equals_direct(case, height, over, monkeypatch):
     """Every column of the time series (bulk stress, rheology, disk motion) to 1e-10
     relative, as rings move into other cells (new unknowns looked up, old ones dropped). The
