@@ -364,7 +364,13 @@ def scalapack_kernels(sizes: list[int], repeat: int = 2) -> list[dict]:
         for _ in range(repeat):
             comm.barrier()
             runs.append(scalapack_factor(S, na, comm))
-        F, t, clock = min(runs, key=lambda x: x[1])
+        # the same run on every rank (each factor has its own BLACS grids): the least of
+        # the slowest rank's times
+        slowest = [comm.allreduce(x[1], op=MPI.MAX) for x in runs]
+        F, t, clock = runs[int(np.argmin(slowest))]
+        for other in runs:
+            if other[0] is not F:
+                other[0].destroy()
         part = {k: clock[k] for k in ("potrf", "Y")}
         F.solve(r)
         for k in clock:
@@ -374,6 +380,7 @@ def scalapack_kernels(sizes: list[int], repeat: int = 2) -> list[dict]:
         res = {"m": m, "na": na, "nb": nb, "ranks": comm.size, "factor": t, **part,
                "solve": ts, "steps": F.steps[-1], "rhs1": clock["rhs1"] / calls,
                "kind": F.kind}
+        F.destroy()
         out.append({k: comm.allreduce(v, op=MPI.MAX) if isinstance(v, float) else v
                     for k, v in res.items()})
     return out
