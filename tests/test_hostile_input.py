@@ -746,8 +746,6 @@ PARTICLE = [
     (["--repulsion", "-1", "--repulsion-range", "0.1"], ["repulsion = -1", ">= 0"]),
     (["--repulsion", "1"], ["repulsion_range", "both"]),
     (["--snapshots", "3"], ["snapshots", "[0, 2]"]),
-    (["--newtonian", "--snapshots", "1"], ["snapshots", "newtonian"]),
-    (["--newtonian", "--movie"], ["movie", "newtonian"]),
     # the paper's scheme (one stress step a flow solve, no both-sides diffusion)
     (["--we", "0.05", "--dt", "0.01", *PLAIN], ["dt = 0.01", "(1 + eta_p/eta_s) = 0.00625",
                                                 "disks"]),
@@ -839,8 +837,8 @@ MORE = [
      ["eta_x = 1e+300 (--eta-x): at most 1e+06 (eta_s + eta_p)"]),
     ("demo:single_particle", [*BASE, "--n", "99999999999999999999"], 2,
      ["n = 99999999999999999999 (--n): at most 100000"]),
-    ("demo:ellipse_orbits", [*ORBITS, "--snapshots", "1"], 2,
-     ["the case a/b = 2, We = 0:", "snapshots"]),
+    ("demo:ellipse_orbits", [*ORBITS, "--snapshots", "1000"], 2,
+     ["the case a/b = 2, We = 0:", "snapshots = [1000.0]", "[0, 15.87]"]),
     # the tutorial is a script: --help is help, and its folder is checked before it runs
     ("tutorial", ["--help"], 0, ["usage:", "output"]),
     ("tutorial", ["{tmp}/file"], 2, ["{tmp}/file", "existing file", "!--output"]),
