@@ -515,11 +515,9 @@ def child_run(args: list[str], ranks: int, first: str, mpirun: bool = False):
     cmd = [sys.executable, __file__, *args]
     if ranks > 1 or mpirun:
         cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-n", str(ranks), *cmd]
-    # not this process's own MPI (a singleton's: mpirun would take it for its own job)
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}
-    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               PYTHONPATH=os.pathsep.join([str(ROOT), str(HERE)]))
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    from options import child_env
+
+    r = subprocess.run(cmd, capture_output=True, text=True, env=child_env(str(ROOT), str(HERE)))
     lines = [x for x in r.stdout.splitlines() if x.startswith(first)]
     if not lines:
         tail = r.stderr.strip().splitlines()

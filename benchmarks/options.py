@@ -4,12 +4,23 @@ naming the option, before anything runs."""
 import argparse
 import contextlib
 import math
+import os
 import subprocess
 import tempfile
 from pathlib import Path
 
 #: The repository the benchmarks belong to.
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def child_env(*paths: str) -> dict:
+    """The environment of a child run (mpirun, or a script) with ``paths`` first on its
+    Python path: root allowed to run OpenMPI, and without the OMPI_/PMIX_ variables of an MPI
+    process that started this one (mpirun takes them for its own job and fails or hangs)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}
+    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               PYTHONPATH=os.pathsep.join(paths))
+    return env
 
 
 def at_least(low: float, kind=int, below: float | None = None):

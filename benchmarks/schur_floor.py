@@ -26,7 +26,6 @@ and ``diff`` the largest difference of the last row of the time series from one 
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -148,10 +147,9 @@ def kernels(sizes: list[int], repeat: int = 3) -> None:
 
 
 def run_case(spec: dict, path: str, ranks: int = 1) -> dict:
-    # not the variables of an MPI process that started this one (mpirun refuses them)
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}
-    env.update(PYTHONPATH=os.pathsep.join([path, str(HERE)]), OMPI_ALLOW_RUN_AS_ROOT="1",
-               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    from options import child_env
+
+    env = child_env(path, str(HERE))
     cmd = [sys.executable, __file__, "--child", json.dumps(spec)]
     if ranks > 1:
         cmd = ["mpirun", "--oversubscribe", "-n", str(ranks), *cmd]

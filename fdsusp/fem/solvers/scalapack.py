@@ -134,7 +134,7 @@ class ScalapackFactor:
 
     def __init__(self, na: int, comm, iterations: int = 30, block: int = 64,
                  grids: tuple[Grid, Grid] | None = None):
-        self.na, self.comm, self.iterations, self.nb_ = na, comm, iterations, block
+        self.na, self.comm, self.iterations, self.block = na, comm, iterations, block
         self.lo, self.hi = self.rows(na, comm)
         self.own = grids is None
         # the factor's grid, and P x 1 for the rows as handed over
@@ -199,7 +199,7 @@ class ScalapackFactor:
         """A^'s Cholesky factor over the grid in ``dtype``, and T; whether A^ is definite
         there (the same answer on every rank)."""
         na, lo, hi, g, d = self.na, self.lo, self.hi, self.grid, self.d
-        self.dtype, nb = dtype, self.nb_
+        self.dtype, nb = dtype, self.block
         src = np.empty(self.A_rows.shape, dtype=dtype, order="F")
         src[...] = self.A_rows                             # -d A d, in Fortran order
         dp = d.astype(dtype)
@@ -231,7 +231,7 @@ class ScalapackFactor:
     def _solve_columns(self, R: np.ndarray) -> np.ndarray:
         """A^-1 R on every rank (R (na, k) or (na,) on every rank), by one distributed
         solve in the factors' precision."""
-        na, g, nb = self.na, self.grid, self.nb_
+        na, g, nb = self.na, self.grid, self.block
         R2 = R.reshape(na, -1)
         k = R2.shape[1]
         cj = g.local(k, nb, "cols")
