@@ -33,8 +33,17 @@ SCRIPT = textwrap.dedent("""
     y = (np.arange(ny) + 0.5) * H / ny
     X, Y = np.meshgrid(x, y)
     values = 1 + 0.5 * np.sin(2 * np.pi * X / L) * np.cos(2 * np.pi * Y / H)
-    snapshot(values, L, H, centers, radii, shift, "disks.png", size=size)
-    snapshot(values, L, H, np.zeros((0, 2)), [], shift, "field.png", size=size)
+    # -26 inside the first disk (drawn over, and left out of the colour scale)
+    inner = (X - 0.5) ** 2 + (Y - 0.55) ** 2 < 0.12 ** 2
+    snapshot(np.where(inner, -26.0, values), L, H, centers, radii, shift, "disks.png",
+             size=size)
+    # the field alone, on the colour scale of the fluid of disks.png: its range outside the
+    # disks and their images, listed by hand
+    images = [(0.5, 0.55, 0.15), (1.45, 0.3, 0.12), (1.45 - L, 0.3, 0.12), (1.3, 0.05, 0.1),
+              (1.3 + shift - L, 0.05 + H, 0.1)]
+    fluid = np.all([(X - a) ** 2 + (Y - b) ** 2 >= r * r for a, b, r in images], axis=0)
+    clim = (values[fluid].min(), values[fluid].max())
+    snapshot(values, L, H, np.zeros((0, 2)), [], shift, "field.png", size=size, clim=clim)
     snapshot(values, L, H, centers, radii, shift, "titled.png", size=(320, 240),
              clim=(0, 2), title="strain 1", cmap="magma")
     snapshot(values, L, H, centers, radii, shift, "points.png", size=size, points=points)
@@ -141,7 +150,8 @@ def test_ellipse_drawn_by_its_outline(pictures, along, inside):
 
 
 def test_field_outside_disks(pictures):
-    # away from the disks the field shows: the same colours with and without disks
+    # away from the disks the field shows: the same colours with and without disks, the
+    # colour scale of the picture with disks the range of the fluid outside them
     for x, y in [(0.2, 0.8), (1.0, 0.5), (0.9, 0.25)]:
         assert not white(pixel(pictures["disks"], x, y))
         assert np.allclose(pixel(pictures["disks"], x, y), pixel(pictures["field"], x, y),
@@ -227,3 +237,43 @@ def test_movie_frames(pictures, kind):
     assert first[1] < middle[1] < last[1]
     for frame in movie:
         assert white(pixel(frame, 0.5, 0.55))
+
+
+def test_fluid_range_leaves_out_the_bodies():
+    """The colour scale's range skips the samples inside the disks and their periodic and
+    Lees-Edwards images (the value -26 there, the fluid's 2..5 elsewhere), and inside an
+    ellipse given by its outline (the analytic inside as the oracle)."""
+    from fdsusp.post.pictures import fluid_range
+
+    ny, nx = 60, 90
+    x = (np.arange(nx) + 0.5) * L / nx
+    y = (np.arange(ny) + 0.5) * H / ny
+    X, Y = np.meshgrid(x, y)
+    fluid = 2 + 3 * (X / L) * (Y / H)
+    images = [(0.5, 0.55, 0.15), (1.45, 0.3, 0.12), (1.45 - L, 0.3, 0.12), (1.3, 0.05, 0.1),
+              (1.3 + SHIFT - L, 0.05 + H, 0.1)]
+    solid = np.any([(X - a) ** 2 + (Y - b) ** 2 < r * r for a, b, r in images], axis=0)
+    shot = dict(values=np.where(solid, -26.0, fluid), L=L, H=H, centers=CENTERS,
+                radii=RADII, shift=SHIFT)
+    assert fluid_range(shot) == (fluid[~solid].min(), fluid[~solid].max())
+    assert fluid_range(dict(shot, values=np.zeros((0, 0)))) is None
+    assert fluid_range(dict(shot, values=np.full((ny, nx), 3.0), centers=[[0.75, 0.5]],
+                            radii=[2.0])) is None          # no fluid sample
+    # the ellipse, crossing the left side (its image at x + L)
+    (c, a, b, phi), t = ELLIPSE, np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    R = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
+    ring = (R @ np.array([a * np.cos(t), b * np.sin(t)])).T
+    inside = np.zeros(X.shape, dtype=bool)
+    for cx in (c[0], c[0] + L):
+        u, v = R.T @ np.array([(X - cx).ravel(), (Y - c[1]).ravel()])
+        inside |= ((u / a) ** 2 + (v / b) ** 2 < 1).reshape(X.shape)
+    # samples within a polygon's chord of the curve are undecided: give them the fluid's value
+    near = np.zeros(X.shape, dtype=bool)
+    for cx in (c[0], c[0] + L):
+        u, v = R.T @ np.array([(X - cx).ravel(), (Y - c[1]).ravel()])
+        near |= (abs((u / a) ** 2 + (v / b) ** 2 - 1) < 1e-3).reshape(X.shape)
+    values = np.where(inside & ~near, -26.0, fluid)
+    shot = dict(values=values, L=L, H=H, centers=[c], radii=[a], shift=SHIFT,
+                outlines=ring[None])
+    assert inside.any() and fluid_range(shot) == (fluid[~inside | near].min(),
+                                                  fluid[~inside | near].max())

@@ -76,6 +76,44 @@ def _disk_pieces(centers: np.ndarray, radii: np.ndarray, shift: float, L: float,
             pv.PolyData(xyz + [0.0, 0.0, z], lines=np.array(lines)))
 
 
+def _inside(x: np.ndarray, y: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Points (x, y) inside the polygon ``poly`` (K, 2), by the crossings of a ray along x."""
+    inside = np.zeros(x.shape, dtype=bool)
+    for (ax, ay), (bx, by) in zip(poly, np.roll(poly, -1, axis=0)):
+        crosses = (ay > y) != (by > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            at = ax + (y - ay) * (bx - ax) / (by - ay)
+        inside ^= crosses & (x < at)
+    return inside
+
+
+def fluid_range(shot: dict) -> tuple[float, float] | None:
+    """(min, max) of a shot's samples in the fluid: those whose pixel centre lies outside
+    every body as drawn (its images included), or None if there are none. The samples inside
+    a body are the fluid's continued into it (the rigid ring constrains its boundary only)
+    and are drawn over; a colour scale from them hides the fluid's range."""
+    values = np.asarray(shot["values"], dtype=float)
+    if not values.size:
+        return None
+    ny, nx = values.shape
+    L, H = float(shot["L"]), float(shot["H"])
+    y, x = np.meshgrid((np.arange(ny) + 0.5) * H / ny, (np.arange(nx) + 0.5) * L / nx,
+                       indexing="ij")
+    solid = np.zeros(values.shape, dtype=bool)
+    frame = LeesEdwards(L, H, float(shot["shift"]))
+    outlines = shot.get("outlines")
+    centers = np.asarray(shot["centers"], dtype=float).reshape(-1, 2)
+    radii = np.asarray(shot["radii"], dtype=float).reshape(-1)
+    for i, (c, r) in enumerate(zip(centers, radii)):
+        for image in frame.images_near_cell(c, r):
+            if outlines is None:
+                solid |= (x - image[0]) ** 2 + (y - image[1]) ** 2 < r * r
+            else:
+                solid |= _inside(x, y, image + np.asarray(outlines[i], dtype=float))
+    fluid = values[~solid]
+    return (float(fluid.min()), float(fluid.max())) if fluid.size else None
+
+
 def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii: np.ndarray,
              shift: float, png: str | os.PathLike, size: Sequence[int] = (960, 800),
              clim: Sequence[float] | None = None, title: str | None = None,
@@ -107,7 +145,8 @@ def snapshot(values: np.ndarray, L: float, H: float, centers: np.ndarray, radii:
         shift: Lees-Edwards offset Delta of the row of cells above.
         png: the file to write.
         size: (width, height) of the picture in pixels.
-        clim: (min, max) of the colour scale; the range of `values` if None.
+        clim: (min, max) of the colour scale; the range of `values` in the fluid if None
+            (:func:`fluid_range`).
         title: text above the cell, if any.
         cmap: a matplotlib colour map name.
         disk_color: fill colour of the disks.
@@ -156,14 +195,14 @@ def frames(shots: Sequence[dict], path: str | os.PathLike, size: Sequence[int] =
         movie = path.suffix.lower() in (".mp4", ".gif")
         if not movie:                                   # a PNG: the last shot alone
             shots = shots[-1:]
-        if movie:
-            # one colour scale for the whole movie, unless the shots bring their own
-            low = min((float(np.min(s["values"])) for s in shots if np.size(s["values"])),
-                      default=0.0)
-            high = max((float(np.max(s["values"])) for s in shots if np.size(s["values"])),
-                       default=1.0)
-            shots = [s if s.get("clim") is not None else dict(s, clim=(low, high))
+        # the colour scale: the fluid's range, one for the whole of a movie, unless the
+        # shots bring their own
+        ranges = [r for r in map(fluid_range, shots) if r is not None]
+        if ranges:
+            whole = (min(r[0] for r in ranges), max(r[1] for r in ranges))
+            shots = [s if s.get("clim") is not None else dict(s, clim=whole)
                      for s in shots]
+        if movie:
             if path.suffix.lower() == ".gif":
                 plotter.open_gif(str(path), fps=fps)
             else:
