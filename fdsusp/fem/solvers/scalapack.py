@@ -157,8 +157,16 @@ class ScalapackFactor:
         return lo, min(lo + block, na)
 
     def _gather(self, part: np.ndarray) -> np.ndarray:
-        """The rows of all ranks, in order, on every rank (part: this rank's rows)."""
-        return np.concatenate(self.comm.allgather(part), axis=0)
+        """The rows of all ranks, in order, on every rank (part: this rank's rows :meth:`rows`,
+        float64), by one Allgatherv of the buffers."""
+        na, P = self.na, self.comm.size
+        size = int(np.prod(part.shape[1:], dtype=int))
+        block = -(-na // P)
+        counts = [(min(r * block + block, na) - min(r * block, na)) * size for r in range(P)]
+        out = np.empty((na, *part.shape[1:]))
+        self.comm.Allgatherv([np.ascontiguousarray(part, dtype=float), MPI.DOUBLE],
+                             [out, (counts, np.cumsum([0] + counts[:-1])), MPI.DOUBLE])
+        return out
 
     def factor(self, A_rows: np.ndarray, C: np.ndarray, Z: np.ndarray) -> None:
         """Factor S.
@@ -244,7 +252,7 @@ class ScalapackFactor:
         assert info == 0, f"p?potrs: {info}"
         out = np.zeros((na, k))
         out[np.ix_(self.ri, cj)] = X[:len(self.ri), :len(cj)]
-        out = self.comm.allreduce(out, op=MPI.SUM)      # one rank holds each entry
+        self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)   # one rank holds each entry
         return out.reshape(R.shape)
 
     def solve(self, r: np.ndarray) -> np.ndarray:
