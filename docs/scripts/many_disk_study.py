@@ -332,7 +332,7 @@ def _regular_array() -> dict[float, dict[str, tuple]]:
 
 def _pair_panel(names: list[str], a, plt) -> None:
     """study_pair_distribution.png: g(r, theta) in the sheared frame of each case's seeds,
-    from their configurations every strain 0.5 of the window."""
+    from their configurations every strain 0.5 of the window, out to 5 radii a."""
     import numpy as np
 
     from fdsusp.parameters import Parameters
@@ -341,7 +341,7 @@ def _pair_panel(names: list[str], a, plt) -> None:
 
     if not names:
         return
-    fig = plt.figure(figsize=(3.2 * len(names), 3.4), dpi=120)
+    fig = plt.figure(figsize=(3.0 * len(names) + 1.2, 3.4), dpi=120)
     for k, name in enumerate(names):
         c, frames, shifts = CASES[name], [], []
         for seed in c["seeds"]:
@@ -357,14 +357,18 @@ def _pair_panel(names: list[str], a, plt) -> None:
             shifts += list(s["shift"][rows])
             radius = float(np.mean([d[2] for d in P.particles.disks]))
         L = P.numerics.L
-        r_edges, t_edges = np.linspace(0, L / 2, 41), np.linspace(0, 2 * np.pi, 37)
+        # out to 5 radii (the contact at 2 and the next shell), in the sheared frame
+        reach = min(L / 2, 5 * radius)
+        r_edges, t_edges = np.linspace(0, reach, 31), np.linspace(0, 2 * np.pi, 37)
         g = pair_distribution(frames, L, L, shifts, r_edges, t_edges)
         ax = fig.add_subplot(1, len(names), k + 1, projection="polar")
         ax.grid(False)
         mesh = ax.pcolormesh(t_edges, r_edges / radius, g, cmap="viridis", shading="flat",
                              vmin=0, vmax=4)
-        ax.set_title(name.replace("phi0.3_", "").replace("_", " "), fontsize=9)
-        ax.set_yticklabels([])
+        ax.set_title(name.replace("phi0.3_", "").replace("_", " "), fontsize=9, pad=12)
+        ax.set_thetagrids([0, 90, 180, 270], fontsize=7)
+        ax.set_rgrids([2, 4], labels=["2a", "4a"], fontsize=6, color="white", angle=60)
+    fig.subplots_adjust(left=0.03, right=0.86, wspace=0.45)
     fig.colorbar(mesh, ax=fig.axes, label=r"$g(r, \theta)$", shrink=0.8)
     fig.savefig(a.figures / "study_pair_distribution.png")
     plt.close(fig)
