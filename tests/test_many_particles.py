@@ -75,7 +75,8 @@ def test_movie_of_a_run(python, tmp_path):
     """--movie gives each run a movie with a frame at every movie strain; each frame's disks
     sit at the centres of the time series at its strain, drawn as circles of their radii
     (the outlines are kept relative to the centres). --snapshots beyond the first stretch of
-    the run (a sample, 0.1) are taken too."""
+    the run (a sample, 0.1) are taken too. The movie is drawn once, at the run's end, from
+    the pictures of all its stretches."""
     import imageio.v3 as iio
 
     out = tmp_path / "movie"
@@ -88,6 +89,7 @@ def test_movie_of_a_run(python, tmp_path):
     run_dir = out / "seed2"
     assert (run_dir / "trA_0.3.png").is_file()
     assert len(iio.imread(run_dir / "movie.mp4", index=None)) == 5      # strains 0 .. 0.4
+    assert r.stderr.count("drawing movie.mp4") == 1, r.stderr
     head, t = table(run_dir)
     radii = [d[2] for d in Parameters.from_file(run_dir / "parameters.json").particles.disks]
     shots = sorted((run_dir / "movie").glob("shot_*.npz"))

@@ -86,7 +86,7 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
     from fdsusp.model.bodies import OverlapError
     from fdsusp.post.plots import plot_rheology, read_series
     from fdsusp.run.checks import BlowUpError
-    from fdsusp.run.output import RUN_FILES, claim
+    from fdsusp.run.output import RUN_FILES, claim, draw_movie
     from fdsusp.run.runner import Runner
     from fdsusp.run.simulation import Simulation
 
@@ -108,6 +108,13 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
     lock = claim(folder, comm, overwrite=state == "restart", resume=resumed)
     status, message = "converged", None
     sim = runner = None
+
+    def film() -> None:
+        """The case's movie from the pictures of all its stretches, drawn once at its end
+        (or where it stops)."""
+        if P.output.movie:
+            draw_movie(folder, comm)
+
     try:
         while True:
             decision = (False, min(FIRST, k_max))
@@ -119,6 +126,7 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
             if finished:
                 break
             if comm.allreduce(len(stop)):
+                film()
                 return None
             if sim is None:                   # one simulation, continued stretch by stretch
                 # made for the most strain, so that what it checks against the final strain
@@ -127,14 +135,17 @@ def run_case(case: Case, tol: float, max_strain: float, comm, stop=None) -> dict
                 runner = Runner(sim)
             try:
                 runner.run(until=k * T, progress=False,
-                           resume=state == "resume" and not sim.solved, stop=stop)
+                           resume=state == "resume" and not sim.solved, stop=stop,
+                           finish=False)
             except (BlowUpError, OverlapError) as err:
                 status = "blow-up" if isinstance(err, BlowUpError) else "overlap"
                 message = str(err)
                 break
             state = "resume"
             if comm.allreduce(len(stop)):             # it wrote a checkpoint where it stopped
+                film()
                 return None
+        film()
         rec = None
         if lead:
             s = read_series(folder)

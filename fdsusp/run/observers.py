@@ -120,10 +120,11 @@ class Pictures(Observer):
 
 
 class Movie(Observer):
-    """The frames of ``movie.mp4`` (:class:`fdsusp.run.output.Film`), encoded at the end."""
+    """The frames of ``movie.mp4`` (:class:`fdsusp.run.output.Film`), encoded at the end
+    (``finish``; else by the caller)."""
 
-    def __init__(self, folder):
-        self.folder = folder
+    def __init__(self, folder, finish: bool = True):
+        self.folder, self.finish = folder, finish
 
     def start(self, sim, end, resume):
         from fdsusp.run.output import Film
@@ -135,7 +136,7 @@ class Movie(Observer):
             self.film.add(sim.step, sim.picture())
 
     def close(self, sim, done):
-        if done:
+        if done and self.finish:
             self.film.encode()
 
 

@@ -422,13 +422,20 @@ class Film:
     def encode(self) -> None:
         """Write ``movie.mp4`` from the pictures kept (again: ``python -m fdsusp.post.pictures
         RUN/movie OUT.mp4``)."""
-        if self.comm.rank == 0:
-            from fdsusp.post.pictures import movie
+        draw_movie(self.dir.parent, self.comm)
 
-            count = len(list(self.dir.glob("shot_*.npz")))
-            print(f"fdsusp: drawing {self.path.name} ({count} frames)", file=sys.stderr,
-                  flush=True)
-            movie(self.dir, self.path)
+
+def draw_movie(folder: Path, comm) -> None:
+    """Write a run's ``movie.mp4`` from the pictures it kept (``movie/shot_*.npz``), if any
+    (rank 0)."""
+    folder = Path(folder)
+    if comm.rank == 0 and (folder / "movie").is_dir():
+        from fdsusp.post.pictures import movie
+
+        count = len(list((folder / "movie").glob("shot_*.npz")))
+        if count:
+            print(f"fdsusp: drawing movie.mp4 ({count} frames)", file=sys.stderr, flush=True)
+            movie(folder / "movie", folder / "movie.mp4")
 
 
 def _same_points(D, B) -> tuple[np.ndarray, np.ndarray]:

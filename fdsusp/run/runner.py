@@ -118,22 +118,22 @@ class Runner:
         self.sim, self.extra = sim, list(observers)
         self.ckpt = Checkpoints(sim.params.output.folder, sim.comm)
 
-    def observers(self, progress: bool, stop: list) -> list[Observer]:
+    def observers(self, progress: bool, stop: list, finish: bool = True) -> list[Observer]:
         """The observers of the outputs the parameters ask for, then the given ones, the
-        checkpoints last."""
+        checkpoints last (``finish``: the movie drawn at the end)."""
         out, folder = self.sim.params.output, self.ckpt.dir.parent
         obs: list[Observer] = [Files(folder, out.write_every)]
         if out.snapshots:
             obs.append(Pictures(folder, out.snapshots))
         if out.movie:
-            obs.append(Movie(folder))
+            obs.append(Movie(folder, finish))
         if progress:
             obs.append(Progress())
         obs += self.extra
         return obs + [Checkpointer(self.ckpt, out.checkpoint_every, stop, obs)]
 
     def run(self, until: float | None = None, progress: bool = True, resume: bool = False,
-            stop: list | None = None) -> dict:
+            stop: list | None = None, finish: bool = True) -> dict:
         """Run to the strain ``until`` (None: the parameters' final strain), writing into the
         folder; return the last row. Called again, it goes on from where it ended.
 
@@ -144,6 +144,9 @@ class Runner:
                 to its step and the field output goes on from there.
             stop: A list that signal handlers append to (:class:`fdsusp.app.cli.Stop`); the run
                 stops after the step under way once any rank's is not empty.
+            finish: Draw the movie (``movie.mp4``, with ``movie`` on) from all the pictures
+                kept when this stretch ends; a caller running stretches gives False but for
+                its last, or draws it itself (:meth:`fdsusp.run.output.Film.encode`).
 
         Raises:
             ValueError: The folder cannot be written, or its checkpoint does not fit.
@@ -197,7 +200,7 @@ class Runner:
             except OSError as e:
                 err = e
         raise_any(comm, err)
-        observers = self.observers(progress, stop)
+        observers = self.observers(progress, stop, finish)
         files = observers[0]
         assert isinstance(files, Files)
         row, done = None, False
