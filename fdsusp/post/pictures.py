@@ -97,8 +97,7 @@ def fluid_range(shot: dict) -> tuple[float, float] | None:
         return None
     ny, nx = values.shape
     L, H = float(shot["L"]), float(shot["H"])
-    y, x = np.meshgrid((np.arange(ny) + 0.5) * H / ny, (np.arange(nx) + 0.5) * L / nx,
-                       indexing="ij")
+    dx, dy = L / nx, H / ny
     solid = np.zeros(values.shape, dtype=bool)
     frame = LeesEdwards(L, H, float(shot["shift"]))
     outlines = shot.get("outlines")
@@ -106,10 +105,17 @@ def fluid_range(shot: dict) -> tuple[float, float] | None:
     radii = np.asarray(shot["radii"], dtype=float).reshape(-1)
     for i, (c, r) in enumerate(zip(centers, radii)):
         for image in frame.images_near_cell(c, r):
+            # the pixels (columns, rows) within the body's reach r of its centre
+            cols, rows = (slice(max(0, int((image[k] - r) // d)),
+                                min(m, int(np.ceil((image[k] + r) / d))))
+                          for k, d, m in ((0, dx, nx), (1, dy, ny)))
+            y, x = np.meshgrid((np.arange(ny)[rows] + 0.5) * dy,
+                               (np.arange(nx)[cols] + 0.5) * dx, indexing="ij")
             if outlines is None:
-                solid |= (x - image[0]) ** 2 + (y - image[1]) ** 2 < r * r
+                inside = (x - image[0]) ** 2 + (y - image[1]) ** 2 < r * r
             else:
-                solid |= _inside(x, y, image + np.asarray(outlines[i], dtype=float))
+                inside = _inside(x, y, image + np.asarray(outlines[i], dtype=float))
+            solid[rows, cols] |= inside
     fluid = values[~solid]
     return (float(fluid.min()), float(fluid.max())) if fluid.size else None
 
