@@ -257,6 +257,10 @@ def test_fluid_range_leaves_out_the_bodies():
                 radii=RADII, shift=SHIFT)
     assert fluid_range(shot) == (fluid[~solid].min(), fluid[~solid].max())
     assert fluid_range(dict(shot, values=np.zeros((0, 0)))) is None
+    blown = np.where(solid, -26.0, fluid)
+    blown[0, 0] = np.nan                                   # a blow-up's non-finite sample
+    assert fluid_range(dict(shot, values=blown)) == (fluid[~solid].ravel()[1:].min(),
+                                                     fluid[~solid].max())
     assert fluid_range(dict(shot, values=np.full((ny, nx), 3.0), centers=[[0.75, 0.5]],
                             radii=[2.0])) is None          # no fluid sample
     # the ellipse, crossing the left side (its image at x + L)

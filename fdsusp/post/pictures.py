@@ -88,8 +88,8 @@ def _inside(x: np.ndarray, y: np.ndarray, poly: np.ndarray) -> np.ndarray:
 
 
 def fluid_range(shot: dict) -> tuple[float, float] | None:
-    """(min, max) of a shot's samples in the fluid: those whose pixel centre lies outside
-    every body as drawn (its images included), or None if there are none. The samples inside
+    """(min, max) of a shot's finite samples in the fluid: those whose pixel centre lies
+    outside every body as drawn (its images included), or None if there are none. The samples inside
     a body are the fluid's continued into it (the rigid ring constrains its boundary only)
     and are drawn over; a colour scale from them hides the fluid's range."""
     values = np.asarray(shot["values"], dtype=float)
@@ -116,7 +116,7 @@ def fluid_range(shot: dict) -> tuple[float, float] | None:
             else:
                 inside = _inside(x, y, image + np.asarray(outlines[i], dtype=float))
             solid[rows, cols] |= inside
-    fluid = values[~solid]
+    fluid = values[~solid & np.isfinite(values)]
     return (float(fluid.min()), float(fluid.max())) if fluid.size else None
 
 
