@@ -72,6 +72,23 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
         assert (tmp_path / "figures" / png).read_bytes()[:4] == b"\x89PNG", png
 
 
+def test_differences_and_their_significance():
+    """The differences of the pairs: the means' difference, the half-widths added in
+    quadrature (3-4-5) and significant where the difference is larger (hand arithmetic); a
+    pair or a quantity missing on either side, or not finite, is left out."""
+    S = study()
+    got = {("a", "eta_r"): (3.0, 0.3), ("b", "eta_r"): (2.0, 0.4),
+           ("a", "psi1_r"): (1.0, 0.3), ("b", "psi1_r"): (1.2, 0.4),
+           ("a", "N1"): (1.0, float("nan")), ("b", "N1"): (1.0, 0.1),
+           ("a", "chain_fraction"): (0.1, 0.1)}
+    rows = S.differences(got, [("a", "b"), ("a", "c")])
+    assert [(r["case"], r["against"], r["quantity"], r["significant"]) for r in rows] == [
+        ("a", "b", "eta_r", True), ("a", "b", "psi1_r", False)]
+    assert rows[0]["difference"] == 1.0 and rows[0]["ci95"] == pytest.approx(0.5, rel=1e-15)
+    assert rows[1]["difference"] == pytest.approx(-0.2) and rows[1]["ci95"] == \
+        pytest.approx(0.5, rel=1e-15)
+
+
 @pytest.mark.parametrize("argv, words", [(["run", "nocase"], "CASE"),
                                          (["run", "--jobs", "0"], "--jobs"),
                                          (["status", "--strain", "nan"], "--strain"),

@@ -67,6 +67,19 @@ CASES: dict[str, dict] = {
 }
 
 
+#: The differences the answers need: (case, the case it is set against); "CASE/seedS" is seed
+#: S of CASE alone (the mesh check sets one seed at n = 100 against the same seed at n = 50).
+PAIRS = [("phi0.3_We0.5", "phi0.3_newtonian"), ("phi0.3_We1", "phi0.3_newtonian"),
+         ("phi0.3_We1", "phi0.3_We0.5"), ("phi0.3_We2", "phi0.3_We1"),
+         ("phi0.3_giesekus_We1", "phi0.3_We1"), ("phi0.2_We1", "phi0.2_newtonian"),
+         ("phi0.1_We1", "phi0.1_newtonian"), ("phi0.3_We1", "phi0.2_We1"),
+         ("phi0.2_We1", "phi0.1_We1"), ("phi0.3_newtonian", "phi0.2_newtonian"),
+         ("phi0.2_newtonian", "phi0.1_newtonian"), ("phi0.3_We1_side1.41", "phi0.3_We1"),
+         ("phi0.3_We1_n100", "phi0.3_We1/seed1")]
+#: The quantities compared.
+COMPARED = ("eta_r", "psi1_r", "N1", "chain_fraction", "eta_r_direct")
+
+
 def options(c: dict) -> list[str]:
     """The options of many_particles.py for a case (but the seeds and the output)."""
     out = ["--disks", str(c["disks"]), "--phi", f"{c['phi']:g}", "--n", str(c["n"])]
@@ -197,11 +210,46 @@ def direct_rows(name: str, folder: Path, batches: int, to: float) -> list[dict]:
     return out
 
 
+def seed_rows(root: Path, name: str, seed: int, batches: int, to: float) -> dict:
+    """{(CASE/seedS, quantity): (mean, 95 % half-width from its batch means)} of one seed's
+    eta_r, Psi1r and N1 over the window (N1 / (eta0 rate) at rate 1, eta0 = 1)."""
+    from fdsusp.post.intervals import ensemble
+
+    c, out = CASES[name], {}
+    columns = ["eta_r", "N1"] + (["psi1_r"] if c["we"] is not None else [])
+    win = _window(root / name / f"seed{seed}", columns, to)
+    for q in columns:
+        e = ensemble([win[q]], batches)
+        out[(f"{name}/seed{seed}", q)] = (e["mean"], e["ci_batch"])
+    return out
+
+
+def differences(got: dict, pairs: list[tuple[str, str]] = PAIRS) -> list[dict]:
+    """Each pair's difference of the means of each quantity of :data:`COMPARED`, with its 95 %
+    half-width (the two half-widths added in quadrature: independent runs) and whether it is
+    significant at 95 % (the difference larger than its half-width). ``got`` maps (case,
+    quantity) to (mean, half-width); pairs and quantities not both there (or not finite) are
+    left out."""
+    out = []
+    for case, other in pairs:
+        for q in COMPARED:
+            if (case, q) not in got or (other, q) not in got:
+                continue
+            (m1, h1), (m2, h2) = got[(case, q)], got[(other, q)]
+            if not all(map(math.isfinite, (m1, h1, m2, h2))):
+                continue
+            d, h = m1 - m2, math.hypot(h1, h2)
+            out.append({"case": case, "against": other, "quantity": q, "difference": d,
+                        "ci95": h, "significant": abs(d) > h})
+    return out
+
+
 def report(names: list[str], a) -> int:
     """The study's table (``--csv``) from the cases whose seeds are all done: each case's
     ensemble.csv rows (mean, 95 % half-widths across the seeds and from the batch means)
     and the repulsion's direct part (:func:`direct_rows`), with the case's parameters and
-    strain window; then the figures (:func:`figures`) into ``--figures``."""
+    strain window; the differences of :data:`PAIRS` beside it (``*_differences.csv``,
+    :func:`differences`); then the figures (:func:`figures`) into ``--figures``."""
     rows = []
     for name in names:
         if not _done(name, a):
@@ -224,6 +272,22 @@ def report(names: list[str], a) -> int:
         w.writeheader()
         w.writerows(rows)
     print(f"{len(rows)} rows -> {a.csv}")
+    got = {(r["case"], r["quantity"]): (float(r["mean"]), float(r["ci95"])) for r in rows}
+    for case, other in PAIRS:                  # a seed alone, where a pair asks for one
+        for name in (case, other):
+            if "/seed" in name and name.split("/")[0] in {r["case"] for r in rows}:
+                base, seed = name.split("/seed")
+                batches = int(next(r for r in rows if r["case"] == base
+                                   and r["quantity"] == "eta_r")["batches"])
+                got.update(seed_rows(a.root, base, int(seed), batches, a.strain))
+    diff = differences(got)
+    path = a.csv.with_name(a.csv.stem + "_differences.csv")
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["case", "against", "quantity", "difference", "ci95",
+                                          "significant"])
+        w.writeheader()
+        w.writerows(diff)
+    print(f"{len(diff)} differences -> {path}")
     if a.figures is not None:
         figures(rows, a)
     return 0
