@@ -298,7 +298,8 @@ def figures(rows: list[dict], a) -> None:
     and against phi at We 1, beside the one-disk regular array at the same phi (the steady
     sweep, docs/steady_n50.csv, interpolated linearly in phi) and the 2-D Einstein line
     1 + 2 phi; study_shift_factor.png: Psi1r / eta_r^2 against 1 / (1 + 2 phi);
-    study_pair_distribution.png: g(r, theta) of each phi = 0.3 fluid."""
+    study_pair_distribution.png and study_bond_angles.png: g(r, theta) and the
+    nearest-neighbour bond angles of each phi = 0.3 fluid."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -394,33 +395,46 @@ def _regular_array() -> dict[float, dict[str, tuple]]:
             for we, d in points.items()}
 
 
-def _pair_panel(names: list[str], a, plt) -> None:
-    """study_pair_distribution.png: g(r, theta) in the sheared frame of each case's seeds,
-    from their configurations every strain 0.5 of the window, out to 5 radii a."""
+def _configurations(name: str, a) -> tuple[list, list, float, float]:
+    """(frames, shifts, L, mean radius) of a case's seeds: the centres every strain 0.5 of
+    the window."""
     import numpy as np
 
     from fdsusp.parameters import Parameters
-    from fdsusp.post.microstructure import pair_distribution
     from fdsusp.post.plots import read_series
+
+    frames, shifts = [], []
+    for seed in CASES[name]["seeds"]:
+        folder = a.root / name / f"seed{seed}"
+        P = Parameters.from_file(folder / "parameters.json")
+        s = read_series(folder)
+        at = np.arange(FROM_STRAIN, min(s["strain"][-1], a.strain) + 1e-9, 0.5)
+        rows = np.unique(np.searchsorted(s["strain"], at - 1e-9))
+        rows = rows[rows < len(s["strain"])]
+        n = len(P.particles.disks)
+        frames += [np.c_[[s[f"x_{i}"][j] for i in range(n)],
+                         [s[f"y_{i}"][j] for i in range(n)]] for j in rows]
+        shifts += list(s["shift"][rows])
+    radius = float(np.mean([d[2] for d in P.particles.disks]))
+    return frames, shifts, P.numerics.L, radius
+
+
+def _pair_panel(names: list[str], a, plt) -> None:
+    """study_pair_distribution.png: g(r, theta) in the sheared frame of each case's seeds,
+    from their configurations every strain 0.5 of the window, out to 5 radii a;
+    study_bond_angles.png: the distributions of their nearest-neighbour bond angles."""
+    import numpy as np
+
+    from fdsusp.post.microstructure import bond_angles, pair_distribution
 
     if not names:
         return
     fig = plt.figure(figsize=(3.0 * len(names) + 1.2, 3.4), dpi=120)
+    angles = {}
     for k, name in enumerate(names):
-        c, frames, shifts = CASES[name], [], []
-        for seed in c["seeds"]:
-            folder = a.root / name / f"seed{seed}"
-            P = Parameters.from_file(folder / "parameters.json")
-            s = read_series(folder)
-            at = np.arange(FROM_STRAIN, s["strain"][-1] + 1e-9, 0.5)
-            rows = np.unique(np.searchsorted(s["strain"], at - 1e-9))
-            rows = rows[rows < len(s["strain"])]
-            n = len(P.particles.disks)
-            frames += [np.c_[[s[f"x_{i}"][j] for i in range(n)],
-                             [s[f"y_{i}"][j] for i in range(n)]] for j in rows]
-            shifts += list(s["shift"][rows])
-            radius = float(np.mean([d[2] for d in P.particles.disks]))
-        L = P.numerics.L
+        frames, shifts, L, radius = _configurations(name, a)
+        angles[name] = np.concatenate([bond_angles(c, L, L, sh)
+                                       for c, sh in zip(frames, shifts)])
         # out to 5 radii (the contact at 2 and the next shell), in the sheared frame
         reach = min(L / 2, 5 * radius)
         r_edges, t_edges = np.linspace(0, reach, 31), np.linspace(0, 2 * np.pi, 37)
@@ -435,6 +449,19 @@ def _pair_panel(names: list[str], a, plt) -> None:
     fig.subplots_adjust(left=0.03, right=0.86, wspace=0.45)
     fig.colorbar(mesh, ax=fig.axes, label=r"$g(r, \theta)$", shrink=0.8)
     fig.savefig(a.figures / "study_pair_distribution.png")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.6), dpi=120)
+    for name, x in angles.items():
+        ax.hist(np.degrees(x), bins=18, range=(0, 180), density=True, histtype="step",
+                lw=1.2, label=name.replace("phi0.3_", "").replace("_", " "))
+    ax.axhline(1 / 180, color="k", ls="--", lw=0.8, label="isotropic")
+    ax.set_xlabel("nearest-neighbour bond angle (degrees from the flow direction)")
+    ax.set_ylabel("density")
+    ax.set_xlim(0, 180)
+    ax.legend(fontsize=7, loc="upper center")
+    fig.tight_layout()
+    fig.savefig(a.figures / "study_bond_angles.png")
     plt.close(fig)
 
 
