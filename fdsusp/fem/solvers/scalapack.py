@@ -10,7 +10,8 @@ S has the sign structure of :mod:`fdsusp.fem.solvers.schur_factor`,
 so the bulk of the work is the Cholesky factor of the scaled A^ = -d A d (d = |diag A|^-1/2),
 which ScaLAPACK's ``p?potrf`` computes in its 2-D block-cyclic layout over a grid of the
 ranks. Each rank hands over its own contiguous rows of A (:meth:`ScalapackFactor.rows`), which
-ScaLAPACK's ``p?gemr2d`` moves into that layout. C and Z come from the bodies' coupling alone
+are, A being symmetric, its columns in ScaLAPACK's (Fortran) order; ``p?gemr2d`` moves them into
+that layout. C and Z come from the bodies' coupling alone
 and are small: every rank holds them, and the Schur complement of A,
 
     T = Z + c^T A^-1 c,   c = d C   (Y = A^-1 c by one distributed multi-right-hand-side solve),
@@ -126,8 +127,8 @@ class ScalapackFactor:
         comm: The communicator.
         iterations: Refinement steps at most.
         block: ScaLAPACK's block size.
-        grids: (the 2-D grid, the P x 1 one) of ``comm`` to use (kept: the caller frees
-            them); None: made here, freed by :meth:`destroy`.
+        grids: (the 2-D grid, the 1 x P one, a block of columns a rank) of ``comm`` to use
+            (kept: the caller frees them); None: made here, freed by :meth:`destroy`.
     """
 
     kind = "scalapack"
@@ -137,7 +138,7 @@ class ScalapackFactor:
         self.na, self.comm, self.iterations, self.block = na, comm, iterations, block
         self.lo, self.hi = self.rows(na, comm)
         self.own = grids is None
-        # the factor's grid, and P x 1 for the rows as handed over
+        # the factor's grid, and 1 x P for the rows as handed over (as columns)
         self.grid, self.column = grids or self.grids(comm)
         #: the refinement steps of each solve, as SchurFactor's
         self.steps: list[int] = []
@@ -146,8 +147,8 @@ class ScalapackFactor:
 
     @staticmethod
     def grids(comm) -> tuple[Grid, Grid]:
-        """The grids of a factor over ``comm``: the 2-D one and P x 1 (collective)."""
-        return Grid(comm), Grid(comm, comm.size)
+        """The grids of a factor over ``comm``: the 2-D one and 1 x P (collective)."""
+        return Grid(comm), Grid(comm, 1)
 
     @staticmethod
     def rows(na: int, comm) -> tuple[int, int]:
@@ -208,8 +209,9 @@ class ScalapackFactor:
         there (the same answer on every rank)."""
         na, lo, hi, g, d = self.na, self.lo, self.hi, self.grid, self.d
         self.dtype, nb = dtype, self.block
-        src = np.empty(self.A_rows.shape, dtype=dtype, order="F")
-        src[...] = self.A_rows                             # -d A d, in Fortran order
+        # -d A d: this rank's rows in C order are, in Fortran order, its columns lo:hi (A is
+        # symmetric), a block of columns of the 1 x P grid: no transposed copy
+        src = self.A_rows.astype(dtype)
         dp = d.astype(dtype)
         src *= -dp[lo:hi, None]
         src *= dp[None, :]
@@ -217,7 +219,7 @@ class ScalapackFactor:
         self.L = np.zeros((len(self.ri), len(ci)), dtype=dtype, order="F")
         self.desc = g.descriptor(na, na, nb, nb)
         block = -(-na // self.comm.size)
-        src_desc = self.column.descriptor(na, na, block, na)
+        src_desc = self.column.descriptor(na, na, na, block)
         gemr2d = getattr(g.lib, f"p{'s' if dtype == np.float32 else 'd'}gemr2d_")
         gemr2d(_ref(na), _ref(na), _p(src), _ref(1), _ref(1), src_desc,
                _p(self.L), _ref(1), _ref(1), self.desc, ctypes.byref(self.column.ctxt))
