@@ -267,15 +267,13 @@ def test_fluid_range_leaves_out_the_bodies():
     (c, a, b, phi), t = ELLIPSE, np.linspace(0, 2 * np.pi, 400, endpoint=False)
     R = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
     ring = (R @ np.array([a * np.cos(t), b * np.sin(t)])).T
-    inside = np.zeros(X.shape, dtype=bool)
+    # inside; near: within a polygon's chord of the curve, undecided (the fluid's value there)
+    inside, near = np.zeros(X.shape, dtype=bool), np.zeros(X.shape, dtype=bool)
     for cx in (c[0], c[0] + L):
         u, v = R.T @ np.array([(X - cx).ravel(), (Y - c[1]).ravel()])
-        inside |= ((u / a) ** 2 + (v / b) ** 2 < 1).reshape(X.shape)
-    # samples within a polygon's chord of the curve are undecided: give them the fluid's value
-    near = np.zeros(X.shape, dtype=bool)
-    for cx in (c[0], c[0] + L):
-        u, v = R.T @ np.array([(X - cx).ravel(), (Y - c[1]).ravel()])
-        near |= (abs((u / a) ** 2 + (v / b) ** 2 - 1) < 1e-3).reshape(X.shape)
+        q = ((u / a) ** 2 + (v / b) ** 2).reshape(X.shape)
+        inside |= q < 1
+        near |= abs(q - 1) < 1e-3
     values = np.where(inside & ~near, -26.0, fluid)
     shot = dict(values=values, L=L, H=H, centers=[c], radii=[a], shift=SHIFT,
                 outlines=ring[None])

@@ -273,13 +273,11 @@ def report(names: list[str], a) -> int:
         w.writerows(rows)
     print(f"{len(rows)} rows -> {a.csv}")
     got = {(r["case"], r["quantity"]): (float(r["mean"]), float(r["ci95"])) for r in rows}
-    for case, other in PAIRS:                  # a seed alone, where a pair asks for one
-        for name in (case, other):
-            if "/seed" in name and name.split("/")[0] in {r["case"] for r in rows}:
-                base, seed = name.split("/seed")
-                batches = int(next(r for r in rows if r["case"] == base
-                                   and r["quantity"] == "eta_r")["batches"])
-                got.update(seed_rows(a.root, base, int(seed), batches, a.strain))
+    batches = {r["case"]: int(r["batches"]) for r in rows if r["quantity"] == "eta_r"}
+    for name in {n for pair in PAIRS for n in pair if "/seed" in n}:   # a seed alone
+        base, seed = name.split("/seed")
+        if base in batches:
+            got.update(seed_rows(a.root, base, int(seed), batches[base], a.strain))
     diff = differences(got)
     path = a.csv.with_name(a.csv.stem + "_differences.csv")
     with open(path, "w", newline="") as f:

@@ -151,20 +151,20 @@ class ScalapackFactor:
         return Grid(comm), Grid(comm, 1)
 
     @staticmethod
-    def rows(na: int, comm) -> tuple[int, int]:
-        """The rows lo:hi of A on this rank: equal blocks, the last rank's the rest."""
+    def rows(na: int, comm, rank: int | None = None) -> tuple[int, int]:
+        """The rows lo:hi of A on this rank (or ``rank``): equal blocks, the last rank's the
+        rest."""
         block = -(-na // comm.size)
-        lo = min(comm.rank * block, na)
+        lo = min((comm.rank if rank is None else rank) * block, na)
         return lo, min(lo + block, na)
 
     def _gather(self, part: np.ndarray) -> np.ndarray:
         """The rows of all ranks, in order, on every rank (part: this rank's rows :meth:`rows`,
         float64), by one Allgatherv of the buffers."""
-        na, P = self.na, self.comm.size
         size = int(np.prod(part.shape[1:], dtype=int))
-        block = -(-na // P)
-        counts = [(min(r * block + block, na) - min(r * block, na)) * size for r in range(P)]
-        out = np.empty((na, *part.shape[1:]))
+        counts = [(hi - lo) * size for lo, hi in
+                  (self.rows(self.na, self.comm, r) for r in range(self.comm.size))]
+        out = np.empty((self.na, *part.shape[1:]))
         self.comm.Allgatherv([np.ascontiguousarray(part, dtype=float), MPI.DOUBLE],
                              [out, (counts, np.cumsum([0] + counts[:-1])), MPI.DOUBLE])
         return out
