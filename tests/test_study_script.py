@@ -3,6 +3,7 @@ done, a larger --strain takes the finished seeds further, and the report holds e
 ensemble rows."""
 
 import csv
+import importlib
 import importlib.util
 
 import pytest
@@ -118,3 +119,30 @@ def test_a_study_of_another_commit_refused(tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err
     assert "0123abc" in err and "--any-commit" in err and "--root" in err
     assert not (root / "tiny").exists()
+
+
+def test_every_case_reaches_the_demo_as_written():
+    """Each case's options, as run, parse in demos/many_particles.py into the case's own
+    parameters (a case whose option the demo dropped or read otherwise would run another
+    study than the one written down)."""
+    import sys
+
+    S = study()
+    sys.path.insert(0, str(S.DEMO.parent))
+    try:
+        demo = importlib.import_module("many_particles")
+    finally:
+        sys.path.pop(0)
+    for name, c in S.CASES.items():
+        P, a = demo.arguments(S.options(c) + ["--seeds", *map(str, c["seeds"])])
+        f = P.fluid
+        assert (a.disks, a.phi, P.numerics.n, a.seeds) == (c["disks"], c["phi"], c["n"],
+                                                           c["seeds"]), name
+        assert P.numerics.L == pytest.approx(c["side"], rel=1e-12), name
+        assert f.newtonian == (c["we"] is None) and f.law == ("oldroyd_b" if c["law"] ==
+                                                               "newtonian" else c["law"]), name
+        if c["we"] is not None:
+            assert f.we == c["we"], name
+        assert f.formulation == (c["formulation"] or "stress"), name
+        if c["dt"] is not None:
+            assert P.numerics.dt == c["dt"], name

@@ -39,12 +39,13 @@ COMMON = ["--write-every", "100"]
 
 def case(disks: int, phi: float, we: float | None = 1.0, n: int = 50, side: float = 1.0,
          dt: float | None = None, seeds: list[int] = SEEDS, law: str | None = None,
-         law_params: str | None = None) -> dict:
+         law_params: str | None = None, formulation: str | None = None) -> dict:
     """A case of the study: ``we`` None for the Newtonian fluid, ``law`` and ``law_params``
-    (``NAME=VALUE``) for another law than Oldroyd-B, ``dt`` None for the demo's default."""
+    (``NAME=VALUE``) for another law than Oldroyd-B, ``dt`` and ``formulation`` None for the
+    demo's defaults."""
     return {"disks": disks, "phi": phi, "we": we, "n": n, "side": side, "dt": dt,
             "seeds": seeds, "law": law or ("oldroyd_b" if we else "newtonian"),
-            "law_params": law_params}
+            "law_params": law_params, "formulation": formulation}
 
 
 #: The cases in the order they run (the issue's: the phi = 0.3 fluids, then the phi
@@ -54,7 +55,9 @@ CASES: dict[str, dict] = {
     "phi0.3_newtonian": case(24, 0.3, None),
     "phi0.3_We0.5": case(24, 0.3, 0.5),
     "phi0.3_giesekus_We1": case(24, 0.3, law="giesekus", law_params="alpha=0.2"),
-    "phi0.3_We2": case(24, 0.3, 2.0),
+    # We 2 in the log-conformation formulation: in the conformation one (the default), seeds
+    # 1 and 2 blew up at strain 13.0 and 15.1 (docs/studies/many_disk_study.md)
+    "phi0.3_We2_log": case(24, 0.3, 2.0, formulation="log"),
     "phi0.2_We1": case(16, 0.2),
     "phi0.2_newtonian": case(16, 0.2, None),
     "phi0.1_We1": case(8, 0.1),
@@ -70,7 +73,7 @@ CASES: dict[str, dict] = {
 #: The differences the answers need: (case, the case it is set against); "CASE/seedS" is seed
 #: S of CASE alone (the mesh check sets one seed at n = 100 against the same seed at n = 50).
 PAIRS = [("phi0.3_We0.5", "phi0.3_newtonian"), ("phi0.3_We1", "phi0.3_newtonian"),
-         ("phi0.3_We1", "phi0.3_We0.5"), ("phi0.3_We2", "phi0.3_We1"),
+         ("phi0.3_We1", "phi0.3_We0.5"), ("phi0.3_We2_log", "phi0.3_We1"),
          ("phi0.3_giesekus_We1", "phi0.3_We1"), ("phi0.2_We1", "phi0.2_newtonian"),
          ("phi0.1_We1", "phi0.1_newtonian"), ("phi0.3_We1", "phi0.2_We1"),
          ("phi0.2_We1", "phi0.1_We1"), ("phi0.3_newtonian", "phi0.2_newtonian"),
@@ -87,9 +90,11 @@ def options(c: dict) -> list[str]:
     if c["law"] not in ("oldroyd_b", "newtonian"):
         out += ["--law", c["law"], "--law-param", c["law_params"]]
     if c["side"] != 1.0:
-        out += ["--side", f"{c['side']:.12g}"]
+        out += ["--side", repr(c["side"])]
     if c["dt"] is not None:
         out += ["--dt", repr(c["dt"])]
+    if c["formulation"] is not None:
+        out += ["--formulation", c["formulation"]]
     return out + COMMON
 
 
