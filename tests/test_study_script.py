@@ -5,7 +5,9 @@ ensemble rows."""
 import csv
 import importlib
 import importlib.util
+import math
 
+import numpy as np
 import pytest
 from support import ROOT, table
 
@@ -69,6 +71,33 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     assert abs(e["mean"]) > 1e-6                          # the pairs do repel
     assert float(direct["mean"]) == pytest.approx(e["mean"], rel=1e-12, abs=1e-15)
     assert float(direct["ci95"]) == pytest.approx(e["ci"], rel=1e-12, abs=1e-15)
+    # the bond fractions: each seed's nearest neighbours found by hand over the 3 x 3 images
+    # (j + (m shift + k L, m H)) at the window's strains every 0.5, counted in the ranges
+    fractions = {q: [] for q in S.BONDS}
+    for seed in (1, 2):
+        head, t = table(root / "tiny" / f"seed{seed}")
+        col = {h: t[:, i] for i, h in enumerate(head)}
+        rows = [int(np.argmin(abs(col["strain"] - x))) for x in (0.4, 0.9, 1.4)]
+        per = {q: [] for q in S.BONDS}
+        for r in rows:
+            c = [(col[f"x_{i}"][r], col[f"y_{i}"][r]) for i in range(4)]
+            angles = []
+            for i in range(4):
+                best = min((math.hypot(*b), b) for j in range(4) if j != i
+                           for m in (-1, 0, 1) for k in (-1, 0, 1)
+                           for b in [(c[j][0] + m * col["shift"][r] + k - c[i][0],
+                                      c[j][1] + m - c[i][1])])[1]
+                angles.append(math.degrees(math.atan2(best[1], best[0])) % 180)
+            for q, ranges in S.BONDS.items():
+                per[q].append(np.mean([any(lo <= x < hi for lo, hi in ranges)
+                                       for x in angles]))
+        for q in S.BONDS:
+            fractions[q].append(np.array(per[q]))
+    for q in S.BONDS:
+        (row,) = [r for r in got if r["quantity"] == q]
+        e = ensemble(fractions[q], 3)                  # 3 configurations: 3 batches
+        assert float(row["mean"]) == pytest.approx(e["mean"], rel=1e-12, abs=1e-15), q
+        assert float(row["ci95"]) == pytest.approx(e["ci"], rel=1e-12, abs=1e-15), q
     for png in ("study_rheology.png", "study_shift_factor.png"):
         assert (tmp_path / "figures" / png).read_bytes()[:4] == b"\x89PNG", png
 

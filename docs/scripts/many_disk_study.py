@@ -80,7 +80,16 @@ PAIRS = [("phi0.3_We0.5", "phi0.3_newtonian"), ("phi0.3_We1", "phi0.3_newtonian"
          ("phi0.2_newtonian", "phi0.1_newtonian"), ("phi0.3_We1_side1.41", "phi0.3_We1"),
          ("phi0.3_We1_n100", "phi0.3_We1/seed1")]
 #: The quantities compared.
-COMPARED = ("eta_r", "psi1_r", "N1", "chain_fraction", "eta_r_direct")
+COMPARED = ("eta_r", "psi1_r", "N1", "chain_fraction", "flow_bonds", "compression_bonds",
+            "eta_r_direct")
+#: The six unequal disks of the paper's section 4.3 (phi 0.296), this code's runs in the
+#: balanced frame: the means over strain 5-10 of one run each, by We (docs/studies/
+#: many_disks.md, "The unequal disks in the balanced frame").
+SIX_DISKS = {0.5: {"eta_r": 2.225, "psi1_r": 1.914}, 1.0: {"eta_r": 2.364, "psi1_r": 2.361}}
+#: The Giesekus fluid (alpha 0.2, eta_p / eta0 = 0.5) alone at We 1: eta / eta0 and
+#: Psi1 / Psi1,0 of its steady shear (Bird, Armstrong & Hassager 1987, section 4.5; the law
+#: is tested against it in tests/test_laws.py).
+GIESEKUS_ALONE = {"eta_r": 0.8696, "psi1_r": 0.6153}
 
 
 def options(c: dict) -> list[str]:
@@ -215,6 +224,34 @@ def direct_rows(name: str, folder: Path, batches: int, to: float) -> list[dict]:
     return out
 
 
+#: The bond angles counted (degrees from the flow direction, a bond and its reverse alike):
+#: along the flow, and about the compressional axis (135 degrees); isotropic: 2/9 and 5/18.
+BONDS = {"flow_bonds": ((0, 20), (160, 180)), "compression_bonds": ((110, 160),)}
+
+
+def bond_rows(name: str, a, batches: int) -> list[dict]:
+    """The fractions of the nearest-neighbour bonds in the angle ranges of :data:`BONDS`, as
+    the demo's ensemble rows: each seed's series of its configurations' fractions (every
+    strain 0.5 of the window, one bond a disk), the mean across the seeds and the two 95 %
+    half-widths (with as many batches as configurations, if fewer than ``batches``)."""
+    import numpy as np
+
+    from fdsusp.post.intervals import ensemble
+    from fdsusp.post.microstructure import bond_angles
+
+    c, series = CASES[name], {q: [] for q in BONDS}
+    for seed in c["seeds"]:
+        frames, shifts, L, _ = _configurations(name, a, [seed])
+        theta = np.degrees([bond_angles(x, L, L, sh) for x, sh in zip(frames, shifts)])
+        for q, ranges in BONDS.items():
+            inside = sum((theta >= lo) & (theta < hi) for lo, hi in ranges)
+            series[q].append(inside.mean(axis=1))
+    b = min(batches, min(map(len, series["flow_bonds"])))   # a short window: fewer batches
+    return [{"quantity": q, "mean": (e := ensemble(x, b))["mean"], "ci95": e["ci"],
+             "ci95_batch": e["ci_batch"], "batches": b,
+             "seeds": " ".join(map(str, c["seeds"]))} for q, x in series.items()]
+
+
 def seed_rows(root: Path, name: str, seed: int, batches: int, to: float) -> dict:
     """{(CASE/seedS, quantity): (mean, 95 % half-width from its batch means)} of one seed's
     eta_r, Psi1r and N1 over the window (N1 / (eta0 rate) at rate 1, eta0 = 1)."""
@@ -251,10 +288,11 @@ def differences(got: dict, pairs: list[tuple[str, str]] = PAIRS) -> list[dict]:
 
 def report(names: list[str], a) -> int:
     """The study's table (``--csv``) from the cases whose seeds are all done: each case's
-    ensemble.csv rows (mean, 95 % half-widths across the seeds and from the batch means)
-    and the repulsion's direct part (:func:`direct_rows`), with the case's parameters and
-    strain window; the differences of :data:`PAIRS` beside it (``*_differences.csv``,
-    :func:`differences`); then the figures (:func:`figures`) into ``--figures``."""
+    ensemble.csv rows (mean, 95 % half-widths across the seeds and from the batch means),
+    the repulsion's direct part (:func:`direct_rows`) and the bond fractions
+    (:func:`bond_rows`), with the case's parameters and strain window; the differences of
+    :data:`PAIRS` beside it (``*_differences.csv``, :func:`differences`); then the figures
+    (:func:`figures`) into ``--figures``."""
     rows = []
     for name in names:
         if not _done(name, a):
@@ -268,7 +306,8 @@ def report(names: list[str], a) -> int:
             table = list(csv.DictReader(f))
         batches = int(next(r for r in table if r["quantity"] == "eta_r")["batches"])
         rows += [{**meta, **r}
-                 for r in table + direct_rows(name, a.root / name, batches, a.strain)]
+                 for r in table + direct_rows(name, a.root / name, batches, a.strain)
+                 + bond_rows(name, a, batches)]
     if not rows:
         print("no case done: no table written")
         return 1
@@ -300,7 +339,9 @@ def figures(rows: list[dict], a) -> None:
     """study_rheology.png: eta_r and Psi1r with their 95 % intervals against We at phi 0.3
     and against phi at We 1, beside the one-disk regular array at the same phi (the steady
     sweep, docs/steady_n50.csv, interpolated linearly in phi) and the 2-D Einstein line
-    1 + 2 phi; study_shift_factor.png: Psi1r / eta_r^2 against 1 / (1 + 2 phi);
+    1 + 2 phi, and the six disks of section 4.3 (:data:`SIX_DISKS`); study_shift_factor.png:
+    Psi1r / eta_r^2 against 1 / (1 + 2 phi), each We (a little apart) beside the one disk
+    and the paper's SOF limit;
     study_pair_distribution.png and study_bond_angles.png: g(r, theta) and the
     nearest-neighbour bond angles of each phi = 0.3 fluid."""
     import matplotlib
@@ -326,7 +367,11 @@ def figures(rows: list[dict], a) -> None:
         for c in cases:
             if CASES[c]["law"] == "giesekus" and (c, q) in got:
                 ax[j, 0].errorbar([CASES[c]["we"]], [got[(c, q)][0]], [got[(c, q)][1]],
-                                  fmt="s", capsize=3, label="Giesekus 0.2")
+                                  fmt="s", capsize=3, label="24 random disks, Giesekus 0.2")
+                ax[j, 0].plot([CASES[c]["we"]], [GIESEKUS_ALONE[q]], "s", mfc="none",
+                              color="C1", label="Giesekus 0.2 fluid alone")
+        ax[j, 0].plot(list(SIX_DISKS), [v[q] for v in SIX_DISKS.values()], "D", mfc="none",
+                      color="C2", label="six disks (4.3), one run each")
         we = sorted(w for w in array if w > 0)
         ax[j, 0].plot(we, [np.interp(0.3, *array[w][q]) for w in we], "k-", lw=0.8,
                       label="one disk, regular array")
@@ -359,17 +404,22 @@ def figures(rows: list[dict], a) -> None:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+    wes = sorted({CASES[c]["we"] for c in cases if CASES[c]["law"] == "oldroyd_b"})
     for c in sorted(cases):
-        if CASES[c]["we"] == 1.0 and CASES[c]["law"] == "oldroyd_b" and (c, "psi1_r") in got:
+        if CASES[c]["law"] == "oldroyd_b" and CASES[c]["side"] == 1.0 and CASES[c]["n"] == 50:
             (e, de), (p, dp) = got[(c, "eta_r")], got[(c, "psi1_r")]
             y = p / e**2
             dy = y * np.hypot(dp / p, 2 * de / e)           # the two intervals, combined
-            ax.errorbar([1 / (1 + 2 * CASES[c]["phi"])], [y], [dy], fmt="o", capsize=3,
-                        color="C0")
+            k = wes.index(CASES[c]["we"])
+            ax.errorbar([1 / (1 + 2 * CASES[c]["phi"]) + 0.006 * (k - 1)], [y], [dy],
+                        fmt="o", capsize=3, color=f"C{k}")
+    for k, we in enumerate(wes):
+        ax.plot([], [], "o", color=f"C{k}", label=f"random disks, We {we:g}")
     phi, e = array[1.0]["eta_r"]
     ax.plot(1 / (1 + 2 * phi), array[1.0]["psi1_r"][1] / e**2, "k-", lw=0.8,
             label="one disk, regular array, We 1")
-    ax.plot([], [], "o", color="C0", label="random disks, We 1")
+    x = np.array([1 / (1 + 2 * 0.4), 1.0])
+    ax.plot(x, x, ":", color="gray", label=r"$1/(1 + 2\phi)$ (the paper's SOF limit)")
     ax.set_xlabel(r"$1/(1 + 2\phi)$")
     ax.set_ylabel(r"$\Psi_{1r} / \eta_r^2$")
     ax.grid(alpha=0.3)
@@ -377,8 +427,10 @@ def figures(rows: list[dict], a) -> None:
     fig.tight_layout()
     fig.savefig(a.figures / "study_shift_factor.png")
     plt.close(fig)
-    _pair_panel(sorted(c for c in cases if CASES[c]["phi"] == 0.3 and CASES[c]["disks"] == 24
-                       and CASES[c]["n"] == 50), a, plt)
+    _pair_panel(sorted((c for c in cases if CASES[c]["phi"] == 0.3 and CASES[c]["disks"] == 24
+                        and CASES[c]["n"] == 50),
+                       key=lambda c: (CASES[c]["law"] == "giesekus", CASES[c]["we"] or 0.0)),
+                a, plt)
 
 
 def _regular_array() -> dict[float, dict[str, tuple]]:
@@ -398,16 +450,17 @@ def _regular_array() -> dict[float, dict[str, tuple]]:
             for we, d in points.items()}
 
 
-def _configurations(name: str, a) -> tuple[list, list, float, float]:
-    """(frames, shifts, L, mean radius) of a case's seeds: the centres every strain 0.5 of
-    the window."""
+def _configurations(name: str, a, seeds: list[int] | None = None
+                    ) -> tuple[list, list, float, float]:
+    """(frames, shifts, L, mean radius) of a case's seeds (default all): the centres every
+    strain 0.5 of the window."""
     import numpy as np
 
     from fdsusp.parameters import Parameters
     from fdsusp.post.plots import read_series
 
     frames, shifts = [], []
-    for seed in CASES[name]["seeds"]:
+    for seed in seeds or CASES[name]["seeds"]:
         folder = a.root / name / f"seed{seed}"
         P = Parameters.from_file(folder / "parameters.json")
         s = read_series(folder)
@@ -424,7 +477,7 @@ def _configurations(name: str, a) -> tuple[list, list, float, float]:
 
 def _pair_panel(names: list[str], a, plt) -> None:
     """study_pair_distribution.png: g(r, theta) in the sheared frame of each case's seeds,
-    from their configurations every strain 0.5 of the window, out to 5 radii a;
+    from their configurations every strain 0.5 of the window, out to 4 radii a;
     study_bond_angles.png: the distributions of their nearest-neighbour bond angles."""
     import numpy as np
 
@@ -432,25 +485,26 @@ def _pair_panel(names: list[str], a, plt) -> None:
 
     if not names:
         return
-    fig = plt.figure(figsize=(3.0 * len(names) + 1.2, 3.4), dpi=120)
+    fig = plt.figure(figsize=(2.6 * len(names) + 1.0, 3.2), dpi=120)
     angles = {}
     for k, name in enumerate(names):
         frames, shifts, L, radius = _configurations(name, a)
         angles[name] = np.concatenate([bond_angles(c, L, L, sh)
                                        for c, sh in zip(frames, shifts)])
-        # out to 5 radii (the contact at 2 and the next shell), in the sheared frame
-        reach = min(L / 2, 5 * radius)
-        r_edges, t_edges = np.linspace(0, reach, 31), np.linspace(0, 2 * np.pi, 37)
+        # out to 4 radii (the contact at 2 and the next shell), in the sheared frame
+        reach = min(L / 2, 4 * radius)
+        r_edges, t_edges = np.linspace(0, reach, 21), np.linspace(0, 2 * np.pi, 37)
         g = pair_distribution(frames, L, L, shifts, r_edges, t_edges)
         ax = fig.add_subplot(1, len(names), k + 1, projection="polar")
         ax.grid(False)
         mesh = ax.pcolormesh(t_edges, r_edges / radius, g, cmap="viridis", shading="flat",
-                             vmin=0, vmax=4)
+                             vmin=0, vmax=6)
         ax.set_title(name.replace("phi0.3_", "").replace("_", " "), fontsize=9, pad=12)
         ax.set_thetagrids([0, 90, 180, 270], fontsize=7)
         ax.set_rgrids([2, 4], labels=["2a", "4a"], fontsize=6, color="white", angle=60)
-    fig.subplots_adjust(left=0.03, right=0.86, wspace=0.45)
-    fig.colorbar(mesh, ax=fig.axes, label=r"$g(r, \theta)$", shrink=0.8)
+    fig.subplots_adjust(left=0.03, right=0.9, wspace=0.35)
+    fig.colorbar(mesh, ax=fig.axes, label=r"$g(r, \theta)$", shrink=0.8, fraction=0.02,
+                 pad=0.04)
     fig.savefig(a.figures / "study_pair_distribution.png")
     plt.close(fig)
 
