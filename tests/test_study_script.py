@@ -175,3 +175,35 @@ def test_every_case_reaches_the_demo_as_written():
         assert f.formulation == (c["formulation"] or "stress"), name
         if c["dt"] is not None:
             assert P.numerics.dt == c["dt"], name
+
+
+@pytest.mark.serial
+def test_a_stopped_study_stops_its_case(tmp_path, monkeypatch):
+    """SIGTERM to the study while a case runs reaches the case (it was left running, an
+    orphan, before): the study returns 5 once the case has stopped after its step under
+    way, the seed's checkpoint is there, and a rerun takes the seed on to the end."""
+    import os
+    import signal
+    import threading
+    import time
+
+    S = study()
+    monkeypatch.setattr(S, "CASES", {"tiny": S.case(4, 0.2, n=10, dt=0.02, seeds=[1])})
+    monkeypatch.setattr(S, "COMMON", TINY)
+    monkeypatch.setattr(S, "FROM_STRAIN", 0.4)
+    root = tmp_path / "study"
+    series = root / "tiny" / "seed1" / "timeseries.csv"
+
+    def stop_when_running():
+        while not (series.is_file() and len(series.read_text().splitlines()) > 3):
+            time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=stop_when_running, daemon=True).start()
+    assert S.main(["run", "--root", str(root), "--strain", "20"]) == 5
+    head, t = table(root / "tiny" / "seed1")
+    stopped = t[-1, head.index("strain")]
+    assert 0 < stopped < 1 and (root / "tiny" / "seed1" / "checkpoint").exists()
+    assert S.main(["run", "--root", str(root), "--strain", "1"]) == 0
+    head, t = table(root / "tiny" / "seed1")
+    assert t[-1, head.index("strain")] == pytest.approx(1.0)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -150,8 +151,19 @@ def same_code(a) -> str | None:
     return None
 
 
+def _wait(p: subprocess.Popen) -> int:
+    """p's exit code; a SIGTERM to this process meanwhile is passed on to p (which stops
+    after its step under way, as at Ctrl-C, which the terminal sends to both)."""
+    old = signal.signal(signal.SIGTERM, lambda signum, frame: p.send_signal(signum))
+    try:
+        return p.wait()
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 def run(names: list[str], a) -> int:
-    """Run the cases named, one after the other; the worst exit code (5 stops at once)."""
+    """Run the cases named, one after the other; the worst exit code (5, a case stopped by
+    a signal, stops the study: SIGTERM or Ctrl-C stops it after the step under way)."""
     why = same_code(a)
     if why is not None:
         print(f"many_disk_study.py: error: {why}", file=sys.stderr)
@@ -166,7 +178,7 @@ def run(names: list[str], a) -> int:
                "--from-strain", f"{FROM_STRAIN:g}", "--no-progress", "--output", str(out)]
         print(f"{name}: {' '.join(cmd[1:])}", flush=True)
         with open(a.root / f"{name}.log", "a") as log:
-            code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode
+            code = _wait(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT))
         print(f"{name}: exit {code} (log {a.root / name}.log)", flush=True)
         if code == 5:                                  # stopped by a signal: stop the study
             return code
