@@ -18,7 +18,7 @@ The kernels, each timed on its own with the solvers' own code:
   of its single precision Cholesky (na^3 / 3 + na^2 nb);
 - ``refine``: seconds per m^2 of one refinement step of ``SchurFactor.solve``;
 - ``ps``: ``ScalapackFactor`` on one and two ranks (``--scalapack-child`` under mpirun):
-  its single-precision Cholesky (p?potrf), the solve for Y (nb right-hand sides), the rest
+  its single-precision Cholesky (p?potrf), the solve for W (nb right-hand sides), the rest
   of the factor, and a refined solve with its solves of one right-hand side;
 - the mesh parts, from whole steps of small calibration runs: the two K0 solves of each
   solve (per n^2 log n), the DG update (per n^2), the rest of the step (per n^2 and per
@@ -285,7 +285,7 @@ def coefficients(samples: dict) -> dict:
 
 def scalapack_coefficients(runs: list[dict]) -> dict:
     """ScaLAPACK's coefficients from :func:`scalapack_kernels` on one rank: seconds per flop
-    of p?potrf (na^3 / 3, least squares) and of the solve for Y (2 na^2 nb), the rest of
+    of p?potrf (na^3 / 3, least squares) and of the solve for W (na^2 nb), the rest of
     the factor (the rows to single precision and to the grid, T) per na^2, a solve with one
     right-hand side per na^2 and the rest of a refinement step (S x from the rows) per m^2,
     these at the largest size timed; and, for the record, p?potrf's seconds per flop of a
@@ -298,11 +298,11 @@ def scalapack_coefficients(runs: list[dict]) -> dict:
         return float(f @ np.array([x[key] for x in xs]) / (f @ f))
 
     out = {"potrf": fit(one, "potrf", lambda x: x["na"] ** 3 / 3),
-           "Y": fit(one, "Y", lambda x: 2 * x["na"] ** 2 * x["nb"])}
+           "W": fit(one, "W", lambda x: x["na"] ** 2 * x["nb"])}
     two = [x for x in runs if x["ranks"] == 2]
     if two:
         out["potrf_2"] = fit(two, "potrf", lambda x: x["na"] ** 3 / 6)
-    out["rest"] = (big["factor"] - big["potrf"] - big["Y"]) / big["na"] ** 2
+    out["rest"] = (big["factor"] - big["potrf"] - big["W"]) / big["na"] ** 2
     out["rhs1"] = big["rhs1"] / big["na"] ** 2
     out["apply"] = (big["solve"] / (1 + big["steps"]) - big["rhs1"]) / big["m"] ** 2
     return out
@@ -349,9 +349,9 @@ def lookup_per_entry(coef: dict, n: int) -> float:
 
 def scalapack_kernels(sizes: list[int], repeat: int = 2) -> list[dict]:
     """ScalapackFactor (single precision) on this communicator, by part, the slowest rank's:
-    the whole factor, its Cholesky (p?potrf), its solve for Y (p?potrs, nb right-hand
+    the whole factor, its Cholesky (p?potrf), its solve for W (p?trsm, nb right-hand
     sides), one refined solve and its solves with one right-hand side (the model's c_ps,
-    c_Y, c_g, c_pr and c_pa)."""
+    c_W, c_g, c_pr and c_pa)."""
     from mpi4py import MPI
 
     comm = MPI.COMM_WORLD
@@ -371,7 +371,7 @@ def scalapack_kernels(sizes: list[int], repeat: int = 2) -> list[dict]:
         for other in runs:
             if other[0] is not F:
                 other[0].destroy()
-        part = {k: clock[k] for k in ("potrf", "Y")}
+        part = {k: clock[k] for k in ("potrf", "W")}
         F.solve(r)
         for k in clock:
             clock[k] = 0.0
@@ -387,15 +387,15 @@ def scalapack_kernels(sizes: list[int], repeat: int = 2) -> list[dict]:
 
 
 def scalapack_factor(S: np.ndarray, na: int, comm):
-    """(ScalapackFactor of S, the seconds it took, the seconds of its parts: "potrf", "Y"
+    """(ScalapackFactor of S, the seconds it took, the seconds of its parts: "potrf", "W"
     (the solve with the nb right-hand sides), "rhs1" (solves with one)), each rank setting
     its own rows."""
     from fdsusp.fem.solvers.scalapack import ScalapackFactor
 
-    clock = {"potrf": 0.0, "Y": 0.0, "rhs1": 0.0}
+    clock = {"potrf": 0.0, "W": 0.0, "rhs1": 0.0}
     t0 = time.perf_counter()
     F = ScalapackFactor(na, comm)
-    call, columns = F._call, F._solve_columns
+    call, columns = F._call, F._triangular
 
     def timed_call(name, *args):
         t = time.perf_counter()
@@ -404,13 +404,13 @@ def scalapack_factor(S: np.ndarray, na: int, comm):
             clock["potrf"] += time.perf_counter() - t
         return info
 
-    def timed_columns(R):
+    def timed_columns(R, trans=False):
         t = time.perf_counter()
-        X = columns(R)
-        clock["rhs1" if R.ndim == 1 else "Y"] += time.perf_counter() - t
+        X = columns(R, trans)
+        clock["rhs1" if R.ndim == 1 else "W"] += time.perf_counter() - t
         return X
 
-    F._call, F._solve_columns = timed_call, timed_columns
+    F._call, F._triangular = timed_call, timed_columns
     F.factor(S[F.lo:F.hi, :na].copy(), S[:na, na:].copy(), S[na:, na:].copy())
     return F, time.perf_counter() - t0, clock
 
@@ -612,14 +612,14 @@ def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
     of X and two blocks of its rows (OpenMPI 4.1's ring: 8 na^2 (1 + 2 / P); 1.36-1.62 X
     measured at 3-5 ranks, 1.45 X at 2), into the rank's rows of A (8 na^2 / P), while the previous
     step's factor (its rows of A in double and its block of the single factor: 12 na^2 / P)
-    is still held; the small blocks C, c, Y (and T)."""
+    is still held; the small blocks C, W (and T)."""
     n, m, na, nb, u, R = c["n"], c["m"], c["na"], c["nb"], c["u"], c["R"]
     tables = 8.0 * (16 * n * (2 * n + 1) ** 2 + 2 * (2 * n + 1) ** 2 * R)
     if P == 1:
         dense = gu_bytes(u, height) + 8 * m * m + 4 * na * na + 8 * na * nb + 8 * m * R
     else:
         dense = (gu_bytes(u, height, P) + 8 * na * na * (2 + 2 / P) + 20 * na * na / P
-                 + 8 * (3 * na * nb + nb * nb) + 8 * m * R)
+                 + 8 * (2 * na * nb + nb * nb) + 8 * m * R)
     return tables + dense, tables
 
 
@@ -647,11 +647,11 @@ def predict(c: dict, k: int, P: int, K: dict, net: dict) -> dict:
                 + co["symmetrise"] * na * na * (1 + (P - 1) / P)
                 + alpha * lg + beta * 8 * na * na * (P - 1) / P)
         blocks = na / 64                                         # ScaLAPACK's block size
-        factor = ((ps["potrf"] * na ** 3 / 3 + ps["Y"] * 2 * na * na * nb
+        factor = ((ps["potrf"] * na ** 3 / 3 + ps["W"] * na * na * nb
                    + ps["rest"] * na * na) / P
                   + beta * 4 * na * na * (1 + lg / 4) / np.sqrt(P) + alpha * blocks * (6 + lg)
                   + beta * 4 * na * na / P + alpha * (P - 1)     # gemr2d: rows to the grid
-                  + 2 * alpha * blocks * (1 + lg) + beta * 16 * na * nb + alpha * lg)   # Y
+                  + 2 * alpha * blocks * (1 + lg) + beta * 16 * na * nb + alpha * lg)   # W
         step = ((ps["rhs1"] * na * na + ps["apply"] * m * m) / P
                 + 2 * alpha * blocks * (1 + lg)                  # two triangular solves
                 + 2 * alpha * lg + beta * 8 * (2 * na + m))       # y summed, S x gathered
@@ -864,7 +864,7 @@ def measure(a) -> dict:
         M["ps_runs"] += res
         for p in res:
             print(f"  ScaLAPACK on {ranks} rank(s), m {p['m']} ({p['kind']}): factor "
-                  f"{p['factor']:.4f} s (pspotrf {p['potrf']:.4f} s, Y {p['Y']:.4f} s), a "
+                  f"{p['factor']:.4f} s (pspotrf {p['potrf']:.4f} s, W {p['W']:.4f} s), a "
                   f"refined solve {p['solve']:.4f} s ({p['steps']} steps; one right-hand "
                   f"side {p['rhs1']:.5f} s)", flush=True)
     spec = {"phi": a.phi, "seed": a.seed, "steps": a.steps}

@@ -14,11 +14,12 @@ are, A being symmetric, its columns in ScaLAPACK's (Fortran) order; ``p?gemr2d``
 that layout. C and Z come from the bodies' coupling alone
 and are small: every rank holds them, and the Schur complement of A,
 
-    T = Z + c^T A^-1 c,   c = d C   (Y = A^-1 c by one distributed multi-right-hand-side solve),
+    T = Z + W^T W,   W = L^-1 c,   c = d C,   A^ = L L^T
 
-is factored on every rank. A solve then is one distributed solve with A^:
+(W by one distributed triangular solve with the nb right-hand sides), is factored on every
+rank. A solve then is two distributed triangular solves with one right-hand side:
 
-    y = A^-1 (d r_a),   x_b = T^-1 (r_b + c^T y),   x_a = -d (y - Y x_b).
+    z = L^-1 (d r_a),   x_b = T^-1 (r_b + W^T z),   x_a = -d L^-T (z - W x_b).
 
 Each solve is refined against S in double (S x from each rank's rows of A) to the bound of
 :class:`fdsusp.fem.solvers.schur_factor.SchurFactor`; where single precision does not reach it,
@@ -229,18 +230,17 @@ class ScalapackFactor:
             return False
         self.kind = "scalapack" if dtype == np.float32 else "scalapack_double"
         if self.nb:
-            self.c = d[:, None] * self.C
-            self.Y = self._solve_columns(self.c)
-            T = self.Z + self.c.T @ self.Y
+            self.W = self._triangular(d[:, None] * self.C)
+            T = self.Z + self.W.T @ self.W
             try:
                 self.T = ("cho", sla.cho_factor(T, lower=True))
             except np.linalg.LinAlgError:
                 self.T = ("lu", sla.lu_factor(T))
         return True
 
-    def _solve_columns(self, R: np.ndarray) -> np.ndarray:
-        """A^-1 R on every rank (R (na, k) or (na,) on every rank), by one distributed
-        solve in the factors' precision."""
+    def _triangular(self, R: np.ndarray, trans: bool = False) -> np.ndarray:
+        """L^-1 R, or L^-T R, on every rank (R (na, k) or (na,) on every rank), by one
+        distributed triangular solve (``p?trsm``) in the factors' precision."""
         na, g, nb = self.na, self.grid, self.block
         R2 = R.reshape(na, -1)
         k = R2.shape[1]
@@ -249,9 +249,11 @@ class ScalapackFactor:
         if not X.size:                                  # ScaLAPACK reads the first entry
             X = np.zeros((max(1, len(self.ri)), max(1, len(cj))), dtype=self.dtype, order="F")
         desc = g.descriptor(na, k, nb, nb)
-        info = self._call("potrs", b"L", _ref(na), _ref(k), _p(self.L), _ref(1), _ref(1),
-                          self.desc, _p(X), _ref(1), _ref(1), desc)
-        assert info == 0, f"p?potrs: {info}"
+        one = np.ones(1, dtype=self.dtype)
+        trsm = getattr(g.lib, f"p{'s' if self.dtype == np.float32 else 'd'}trsm_")
+        trsm(b"L", b"L", b"T" if trans else b"N", b"N", _ref(na), _ref(k), _p(one),
+             _p(self.L), _ref(1), _ref(1), self.desc, _p(X), _ref(1), _ref(1), desc,
+             *[ctypes.c_size_t(1)] * 4)                  # the four characters' lengths
         out = np.zeros((na, k))
         out[np.ix_(self.ri, cj)] = X[:len(self.ri), :len(cj)]
         self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)   # one rank holds each entry
@@ -285,14 +287,14 @@ class ScalapackFactor:
     def _approx(self, r: np.ndarray) -> np.ndarray:
         """S^-1 r through the factors."""
         na, d = self.na, self.d
-        y = self._solve_columns(d * r[:na])
+        z = self._triangular(d * r[:na])
         x = np.empty(len(r))
         if self.nb:
             how, f = self.T
-            rhs = r[na:] + self.c.T @ y
+            rhs = r[na:] + self.W.T @ z
             x[na:] = sla.cho_solve(f, rhs) if how == "cho" else sla.lu_solve(f, rhs)
-            y -= self.Y @ x[na:]
-        x[:na] = -d * y
+            z -= self.W @ x[na:]
+        x[:na] = -d * self._triangular(z, trans=True)
         return x
 
     def destroy(self) -> None:
