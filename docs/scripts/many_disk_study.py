@@ -26,7 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "demos" / "many_particles.py"
 
-# Parameters: disks of radius 0.063 (about 3 cells at n = 50) everywhere; seeds 1-4.
+# Parameters: disks of radius 0.063 (about 3 cells at n = 50) everywhere; seeds 1-4 (more
+# where Psi1r's interval needs them).
 SEEDS = [1, 2, 3, 4]
 #: Strain 30, the averages over 10-30: seed 1 of phi0.3_We1, run to 50, forecasts 95 %
 #: half-widths across 4 seeds of 3.8 % (eta_r) and 4.7 % (Psi1r) over 10-30, from its batch
@@ -52,10 +53,13 @@ def case(disks: int, phi: float, we: float | None = 1.0, n: int = 50, side: floa
 #: The cases in the order they run (the issue's: the phi = 0.3 fluids, then the phi
 #: dependence, then the checks).
 CASES: dict[str, dict] = {
-    "phi0.3_We1": case(24, 0.3),
+    # Psi1r within 5 %: 11 seeds at We 1 and 6 at We 0.5 from the scatter of the first 4
+    # (docs/studies/many_disk_study.md, the length of the runs)
+    "phi0.3_We1": case(24, 0.3, seeds=list(range(1, 12))),
     "phi0.3_newtonian": case(24, 0.3, None),
-    "phi0.3_We0.5": case(24, 0.3, 0.5),
-    "phi0.3_giesekus_We1": case(24, 0.3, law="giesekus", law_params="alpha=0.2"),
+    "phi0.3_We0.5": case(24, 0.3, 0.5, seeds=list(range(1, 7))),
+    "phi0.3_giesekus_We1": case(24, 0.3, law="giesekus", law_params="alpha=0.2",
+                                seeds=list(range(1, 12))),
     # We 2 in the log-conformation formulation: in the conformation one (the default), seeds
     # 1 and 2 blew up at strain 13.0 and 15.1 (docs/studies/many_disk_study.md)
     "phi0.3_We2_log": case(24, 0.3, 2.0, formulation="log"),
