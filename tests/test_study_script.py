@@ -98,6 +98,28 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
         e = ensemble(fractions[q], 3)                  # 3 configurations: 3 batches
         assert float(row["mean"]) == pytest.approx(e["mean"], rel=1e-12, abs=1e-15), q
         assert float(row["ci95"]) == pytest.approx(e["ci"], rel=1e-12, abs=1e-15), q
+    # the shift factor: each seed's ratio of its window means, across the seeds
+    ratios = []
+    for seed in (1, 2):
+        head, t = table(root / "tiny" / f"seed{seed}")
+        win = t[:, head.index("strain")] >= 0.4 - 1e-9
+        ratios.append(t[win, head.index("psi1_r")].mean() / t[win, head.index("eta_r")].mean()**2)
+    (shift,) = [r for r in got if r["quantity"] == "shift_factor"]
+    assert float(shift["mean"]) == pytest.approx(np.mean(ratios), rel=1e-12)
+    assert float(shift["ci95"]) == pytest.approx(12.7062047 * abs(ratios[0] - ratios[1]) / 2,
+                                                 rel=1e-6)     # t_{0.975, 1} s / sqrt(2)
+    # a case whose seeds were added to (seed 3 not run) reports on its seeds done: the
+    # same rows as the demo's ensemble.csv of those seeds
+    monkeypatch.setattr(S, "CASES", {"tiny": S.case(4, 0.2, n=10, dt=0.02, seeds=[1, 2, 3])})
+    monkeypatch.setattr(S, "SEEDS", [1, 2])
+    assert S.main(["report", *args, "--strain", "1.6"]) == 0
+    with open(out) as f:
+        partial = list(csv.DictReader(f))
+    assert [r["quantity"] for r in partial] == [r["quantity"] for r in got]
+    for r, g in zip(partial, got):
+        assert r["seeds"] == "1 2" and r["batches"] == g["batches"], r["quantity"]
+        for k in ("mean", "ci95", "ci95_batch"):
+            assert float(r[k]) == pytest.approx(float(g[k]), rel=1e-12, abs=1e-15, nan_ok=True)
     for png in ("study_rheology.png", "study_shift_factor.png"):
         assert (tmp_path / "figures" / png).read_bytes()[:4] == b"\x89PNG", png
 

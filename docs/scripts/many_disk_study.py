@@ -85,8 +85,8 @@ PAIRS = [("phi0.3_We0.5", "phi0.3_newtonian"), ("phi0.3_We1", "phi0.3_newtonian"
          ("phi0.2_newtonian", "phi0.1_newtonian"), ("phi0.3_We1_side1.41", "phi0.3_We1"),
          ("phi0.3_We1_n100", "phi0.3_We1/seed1")]
 #: The quantities compared.
-COMPARED = ("eta_r", "psi1_r", "N1", "chain_fraction", "flow_bonds", "compression_bonds",
-            "eta_r_direct")
+COMPARED = ("eta_r", "psi1_r", "N1", "shift_factor", "chain_fraction", "flow_bonds",
+            "compression_bonds", "eta_r_direct")
 #: The six unequal disks of the paper's section 4.3 (phi 0.296), this code's runs in the
 #: balanced frame: the means over strain 5-10 of one run each, by We (docs/studies/
 #: many_disks.md, "The unequal disks in the balanced frame").
@@ -202,11 +202,45 @@ def status(names: list[str], a) -> int:
     return 0
 
 
-def _done(name: str, a) -> bool:
-    """Whether every seed of a case reached --strain and its ensemble.csv is written."""
-    out = a.root / name
-    return (out / "ensemble.csv").is_file() and min(
-        _last_strain(out / f"seed{s}") for s in CASES[name]["seeds"]) >= a.strain - 1e-9
+def _reported(name: str, a) -> list[int]:
+    """The seeds a case is reported on: all, once every seed reached --strain and its
+    ensemble.csv is written; else those at --strain if they are at least as many as
+    :data:`SEEDS` (a case whose seeds were added to); else none."""
+    out, seeds = a.root / name, CASES[name]["seeds"]
+    done = [s for s in seeds if _last_strain(out / f"seed{s}") >= a.strain - 1e-9]
+    if done == seeds and (out / "ensemble.csv").is_file():
+        return seeds
+    return done if len(done) >= min(len(SEEDS), len(seeds)) and done != seeds else []
+
+
+def _ensemble_rows(name: str, seeds: list[int], a) -> list[dict]:
+    """The demo's ensemble rows of a case's seeds: its ensemble.csv if they are all the
+    case's seeds, else the demo's own measure and table of these seeds."""
+    if seeds == CASES[name]["seeds"]:
+        with open(a.root / name / "ensemble.csv") as f:
+            return list(csv.DictReader(f))
+    from fdsusp.parameters import Parameters
+
+    demo = _demo()
+    _, opts = demo.arguments(options(CASES[name]) + [
+        "--seeds", *map(str, seeds), "--strain", f"{a.strain:g}",
+        "--from-strain", f"{FROM_STRAIN:g}"])
+    runs = {}
+    for s in seeds:
+        folder = a.root / name / f"seed{s}"
+        P = Parameters.from_file(folder / "parameters.json").replace(strain=a.strain)
+        runs[s] = demo.measure(folder, P, opts)
+    return demo.table(runs, opts.batches)
+
+
+def _demo():
+    """demos/many_particles.py as a module."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("many_particles", DEMO)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def _window(folder: Path, columns: list[str], to: float) -> dict:
@@ -219,15 +253,17 @@ def _window(folder: Path, columns: list[str], to: float) -> dict:
     return {c: s[c][win] for c in columns}
 
 
-def direct_rows(name: str, folder: Path, batches: int, to: float) -> list[dict]:
+def direct_rows(name: str, folder: Path, batches: int, to: float,
+                seeds: list[int] | None = None) -> list[dict]:
     """The repulsion's direct part of eta_r and Psi1r (sigma12_direct / (eta0 rate),
     N1_direct / (2 eta_p lam rate^2) at rate 1, eta0 = 1, eta_p = 0.5), as the demo's
     ensemble rows: the mean of the seeds' window means and the two 95 % half-widths."""
     from fdsusp.post.intervals import ensemble
 
     c, out = CASES[name], []
+    seeds = seeds or c["seeds"]
     wins = [_window(folder / f"seed{s}", ["sigma11_direct", "sigma22_direct",
-                                                 "sigma12_direct"], to) for s in c["seeds"]]
+                                                 "sigma12_direct"], to) for s in seeds]
     series = {"eta_r_direct": [w["sigma12_direct"] for w in wins]}
     if c["we"] is not None:
         series["psi1_r_direct"] = [(w["sigma11_direct"] - w["sigma22_direct"]) / c["we"]
@@ -236,7 +272,7 @@ def direct_rows(name: str, folder: Path, batches: int, to: float) -> list[dict]:
         e = ensemble(x, batches)
         out.append({"quantity": q, "mean": e["mean"], "ci95": e["ci"] if len(x) > 1
                     else e["ci_batch"], "ci95_batch": e["ci_batch"], "batches": batches,
-                    "seeds": " ".join(map(str, c["seeds"]))})
+                    "seeds": " ".join(map(str, seeds))})
     return out
 
 
@@ -245,7 +281,7 @@ def direct_rows(name: str, folder: Path, batches: int, to: float) -> list[dict]:
 BONDS = {"flow_bonds": ((0, 20), (160, 180)), "compression_bonds": ((110, 160),)}
 
 
-def bond_rows(name: str, a, batches: int) -> list[dict]:
+def bond_rows(name: str, a, batches: int, seeds: list[int] | None = None) -> list[dict]:
     """The fractions of the nearest-neighbour bonds in the angle ranges of :data:`BONDS`, as
     the demo's ensemble rows: each seed's series of its configurations' fractions (every
     strain 0.5 of the window, one bond a disk), the mean across the seeds and the two 95 %
@@ -255,8 +291,8 @@ def bond_rows(name: str, a, batches: int) -> list[dict]:
     from fdsusp.post.intervals import ensemble
     from fdsusp.post.microstructure import bond_angles
 
-    c, series = CASES[name], {q: [] for q in BONDS}
-    for seed in c["seeds"]:
+    seeds, series = seeds or CASES[name]["seeds"], {q: [] for q in BONDS}
+    for seed in seeds:
         frames, shifts, L, _ = _configurations(name, a, [seed])
         theta = np.degrees([bond_angles(x, L, L, sh) for x, sh in zip(frames, shifts)])
         for q, ranges in BONDS.items():
@@ -265,7 +301,23 @@ def bond_rows(name: str, a, batches: int) -> list[dict]:
     b = min(batches, min(map(len, series["flow_bonds"])))   # a short window: fewer batches
     return [{"quantity": q, "mean": (e := ensemble(x, b))["mean"], "ci95": e["ci"],
              "ci95_batch": e["ci_batch"], "batches": b,
-             "seeds": " ".join(map(str, c["seeds"]))} for q, x in series.items()]
+             "seeds": " ".join(map(str, seeds))} for q, x in series.items()]
+
+
+def shift_rows(name: str, a, seeds: list[int] | None = None) -> list[dict]:
+    """The paper's shift factor Psi1r / eta_r^2 (its (48)) as an ensemble row: each seed's
+    ratio of its window means, their mean and 95 % half-width across the seeds (none for
+    the Newtonian fluid)."""
+    from fdsusp.post.intervals import across
+
+    c = CASES[name]
+    if c["we"] is None:
+        return []
+    seeds = seeds or c["seeds"]
+    wins = [_window(a.root / name / f"seed{s}", ["eta_r", "psi1_r"], a.strain) for s in seeds]
+    mean, ci = across([w["psi1_r"].mean() / w["eta_r"].mean()**2 for w in wins])
+    return [{"quantity": "shift_factor", "mean": mean, "ci95": ci, "ci95_batch": math.nan,
+             "batches": "", "seeds": " ".join(map(str, seeds))}]
 
 
 def seed_rows(root: Path, name: str, seed: int, batches: int, to: float) -> dict:
@@ -303,27 +355,29 @@ def differences(got: dict, pairs: list[tuple[str, str]] = PAIRS) -> list[dict]:
 
 
 def report(names: list[str], a) -> int:
-    """The study's table (``--csv``) from the cases whose seeds are all done: each case's
+    """The study's table (``--csv``) from the cases' seeds done (:func:`_reported`): each case's
     ensemble.csv rows (mean, 95 % half-widths across the seeds and from the batch means),
-    the repulsion's direct part (:func:`direct_rows`) and the bond fractions
-    (:func:`bond_rows`), with the case's parameters and strain window; the differences of
-    :data:`PAIRS` beside it (``*_differences.csv``, :func:`differences`); then the figures
-    (:func:`figures`) into ``--figures``."""
+    the repulsion's direct part (:func:`direct_rows`), the bond fractions (:func:`bond_rows`)
+    and the shift factor (:func:`shift_rows`), with the case's parameters and strain window;
+    the differences of :data:`PAIRS` beside it (``*_differences.csv``, :func:`differences`);
+    then the figures (:func:`figures`) into ``--figures``."""
     rows = []
     for name in names:
-        if not _done(name, a):
+        seeds = _reported(name, a)
+        if not seeds:
             print(f"{name}: not done, left out")
             continue
+        if seeds != CASES[name]["seeds"]:
+            print(f"{name}: on its seeds done, {' '.join(map(str, seeds))}")
         c = CASES[name]
         meta = {"case": name, "disks": c["disks"], "phi": c["phi"], "law": c["law"],
                 "we": c["we"] if c["we"] is not None else math.nan, "n": c["n"],
                 "side": c["side"], "from_strain": FROM_STRAIN, "to_strain": a.strain}
-        with open(a.root / name / "ensemble.csv") as f:
-            table = list(csv.DictReader(f))
+        table = _ensemble_rows(name, seeds, a)
         batches = int(next(r for r in table if r["quantity"] == "eta_r")["batches"])
-        rows += [{**meta, **r}
-                 for r in table + direct_rows(name, a.root / name, batches, a.strain)
-                 + bond_rows(name, a, batches)]
+        rows += [{**meta, **r} for r in table
+                 + direct_rows(name, a.root / name, batches, a.strain, seeds)
+                 + bond_rows(name, a, batches, seeds) + shift_rows(name, a, seeds)]
     if not rows:
         print("no case done: no table written")
         return 1
@@ -423,9 +477,7 @@ def figures(rows: list[dict], a) -> None:
     wes = sorted({CASES[c]["we"] for c in cases if CASES[c]["law"] == "oldroyd_b"})
     for c in sorted(cases):
         if CASES[c]["law"] == "oldroyd_b" and CASES[c]["side"] == 1.0 and CASES[c]["n"] == 50:
-            (e, de), (p, dp) = got[(c, "eta_r")], got[(c, "psi1_r")]
-            y = p / e**2
-            dy = y * np.hypot(dp / p, 2 * de / e)           # the two intervals, combined
+            y, dy = got[(c, "shift_factor")]
             k = wes.index(CASES[c]["we"])
             ax.errorbar([1 / (1 + 2 * CASES[c]["phi"]) + 0.006 * (k - 1)], [y], [dy],
                         fmt="o", capsize=3, color=f"C{k}")
@@ -443,10 +495,11 @@ def figures(rows: list[dict], a) -> None:
     fig.tight_layout()
     fig.savefig(a.figures / "study_shift_factor.png")
     plt.close(fig)
+    seeds = {r["case"]: [int(x) for x in r["seeds"].split()] for r in rows}
     _pair_panel(sorted((c for c in cases if CASES[c]["phi"] == 0.3 and CASES[c]["disks"] == 24
                         and CASES[c]["n"] == 50),
                        key=lambda c: (CASES[c]["law"] == "giesekus", CASES[c]["we"] or 0.0)),
-                a, plt)
+                a, plt, seeds)
 
 
 def _regular_array() -> dict[float, dict[str, tuple]]:
@@ -491,7 +544,7 @@ def _configurations(name: str, a, seeds: list[int] | None = None
     return frames, shifts, P.numerics.L, radius
 
 
-def _pair_panel(names: list[str], a, plt) -> None:
+def _pair_panel(names: list[str], a, plt, seeds: dict[str, list[int]]) -> None:
     """study_pair_distribution.png: g(r, theta) in the sheared frame of each case's seeds,
     from their configurations every strain 0.5 of the window, out to 4 radii a;
     study_bond_angles.png: the distributions of their nearest-neighbour bond angles."""
@@ -504,7 +557,7 @@ def _pair_panel(names: list[str], a, plt) -> None:
     fig = plt.figure(figsize=(2.6 * len(names) + 1.0, 3.2), dpi=120)
     angles = {}
     for k, name in enumerate(names):
-        frames, shifts, L, radius = _configurations(name, a)
+        frames, shifts, L, radius = _configurations(name, a, seeds[name])
         angles[name] = np.concatenate([bond_angles(c, L, L, sh)
                                        for c, sh in zip(frames, shifts)])
         # out to 4 radii (the contact at 2 and the next shell), in the sheared frame
