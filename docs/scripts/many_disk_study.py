@@ -63,6 +63,9 @@ CASES: dict[str, dict] = {
     # We 2 in the log-conformation formulation: in the conformation one (the default), seeds
     # 1 and 2 blew up at strain 13.0 and 15.1 (docs/studies/many_disk_study.md)
     "phi0.3_We2_log": case(24, 0.3, 2.0, formulation="log"),
+    # We 1 in the log formulation too: We 2 against it is We's effect alone, and it against
+    # phi0.3_We1 the formulation's
+    "phi0.3_We1_log": case(24, 0.3, formulation="log"),
     "phi0.2_We1": case(16, 0.2),
     "phi0.2_newtonian": case(16, 0.2, None),
     "phi0.1_We1": case(8, 0.1),
@@ -78,7 +81,8 @@ CASES: dict[str, dict] = {
 #: The differences the answers need: (case, the case it is set against); "CASE/seedS" is seed
 #: S of CASE alone (the mesh check sets one seed at n = 100 against the same seed at n = 50).
 PAIRS = [("phi0.3_We0.5", "phi0.3_newtonian"), ("phi0.3_We1", "phi0.3_newtonian"),
-         ("phi0.3_We1", "phi0.3_We0.5"), ("phi0.3_We2_log", "phi0.3_We1"),
+         ("phi0.3_We1", "phi0.3_We0.5"), ("phi0.3_We2_log", "phi0.3_We1_log"),
+         ("phi0.3_We1_log", "phi0.3_We1"),
          ("phi0.3_giesekus_We1", "phi0.3_We1"), ("phi0.2_We1", "phi0.2_newtonian"),
          ("phi0.1_We1", "phi0.1_newtonian"), ("phi0.3_We1", "phi0.2_We1"),
          ("phi0.2_We1", "phi0.1_We1"), ("phi0.3_newtonian", "phi0.2_newtonian"),
@@ -427,13 +431,17 @@ def figures(rows: list[dict], a) -> None:
     fig, ax = plt.subplots(2, 2, figsize=(9, 6.4), dpi=120)
     for j, (q, label) in enumerate([("eta_r", r"$\eta_r$"), ("psi1_r", r"$\Psi_{1r}$")]):
         # against We at phi = 0.3 (the Newtonian eta_r at We = 0)
-        pts = [(CASES[c]["we"] or 0.0, *got[(c, q)]) for c in cases
-               if CASES[c]["phi"] == 0.3 and CASES[c]["disks"] == 24 and CASES[c]["n"] == 50
-               and CASES[c]["law"] in ("oldroyd_b", "newtonian") and (c, q) in got
-               and np.isfinite(got[(c, q)][0])]
-        if pts:
-            x, m, ci = np.array(sorted(pts)).T
-            ax[j, 0].errorbar(x, m, ci, fmt="o", capsize=3, label="24 random disks")
+        for form, fmt, lab in ((None, "o", "24 random disks"),
+                               ("log", "v", "24 random disks, log formulation")):
+            pts = [(CASES[c]["we"] or 0.0, *got[(c, q)]) for c in cases
+                   if CASES[c]["phi"] == 0.3 and CASES[c]["disks"] == 24
+                   and CASES[c]["n"] == 50 and CASES[c]["formulation"] == form
+                   and CASES[c]["law"] in ("oldroyd_b", "newtonian") and (c, q) in got
+                   and np.isfinite(got[(c, q)][0])]
+            if pts:
+                x, m, ci = np.array(sorted(pts)).T
+                ax[j, 0].errorbar(x, m, ci, fmt=fmt, capsize=3, label=lab,
+                                  color="C0" if form is None else "C4")
         for c in cases:
             if CASES[c]["law"] == "giesekus" and (c, q) in got:
                 ax[j, 0].errorbar([CASES[c]["we"]], [got[(c, q)][0]], [got[(c, q)][1]],
@@ -452,6 +460,7 @@ def figures(rows: list[dict], a) -> None:
         for we_, fmt, lab in ((1.0, "o", "random, We 1"), (None, "v", "random, Newtonian")):
             pts = [(CASES[c]["phi"], *got[(c, q)]) for c in cases if CASES[c]["we"] == we_
                    and CASES[c]["law"] != "giesekus" and CASES[c]["n"] == 50
+                   and CASES[c]["formulation"] is None
                    and CASES[c]["side"] == 1.0 and (c, q) in got
                    and np.isfinite(got[(c, q)][0])]
             if pts:
@@ -479,10 +488,12 @@ def figures(rows: list[dict], a) -> None:
         if CASES[c]["law"] == "oldroyd_b" and CASES[c]["side"] == 1.0 and CASES[c]["n"] == 50:
             y, dy = got[(c, "shift_factor")]
             k = wes.index(CASES[c]["we"])
-            ax.errorbar([1 / (1 + 2 * CASES[c]["phi"]) + 0.006 * (k - 1)], [y], [dy],
-                        fmt="o", capsize=3, color=f"C{k}")
+            log = CASES[c]["formulation"] == "log"
+            ax.errorbar([1 / (1 + 2 * CASES[c]["phi"]) + 0.006 * (k - 1) + 0.003 * log], [y],
+                        [dy], fmt="v" if log else "o", capsize=3, color=f"C{k}")
     for k, we in enumerate(wes):
         ax.plot([], [], "o", color=f"C{k}", label=f"random disks, We {we:g}")
+    ax.plot([], [], "v", color="gray", label="(log formulation)")
     phi, e = array[1.0]["eta_r"]
     ax.plot(1 / (1 + 2 * phi), array[1.0]["psi1_r"][1] / e**2, "k-", lw=0.8,
             label="one disk, regular array, We 1")
