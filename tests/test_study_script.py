@@ -24,6 +24,28 @@ def study():
     return module
 
 
+def test_report_keeps_the_rows_of_runs_elsewhere(tmp_path, capsys):
+    """With no run in --root, ``report --keep`` writes the study's own table back bit for
+    bit (each case's rows kept from it), its differences as the committed ones, and leaves
+    the figures alone; without --keep it writes nothing."""
+    S = study()
+    table_, diffs = ROOT / "docs" / "many_disk_study.csv", ROOT / "docs" / \
+        "many_disk_study_differences.csv"
+    out, root = tmp_path / "study.csv", tmp_path / "empty"
+    root.mkdir()
+    out.write_bytes(table_.read_bytes())
+    args = ["report", "--root", str(root), "--csv", str(out), "--figures",
+            str(tmp_path / "figures")]
+    assert S.main(args) == 1
+    assert out.read_bytes() == table_.read_bytes()
+    assert not (tmp_path / "study_differences.csv").exists()
+    assert S.main([*args, "--keep"]) == 0
+    assert out.read_bytes() == table_.read_bytes()
+    assert (tmp_path / "study_differences.csv").read_bytes() == diffs.read_bytes()
+    assert not (tmp_path / "figures").exists()
+    assert "figures: left as they are" in capsys.readouterr().out
+
+
 @pytest.mark.serial
 def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     """A study of one tiny case of two seeds: each seed reaches --strain, status says done,

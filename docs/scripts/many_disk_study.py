@@ -364,10 +364,21 @@ def report(names: list[str], a) -> int:
     the repulsion's direct part (:func:`direct_rows`), the bond fractions (:func:`bond_rows`)
     and the shift factor (:func:`shift_rows`), with the case's parameters and strain window;
     the differences of :data:`PAIRS` beside it (``*_differences.csv``, :func:`differences`);
-    then the figures (:func:`figures`) into ``--figures``."""
-    rows = []
+    then the figures (:func:`figures`) into ``--figures``. With ``--keep``, a case not done in
+    ``--root`` keeps its rows of the existing ``--csv`` (a study whose runs are spread over
+    roots, or partly lost), and the figures, which read the runs, are left as they are."""
+    rows, kept, from_csv = [], {}, []
+    if a.keep and a.csv.is_file():
+        with open(a.csv) as f:
+            for r in csv.DictReader(f):
+                kept.setdefault(r["case"], []).append(r)
     for name in names:
         seeds = _reported(name, a)
+        if not seeds and name in kept:
+            print(f"{name}: not done in {a.root}, its rows kept from {a.csv}")
+            rows += kept[name]
+            from_csv.append(name)
+            continue
         if not seeds:
             print(f"{name}: not done, left out")
             continue
@@ -394,7 +405,7 @@ def report(names: list[str], a) -> int:
     batches = {r["case"]: int(r["batches"]) for r in rows if r["quantity"] == "eta_r"}
     for name in {n for pair in PAIRS for n in pair if "/seed" in n}:   # a seed alone
         base, seed = name.split("/seed")
-        if base in batches:
+        if base in batches and base not in from_csv:
             got.update(seed_rows(a.root, base, int(seed), batches[base], a.strain))
     diff = differences(got)
     path = a.csv.with_name(a.csv.stem + "_differences.csv")
@@ -404,7 +415,10 @@ def report(names: list[str], a) -> int:
         w.writeheader()
         w.writerows(diff)
     print(f"{len(diff)} differences -> {path}")
-    if a.figures is not None:
+    if a.figures is not None and from_csv:
+        print(f"figures: left as they are in {a.figures} (the runs of {', '.join(from_csv)} "
+              f"are not in {a.root})")
+    elif a.figures is not None:
         figures(rows, a)
     return 0
 
@@ -619,6 +633,8 @@ def main(argv=None) -> int:
                     help="report: the table written (default docs/many_disk_study.csv)")
     ap.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures",
                     help="report: the figures' folder (default docs/figures)")
+    ap.add_argument("--keep", action="store_true", help="report: a case not done in --root "
+                    "keeps its rows of the existing --csv (the figures are then not written)")
     a = ap.parse_args(argv)
     unknown = [c for c in a.cases if c not in CASES]
     if unknown:
