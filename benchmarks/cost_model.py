@@ -31,7 +31,7 @@ mortar's rows and entries fitted on the calibration runs), and the unknowns ente
 are the fraction ``nu`` of u the calibration runs measure. :func:`predict` composes them
 into seconds per step and GB per rank on P ranks (one rank: Gu by its lower block
 triangle, :func:`gu_bytes`; the route over the ranks as built: the largest rank's block rows
-of Gu, :func:`gu_shares`, X whole on every rank, one reduce-scatter to each rank's rows of
+of Gu, :func:`gu_shares`, X whole on every rank, reduced to each rank's rows of
 S, ScaLAPACK's Cholesky, the tables and the rest whole on every rank; the network by
 ``--latency`` and ``--bandwidth``, assumed). Writes the predicted table (``--csv``) and its
 figure (``--figure``); prints the check, measured over predicted (on 2-4 ranks with S over
@@ -608,17 +608,16 @@ def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
     K# and V (whole on every rank), Gu (its lower block triangle in block rows of
     ``height``; on P > 1 the largest rank's block rows, :func:`gu_bytes`), and at the peak:
     on one rank S (8 m^2) and its single factor; on P > 1 the rank's sum X of its block
-    rows' terms (8 na^2, whole on every rank) during the reduce-scatter, which takes a copy
-    of X and two blocks of its rows (OpenMPI 4.1's ring: 8 na^2 (1 + 2 / P); 1.36-1.62 X
-    measured at 3-5 ranks, 1.45 X at 2), into the rank's rows of A (8 na^2 / P), while the previous
-    step's factor (its rows of A in double and its block of the single factor: 12 na^2 / P)
-    is still held; the small blocks C, W (and T)."""
+    rows' terms (8 na^2, whole on every rank) while it is reduced to the ranks' rows a few
+    rows a message (``Lower.row_product``), into the rank's rows of A (8 na^2 / P), while
+    the previous step's factor (its rows of A in double and its block of the single factor:
+    12 na^2 / P) is still held; the small blocks C, W (and T)."""
     n, m, na, nb, u, R = c["n"], c["m"], c["na"], c["nb"], c["u"], c["R"]
     tables = 8.0 * (16 * n * (2 * n + 1) ** 2 + 2 * (2 * n + 1) ** 2 * R)
     if P == 1:
         dense = gu_bytes(u, height) + 8 * m * m + 4 * na * na + 8 * na * nb + 8 * m * R
     else:
-        dense = (gu_bytes(u, height, P) + 8 * na * na * (2 + 2 / P) + 20 * na * na / P
+        dense = (gu_bytes(u, height, P) + 8 * na * na + 20 * na * na / P
                  + 8 * (2 * na * nb + nb * nb) + 8 * m * R)
     return tables + dense, tables
 
@@ -642,7 +641,7 @@ def predict(c: dict, k: int, P: int, K: dict, net: dict) -> dict:
         ps = K["ps"]
         lookups = per_entry * new * u * gu_shares(u, K["height"], P)[1]   # its block rows
         # its block rows' terms, X + X^T (and X zeroed) over na^2 on every rank, the
-        # reduce-scatter (its sums), the rank-|R| term of its rows
+        # reduce to the ranks' rows (its sums), the rank-|R| term of its rows
         form = (co["form_half"] * nnz * (u + m) / 2 / P + co["form_rank"] * m * na * R / P
                 + co["symmetrise"] * na * na * (1 + (P - 1) / P)
                 + alpha * lg + beta * 8 * na * na * (P - 1) / P)

@@ -73,6 +73,7 @@ def child(spec: dict) -> None:
                       output="/dev/null", substeps="auto" if spec.get("dt") else 1)
     t0 = time.perf_counter()
     sim = Simulation(P, comm)
+    built_gb = comm.allreduce(status_kb("VmHWM"), op=MPI.MAX) / 1e6   # tables, K0's factor
     s = sim.flow.solver
     clock = dict.fromkeys(("lookups", "form_S", "set_rows", "solve", "dg"), 0.0)
     timed(s, "_hold", clock, "lookups")
@@ -84,6 +85,7 @@ def child(spec: dict) -> None:
     rows = sim.rows()
     next(rows)                                      # t = 0: the first solve
     setup = time.perf_counter() - t0
+    first_gb = comm.allreduce(status_kb("VmHWM"), op=MPI.MAX) / 1e6   # and the first solve
     clock.update(dict.fromkeys(clock, 0.0))
     columns = s.stats["columns"]
     t1, c1 = time.perf_counter(), time.process_time()
@@ -97,7 +99,8 @@ def child(spec: dict) -> None:
     out["rest"] = step - sum(out[p] for p in PARTS[:-1])
     each = comm.allgather(out)                        # the ranks' parts
     out = {k: max(o[k] for o in each) for k in out}   # the slowest rank's
-    out.update(step=step, cpu=cpu, setup=setup, ranks=comm.size,
+    out.update(step=step, cpu=cpu, setup=setup, ranks=comm.size, built_gb=built_gb,
+               first_gb=first_gb,
                peak_gb=comm.allreduce(status_kb("VmHWM"), op=MPI.MAX) / 1e6,
                rows=len(s.moving), used=len(s.used), nnz=s.Bc.nnz,
                new=(s.stats["columns"] - columns) / steps, module=fdsusp.__file__,
@@ -240,7 +243,9 @@ def compare(a, codes: list[tuple[str, str, int, bool | None]]) -> None:
                       + f" {r['step']:7.4f} {r['cpu']:7.4f} {ratio:5.2f}x "
                       f"{r['peak_gb']:7.2f} {mem:5.2f} {diff:8.1e} {r['rows']:5d} "
                       f"{r['used']:6d}", flush=True)
-                print(f"{'':>20} {r['report']}", flush=True)
+                print(f"{'':>20} {r['report']}; peak GB {r['built_gb']:.2f} when set up, "
+                      f"{r['first_gb']:.2f} after the first solve ({r['setup']:.1f} s)",
+                      flush=True)
             rounds.append(res)
         if a.repeat > 1:
             medians(name, [c for c, *_ in codes], rounds)

@@ -175,3 +175,16 @@ def test_gu_lookups_are_those_halfslots_make(height, k, P):
         shares.append(asked / u / u)
     assert sum(shares) == pytest.approx(1.0, abs=1e-12)
     assert max(shares) == pytest.approx(model.gu_shares(u, height, P)[1], abs=1e-12)
+
+
+@pytest.mark.serial
+def test_the_documented_table_is_its_measurements(tmp_path, python):
+    """docs/cost_model.csv is what the script makes of the measurements saved beside it
+    (docs/cost_model.json), byte for byte: the table, the formulas and the measurements
+    agree."""
+    out = tmp_path / "c.csv"
+    r = subprocess.run([python, SCRIPT, "--load", str(ROOT / "docs" / "cost_model.json"),
+                        "--csv", str(out), "--figure", str(tmp_path / "c.png")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert out.read_bytes() == (ROOT / "docs" / "cost_model.csv").read_bytes()

@@ -148,7 +148,7 @@ def test_half_slots_over_the_ranks(comm):
     block rows are each held by one rank, the shares of the triangle equal to a block row,
     each rank's held entries are those of a fixed symmetric matrix as unknowns come and go,
     the ranks' terms summed give the lower triangle of the dense B A B^T, and each rank's
-    rows of B M B^T (one reduce-scatter) are those of the dense product."""
+    rows of B M B^T (summed by reduces of a few rows each) are those of the dense product."""
     rng = np.random.default_rng(6)
     A = rng.standard_normal((700, 700))
     A += A.T
@@ -194,7 +194,7 @@ def test_half_slots_over_the_ranks(comm):
             lo, hi = 15 * comm.rank // comm.size * 3, 15 * (comm.rank + 1) // comm.size * 3
             counts = comm.allgather(hi - lo)
             assert sum(counts) == 45
-            rows = s.M.row_product(Bs, lo, hi, block=8)
+            rows = s.M.row_product(Bs, lo, hi, block=8, chunk=4)
             assert np.abs(rows - ref[lo:hi]).max() <= 1e-13 * np.abs(ref).max()
             assert comm.allreduce(s.M.nbytes) == HalfSlots(700, height=32).M.bytes_for(
                 len(s.M.rows))

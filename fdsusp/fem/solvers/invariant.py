@@ -85,6 +85,8 @@ class InvariantSolver(SchurSolver):
     needs_flow = True
     #: rows of a block row of Gu (:class:`fdsusp.fem.solvers.schur.Lower`)
     height = 512
+    #: columns of K0^-1 a solve when the tables are made
+    columns = 64
 
     def __init__(self, K: PETSc.Mat, comm, B_fixed: sp.csr_matrix, options: dict | None = None,
                  flow=None, block: int = 256):
@@ -210,8 +212,8 @@ class InvariantSolver(SchurSolver):
         cols = np.flatnonzero(first & (self.gx < 2) & ~self.is_e)  # the first column of cells
         vel = np.arange(nv)
         self.Kref = np.zeros((2, 2 * n + 1, 2, 2 * n, 2 * n + 1, 2))
-        for k in range(0, len(cols), self.block):             # K#[:, b], a block of b at once
-            b = cols[k:k + self.block]
+        for k in range(0, len(cols), self.columns):           # K#[:, b], a block of b at once
+            b = cols[k:k + self.columns]
             Kb = self.inverse_columns(self.vel[b], self.vel)
             Kb -= UW[:nv] @ U[b].T
             Kb -= G2w[:nv, self.gc[b]]
@@ -224,10 +226,14 @@ class InvariantSolver(SchurSolver):
             return self._symmetrise()
         # K#[:, b] for e's b at x = 0, every row (1 is 0 at b: no G'' w term)
         b = self.e_at[0].ravel()
-        Kb = self.inverse_columns(self.keys[b], self.keys)
-        Kb -= UW @ U[b].T
-        sharp(Kb, np.arange(nk))
-        self.Ke = np.concatenate([Kb[self.at.ravel()], Kb[self.e_at.ravel()]]).T.copy()
+        rows = np.concatenate([self.at.ravel(), self.e_at.ravel()])
+        self.Ke = np.empty((len(b), len(rows)))
+        for k in range(0, len(b), self.columns):              # a block of b at once
+            c = b[k:k + self.columns]
+            Kb = self.inverse_columns(self.keys[c], self.keys)
+            Kb -= UW @ U[c].T
+            sharp(Kb, np.arange(nk))
+            self.Ke[k:k + len(c)] = Kb[rows].T
         self._symmetrise()
 
     def _symmetrise(self) -> None:

@@ -263,10 +263,13 @@ class Lower:
                 X[i:i + block, j:j + block] += X[j:j + block, i:i + block].T
         return X
 
-    def row_product(self, B: sp.csr_matrix, lo: int, hi: int, block: int = 256) -> np.ndarray:
+    def row_product(self, B: sp.csr_matrix, lo: int, hi: int, block: int = 256,
+                    chunk: int = 256) -> np.ndarray:
         """Rows lo:hi of B M B^T (B sparse with M's columns), M shared over the ranks: each
         rank's sum of its block rows' terms X (:meth:`lower_product`), made symmetric, X +
-        X^T, and summed over the ranks into each rank's rows (one reduce-scatter)."""
+        X^T, and summed over the ranks into each rank's rows, ``chunk`` rows a message (a
+        reduce to their rank: MPI's buffers then hold a chunk, where a reduce-scatter of X
+        takes a copy of all of it)."""
         X = self._terms(B)
         m = len(X)
         for i in range(0, m, block):                      # X + X^T in place
@@ -278,10 +281,13 @@ class Lower:
             D += D.T.copy()
         if self.comm is None or self.P == 1:
             return X[lo:hi].copy()
-        counts = np.array(self.comm.allgather(hi - lo)) * m
+        bounds = self.comm.allgather((lo, hi))
         out = np.empty((hi - lo, m))
-        self.comm.Reduce_scatter([X, MPI.DOUBLE], [out, MPI.DOUBLE], recvcounts=counts,
-                                 op=MPI.SUM)
+        for r, (a, b) in enumerate(bounds):
+            for i in range(a, b, chunk):
+                j = min(i + chunk, b)
+                recv = [out[i - a:j - a], MPI.DOUBLE] if r == self.rank else None
+                self.comm.Reduce([X[i:j], MPI.DOUBLE], recv, op=MPI.SUM, root=r)
         return out
 
     def _terms(self, B: sp.csr_matrix) -> np.ndarray:
@@ -687,7 +693,9 @@ class SchurSolver(Solver):
         for M in (E, X, Et):
             if M is not None:
                 M.destroy()
-        return comm.allreduce(out, op=MPI.SUM) if comm.size > 1 else out
+        if comm.size > 1:                          # each row on one rank: in place, unpickled
+            comm.Allreduce(MPI.IN_PLACE, [out, MPI.DOUBLE], op=MPI.SUM)
+        return out
 
     def _gather_x(self, y: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Values of the distributed K-part y (owned array) at global indices idx."""
