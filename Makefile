@@ -10,10 +10,11 @@ PYTHON   := /usr/bin/python3
 VENV     := .venv
 VPY      := $(VENV)/bin/python
 NP       ?= 2
-# libegl1 + libgl1-mesa-dri: headless (EGL, Mesa software) rendering for pyvista/VTK
+# libegl1 + libgl1-mesa-dri: headless (EGL, Mesa software) rendering for pyvista/VTK;
+# python3-docutils: the tests read the demos' pages through the docs' extension
 APT_PKGS := python3-dolfinx-real python3-dolfinx python3-pytest python3-matplotlib python3-tqdm \
             python3-scipy python3-venv python3-pip python3-setuptools openmpi-bin gcc python3-dev \
-            libegl1 libgl1-mesa-dri libopenblas0
+            libegl1 libgl1-mesa-dri libopenblas0 python3-docutils
 # from PyPI into the venv (pyvista pulls vtk), as in pyproject.toml; a constraint file keeps
 # Debian's numpy, scipy, matplotlib and pillow (what dolfinx and petsc4py are built against)
 PIP_PKGS := "pyvista>=0.43" "imageio>=2.28" "imageio-ffmpeg>=0.4.8"
