@@ -8,10 +8,10 @@ The kernels, each timed on its own with the solvers' own code:
 
 - ``lookup``: seconds per entry of K0^-1 looked up into Gu (``InvariantSolver._entries``
   through ``HalfSlots.add``, tables of the real shape at each n);
-- ``form``: S = B G'' B^T + (B V s)(B V)^T (``InvariantSolver.product``; B with the rings'
-  real sparsity, its columns at Gu's slots in the order the rows first touch them): from
-  Gu's lower block triangle (``Lower.lower_product``) seconds per nnz(B) (u + m)/2, the rest
-  per m^2 (|R| + 1);
+- ``form``: S = B K# B^T - (c g^T + g c^T) + (B V s)(B V)^T (``InvariantSolver.product``;
+  B with the rings' real sparsity, its columns at Gu's slots in the order the rows first
+  touch them): from Gu's lower block triangle (``Lower.lower_product``) seconds per
+  nnz(B) (u + m)/2, the rest per m^2 (|R| + 1);
 - ``symmetrise``: over P ranks, each rank's sum X of its block rows' terms zeroed and made
   X + X^T (``Lower.row_product`` with no block rows), seconds per m^2;
 - ``factor``: ``SchurFactor`` on a synthetic S of m rows (3 % body rows): seconds per flop
@@ -200,9 +200,9 @@ def lookup_stub(n: int):
     s.gy = np.repeat(Y.ravel(), 2)
     s.gc = np.tile([0, 1], X.size)
     s.N = len(s.gx)
-    s.pos = np.arange(s.N)                    # the unknowns numbered as the grid
+    s.pos = s.keys = np.arange(s.N)           # the unknowns numbered as the grid
     s.ref = np.array([2 * n * (2 * n + 1) // 2 * 2, 2 * n * (2 * n + 1) // 2 * 2 + 1])
-    s.Kref = np.random.default_rng(0).standard_normal((2, 2 * n + 1, 2, 2 * n, 2 * n + 1, 2))
+    s.Kref = np.random.default_rng(0).standard_normal((2, n + 1, 2, 2 * n, 2 * n + 1, 2))
     s.Ke, s.bs_e = np.zeros((0, 0)), 0           # the velocity's lookups only
     s.is_e = np.zeros(s.N, dtype=bool)
     s._derive()
@@ -309,12 +309,14 @@ def scalapack_coefficients(runs: list[dict]) -> dict:
 
 
 def product_stub(BV: np.ndarray):
-    """An InvariantSolver for :meth:`InvariantSolver.product` alone: B V given, signs +-."""
+    """An InvariantSolver for :meth:`InvariantSolver.product` alone: B V given, signs +-,
+    and the reference's c and g (two columns each) of the same kind."""
     from fdsusp.fem.solvers.invariant import InvariantSolver
 
     stub = object.__new__(InvariantSolver)
     stub.sign = np.where(np.arange(BV.shape[1]) % 2, -1.0, 1.0)
-    stub._BV = lambda B: BV
+    cg = np.random.default_rng(4).standard_normal((2, len(BV), 2))
+    stub._low_rank = lambda B: (BV, cg[0], cg[1])
     return stub
 
 
@@ -613,7 +615,7 @@ def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
     the previous step's factor (its rows of A in double and its block of the single factor:
     12 na^2 / P) is still held; the small blocks C, W (and T)."""
     n, m, na, nb, u, R = c["n"], c["m"], c["na"], c["nb"], c["u"], c["R"]
-    tables = 8.0 * (16 * n * (2 * n + 1) ** 2 + 2 * (2 * n + 1) ** 2 * R)
+    tables = 8.0 * (16 * n * (n + 1) * (2 * n + 1) + 2 * (2 * n + 1) ** 2 * R)
     if P == 1:
         dense = gu_bytes(u, height) + 8 * m * m + 4 * na * na + 8 * na * nb + 8 * m * R
     else:

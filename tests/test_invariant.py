@@ -64,6 +64,7 @@ def test_lookup_is_the_inverse(newtonian):
     e = sim.flow.e_nodes
     sides = [] if newtonian else [e["top"].rows.ravel(), e["bottom"].rows.ravel()]
     assert sorted(s.keys) == sorted(np.concatenate([s.vel, *sides]))
+    assert s.Kref.shape[1] == s.n + 1            # the columns y <= H/2: the rest by the mirror
     every = np.arange(len(s.keys))
     exact = s.inverse_columns(s.keys, s.keys)
     looked = s.lookup(every, every)
@@ -234,7 +235,7 @@ def test_chosen_by_name_and_refused_where_not_invariant(monkeypatch):
 @pytest.mark.mpi
 def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     """The default solver ("auto") is the one of the rule that ``--help`` states: invariant
-    while its tables, 1100 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
+    while its tables, 500 n^3 bytes, and its share of the bodies' block, 8 (2.7 n bodies)^2
     bytes (half, its lower triangle, on every rank), fit the budget of a rank
     (FDSUSP_SCHUR_GB, else a quarter of the memory shared by the ranks), on several ranks as
     invariant-split once the block is 0.2 GB or more; else on several ranks invariant-split
@@ -243,12 +244,12 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
     numbers, not taken from the code."""
     from fdsusp.fem.solvers import AUTO, AUTO_RULE, default_solver
 
-    assert Parameters.of().numerics.solver == AUTO and "1100 n^3" in AUTO_RULE
+    assert Parameters.of().numerics.solver == AUTO and "500 n^3" in AUTO_RULE
     P = BASE.replace(n=4, strain=0.0125, disks=[[0.5, 0.5, 0.2]])
     sim = Simulation(P, comm)
     assert sim.flow.solver.name == "invariant" and "looked up" in sim.flow.solver.report()
     sim.close()
-    tables, block = 1100 * 50**3, 8 * (2.7 * 50 * 24)**2     # n = 50, 24 bodies
+    tables, block = 500 * 50**3, 8 * (2.7 * 50 * 12)**2     # n = 50, 12 bodies
     for ranks in (1, 2, 3):
         half = block / 2
         edges = [(1.001 * (tables + half), "invariant")]
@@ -258,10 +259,10 @@ def test_default_chosen_by_bodies_mesh_and_ranks(monkeypatch, comm):
         edges += [(0.999 * (tables + half / ranks), "schur"), (0.999 * block, "direct")]
         for gb, chosen in edges:
             monkeypatch.setenv("FDSUSP_SCHUR_GB", str(gb / 1e9))
-            assert default_solver(24, 50, ranks) == chosen, (ranks, gb, chosen)
+            assert default_solver(12, 50, ranks) == chosen, (ranks, gb, chosen)
     monkeypatch.delenv("FDSUSP_SCHUR_GB")
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    n = int((memory / 4 / 1.5 / 1100) ** (1 / 3))      # fits one rank's budget, not two's
+    n = int((memory / 4 / 1.5 / 500) ** (1 / 3))       # fits one rank's budget, not two's
     assert [default_solver(1, n, r) for r in (1, 2)] == ["invariant", "schur"]   # the tables
     assert default_solver(0, 50, 1) == "schur"               # without bodies
     # a block of 0.2 GB or more (here 48 bodies at n = 50: 8 (2.7 50 48)^2 = 0.34 GB): shared

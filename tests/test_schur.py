@@ -136,6 +136,29 @@ def test_half_slots_hold_the_entries():
             np.arange(100), lambda rows, cols: A[np.ix_(rows, cols)])
 
 
+@pytest.mark.parametrize("lo, hi", [(0, 40), (3, 40), (17, 23), (40, 40), (0, 0)])
+def test_keep_rows_and_scatter(lo, hi):
+    """keep_rows leaves X[lo:hi] (overlapping moves included) and nothing else; scatter writes
+    what numpy's P[np.ix_(rows, cols)] = part writes (the oracle), and refuses a P it would
+    have to copy."""
+    from fdsusp.fem.solvers.schur import keep_rows, scatter
+
+    rng = np.random.default_rng(5)
+    X = rng.standard_normal((40, 7))
+    want = X[lo:hi].copy()
+    got = keep_rows(X, lo, hi, block=4)
+    assert got.shape == want.shape and np.array_equal(got, want)
+    P = rng.standard_normal((9, 13))
+    Q = P.copy()
+    rows, cols = np.array([0, 4, 5, 8]), np.array([1, 2, 7, 12, 3])
+    part = rng.standard_normal((4, 5))
+    P[np.ix_(rows, cols)] = part
+    scatter(Q, rows, cols, part)
+    assert np.array_equal(Q, P)
+    with pytest.raises(AttributeError):
+        scatter(Q[:, ::2], rows, cols[:3] // 2, part[:, :3])
+
+
 class Ranks:
     """The size and the rank of a communicator, for what needs no messages."""
 

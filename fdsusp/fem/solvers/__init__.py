@@ -37,9 +37,9 @@ SOLVERS = {"schur": "fdsusp.fem.solvers.schur:SchurSolver",
 #: The name that lets :func:`default_solver` choose (the parameters' default).
 AUTO = "auto"
 
-#: Bytes a rank of the invariant solver holds for its tables, per n^3: K# (512 n^3) and U,
-#: U W, V (3 x 192 n^3); 1.1 GB at n = 100.
-TABLE_BYTES = 1100
+#: Bytes a rank of the invariant solver holds for its tables, per n^3: K# (256 n^3, its lower
+#: half) and the set-up's solves (0.45 GB in all measured at n = 100); 0.5 GB at n = 100.
+TABLE_BYTES = 500
 
 #: The fewest unknowns the moving rows touched per body and cell side, measured at phi = 0.3:
 #: 2.7 at 96 disks and n = 50 (rings share unknowns) to 5.4 at 24 disks; the cached block of

@@ -16,15 +16,24 @@ where G is the block of K0^-1 on the unknowns the moving rows may touch: the vel
 the DEVSS variable e's on the sliding sides (its mortar's). 1 is the constant velocity of a
 component (K0's null vector without the reference: e = 0 there, so P is the identity on e's
 unknowns), and K# = (I - 1 w^T) G'' (I - w 1^T) (w uniform over the distinct velocity nodes)
-is invariant: K#[a, b] = K#[a - s, b - s] for every shift s by whole cells. K# is kept for the
-unknowns b of the first column of cells: the velocity's (8 n + 4 columns over all the
-velocity nodes, the table Kref) and e's at x = 0 on the two sides (2 x 3 columns over every
-unknown, the table Ke); an entry with an unknown of e is read from e's column. So any entry of
-G is a lookup and a rank-1 correction. The solver checks this against K0 solves when it starts
+is invariant: K#[a, b] = K#[a - s, b - s] for every shift s by whole cells. It is also
+symmetric under the mirror y -> H - y, which turns the velocity's y component over: K#[a, b]
+= s_a s_b K#[a', b'] (a' the mirror image of a, s = -1 on the y component). K# is kept for
+the unknowns b of the first column of cells: the velocity's in the lower half, y <= H/2
+(4 n + 4 columns over all the velocity nodes, the table Kref; a column above is read from
+its image), and e's at x = 0 on the two sides (2 x 3 columns over every unknown, the table
+Ke); an entry with an unknown of e is read from e's column. So any entry of G is a lookup and
+a rank-1 correction. The solver checks this against K0 solves when it starts
 and refuses a cell that is not invariant (a non-uniform mesh, say). The moving rows' block of
 G, Gu, is then filled by lookups as rings enter other cells, without solves. Gu holds
-G'' = G - U W U^T, table entries only; the rank-1 rest enters S as one matrix product,
-(Bm V s)(Bm V)^T, instead of a product an entry of Gu.
+K# itself, table entries only, and the rest of G enters S as low-rank updates instead of a
+correction an entry of Gu:
+
+    S = Bm G Bm^T = Bm K# Bm^T - (c g^T + g c^T) + (Bm V s)(Bm V)^T,
+    c = Bm 1,  g = Bm K#[:, e] - c K#[e, e] / 2     (two columns each: the components),
+
+the reference's part of P = I - 1 e^T by one symmetric rank-2k update (BLAS dsyr2k), the
+rank-|R| rest by dsyrk.
 
 The lookup is exactly symmetric, entry by entry, whatever else is looked up with it: the
 tables hold the mean of K#[a, b] and K#[b, a], the rank-1 term is sum_k s_k V_ak V_bk
@@ -33,7 +42,7 @@ So Gu is known from its unknowns alone: a checkpoint keeps their list, not Gu (3
 disks and n = 50), and a resumed run looks Gu up again and goes on as if it had not stopped
 (under MPI with the tables, saved once; serially its slots too, as S depends on them in the
 last bits). Memory: Gu (its lower block triangle on the unknowns the rows touch, 1.6 GB at 48
-disks and n = 100), Kref (64 n^3 numbers: 0.5 GB at n = 100), Ke (48 n^2 numbers), V (a number
+disks and n = 100), Kref (32 n^3 numbers: 0.26 GB at n = 100), Ke (48 n^2 numbers), V (a number
 an unknown).
 """
 
@@ -209,9 +218,10 @@ class InvariantSolver(SchurSolver):
                 on = (self.gc[rows] == c) & ~self.is_e[rows]
                 Kb[on] -= w[c, rows] @ Kb
 
-        cols = np.flatnonzero(first & (self.gx < 2) & ~self.is_e)  # the first column of cells
+        # the first column of cells, its lower half (the upper one is its mirror image)
+        cols = np.flatnonzero(first & (self.gx < 2) & ~self.is_e & (self.gy <= n))
         vel = np.arange(nv)
-        self.Kref = np.zeros((2, 2 * n + 1, 2, 2 * n, 2 * n + 1, 2))
+        K = self.Kref = np.zeros((2, n + 1, 2, 2 * n, 2 * n + 1, 2))
         for k in range(0, len(cols), self.columns):           # K#[:, b], a block of b at once
             b = cols[k:k + self.columns]
             Kb = self.inverse_columns(self.vel[b], self.vel)
@@ -219,8 +229,10 @@ class InvariantSolver(SchurSolver):
             Kb -= G2w[:nv, self.gc[b]]
             sharp(Kb, vel)
             # K#[(ia, ja, ca), b] for b = (gx, gy, gc) in the first column of cells
-            self.Kref[self.gx[b], self.gy[b], self.gc[b]] = \
-                Kb[self.at].transpose(3, 0, 1, 2)
+            K[self.gx[b], self.gy[b], self.gc[b]] = Kb[self.at].transpose(3, 0, 1, 2)
+        # the middle row, its own image, to its mean with it (so that every entry equals
+        # its images exactly, up to their sign)
+        K[:, n] = 0.5 * (K[:, n] + self.MIRROR * K[:, n, :, :, ::-1])
         self.Ke = np.zeros((0, 0))
         if not self.bs_e:
             return self._symmetrise()
@@ -236,23 +248,37 @@ class InvariantSolver(SchurSolver):
             self.Ke[k:k + len(c)] = Kb[rows].T
         self._symmetrise()
 
+    #: s_b s_a of the mirror by the components (c of b, c' of a), shaped as a slab
+    #: [p, c, X, y', c'] of Kref, and as one [y, c, y', c'] of it
+    MIRROR = np.array([1.0, -1.0])[None, :, None, None, None] * np.array([1.0, -1.0])
+    TURN = MIRROR[:, :, 0]
+
     def _symmetrise(self) -> None:
-        """Each table entry K#[a, b] and its transpose K#[b, a] set to their mean. Entry
+        """Each table entry K#[a, b] and its transpose K#[b, a] set to their mean (images
+        under the mirror stay images: the mean of images is the image of the mean). Entry
         [p, y, c, X, y', c'] of Kref is K#[a, b] for b at (p, y, c) in the first column of
         cells and a at the x index X shifted by b's cell; K#[b, a] is then [X % 2, y', c',
         (p - X + X % 2) mod 2n, y, c]. In Ke, K#[a, b] with a or b of e is read from b's
         column if b is of e, else from a's (a single entry): only e's rows of e's columns,
         [s, c, i, s', c'] (side, component, x index shifted, side', component'), have a
-        partner, [s', c', -i mod n, s, c]."""
-        K, m = self.Kref, 2 * self.n
+        partner, [s', c', -i mod n, s, c]. Kref holds y <= n: a partner above is read from
+        its image, [X % 2, 2n - y', c', (p - X + X % 2) mod 2n, 2n - y, c] s_a s_b."""
+        K, n, m = self.Kref, self.n, 2 * self.n
+
+        def partners(q, Xq):                         # K#[b, a] of slab (q, Xq) as [y, c, y', c']
+            S = K[q, :, :, Xq]                       # [y', c', y, c], y' <= n
+            whole = np.concatenate([S, self.TURN * S[:n][::-1, :, ::-1]])   # every y'
+            return whole.transpose(2, 3, 0, 1)[:n + 1]
+
         for p in range(2):
             for X in range(m):
                 q, Xq = X % 2, (p - X + X % 2) % m
                 if (q, Xq) < (p, X):
                     continue                                # done with its partner
-                mean = 0.5 * (K[p, :, :, X] + K[q, :, :, Xq].transpose(2, 3, 0, 1))
-                K[p, :, :, X] = mean
-                K[q, :, :, Xq] = mean.transpose(2, 3, 0, 1)
+                mine = 0.5 * (K[p, :, :, X] + partners(q, Xq))
+                theirs = 0.5 * (K[q, :, :, Xq] + partners(p, X))
+                K[p, :, :, X] = mine
+                K[q, :, :, Xq] = theirs
         if self.bs_e:
             n, bs = self.n, self.bs_e
             E = self.Ke[:, self.e_rows0:].reshape(2, bs, n, 2, bs)
@@ -260,12 +286,22 @@ class InvariantSolver(SchurSolver):
         self._derive()
 
     def _derive(self) -> None:
-        """The arrays the lookup reads, from the tables."""
+        """The arrays the lookup reads, from the tables: Kref on its lower half (columns
+        y <= H/2; the rest is their image, :meth:`_Kv`)."""
+        n = self.n
+        if self.Kref.shape[1] > n + 1:
+            self.Kref = np.ascontiguousarray(self.Kref[:, :n + 1])
         self.Kref_flat = self.Kref.reshape(-1)
         self.Ke_flat = self.Ke.reshape(-1)
         # the grid indices in the narrowest integers that index Kref (fewer bytes to move)
         small = np.int32 if self.Kref_flat.size < 2**31 else np.int64
         self.grid = tuple(g.astype(small) for g in (self.gx, self.gy, self.gc))
+        # the reference's columns K#[:, e_c], K#[e, e], and 1 (per component; 0 on e)
+        every = np.arange(len(self.keys))
+        self.Kr = self._K(every, self.ref)
+        self.Krr = self._K(self.ref, self.ref)
+        self.ones = np.zeros((len(self.keys), 2))
+        self.ones[every[~self.is_e], self.gc[~self.is_e]] = 1.0
 
     def _check(self) -> None:
         """The lookup against K0 solves at three velocity unknowns (inside, on the top and at
@@ -287,20 +323,31 @@ class InvariantSolver(SchurSolver):
     # -- lookups ----------------------------------------------------------------------------
 
     def _Kv(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """K#[A, B] (A, B positions of velocity unknowns): (len(A), len(B))."""
+        """K#[A, B] (A, B positions of velocity unknowns): (len(A), len(B)). A column b above
+        y = H/2 is read from its image b', at a's image a', times s_a s_b (module
+        docstring)."""
         gx, gy, gc = self.grid
-        nx, ny = gx.dtype.type(2 * self.n), gx.dtype.type(2 * self.n + 1)
+        t = gx.dtype.type
+        nx, ny, top = t(2 * self.n), t(2 * self.n + 1), t(2 * self.n)
         pb = gx[B] % 2
+        up = gy[B] > self.n                              # columns read from their image
         # flat index into Kref: the column b's part, then a's node shifted by b's cell; the
-        # first two by x index (nx rows), then at each a's
-        col = ((pb * ny + gy[B]) * 2 + gc[B]) * (nx * ny * 2)
+        # first two by x index (nx rows), then at each a's (or a' for b')
+        col = ((pb * t(self.n + 1) + np.where(up, top - gy[B], gy[B])) * 2 + gc[B]) * (nx * ny * 2)
         off = np.arange(nx, dtype=gx.dtype)[:, None] - (gx[B] - pb)[None, :]
         off += nx * (off < 0)
         off *= ny * 2
         off += col[None, :]
         d = off[gx[A]]
-        d += (gy[A] * 2 + gc[A])[:, None]
-        return np.take(self.Kref_flat, d)
+        if not up.any():
+            d += (gy[A] * 2 + gc[A])[:, None]
+            return np.take(self.Kref_flat, d)
+        d += np.where(up, ((top - gy[A]) * 2 + gc[A])[:, None], (gy[A] * 2 + gc[A])[:, None])
+        out = np.take(self.Kref_flat, d)
+        turn = (gc[A] == 1)[:, None] != (gc[B] == 1)[None, :]     # s_a s_b = -1
+        turn &= up[None, :]
+        np.negative(out, out=out, where=turn)
+        return out
 
     def _Ke(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """K#[A, B] (A any positions, B e's): Ke's column of b (its side and component at
@@ -355,20 +402,24 @@ class InvariantSolver(SchurSolver):
         return out
 
     def _entries(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """G'' at the unknowns rows x cols (Gu holds G'': its rank-|R| rest is added to S,
-        :meth:`product`)."""
-        return self._G2(self.pos[rows], self.pos[cols])
+        """K# at the unknowns rows x cols (Gu holds K#: the reference's and the rank-|R|
+        parts of G enter S as low-rank updates, :meth:`product`)."""
+        return self._K(self.pos[rows], self.pos[cols])
 
     def product(self, B: sp.csr_matrix, M: np.ndarray | Lower, rows: int = 128) -> np.ndarray:
-        """B G B^T from Gu = G''[used, used] (B's columns at Gu's slots): the lower triangle
-        of B G'' B^T (:meth:`fdsusp.fem.solvers.schur.Lower.lower_product`, or of a dense
-        Gu: :meth:`fdsusp.fem.solvers.schur.SchurSolver.lower_product`), plus the
-        rank-|R| rest (B V s)(B V)^T by two symmetric rank-k updates (BLAS dsyrk, one per sign
-        of s; B V by rows in B's own order), mirrored. S depends on the slots of Gu in the last
-        bits (its block rows): a resumed run takes them as they were (:meth:`restore`)."""
+        """B G B^T from Gu = K#[used, used] (B's columns at Gu's slots; module docstring):
+        the lower triangle of B K# B^T (:meth:`fdsusp.fem.solvers.schur.Lower.lower_product`,
+        or of a dense Gu: :meth:`fdsusp.fem.solvers.schur.SchurSolver.lower_product`), the
+        reference's -(c g^T + g c^T) by a symmetric rank-2k update (BLAS dsyr2k) and the
+        rank-|R| rest (B V s)(B V)^T by two rank-k ones (dsyrk, one per sign of s), all by
+        rows in B's own order, mirrored. S depends on the slots of Gu in the last bits (its
+        block rows): a resumed run takes them as they were (:meth:`restore`)."""
         S = M.lower_product(B) if isinstance(M, Lower) else SchurSolver.lower_product(B, M, rows)
-        BV = self._BV(B)
-        for s in (1.0, -1.0):                  # into S's lower triangle (Fortran's upper)
+        BV, c, g = self._low_rank(B)
+        # into S's lower triangle (Fortran's upper)
+        out = blas.dsyr2k(-1.0, c.T, g.T, beta=1.0, c=S.T, trans=1, overwrite_c=1)
+        assert np.shares_memory(out, S)
+        for s in (1.0, -1.0):
             part = np.ascontiguousarray(BV[:, self.sign == s])
             if part.shape[1]:
                 out = blas.dsyrk(s, part.T, beta=1.0, c=S.T, trans=1, overwrite_c=1)
@@ -383,24 +434,32 @@ class InvariantSolver(SchurSolver):
 
     def row_product(self, B: sp.csr_matrix, M: np.ndarray | Lower, lo: int, hi: int,
                     rows: int = 128) -> np.ndarray:
-        """Rows lo:hi of B G B^T from Gu = G''[used, used] (each rank's block rows of it:
-        :meth:`fdsusp.fem.solvers.schur.Lower.row_product`): those of B G'' B^T and of the
-        rank-|R| rest (B V s)(B V)^T (one product)."""
+        """Rows lo:hi of B G B^T from Gu = K#[used, used] (each rank's block rows of it:
+        :meth:`fdsusp.fem.solvers.schur.Lower.row_product`): those of B K# B^T, of the
+        reference's -(c g^T + g c^T) and of the rank-|R| rest (B V s)(B V)^T (:meth:`product`;
+        one product each)."""
         if isinstance(M, Lower):
             out = M.row_product(B, lo, hi)
         else:
             out = SchurSolver.row_product(self, B, M, lo, hi, rows)
-        BV = self._BV(B)
-        out += (BV[lo:hi] * self.sign) @ BV.T
+        BV, c, g = self._low_rank(B)
+        # out^T (Fortran's order) += x y^T, in place: -g c^T, -c g^T and BV (BV s)^T
+        for x, y, alpha in ((g, c[lo:hi], -1.0), (c, g[lo:hi], -1.0),
+                            (BV, BV[lo:hi] * self.sign, 1.0)):
+            got = blas.dgemm(alpha, x, y, beta=1.0, c=out.T, trans_b=1, overwrite_c=1)
+            assert np.shares_memory(got, out)
         return out
 
-    def _BV(self, B: sp.csr_matrix) -> np.ndarray:
-        """B V (B's columns at Gu's slots), by rows in B's own order."""
+    def _low_rank(self, B: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """B V, c = B 1 and g = B K#[:, e] - c K#[e, e] / 2 (module docstring; B's columns at
+        Gu's slots), by rows in B's own order."""
         at = self.pos[self.Gu.key[B.indices]]
-        return sp.csr_matrix((B.data, at, B.indptr), shape=(B.shape[0], len(self.keys))) @ self.V
+        Bk = sp.csr_matrix((B.data, at, B.indptr), shape=(B.shape[0], len(self.keys)))
+        c = Bk @ self.ones
+        return Bk @ self.V, c, Bk @ self.Kr - c @ (0.5 * self.Krr)
 
     def _hold(self, used: np.ndarray, band) -> None:
-        """Gu = G''[used, used], the new unknowns' entries by lookup (``band`` is not
+        """Gu = K#[used, used], the new unknowns' entries by lookup (``band`` is not
         needed)."""
         p = self.pos[used]
         if (p < 0).any():
@@ -432,7 +491,7 @@ class InvariantSolver(SchurSolver):
 
     def restore(self, cache: dict[str, np.ndarray]) -> None:
         """Take the tables, if saved, and Gu: looked up on its unknowns (a checkpoint of an
-        earlier version with Gu = G itself: its unknowns looked up, as Gu now holds G'')."""
+        earlier version with Gu = G itself: its unknowns looked up, as Gu now holds K#)."""
         if all(f"invariant_{k}" in cache for k in self.TABLES):
             for k in self.TABLES:
                 setattr(self, k, cache[f"invariant_{k}"].copy())

@@ -65,6 +65,26 @@ def mirror_lower(S: np.ndarray, block: int = 256) -> None:
         D[up] = D.T[up]
 
 
+def scatter(P: np.ndarray, rows: np.ndarray, cols: np.ndarray, part: np.ndarray) -> None:
+    """P[np.ix_(rows, cols)] = part, by flat indices into P (C-contiguous): several times
+    faster than numpy's two index arrays."""
+    flat = rows[:, None] * P.shape[1]
+    flat = flat + cols[None, :]
+    view = P.view()
+    view.shape = (-1,)                               # raises where a copy would be needed
+    view[flat] = part
+
+
+def keep_rows(X: np.ndarray, lo: int, hi: int, block: int = 256) -> np.ndarray:
+    """X[lo:hi] in X's own memory, the rest of it given back (rows moved to the top, then X
+    shrunk in place: never a second copy of the rows)."""
+    for i in range(0, hi - lo, block):                  # upwards: read before overwritten
+        j = min(i + block, hi - lo)
+        X[i:j] = X[lo + i:lo + j]
+    X.resize((hi - lo, X.shape[1]), refcheck=False)     # no view of X is used after
+    return X
+
+
 class Slots:
     """A symmetric matrix M over a changing set of unknowns, each held in a slot (a row and
     column of M), so that unknowns come and go without moving the others.
@@ -234,20 +254,20 @@ class Lower:
             self.rows.append(np.zeros((self.h, (j + 1) * self.h)) if own else None)
 
     def put(self, rows: np.ndarray, cols: np.ndarray, part: np.ndarray) -> None:
-        """M[rows, cols] = part and M[cols, rows] = part^T, where held (``rows`` ascending)."""
+        """M[rows, cols] = part and M[cols, rows] = part^T, where held (``rows`` and
+        ``cols`` ascending)."""
         h = self.h
         lo = np.searchsorted(rows, h * np.arange(len(self.rows) + 1))
+        at = np.searchsorted(cols, h * np.arange(len(self.rows) + 1))
         for k, P in enumerate(self.rows):
             if P is None:
                 continue
-            a, b = k * h, (k + 1) * h
-            r = slice(lo[k], lo[k + 1])                    # rows in block row k
-            c = cols < b
-            if lo[k + 1] > lo[k] and c.any():
-                P[np.ix_(rows[r] - a, cols[c])] = part[r][:, c]
-            c = (cols >= a) & (cols < b)                   # columns in block row k: as rows
-            if c.any() and lo[k + 1]:
-                P[np.ix_(cols[c] - a, rows[:lo[k + 1]])] = part[:lo[k + 1], c].T
+            r, c = slice(lo[k], lo[k + 1]), slice(0, at[k + 1])  # rows in block row k
+            if lo[k + 1] > lo[k] and at[k + 1]:
+                scatter(P, rows[r] - k * h, cols[c], part[r, c])
+            c = slice(at[k], at[k + 1])                    # columns in block row k: as rows
+            if at[k + 1] > at[k] and lo[k + 1]:
+                scatter(P, cols[c] - k * h, rows[:lo[k + 1]], part[:lo[k + 1], c].T)
 
     def lower_product(self, B: sp.csr_matrix, block: int = 256) -> np.ndarray:
         """The lower triangle of B M B^T (the upper one is not set), B sparse with M's columns.
@@ -268,8 +288,9 @@ class Lower:
         """Rows lo:hi of B M B^T (B sparse with M's columns), M shared over the ranks: each
         rank's sum of its block rows' terms X (:meth:`lower_product`), made symmetric, X +
         X^T, and summed over the ranks into each rank's rows, ``chunk`` rows a message (a
-        reduce to their rank: MPI's buffers then hold a chunk, where a reduce-scatter of X
-        takes a copy of all of it)."""
+        reduce to their rank, in place in its X: MPI's buffers then hold a chunk, where a
+        reduce-scatter of X takes a copy of all of it), which are all X then keeps
+        (:func:`keep_rows`)."""
         X = self._terms(B)
         m = len(X)
         for i in range(0, m, block):                      # X + X^T in place
@@ -279,16 +300,16 @@ class Lower:
                 X[j:j + block, i:i + block] = T.T
             D = X[i:i + block, i:i + block]
             D += D.T.copy()
-        if self.comm is None or self.P == 1:
-            return X[lo:hi].copy()
-        bounds = self.comm.allgather((lo, hi))
-        out = np.empty((hi - lo, m))
-        for r, (a, b) in enumerate(bounds):
-            for i in range(a, b, chunk):
-                j = min(i + chunk, b)
-                recv = [out[i - a:j - a], MPI.DOUBLE] if r == self.rank else None
-                self.comm.Reduce([X[i:j], MPI.DOUBLE], recv, op=MPI.SUM, root=r)
-        return out
+        if self.comm is not None and self.P > 1:
+            for r, (a, b) in enumerate(self.comm.allgather((lo, hi))):
+                for i in range(a, b, chunk):              # into X's own rows, in place
+                    j = min(i + chunk, b)
+                    if r == self.rank:
+                        self.comm.Reduce(MPI.IN_PLACE, [X[i:j], MPI.DOUBLE], op=MPI.SUM,
+                                         root=r)
+                    else:
+                        self.comm.Reduce([X[i:j], MPI.DOUBLE], None, op=MPI.SUM, root=r)
+        return keep_rows(X, lo, hi)
 
     def _terms(self, B: sp.csr_matrix) -> np.ndarray:
         """X = sum_k B_k L_k B_{<=k}^T over this rank's block rows (:meth:`lower_product`)."""
@@ -394,13 +415,14 @@ class HalfSlots(Slots):
                 rows = np.union1d(rows, old[old < ends[-1]])
             E = entries(key[rows], key[z])                 # (rows, z)
             cut = np.searchsorted(rows, h * np.arange(len(M.rows) + 1))
+            zc = np.searchsorted(z, h * np.arange(len(M.rows) + 1))
             for k in np.flatnonzero(mine[blocks[0]:]) + blocks[0]:
-                r, c = slice(cut[k], cut[k + 1]), z < (k + 1) * h
-                M.rows[k][np.ix_(rows[r] - k * h, z[c])] = E[r][:, c]
+                r, c = slice(cut[k], cut[k + 1]), slice(0, zc[k + 1])
+                scatter(M.rows[k], rows[r] - k * h, z[c], E[r, c])
             for b in ends:                                 # z's own rows, to their end
-                c = (z >= b - h) & (z < b)
-                part = rows < b
-                M.rows[b // h - 1][np.ix_(z[c] - (b - h), rows[part])] = E[part][:, c].T
+                k = b // h - 1
+                c, part = slice(zc[k], zc[k + 1]), slice(0, cut[k + 1])
+                scatter(M.rows[k], z[c] - k * h, rows[part], E[part, c].T)
 
     def add(self, keys: np.ndarray, entries: Callable, block: int | None = None) -> int:
         """As :meth:`Slots.add` (the new unknowns in the lowest free slots)."""
@@ -569,7 +591,8 @@ class SchurSolver(Solver):
         F = ScalapackFactor(na, self.comm, grids=self.grids)
         lo, hi = F.lo, F.hi
         Ba = self.Bc[:na]
-        A_rows = -self.row_product(Ba, self.Gu.M, lo, hi)
+        A_rows = self.row_product(Ba, self.Gu.M, lo, hi)
+        np.negative(A_rows, out=A_rows)                 # in place: no second copy
         nb = len(self.moving) - na
         C, Z = np.zeros((na, nb)), np.zeros((nb, nb))
         if Dm is not None:
