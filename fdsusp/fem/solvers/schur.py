@@ -490,7 +490,7 @@ class SchurSolver(Solver):
     name = "schur"
     #: Under MPI, S formed by rows and factored over the ranks
     #: (:mod:`fdsusp.fem.solvers.scalapack`) rather than whole on every rank, and the
-    #: invariant solver's Gu shared by block rows: less memory a rank (0.77 of one rank's at
+    #: invariant solver's Gu shared by block rows: less memory a rank (0.62 of one rank's at
     #: 48 disks, n = 100, two ranks), so on in the solver "invariant-split" (the schur
     #: solver's caches stay whole on every rank either way)
     over_ranks = False
