@@ -607,13 +607,14 @@ def gu_bytes(u: int, height: int, P: int = 1) -> float:
 
 def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
     """(tables + dense arrays, tables) bytes a rank of the counts c on P ranks: the tables
-    K# and V (whole on every rank), Gu (its lower block triangle in block rows of
-    ``height``; on P > 1 the largest rank's block rows, :func:`gu_bytes`), and at the peak:
-    on one rank S (8 m^2) and its single factor; on P > 1 the rank's sum X of its block
-    rows' terms (8 na^2, whole on every rank) while it is reduced to the ranks' rows a few
-    rows a message (``Lower.row_product``), into the rank's rows of A (8 na^2 / P), while
-    the previous step's factor (its rows of A in double and its block of the single factor:
-    12 na^2 / P) is still held; the small blocks C, W (and T)."""
+    K# (its columns y <= H/2) and V (whole on every rank), Gu (its lower block triangle in
+    block rows of ``height``; on P > 1 the largest rank's block rows, :func:`gu_bytes`), and
+    at the peak: on one rank S (8 m^2) and its single factor; on P > 1, a bound: the rank's
+    sum X of its block rows' terms (8 na^2, whole on every rank) while it is reduced to the
+    ranks' rows a few rows a message (``Lower.row_product``, into X's own rows, which it
+    then keeps), and the factor's arrays (A's rows in double and in single, the block-cyclic
+    factor and psgemr2d's buffer: 20 na^2 / P), which do not all live at once; the small
+    blocks C, W (and T)."""
     n, m, na, nb, u, R = c["n"], c["m"], c["na"], c["nb"], c["u"], c["R"]
     tables = 8.0 * (16 * n * (n + 1) * (2 * n + 1) + 2 * (2 * n + 1) ** 2 * R)
     if P == 1:

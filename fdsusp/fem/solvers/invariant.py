@@ -328,12 +328,12 @@ class InvariantSolver(SchurSolver):
         docstring)."""
         gx, gy, gc = self.grid
         t = gx.dtype.type
-        nx, ny, top = t(2 * self.n), t(2 * self.n + 1), t(2 * self.n)
+        nx, ny = t(2 * self.n), t(2 * self.n + 1)       # 2n is also y's image: y' = 2n - y
         pb = gx[B] % 2
         up = gy[B] > self.n                              # columns read from their image
         # flat index into Kref: the column b's part, then a's node shifted by b's cell; the
         # first two by x index (nx rows), then at each a's (or a' for b')
-        col = ((pb * t(self.n + 1) + np.where(up, top - gy[B], gy[B])) * 2 + gc[B]) * (nx * ny * 2)
+        col = ((pb * t(self.n + 1) + np.where(up, nx - gy[B], gy[B])) * 2 + gc[B]) * (nx * ny * 2)
         off = np.arange(nx, dtype=gx.dtype)[:, None] - (gx[B] - pb)[None, :]
         off += nx * (off < 0)
         off *= ny * 2
@@ -342,7 +342,7 @@ class InvariantSolver(SchurSolver):
         if not up.any():
             d += (gy[A] * 2 + gc[A])[:, None]
             return np.take(self.Kref_flat, d)
-        d += np.where(up, ((top - gy[A]) * 2 + gc[A])[:, None], (gy[A] * 2 + gc[A])[:, None])
+        d += np.where(up, ((nx - gy[A]) * 2 + gc[A])[:, None], (gy[A] * 2 + gc[A])[:, None])
         out = np.take(self.Kref_flat, d)
         turn = (gc[A] == 1)[:, None] != (gc[B] == 1)[None, :]     # s_a s_b = -1
         turn &= up[None, :]
