@@ -32,7 +32,8 @@ are the fraction ``nu`` of u the calibration runs measure. :func:`predict` compo
 into seconds per step and GB per rank on P ranks (one rank: Gu by its lower block
 triangle, :func:`gu_bytes`; the route over the ranks as built: the largest rank's block rows
 of Gu, :func:`gu_shares`, X whole on every rank, reduced to each rank's rows of
-S, ScaLAPACK's Cholesky, the tables and the rest whole on every rank; the network by
+S, ScaLAPACK's Cholesky, the rank's share of K#'s columns, whole at the set-up, V and the
+rest whole on every rank; the network by
 ``--latency`` and ``--bandwidth``, assumed). Writes the predicted table (``--csv``) and its
 figure (``--figure``); prints the check, measured over predicted (on 2-4 ranks with S over
 the ranks).
@@ -191,10 +192,12 @@ def synthetic_S(m: int, seed: int = 0) -> tuple[np.ndarray, int]:
 def lookup_stub(n: int):
     """An InvariantSolver without its set-up: tables of the real shape at n (random entries:
     the lookup's cost depends on the shapes only) and the grid of velocity unknowns."""
+    from mpi4py import MPI
+
     from fdsusp.fem.solvers.invariant import InvariantSolver
 
     s = object.__new__(InvariantSolver)
-    s.n = n
+    s.n, s.comm, s.distributed = n, MPI.COMM_SELF, False
     X, Y = np.meshgrid(np.arange(2 * n + 1), np.arange(2 * n + 1), indexing="ij")
     s.gx = np.repeat(X.ravel() % (2 * n), 2)
     s.gy = np.repeat(Y.ravel(), 2)
@@ -606,8 +609,9 @@ def gu_bytes(u: int, height: int, P: int = 1) -> float:
 
 
 def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
-    """(tables + dense arrays, tables) bytes a rank of the counts c on P ranks: the tables
-    K# (its columns y <= H/2) and V (whole on every rank), Gu (its lower block triangle in
+    """(tables + dense arrays, tables) bytes a rank of the counts c on P ranks, in the
+    steps: the tables K# (its columns y <= H/2; on P > 1 the rank's share of them, dealt
+    round the ranks) and V (whole on every rank), Gu (its lower block triangle in
     block rows of ``height``; on P > 1 the largest rank's block rows, :func:`gu_bytes`), and
     at the peak: on one rank S (8 m^2) and its single factor; on P > 1, a bound: the rank's
     sum X of its block rows' terms (8 na^2, whole on every rank) while it is reduced to the
@@ -616,7 +620,8 @@ def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
     factor and psgemr2d's buffer: 20 na^2 / P), which do not all live at once; the small
     blocks C, W (and T)."""
     n, m, na, nb, u, R = c["n"], c["m"], c["na"], c["nb"], c["u"], c["R"]
-    tables = 8.0 * (16 * n * (n + 1) * (2 * n + 1) + 2 * (2 * n + 1) ** 2 * R)
+    columns = 4 * (n + 1)                              # of K#, each 2n (2n + 1) 2 numbers
+    tables = 8.0 * (-(-columns // P) * 4 * n * (2 * n + 1) + 2 * (2 * n + 1) ** 2 * R)
     if P == 1:
         dense = gu_bytes(u, height) + 8 * m * m + 4 * na * na + 8 * na * nb + 8 * m * R
     else:
@@ -663,13 +668,14 @@ def predict(c: dict, k: int, P: int, K: dict, net: dict) -> dict:
     mesh = (solves * cal["K0"] * n * n * np.log(n) + cal["dg"] * n * n
             + cal["rest"][0] * n * n + rest_k) / P
     total, tables = dense_bytes(c, P, K["height"])
+    whole = dense_bytes(c, 1, K["height"])[1]        # the set-up makes all of K# on every rank
     base = cal["base"][0] * n * n * np.log(n) / P + cal["base"][1]
     d = cal.get("direct", [0.0, 0.0])
     return {"disks": k, "n": n, "ranks": P, "rows": m, "used": u, "lookups_s": lookups,
             "form_s": form, "factor_s": factor, "solve_s": solve, "mesh_s": mesh,
             "step_s": lookups + form + factor + solve + mesh,
             "direct_s": (d[0] * n ** 3 + d[1] * n * n + rest_k) / P,
-            "memory_gb": (total + base) / GB, "tables_gb": tables / GB,
+            "memory_gb": (max(total, whole) + base) / GB, "tables_gb": tables / GB,
             "dense_gb": (total - tables) / GB}
 
 

@@ -51,20 +51,28 @@ def close(got, ref):
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("newtonian", [False, True])
-def test_lookup_is_the_inverse(newtonian):
+@pytest.mark.parametrize("newtonian, solver", [(False, "invariant"), (True, "invariant"),
+                                               (False, "invariant-split")])
+def test_lookup_is_the_inverse(newtonian, solver):
     """Every entry of the block of K0^-1 on the unknowns the moving rows may touch (the
     velocity's and, with e, e's on the sliding sides, which its mortar touches), looked up,
     against K0 solves of every unit column (the oracle: the factorisation itself, not the
-    invariance), to 1e-11."""
-    P = Parameters.of(n=6, dt=0.02, strain=0.02, output="/dev/null", solver="invariant",
+    invariance), to 1e-11; split over the ranks, each rank holding its share of the columns
+    of K# (the lookup collective)."""
+    P = Parameters.of(n=6, dt=0.02, strain=0.02, output="/dev/null", solver=solver,
                       newtonian=newtonian)
-    sim = Simulation(P, MPI.COMM_WORLD)
+    comm = MPI.COMM_WORLD
+    sim = Simulation(P, comm)
     s = sim.flow.solver
     e = sim.flow.e_nodes
     sides = [] if newtonian else [e["top"].rows.ravel(), e["bottom"].rows.ravel()]
     assert sorted(s.keys) == sorted(np.concatenate([s.vel, *sides]))
-    assert s.Kref.shape[1] == s.n + 1            # the columns y <= H/2: the rest by the mirror
+    columns = 2 * (s.n + 1) * 2                  # the columns y <= H/2: the rest by the mirror
+    if s.shared:                                 # each column on one rank, a share of them
+        assert comm.allreduce(len(s.Kref)) == columns
+        assert len(s.Kref) in (columns // comm.size, -(-columns // comm.size))
+    else:
+        assert s.Kref.shape[:3] == (2, s.n + 1, 2)
     every = np.arange(len(s.keys))
     exact = s.inverse_columns(s.keys, s.keys)
     looked = s.lookup(every, every)
@@ -78,11 +86,13 @@ def test_lookup_is_the_inverse(newtonian):
 
 
 @pytest.mark.mpi
-def test_lookup_is_symmetric_entry_by_entry():
+@pytest.mark.parametrize("solver", ["invariant", "invariant-split"])
+def test_lookup_is_symmetric_entry_by_entry(solver):
     """K0 is symmetric, and so is every looked-up entry, bit for bit: G[a, b] = G[b, a], and
     an entry is the same whichever other entries are looked up with it (what lets a
-    checkpoint keep Gu's unknowns instead of Gu)."""
-    P = Parameters.of(n=6, dt=0.02, strain=0.02, output="/dev/null", solver="invariant")
+    checkpoint keep Gu's unknowns instead of Gu, and a rank read an entry of its rows from
+    its own columns of K#)."""
+    P = Parameters.of(n=6, dt=0.02, strain=0.02, output="/dev/null", solver=solver)
     sim = Simulation(P, MPI.COMM_WORLD)
     s = sim.flow.solver
     rng = np.random.default_rng(4)
@@ -131,9 +141,12 @@ def test_invariant_equals_direct(case, height, over, monkeypatch):
     # on every rank under MPI, or over them (fdsusp.fem.solvers.scalapack)
     split = over and MPI.COMM_WORLD.size > 1
     assert used_factors(sim) == {"scalapack" if split else "single": len(got)}
-    if split:                                     # each rank holds its block rows of Gu
-        held = [P is not None for P in s.Gu.M.rows]
+    if split:                                     # each rank holds its block rows of Gu,
+        held = [P is not None for P in s.Gu.M.rows]   # of its own unknowns
         assert (np.sum(MPI.COMM_WORLD.allgather(held), axis=0) == 1).all()
+        h, key = s.Gu.M.h, s.Gu.key
+        mine = np.repeat(held, h) & (key >= 0)
+        assert mine.any() and (s.rank_of(s.pos[key[mine]]) == MPI.COMM_WORLD.rank).all()
     if case == "2 crossing":               # some ring point was relocated
         y = got[:, [sim.columns.index(f"y_{i}") for i in range(2)]]
         assert ((y + 0.15 > 1) | (y - 0.15 < 0)).any()

@@ -166,12 +166,15 @@ class Ranks:
         self.size, self.rank = size, rank
 
 
-def test_half_slots_over_the_ranks(comm):
+@pytest.mark.parametrize("by_rank", [False, True])
+def test_half_slots_over_the_ranks(comm, by_rank):
     """HalfSlots shared over P ranks (3 simulated here, and the real ones under MPI): the
     block rows are each held by one rank, the shares of the triangle equal to a block row,
     each rank's held entries are those of a fixed symmetric matrix as unknowns come and go,
     the ranks' terms summed give the lower triangle of the dense B A B^T, and each rank's
-    rows of B M B^T (summed by reduces of a few rows each) are those of the dense product."""
+    rows of B M B^T (summed by reduces of a few rows each) are those of the dense product.
+    ``by_rank``: each unknown has its rank (key mod P, ``klass``), and the block rows of a
+    rank hold only its unknowns (their shares then follow the unknowns, not the area)."""
     rng = np.random.default_rng(6)
     A = rng.standard_normal((700, 700))
     A += A.T
@@ -182,7 +185,13 @@ def test_half_slots_over_the_ranks(comm):
     sets = [np.sort(rng.choice(700, min(600, 40 + 23 * it), replace=False)) for it in range(12)]
     B = sp.random(45, 700, density=0.04, random_state=1, format="csr")
     for ranks in [[Ranks(3, r) for r in range(3)], [comm]]:
-        shares = [HalfSlots(700, height=32, comm=c) for c in ranks]
+        size = ranks[0].size
+
+        def klass(keys, size=size):
+            return keys % size
+
+        shares = [HalfSlots(700, height=32, comm=c, klass=klass if by_rank else None)
+                  for c in ranks]
         for keys in sets:
             for s in shares:
                 s.keep(keys)
@@ -194,6 +203,10 @@ def test_half_slots_over_the_ranks(comm):
         if len(ranks) == 1:
             owners = comm.allgather(owners[0])
         assert (np.sum(owners, axis=0) == 1).all()      # each block row on one rank
+        if by_rank and size > 1:                        # of its own unknowns
+            for t in shares:
+                held = np.repeat([P is not None for P in t.M.rows], 32) & (t.key >= 0)
+                assert held.any() and (t.key[held] % size == t.M.rank).all()
         for t in shares:                            # the entries a rank holds
             for k, P in enumerate(t.M.rows):
                 if P is None:
@@ -211,8 +224,9 @@ def test_half_slots_over_the_ranks(comm):
             low = np.tril_indices(45)
             assert np.abs((X + X.T)[low] - ref[low]).max() <= 1e-13 * np.abs(ref).max()
             area = [t.M.nbytes for t in shares]
-            assert max(area) - min(area) <= 8 * 32**2 * len(s.M.rows)
-            assert all(t.M.bytes_for(len(s.M.rows)) == max(area) for t in shares)  # a budget
+            if not by_rank:
+                assert max(area) - min(area) <= 8 * 32**2 * len(s.M.rows)
+                assert all(t.M.bytes_for(len(s.M.rows)) == max(area) for t in shares)
         else:
             lo, hi = 15 * comm.rank // comm.size * 3, 15 * (comm.rank + 1) // comm.size * 3
             counts = comm.allgather(hi - lo)
@@ -221,7 +235,43 @@ def test_half_slots_over_the_ranks(comm):
             assert np.abs(rows - ref[lo:hi]).max() <= 1e-13 * np.abs(ref).max()
             assert comm.allreduce(s.M.nbytes) == HalfSlots(700, height=32).M.bytes_for(
                 len(s.M.rows))
-            assert comm.allreduce(s.M.nbytes, op=MPI.MAX) == s.M.bytes_for(len(s.M.rows))
+            if not by_rank:
+                assert comm.allreduce(s.M.nbytes, op=MPI.MAX) == s.M.bytes_for(len(s.M.rows))
+
+
+def test_half_slots_by_rank_placed_again():
+    """A layout of HalfSlots with ``klass`` (3 simulated ranks) placed again: the same slots,
+    owners and entries; a layout made without ``klass`` (block rows of mixed ranks): the same
+    unknowns, each block row then of one rank."""
+    rng = np.random.default_rng(7)
+    A = rng.standard_normal((500, 500))
+    A += A.T
+
+    def entries(rows, cols):
+        return A[np.ix_(rows, cols)]
+
+    def klass(keys):
+        return keys % 3
+
+    keys = np.sort(rng.choice(500, 300, replace=False))
+    for r in range(3):
+        s = HalfSlots(500, height=16, comm=Ranks(3, r), klass=klass)
+        s.add(keys[:200], entries, block=7)
+        s.keep(keys[50:])
+        s.add(keys[50:], entries, block=7)
+        again = HalfSlots(500, height=16, comm=Ranks(3, r), klass=klass)
+        again.place(s.key, entries, block=5)
+        assert np.array_equal(again.key, s.key) and again.M.owners == s.M.owners
+        for P, Q in zip(s.M.rows, again.M.rows):
+            assert (P is None and Q is None) or np.array_equal(P, Q)
+        mixed = HalfSlots(500, height=16, comm=Ranks(3, r))
+        mixed.add(keys, entries)
+        other = HalfSlots(500, height=16, comm=Ranks(3, r), klass=klass)
+        other.place(mixed.key, entries)
+        held = other.key >= 0
+        assert np.array_equal(np.sort(other.key[held]), keys)
+        rank = np.repeat(other.M.owners, 16)
+        assert (klass(other.key[held]) == rank[held]).all()
 
 
 def test_over_budget_goes_on_direct(monkeypatch):

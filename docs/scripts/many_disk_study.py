@@ -62,10 +62,12 @@ CASES: dict[str, dict] = {
                                 seeds=list(range(1, 12))),
     # We 2 in the log-conformation formulation: in the conformation one (the default), seeds
     # 1 and 2 blew up at strain 13.0 and 15.1 (docs/studies/many_disk_study.md)
-    "phi0.3_We2_log": case(24, 0.3, 2.0, formulation="log"),
+    # eta_r's half-width 7.2 % over 4 seeds: 6 for 5 % (4.8 %, as t_{S-1}/sqrt(S) falls)
+    "phi0.3_We2_log": case(24, 0.3, 2.0, formulation="log", seeds=list(range(1, 7))),
     # We 1 in the log formulation too: We 2 against it is We's effect alone, and it against
     # phi0.3_We1 the formulation's
-    "phi0.3_We1_log": case(24, 0.3, formulation="log"),
+    # Psi1r's half-width 11.4 % over 4 seeds, as phi0.3_We1's was: 11 seeds as there
+    "phi0.3_We1_log": case(24, 0.3, formulation="log", seeds=list(range(1, 12))),
     "phi0.2_We1": case(16, 0.2),
     "phi0.2_newtonian": case(16, 0.2, None),
     "phi0.1_We1": case(8, 0.1),

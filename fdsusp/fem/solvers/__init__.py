@@ -75,7 +75,7 @@ def default_solver(bodies: int, n: int, ranks: int, budget: float | None = None)
     3 times the set-up and 2.6 times the memory of the schur solver at n = 100 (120 s and
     2.7 GB against 42 s and 1.0 GB, benchmarks/solvers.py --disks 0). On several ranks
     "invariant-split" from :data:`SPLIT_BLOCK` on (at 48 disks and n = 100 on two ranks 1.4
-    times the speed of S whole on every rank, 1.05-1.25 times that of one rank), and where
+    times the speed of S whole on every rank, 1.3-1.6 times that of one rank), and where
     the invariant solver's half of the block does not fit a rank but its share does.
 
     Args:

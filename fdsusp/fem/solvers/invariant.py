@@ -44,10 +44,19 @@ disks and n = 50), and a resumed run looks Gu up again and goes on as if it had 
 last bits). Memory: Gu (its lower block triangle on the unknowns the rows touch, 1.6 GB at 48
 disks and n = 100), Kref (32 n^3 numbers: 0.26 GB at n = 100), Ke (48 n^2 numbers), V (a number
 an unknown).
+
+Split over the ranks (the solver "invariant-split" under MPI), each rank keeps its share of
+Kref's columns, dealt round the ranks (:meth:`InvariantSolver.rank_of`), and Gu's block rows
+each hold the unknowns of one rank (:class:`fdsusp.fem.solvers.schur.HalfSlots` with ``klass``):
+as K# is exactly symmetric, a rank reads every entry of its rows of Gu from its own columns,
+without messages. The set-up makes the whole table on every rank and then keeps the share;
+a resumed run makes it again (its last bits then follow MUMPS's parallel factorisation, as
+those of an uninterrupted run do).
 """
 
 from __future__ import annotations
 
+from mpi4py import MPI
 from petsc4py import PETSc
 
 import numpy as np
@@ -291,17 +300,42 @@ class InvariantSolver(SchurSolver):
         n = self.n
         if self.Kref.shape[1] > n + 1:
             self.Kref = np.ascontiguousarray(self.Kref[:, :n + 1])
-        self.Kref_flat = self.Kref.reshape(-1)
         self.Ke_flat = self.Ke.reshape(-1)
         # the grid indices in the narrowest integers that index Kref (fewer bytes to move)
-        small = np.int32 if self.Kref_flat.size < 2**31 else np.int64
+        small = np.int32 if self.Kref.size < 2**31 else np.int64
         self.grid = tuple(g.astype(small) for g in (self.gx, self.gy, self.gc))
+        columns = 4 * (n + 1)                       # Kref's, (p, y, c) in C order
+        self.local = np.arange(columns, dtype=small)     # where each is held here
+        self.Kref_flat = self.Kref.reshape(-1)
         # the reference's columns K#[:, e_c], K#[e, e], and 1 (per component; 0 on e)
         every = np.arange(len(self.keys))
+        # this rank's velocity unknowns (one of them stands in where e's are read, _K)
+        self.mine = np.flatnonzero((self.rank_of(every) == self.comm.rank) & ~self.is_e)
         self.Kr = self._K(every, self.ref)
         self.Krr = self._K(self.ref, self.ref)
         self.ones = np.zeros((len(self.keys), 2))
         self.ones[every[~self.is_e], self.gc[~self.is_e]] = 1.0
+        if self.shared:                            # this rank's columns only
+            mine = np.flatnonzero(np.arange(columns) % self.comm.size == self.comm.rank)
+            self.Kref = self.Kref.reshape(columns, -1)[mine]
+            self.Kref_flat = self.Kref.reshape(-1)
+            self.local[:] = -1
+            self.local[mine] = np.arange(len(mine))
+
+    @property
+    def shared(self) -> bool:
+        """K# shared over the ranks by its columns (with Gu's block rows: the split solver
+        under MPI), each rank holding those of its unknowns (:meth:`rank_of`)."""
+        return self.distributed
+
+    def rank_of(self, A: np.ndarray) -> np.ndarray:
+        """The rank holding the column of K# of each position in ``A`` (and, split, Gu's
+        rows of it): a velocity unknown's column of Kref (its x parity, its y or its image's,
+        its component) round the ranks; e's (whose table Ke every rank holds) by position."""
+        P, n = self.comm.size, self.n
+        y = np.minimum(self.gy[A], 2 * n - self.gy[A])
+        j = ((self.gx[A] % 2) * (n + 1) + y) * 2 + self.gc[A]
+        return np.where(self.is_e[A], A, j) % P
 
     def _check(self) -> None:
         """The lookup against K0 solves at three velocity unknowns (inside, on the top and at
@@ -333,7 +367,10 @@ class InvariantSolver(SchurSolver):
         up = gy[B] > self.n                              # columns read from their image
         # flat index into Kref: the column b's part, then a's node shifted by b's cell; the
         # first two by x index (nx rows), then at each a's (or a' for b')
-        col = ((pb * t(self.n + 1) + np.where(up, nx - gy[B], gy[B])) * 2 + gc[B]) * (nx * ny * 2)
+        col = self.local[(pb * t(self.n + 1) + np.where(up, nx - gy[B], gy[B])) * 2 + gc[B]]
+        if self.shared and (col < 0).any():
+            raise RuntimeError("a column of K# held by another rank was read")
+        col *= nx * ny * 2
         off = np.arange(nx, dtype=gx.dtype)[:, None] - (gx[B] - pb)[None, :]
         off += nx * (off < 0)
         off *= ny * 2
@@ -364,7 +401,7 @@ class InvariantSolver(SchurSolver):
         ea, eb = self.is_e[A], self.is_e[B]
         if not (ea.any() or eb.any()):
             return self._Kv(A, B)
-        r = self.ref[0]                          # e's rows and columns are set after
+        r = self.mine[0]                         # e's rows and columns are set after
         out = self._Kv(np.where(ea, r, A), np.where(eb, r, B))
         if ea.any():
             out[ea] = self._Ke(B, A[ea]).T
@@ -372,10 +409,22 @@ class InvariantSolver(SchurSolver):
             out[:, eb] = self._Ke(A, B[eb])
         return out
 
+    def _K_any(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """K#[A, B] for any A, B: :meth:`_K`, or, with K# shared, each column from its rank
+        and summed over the ranks (collective; exact: one term an entry)."""
+        if not self.shared:
+            return self._K(A, B)
+        own = self.rank_of(B) == self.comm.rank
+        out = np.zeros((len(A), len(B)))
+        if own.any():
+            out[:, own] = self._K(A, B[own])
+        self.comm.Allreduce(MPI.IN_PLACE, [out, MPI.DOUBLE], op=MPI.SUM)
+        return out
+
     def lookup(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """G[A, B] (A, B positions in keys): the transpose of G[B, A] bit for bit, and each
         entry the same whatever else is looked up (einsum sums in a fixed order, BLAS does
-        not)."""
+        not). Collective where K# is shared (:attr:`shared`)."""
         out = self._G2(A, B)
         out += np.einsum("ik,jk->ij", self.V[A] * self.sign, self.V[B])
         return out
@@ -385,20 +434,20 @@ class InvariantSolver(SchurSolver):
         only, the transpose of G''[B, A] bit for bit. P = I - 1 e^T is the identity on e's
         unknowns (the constant velocity, K0's null vector without the reference, has e = 0):
         no reference term on their side."""
-        r = self.ref
         ea, eb = self.is_e[A], self.is_e[B]
         ca, cb = np.where(ea, 0, self.gc[A]), np.where(eb, 0, self.gc[B])
-        out = self._K(A, B)
-        at_ref = np.take(self._K(A, r), cb, axis=1)               # at ref_c(b), ref_c(a)
-        at_ref += np.take(self._K(r, B), ca, axis=0)
+        out = self._K_any(A, B)
+        Kar, Kbr = self.Kr[A], self.Kr[B]                 # K#[a, ref], K#[ref, b]^T
+        at_ref = np.take(Kar, cb, axis=1)                 # at ref_c(b), ref_c(a)
+        at_ref += np.take(Kbr.T, ca, axis=0)
         out -= at_ref
-        out += np.take(np.take(self._K(r, r), ca, axis=0), cb, axis=1)
+        out += np.take(np.take(self.Krr, ca, axis=0), cb, axis=1)
         if ea.any():                              # K#[a, b] - K#[a, ref_c(b)]
-            out[ea] = self._K(A[ea], B) - self._K(A[ea], r)[:, cb]
+            out[ea] = self._K_any(A[ea], B) - Kar[ea][:, cb]
         if eb.any():                              # K#[a, b] - K#[ref_c(a), b]
-            out[:, eb] = self._K(A, B[eb]) - self._K(r, B[eb])[ca]
+            out[:, eb] = self._K_any(A, B[eb]) - Kbr[eb].T[ca]
         if ea.any() and eb.any():
-            out[np.ix_(ea, eb)] = self._K(A[ea], B[eb])
+            out[np.ix_(ea, eb)] = self._K_any(A[ea], B[eb])
         return out
 
     def _entries(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
@@ -430,7 +479,8 @@ class InvariantSolver(SchurSolver):
     def _half_slots(self) -> HalfSlots:
         """An empty Gu: whole here, or each rank's block rows (:attr:`distributed`)."""
         return HalfSlots(self.N, cache_budget(self.comm), self.height,
-                         self.comm if self.distributed else None)
+                         self.comm if self.distributed else None,
+                         (lambda keys: self.rank_of(self.pos[keys])) if self.shared else None)
 
     def row_product(self, B: sp.csr_matrix, M: np.ndarray | Lower, lo: int, hi: int,
                     rows: int = 128) -> np.ndarray:
@@ -481,8 +531,9 @@ class InvariantSolver(SchurSolver):
         """Under MPI, once: the tables K#, V and s (rank 0's; {} on the others), so that a
         resumed run looks up the same entries (they come from MUMPS's parallel factorisation,
         which differs from run to run in the last bits). Serially None: the tables are the
-        same at every start."""
-        if self.comm.size == 1 or getattr(self, "_tables_saved", False):
+        same at every start; and None with K# shared over the ranks (:attr:`shared`: each
+        rank's share made again at a resume)."""
+        if self.comm.size == 1 or self.shared or getattr(self, "_tables_saved", False):
             return None
         self._tables_saved = True
         if self.comm.rank != 0:
@@ -492,7 +543,7 @@ class InvariantSolver(SchurSolver):
     def restore(self, cache: dict[str, np.ndarray]) -> None:
         """Take the tables, if saved, and Gu: looked up on its unknowns (a checkpoint of an
         earlier version with Gu = G itself: its unknowns looked up, as Gu now holds K#)."""
-        if all(f"invariant_{k}" in cache for k in self.TABLES):
+        if not self.shared and all(f"invariant_{k}" in cache for k in self.TABLES):
             for k in self.TABLES:
                 setattr(self, k, cache[f"invariant_{k}"].copy())
             self._derive()
@@ -508,8 +559,8 @@ class InvariantSolver(SchurSolver):
 
 
 class SplitInvariantSolver(InvariantSolver):
-    """:class:`InvariantSolver` with Gu's block rows, the rows of S and its factors shared over
-    the ranks (:class:`fdsusp.fem.solvers.schur.Lower`,
+    """:class:`InvariantSolver` with the columns of K#, Gu's block rows, the rows of S and its
+    factors shared over the ranks (module docstring, :class:`fdsusp.fem.solvers.schur.Lower`,
     :mod:`fdsusp.fem.solvers.scalapack`): less memory a rank, the same results (the solver
     "invariant-split"; on one rank it is "invariant")."""
 

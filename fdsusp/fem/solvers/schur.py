@@ -249,9 +249,23 @@ class Lower:
     def grow(self, k: int) -> None:
         """At least ``k`` block rows (new ones zero; their untouched pages are not resident)."""
         while len(self.rows) < k:
-            j = len(self.rows)
-            own = self.owner(j) == self.rank
-            self.rows.append(np.zeros((self.h, (j + 1) * self.h)) if own else None)
+            self.append(self.owner(len(self.rows)))
+
+    def append(self, owner: int) -> None:
+        """One more block row, held by the rank ``owner`` (zero)."""
+        j = len(self.rows)
+        if len(self.owners) == j:
+            self.owners.append(owner)
+        elif self.owners[j] != owner:                      # dealt ahead by bytes_for
+            self.owners[j:] = [owner]
+        self.rows.append(np.zeros((self.h, (j + 1) * self.h)) if owner == self.rank else None)
+
+    def area(self) -> list[int]:
+        """Each rank's blocks of h x h so far."""
+        area = [0] * self.P
+        for j in range(len(self.rows)):
+            area[self.owners[j]] += j + 1
+        return area
 
     def put(self, rows: np.ndarray, cols: np.ndarray, part: np.ndarray) -> None:
         """M[rows, cols] = part and M[cols, rows] = part^T, where held (``rows`` and
@@ -345,20 +359,26 @@ class HalfSlots(Slots):
     bits (the split by block rows): :meth:`place` restores a layout.
 
     Over the ranks of ``comm`` the slots are the same on every rank and each rank holds
-    and fills only its own block rows (:class:`Lower`): its share of the entries.
+    and fills only its own block rows (:class:`Lower`): its share of the entries. With
+    ``klass`` each unknown has its rank: it gets a slot in a block row of that rank (so a
+    rank's rows are its own unknowns'), new block rows going to the rank with the least of
+    the triangle among those short of slots.
 
     Args:
         N: Number of unknowns (keys are 0 <= key < N).
         budget: Bytes M may take (:class:`fdsusp.fem.solvers.CacheFull` beyond; a rank's).
         height: Rows of a block row of M.
         comm: The ranks sharing M (None: M whole here).
+        klass: klass(keys) -> the rank of each unknown (None: any slot).
     """
 
     M: Lower                                               # type: ignore[assignment]
 
-    def __init__(self, N: int, budget: float = np.inf, height: int = 512, comm=None):
+    def __init__(self, N: int, budget: float = np.inf, height: int = 512, comm=None,
+                 klass: Callable[[np.ndarray], np.ndarray] | None = None):
         super().__init__(N, budget, spare=1.0)
         self.M = Lower(height, comm)
+        self.klass = klass if self.M.P > 1 else None
 
     def take(self, keys: np.ndarray, M: np.ndarray) -> None:
         raise NotImplementedError("HalfSlots are looked up again (place), not copied")
@@ -390,64 +410,121 @@ class HalfSlots(Slots):
 
     def _fill_mine(self, held: np.ndarray, slots: np.ndarray, entries: Callable,
                    step: int, group: int = 64) -> None:
-        """:meth:`_fill` in this rank's block rows. The new unknowns z by groups of block
-        rows (at least ``group`` of them, at most ``step``), each group in one lookup with
-        its partners: this rank's held rows from the group's first block row on (rows of
-        block row k at the z before its end), and the others before the end of the group's
-        last block row of this rank (z's own rows there). The lookup gives each entry the
-        same bit for bit, whatever is looked up with it, and G[b, a] = G[a, b]; it is
-        fastest with many rows and few columns."""
+        """:meth:`_fill` in this rank's block rows, each entry looked up with a column in
+        them: for the new unknowns z in this rank's block rows, entries(rows, z) at the held
+        rows of the triangle's entries (rows up to z's block row, and this rank's after);
+        for the other z, entries(z, rows) at this rank's held rows from z's block row on (so
+        with ``klass`` a rank reads only its own unknowns' columns). The z go by whole block
+        rows, at least ``group`` and at most ``step`` a lookup. The lookup gives each entry
+        the same bit for bit, whatever is looked up with it, and G[b, a] = G[a, b]."""
         M, h, key = self.M, self.M.h, self.key
         mine = np.array([P is not None for P in M.rows])
-        own = held[mine[held // h]]                       # this rank's held rows
-        old = np.setdiff1d(held, slots, assume_unique=True)
-        at = slots // h
-        first = 0
-        while first < len(slots):                         # z = slots[first:last]
-            last = min(first + step, len(slots))
-            last = min(max(np.searchsorted(at, at[min(first + group, len(slots)) - 1],
-                                           side="right"), first + 1), last)
-            z, blocks = slots[first:last], np.unique(at[first:last])
-            first = last
-            ends = (blocks[mine[blocks]] + 1) * h
-            rows = own[own >= blocks[0] * h]
-            if len(ends):
-                rows = np.union1d(rows, old[old < ends[-1]])
-            E = entries(key[rows], key[z])                 # (rows, z)
-            cut = np.searchsorted(rows, h * np.arange(len(M.rows) + 1))
-            zc = np.searchsorted(z, h * np.arange(len(M.rows) + 1))
-            for k in np.flatnonzero(mine[blocks[0]:]) + blocks[0]:
-                r, c = slice(cut[k], cut[k + 1]), slice(0, zc[k + 1])
-                scatter(M.rows[k], rows[r] - k * h, z[c], E[r, c])
-            for b in ends:                                 # z's own rows, to their end
-                k = b // h - 1
-                c, part = slice(zc[k], zc[k + 1]), slice(0, cut[k + 1])
-                scatter(M.rows[k], z[c] - k * h, rows[part], E[part, c].T)
+        at = held // h
+        own = held[mine[at]]                               # this rank's held rows
+        here = mine[slots // h]
+        for z, rows_of in ((slots[here], True), (slots[~here], False)):
+            zb, first = z // h, 0
+            while first < len(z):                          # z[first:last], whole block rows
+                end = np.searchsorted(zb, zb[min(first + group, len(z)) - 1], side="right")
+                last = min(max(end, first + 1), first + step, len(z))
+                zc, lo, hi = z[first:last], zb[first], zb[last - 1]
+                first = last
+                if rows_of:                                 # z's columns
+                    rows = held[(at <= hi) | (mine[at] & (at >= lo))]
+                    M.put(rows, zc, entries(key[rows], key[zc]))
+                else:                                       # my rows' columns
+                    rows = own[own >= lo * h]
+                    if len(rows):
+                        M.put(rows, zc, entries(key[zc], key[rows]).T)
 
     def add(self, keys: np.ndarray, entries: Callable, block: int | None = None) -> int:
         """As :meth:`Slots.add` (the new unknowns in the lowest free slots)."""
         new = keys[self.slot[keys] < 0]
         if not len(new):
             return 0
-        free = np.flatnonzero(self.key < 0)
-        if len(free) < len(new):
-            self._room(len(self.key) - len(free) + len(new))
+        if self.klass is not None:
+            slots = self._by_rank(new)
+        else:
             free = np.flatnonzero(self.key < 0)
-        slots = free[:len(new)]
+            if len(free) < len(new):
+                self._room(len(self.key) - len(free) + len(new))
+                free = np.flatnonzero(self.key < 0)
+            slots = free[:len(new)]
         self.key[slots], self.slot[new] = new, slots
         self._fill(slots, entries, block)
         return len(new)
+
+    def _by_rank(self, new: np.ndarray) -> np.ndarray:
+        """Slots for the unknowns ``new`` in block rows of their ranks (:attr:`klass`), the
+        lowest free ones, new block rows made where a rank is short.
+
+        Raises:
+            CacheFull: M would outgrow the budget (nothing is changed then).
+        """
+        M, h = self.M, self.M.h
+        rank = self.klass(new)
+        owner = np.repeat(M.owners[:len(M.rows)], h)
+        free = self.key < 0
+        short = [int(np.count_nonzero(rank == r)) - int(np.count_nonzero(free & (owner == r)))
+                 for r in range(M.P)]
+        area = M.area()
+        more: list[int] = []                               # the new block rows' ranks
+        while max(short) > 0:
+            r = min((r for r in range(M.P) if short[r] > 0), key=lambda r: (area[r], r))
+            area[r] += len(M.rows) + len(more) + 1
+            short[r] -= h
+            more.append(r)
+        if 8.0 * h * h * max(area) > self.budget:
+            raise CacheFull(f"{self.size + len(new)} cached unknowns need "
+                            f"{8e-9 * h * h * max(area):.1f} GB a rank")
+        for r in more:
+            M.append(r)
+        if more:
+            key = np.full(len(M.rows) * h, -1, dtype=np.int64)
+            key[:len(self.key)] = self.key
+            self.key = key
+            owner = np.repeat(M.owners[:len(M.rows)], h)
+        slots = np.empty(len(new), dtype=np.int64)
+        for r in range(M.P):
+            on = rank == r
+            slots[on] = np.flatnonzero((self.key < 0) & (owner == r))[:np.count_nonzero(on)]
+        return slots
 
     def place(self, key: np.ndarray, entries: Callable, block: int | None = None) -> None:
         """Hold the unknowns ``key`` at those slots (-1: free), as :attr:`key` was: a layout
         kept (a checkpoint's), so that B M B^T is formed as it was bit for bit."""
         self.slot[:] = -1
         self.key = np.zeros(0, dtype=np.int64)
-        self._room(len(key))
+        if self.klass is not None:
+            owners = self._owners_of(key)
+            if owners is None:                          # not by rank: slots given anew
+                self.add(key[key >= 0], entries, block)
+                return
+            for r in owners:
+                self.M.append(r)
+            self.key = np.full(len(owners) * self.M.h, -1, dtype=np.int64)
+        else:
+            self._room(len(key))
         self.key[:len(key)] = key
         held = np.flatnonzero(self.key >= 0)
         self.slot[self.key[held]] = held
         self._fill(held, entries, block)
+
+    def _owners_of(self, key: np.ndarray) -> list[int] | None:
+        """The rank of each block row of the layout ``key`` (:meth:`place`): that of its
+        unknowns, or, with none, the rank with the least of the triangle so far; None where
+        a block row holds unknowns of two ranks (a layout made without :attr:`klass`)."""
+        h, owners = self.M.h, []
+        area = [0] * self.M.P
+        for j in range(-(-len(key) // h)):
+            part = key[j * h:(j + 1) * h]
+            ranks = np.unique(self.klass(part[part >= 0]))
+            if len(ranks) > 1:
+                return None
+            r = int(ranks[0]) if len(ranks) else int(np.argmin(area))
+            area[r] += j + 1
+            owners.append(r)
+        return owners
 
 
 class SchurSolver(Solver):
@@ -490,9 +567,9 @@ class SchurSolver(Solver):
     name = "schur"
     #: Under MPI, S formed by rows and factored over the ranks
     #: (:mod:`fdsusp.fem.solvers.scalapack`) rather than whole on every rank, and the
-    #: invariant solver's Gu shared by block rows: less memory a rank (0.62 of one rank's at
-    #: 48 disks, n = 100, two ranks), so on in the solver "invariant-split" (the schur
-    #: solver's caches stay whole on every rank either way)
+    #: invariant solver's Gu shared by block rows and K# by columns: less memory a rank (0.56
+    #: of one rank's at 48 disks, n = 100, two ranks), so on in the solver "invariant-split"
+    #: (the schur solver's caches stay whole on every rank either way)
     over_ranks = False
 
     def state(self) -> dict[str, np.ndarray]:
