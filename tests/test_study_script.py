@@ -144,6 +144,14 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
             assert float(r[k]) == pytest.approx(float(g[k]), rel=1e-12, abs=1e-15, nan_ok=True)
     for png in ("study_rheology.png", "study_shift_factor.png"):
         assert (tmp_path / "figures" / png).read_bytes()[:4] == b"\x89PNG", png
+    # a case named without --figures: the table, but not the study's figures from it alone
+    shown = ROOT / "docs" / "figures" / "study_rheology.png"
+    before = shown.read_bytes()
+    capsys.readouterr()
+    assert S.main(["report", "tiny", "--root", str(root), "--csv", str(tmp_path / "one.csv"),
+                   "--strain", "1.6"]) == 0
+    assert "figures: not written" in capsys.readouterr().out
+    assert (tmp_path / "one.csv").is_file() and shown.read_bytes() == before
 
 
 def test_differences_and_their_significance():

@@ -417,10 +417,13 @@ def report(names: list[str], a) -> int:
         w.writeheader()
         w.writerows(diff)
     print(f"{len(diff)} differences -> {path}")
-    if a.figures is not None and from_csv:
+    if a.figures is None:
+        print("figures: not written (cases named: the study's figures show every case; "
+              "--figures FOLDER draws them from these alone)")
+    elif from_csv:
         print(f"figures: left as they are in {a.figures} (the runs of {', '.join(from_csv)} "
               f"are not in {a.root})")
-    elif a.figures is not None:
+    else:
         figures(rows, a)
     return 0
 
@@ -633,8 +636,9 @@ def main(argv=None) -> int:
                     help=f"final strain of every seed, > {FROM_STRAIN:g} (default {STRAIN:g})")
     ap.add_argument("--csv", type=Path, default=ROOT / "docs" / "many_disk_study.csv",
                     help="report: the table written (default docs/many_disk_study.csv)")
-    ap.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures",
-                    help="report: the figures' folder (default docs/figures)")
+    ap.add_argument("--figures", type=Path, default=None,
+                    help="report: the figures' folder (default docs/figures, when no CASE is "
+                    "named: the study's figures show every case)")
     ap.add_argument("--keep", action="store_true", help="report: a case not done in --root "
                     "keeps its rows of the existing --csv (the figures are then not written)")
     a = ap.parse_args(argv)
@@ -649,6 +653,8 @@ def main(argv=None) -> int:
     if a.what != "run" and not a.root.is_dir():
         ap.error(f"argument --root: no such folder: {a.root} (run the study first)")
     names = a.cases or list(CASES)
+    if a.figures is None and not a.cases:
+        a.figures = ROOT / "docs" / "figures"
     return {"run": run, "status": status, "report": report}[a.what](names, a)
 
 
