@@ -307,10 +307,10 @@ class InvariantSolver(SchurSolver):
         columns = 4 * (n + 1)                       # Kref's, (p, y, c) in C order
         self.local = np.arange(columns, dtype=small)     # where each is held here
         self.Kref_flat = self.Kref.reshape(-1)
-        # the reference's columns K#[:, e_c], K#[e, e], and 1 (per component; 0 on e)
         every = np.arange(len(self.keys))
         # this rank's velocity unknowns (one of them stands in where e's are read, _K)
         self.mine = np.flatnonzero((self.rank_of(every) == self.comm.rank) & ~self.is_e)
+        # the reference's columns K#[:, e_c], K#[e, e], and 1 (per component; 0 on e)
         self.Kr = self._K(every, self.ref)
         self.Krr = self._K(self.ref, self.ref)
         self.ones = np.zeros((len(self.keys), 2))
@@ -332,10 +332,15 @@ class InvariantSolver(SchurSolver):
         """The rank holding the column of K# of each position in ``A`` (and, split, Gu's
         rows of it): a velocity unknown's column of Kref (its x parity, its y or its image's,
         its component) round the ranks; e's (whose table Ke every rank holds) by position."""
-        P, n = self.comm.size, self.n
-        y = np.minimum(self.gy[A], 2 * n - self.gy[A])
-        j = ((self.gx[A] % 2) * (n + 1) + y) * 2 + self.gc[A]
-        return np.where(self.is_e[A], A, j) % P
+        return np.where(self.is_e[A], A, self._column(A)) % self.comm.size
+
+    def _column(self, B: np.ndarray) -> np.ndarray:
+        """The column of Kref of each velocity unknown in ``B`` (its x parity, its y or its
+        image's, its component; in C order of Kref's first three axes)."""
+        gx, gy, gc = self.grid
+        up = gy[B] > self.n                              # read from their image
+        return ((gx[B] % 2) * (self.n + 1) + np.where(up, 2 * self.n - gy[B], gy[B])) * 2 \
+            + gc[B]
 
     def _check(self) -> None:
         """The lookup against K0 solves at three velocity unknowns (inside, on the top and at
@@ -367,7 +372,7 @@ class InvariantSolver(SchurSolver):
         up = gy[B] > self.n                              # columns read from their image
         # flat index into Kref: the column b's part, then a's node shifted by b's cell; the
         # first two by x index (nx rows), then at each a's (or a' for b')
-        col = self.local[(pb * t(self.n + 1) + np.where(up, nx - gy[B], gy[B])) * 2 + gc[B]]
+        col = self.local[self._column(B)]
         if self.shared and (col < 0).any():
             raise RuntimeError("a column of K# held by another rank was read")
         col *= nx * ny * 2
@@ -436,18 +441,18 @@ class InvariantSolver(SchurSolver):
         no reference term on their side."""
         ea, eb = self.is_e[A], self.is_e[B]
         ca, cb = np.where(ea, 0, self.gc[A]), np.where(eb, 0, self.gc[B])
-        out = self._K_any(A, B)
+        K = self._K_any(A, B)
         Kar, Kbr = self.Kr[A], self.Kr[B]                 # K#[a, ref], K#[ref, b]^T
         at_ref = np.take(Kar, cb, axis=1)                 # at ref_c(b), ref_c(a)
         at_ref += np.take(Kbr.T, ca, axis=0)
-        out -= at_ref
+        out = K - at_ref
         out += np.take(np.take(self.Krr, ca, axis=0), cb, axis=1)
         if ea.any():                              # K#[a, b] - K#[a, ref_c(b)]
-            out[ea] = self._K_any(A[ea], B) - Kar[ea][:, cb]
+            out[ea] = K[ea] - Kar[ea][:, cb]
         if eb.any():                              # K#[a, b] - K#[ref_c(a), b]
-            out[:, eb] = self._K_any(A, B[eb]) - Kbr[eb].T[ca]
+            out[:, eb] = K[:, eb] - Kbr[eb].T[ca]
         if ea.any() and eb.any():
-            out[np.ix_(ea, eb)] = self._K_any(A[ea], B[eb])
+            out[np.ix_(ea, eb)] = K[np.ix_(ea, eb)]
         return out
 
     def _entries(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:

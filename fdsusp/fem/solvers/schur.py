@@ -229,9 +229,7 @@ class Lower:
 
     def owner(self, k: int) -> int:
         """The rank holding block row k."""
-        area = [0] * self.P
-        for j, r in enumerate(self.owners):
-            area[r] += j + 1
+        area = self.area(len(self.owners))
         while len(self.owners) <= k:
             r = int(np.argmin(area))
             area[r] += len(self.owners) + 1
@@ -241,10 +239,9 @@ class Lower:
     def bytes_for(self, k: int) -> float:
         """Bytes of the largest rank's share of ``k`` block rows (the same on every rank, so
         that a budget refuses them on all ranks alike)."""
-        area = [0] * self.P
-        for j in range(k):
-            area[self.owner(j)] += j + 1
-        return 8.0 * self.h**2 * max(area)
+        if k:
+            self.owner(k - 1)                               # dealt out up to there
+        return 8.0 * self.h**2 * max(self.area(k))
 
     def grow(self, k: int) -> None:
         """At least ``k`` block rows (new ones zero; their untouched pages are not resident)."""
@@ -260,11 +257,11 @@ class Lower:
             self.owners[j:] = [owner]
         self.rows.append(np.zeros((self.h, (j + 1) * self.h)) if owner == self.rank else None)
 
-    def area(self) -> list[int]:
-        """Each rank's blocks of h x h so far."""
+    def area(self, k: int | None = None) -> list[int]:
+        """Each rank's blocks of h x h in the first ``k`` block rows (default: those made)."""
         area = [0] * self.P
-        for j in range(len(self.rows)):
-            area[self.owners[j]] += j + 1
+        for j, r in enumerate(self.owners[:len(self.rows) if k is None else k]):
+            area[r] += j + 1
         return area
 
     def put(self, rows: np.ndarray, cols: np.ndarray, part: np.ndarray) -> None:
