@@ -12,8 +12,9 @@ The kernels, each timed on its own with the solvers' own code:
   B with the rings' real sparsity, its columns at Gu's slots in the order the rows first
   touch them): from Gu's lower block triangle (``Lower.lower_product``) seconds per
   nnz(B) (u + m)/2, the rest per m^2 (|R| + 1);
-- ``symmetrise``: over P ranks, each rank's sum X of its block rows' terms zeroed and made
-  X + X^T (``Lower.row_product`` with no block rows), seconds per m^2;
+- ``symmetrise``: over P ranks, each rank's sum X of its block rows' terms zeroed and the
+  block rows of the upper triangle of X + X^T made from it (``Lower.upper_rows`` with no
+  block rows of Gu), seconds per m^2;
 - ``factor``: ``SchurFactor`` on a synthetic S of m rows (3 % body rows): seconds per flop
   of its single precision Cholesky (na^3 / 3 + na^2 nb);
 - ``refine``: seconds per m^2 of one refinement step of ``SchurFactor.solve``;
@@ -31,12 +32,12 @@ mortar's rows and entries fitted on the calibration runs), and the unknowns ente
 are the fraction ``nu`` of u the calibration runs measure. :func:`predict` composes them
 into seconds per step and GB per rank on P ranks (one rank: Gu by its lower block
 triangle, :func:`gu_bytes`; the route over the ranks as built: the largest rank's block rows
-of Gu, :func:`gu_shares`, X whole on every rank, reduced to each rank's rows of
-S, ScaLAPACK's Cholesky, the rank's share of K#'s columns, whole at the set-up, V and the
-rest whole on every rank; the network by
-``--latency`` and ``--bandwidth``, assumed). Writes the predicted table (``--csv``) and its
-figure (``--figure``); prints the check, measured over predicted (on 2-4 ranks with S over
-the ranks).
+of Gu, :func:`gu_shares`, X whole on every rank, reduced to each rank's block rows of
+S's upper triangle, ScaLAPACK's Cholesky, the rank's share of K#'s columns, whole at the
+set-up, V and the rest whole on every rank; the network by ``--latency`` and
+``--bandwidth``, assumed). Writes the predicted table (``--csv``) and its figure
+(``--figure``); prints the check, measured over predicted (on 2-4 ranks with S over the
+ranks).
 
     nice -n 10 python3 benchmarks/cost_model.py                 # about 10 min, loaded
     python3 benchmarks/cost_model.py --far-rank 48:50          # S's far blocks: their rank
@@ -261,11 +262,12 @@ def kernels(sizes: list[int], meshes: list[int], forms: list[tuple[int, int]],
         samples["form"].append((k, n, m, u, B.nnz, t_all - t_half, R, t_half))
         print(f"  form S {k}:{n} (m {m}, u {u}): block rows {t_half:.4f} s + "
               f"{t_all - t_half:.4f} s (rank-|R| rest)", flush=True)
-    for m in symmetrise:              # over P ranks: X zeroed and made X + X^T, no block rows
+    for m in symmetrise:              # over P ranks: X zeroed, its upper block rows of X + X^T
         B = sp.csr_matrix((m, 1))
-        t = best(partial(Lower(InvariantSolver.height).row_product, B, 0, 0), repeat)
+        spans = [[(a, min(a + 64, m)) for a in range(0, m, 64)]]
+        t = best(partial(Lower(InvariantSolver.height).upper_rows, B, spans), repeat)
         samples["symmetrise"].append((m, t))
-        print(f"  X zeroed and X + X^T, m {m}: {t:.4f} s", flush=True)
+        print(f"  X zeroed and its upper block rows of X + X^T, m {m}: {t:.4f} s", flush=True)
     return {"samples": samples}
 
 
@@ -273,8 +275,8 @@ def coefficients(samples: dict) -> dict:
     """The kernels' coefficients (module docstring) from their timings: the factor's
     seconds per flop by least squares, the rest at the largest size timed (out of cache).
     Forming S from Gu's block rows streams half of Gu per nnz(B), and its second product
-    (by rows) half of B per row: "form_half" per nnz (u + m)/2; X zeroed and made X + X^T
-    (over P ranks) "symmetrise" per m^2."""
+    (by rows) half of B per row: "form_half" per nnz (u + m)/2; X zeroed and the upper
+    block rows of X + X^T made (over P ranks) "symmetrise" per m^2."""
     fa = np.array([x[4] for x in samples["factor"]])
     ft = np.array([x[3] for x in samples["factor"]])
     big = max(samples["form"], key=lambda x: x[2])
@@ -394,7 +396,7 @@ def scalapack_kernels(sizes: list[int], repeat: int = 2) -> list[dict]:
 def scalapack_factor(S: np.ndarray, na: int, comm):
     """(ScalapackFactor of S, the seconds it took, the seconds of its parts: "potrf", "W"
     (the solve with the nb right-hand sides), "rhs1" (solves with one)), each rank setting
-    its own rows."""
+    its own block rows."""
     from fdsusp.fem.solvers.scalapack import ScalapackFactor
 
     clock = {"potrf": 0.0, "W": 0.0, "rhs1": 0.0}
@@ -416,7 +418,8 @@ def scalapack_factor(S: np.ndarray, na: int, comm):
         return X
 
     F._call, F._triangular = timed_call, timed_columns
-    F.factor(S[F.lo:F.hi, :na].copy(), S[:na, na:].copy(), S[na:, na:].copy())
+    F.factor([S[a:b, a:na].copy() for a, b in F.spans], S[:na, na:].copy(),
+             S[na:, na:].copy())
     return F, time.perf_counter() - t0, clock
 
 
@@ -454,7 +457,7 @@ def child(spec: dict) -> None:
     timed(sim.polymer, "step", clock, "dg")
     if solver != "direct":
         timed(s, "_hold", clock, "lookups")
-        timed(s, "row_product" if s.distributed else "product", clock, "form_S")
+        timed(s, "upper_rows" if s.distributed else "product", clock, "form_S")
         timed(s, "set_rows", clock, "set_rows")
         timed(s, "solve", clock, "solve")
         for F in (SchurFactor, ScalapackFactor):
@@ -608,6 +611,12 @@ def gu_bytes(u: int, height: int, P: int = 1) -> float:
     return gu_shares(u, height, P)[0]
 
 
+def grid_rows(P: int) -> int:
+    """The rows of ranks of ScaLAPACK's grid on P ranks (:class:`fdsusp.fem.solvers.
+    scalapack.Grid`'s default: the most, at most sqrt(P), that divide P)."""
+    return max(r for r in range(1, int(np.sqrt(P)) + 1) if P % r == 0)
+
+
 def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
     """(tables + dense arrays, tables) bytes a rank of the counts c on P ranks, in the
     steps: the tables K# (its columns y <= H/2; on P > 1 the rank's share of them, dealt
@@ -615,17 +624,18 @@ def dense_bytes(c: dict, P: int, height: int) -> tuple[float, float]:
     block rows of ``height``; on P > 1 the largest rank's block rows, :func:`gu_bytes`), and
     at the peak: on one rank S (8 m^2) and its single factor; on P > 1, a bound: the rank's
     sum X of its block rows' terms (8 na^2, whole on every rank) while it is reduced to the
-    ranks' rows a few rows a message (``Lower.row_product``, into X's own rows, which it
-    then keeps), and the factor's arrays (A's rows in double and in single, the block-cyclic
-    factor and psgemr2d's buffer: 20 na^2 / P), which do not all live at once; the small
-    blocks C, W (and T)."""
+    ranks' block rows of A's upper triangle a block row a message (``Lower.upper_rows``),
+    and the factor's arrays (A's block rows in double, 4 na^2 / P, the factor in single,
+    4 na^2 / P, and on a grid of more than one row of ranks psgemr2d's copy, 4 na^2 / P),
+    which do not all live at once; the small blocks C, W (and T)."""
     n, m, na, nb, u, R = c["n"], c["m"], c["na"], c["nb"], c["u"], c["R"]
     columns = 4 * (n + 1)                              # of K#, each 2n (2n + 1) 2 numbers
     tables = 8.0 * (-(-columns // P) * 4 * n * (2 * n + 1) + 2 * (2 * n + 1) ** 2 * R)
     if P == 1:
         dense = gu_bytes(u, height) + 8 * m * m + 4 * na * na + 8 * na * nb + 8 * m * R
     else:
-        dense = (gu_bytes(u, height, P) + 8 * na * na + 20 * na * na / P
+        dense = (gu_bytes(u, height, P) + 8 * na * na + (12 if grid_rows(P) > 1 else 8)
+                 * na * na / P
                  + 8 * (2 * na * nb + nb * nb) + 8 * m * R)
     return tables + dense, tables
 
@@ -648,16 +658,18 @@ def predict(c: dict, k: int, P: int, K: dict, net: dict) -> dict:
     else:
         ps = K["ps"]
         lookups = per_entry * new * u * gu_shares(u, K["height"], P)[1]   # its block rows
-        # its block rows' terms, X + X^T (and X zeroed) over na^2 on every rank, the
-        # reduce to the ranks' rows (its sums), the rank-|R| term of its rows
-        form = (co["form_half"] * nnz * (u + m) / 2 / P + co["form_rank"] * m * na * R / P
-                + co["symmetrise"] * na * na * (1 + (P - 1) / P)
-                + alpha * lg + beta * 8 * na * na * (P - 1) / P)
+        # its block rows' terms, X zeroed and the upper block rows of X + X^T over na^2 on
+        # every rank, the reduces to the ranks' block rows (a block row each; their sums),
+        # the rank-|R| term of its block rows
         blocks = na / 64                                         # ScaLAPACK's block size
+        form = (co["form_half"] * nnz * (u + m) / 2 / P + co["form_rank"] * m * na * R / P
+                / 2 + co["symmetrise"] * na * na * (1 + (P - 1) / (2 * P))
+                + alpha * blocks * lg + beta * 4 * na * na * (P - 1) / P)
+        gemr2d = beta * 4 * na * na / P + alpha * (P - 1) if grid_rows(P) > 1 else 0.0
         factor = ((ps["potrf"] * na ** 3 / 3 + ps["W"] * na * na * nb
                    + ps["rest"] * na * na) / P
                   + beta * 4 * na * na * (1 + lg / 4) / np.sqrt(P) + alpha * blocks * (6 + lg)
-                  + beta * 4 * na * na / P + alpha * (P - 1)     # gemr2d: rows to the grid
+                  + gemr2d                                       # block rows to a 2-D grid
                   + 2 * alpha * blocks * (1 + lg) + beta * 16 * na * nb + alpha * lg)   # W
         step = ((ps["rhs1"] * na * na + ps["apply"] * m * m) / P
                 + 2 * alpha * blocks * (1 + lg)                  # two triangular solves

@@ -16,7 +16,10 @@ With ``--ranks P`` it runs this checkout instead on one rank and on P (``mpirun`
 whole on every rank and split over them (``SchurSolver.over_ranks``): each part of the step
 is the slowest rank's, the peak memory the largest rank's, ``mem`` its ratio to one rank's,
 and ``diff`` the largest difference of the last row of the time series from one rank's
-(each quantity over max(1, |value|)).
+(each quantity over max(1, |value|)). "P copies" are P one-rank runs at once, each part their
+mean: P times one rank's step alone over theirs is what this machine lets P ranks gain at
+most (its cores share clock, caches and memory, and with the other machines on its host), the
+ceiling printed with the medians.
 
     nice -n 10 python3 benchmarks/schur_floor.py --cases 24:50 48:50 [--steps 5] [--repeat 3]
     nice -n 10 python3 benchmarks/schur_floor.py --kernels 1134 1782 3418
@@ -77,8 +80,9 @@ def child(spec: dict) -> None:
     s = sim.flow.solver
     clock = dict.fromkeys(("lookups", "form_S", "set_rows", "solve", "dg"), 0.0)
     timed(s, "_hold", clock, "lookups")
-    timed(s, "product", clock, "form_S")               # S whole
-    timed(s, "row_product", clock, "form_S")           # a rank's rows of S
+    for name in ("product", "upper_rows", "row_product"):   # S whole, a rank's block rows
+        if hasattr(s, name):                               # (row_product: before 2026-12-25)
+            timed(s, name, clock, "form_S")
     timed(s, "set_rows", clock, "set_rows")
     timed(s, "solve", clock, "solve")
     timed(sim.polymer, "step", clock, "dg")
@@ -149,19 +153,28 @@ def kernels(sizes: list[int], repeat: int = 3) -> None:
               f"{f.steps[0]:5d}", flush=True)
 
 
-def run_case(spec: dict, path: str, ranks: int = 1) -> dict:
+def run_case(spec: dict, path: str, ranks: int = 1, copies: int = 1) -> dict:
+    """One case in a child process (under mpirun with ``ranks`` > 1); with ``copies`` > 1
+    that many one-rank children at once, each part and the step their mean."""
     from options import child_env
 
     env = child_env(path, str(HERE))
     cmd = [sys.executable, __file__, "--child", json.dumps(spec)]
     if ranks > 1:
         cmd = ["mpirun", "--oversubscribe", "-n", str(ranks), *cmd]
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=path)
-    lines = [x for x in r.stdout.splitlines() if x.startswith("{")]
-    if not lines:
-        tail = r.stderr.strip().splitlines()
-        return {"error": f"exit {r.returncode}: {tail[-1] if tail else 'no output'}"[:300]}
-    return json.loads(lines[-1])
+    runs = [subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, cwd=path) for _ in range(copies)]
+    out = []
+    for p in runs:
+        stdout, stderr = p.communicate()
+        lines = [x for x in stdout.splitlines() if x.startswith("{")]
+        if not lines:
+            tail = stderr.strip().splitlines()
+            return {"error": f"exit {p.returncode}: {tail[-1] if tail else 'no output'}"[:300]}
+        out.append(json.loads(lines[-1]))
+    for k in (*PARTS, "step", "cpu"):
+        out[0][k] = sum(r[k] for r in out) / copies
+    return out[0]
 
 
 def main(argv=None) -> None:
@@ -195,7 +208,8 @@ def main(argv=None) -> None:
         kernels(a.kernels or [1134, 1782, 3418])
         return
     if a.ranks:
-        codes = [("1 rank", str(ROOT), 1, None), (f"{a.ranks} whole", str(ROOT), a.ranks, False),
+        codes = [("1 rank", str(ROOT), 1, None), (f"{a.ranks} copies", str(ROOT), 1, None),
+                 (f"{a.ranks} whole", str(ROOT), a.ranks, False),
                  (f"{a.ranks} split", str(ROOT), a.ranks, True)]
         return compare(a, codes)
     r = subprocess.run(["git", "rev-parse", "--verify", "--quiet", a.before + "^{commit}"],
@@ -216,8 +230,9 @@ def difference(ref: dict, got: dict) -> float:
 
 
 def compare(a, codes: list[tuple[str, str, int, bool | None]]) -> None:
-    """The cases run by each code (label, checkout, ranks, S over the ranks or not), in turn
-    for ``--repeat`` rounds; ratios to the first code's step, peak memory and last row."""
+    """The cases run by each code (label, checkout, ranks, S over the ranks or not; "P
+    copies": P one-rank runs at once), in turn for ``--repeat`` rounds; ratios to the first
+    code's step, peak memory and last row."""
     print(f"{'case':>10} {'code':>9} " + " ".join(f"{p:>8}" for p in PARTS)
           + f" {'step':>7} {'cpu':>7} {'ratio':>6} {'peak GB':>7} {'mem':>5} {'diff':>8}"
           f" {'rows':>5} {'used':>6}", flush=True)
@@ -230,7 +245,8 @@ def compare(a, codes: list[tuple[str, str, int, bool | None]]) -> None:
             res: dict = {}
             for code, path, ranks, over in codes:
                 one = spec if over is None else {**spec, "over_ranks": over}
-                res[code] = r = run_case(one, path, ranks)
+                copies = int(code.split()[0]) if code.endswith("copies") else 1
+                res[code] = r = run_case(one, path, ranks, copies)
                 if "error" in r:
                     print(f"{name:>10} {code:>9} {r['error']}", flush=True)
                     continue
@@ -267,6 +283,12 @@ def medians(name: str, codes: list[str], rounds: list[dict]) -> None:
         for k in ("step", "cpu"):
             ratio = statistics.median(r[codes[0]][k] / r[c][k] for r in ok)
             print(f"{name:>10} {c:>9} median ratio of the {k}: {ratio:.2f}x", flush=True)
+    for c in (c for c in codes if c.endswith("copies")):
+        P = int(c.split()[0])
+        ceiling = [P * r[codes[0]]["step"] / r[c]["step"] for r in ok]
+        print(f"{name:>10} ceiling for {P} ranks, {P} x one rank's step alone over {P} copies' "
+              f"at once: {statistics.median(ceiling):.2f}x in the median "
+              f"({min(ceiling):.2f}-{max(ceiling):.2f})", flush=True)
 
 
 if __name__ == "__main__":

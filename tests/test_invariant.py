@@ -354,21 +354,26 @@ def test_floor_benchmark_runs(python):
 
 @pytest.mark.serial
 def test_floor_benchmark_over_ranks(python):
-    """schur_floor.py --ranks 2 at toy size: a row for one rank, two with S whole on every
-    rank and two with it split over them, each with the same last row of the time series as
-    one rank's to 1e-9 (the oracle: the serial solve)."""
+    """schur_floor.py --ranks 2 at toy size: a row for one rank, two copies of it at once,
+    two ranks with S whole on every rank and two with it split over them, each with the same
+    last row of the time series as one rank's to 1e-9 (the oracle: the serial solve; the
+    copies' exactly), and the ceiling of two ranks from the copies."""
     import subprocess
 
     from support import ROOT
 
     r = subprocess.run([python, str(ROOT / "benchmarks" / "schur_floor.py"), "--cases", "2:8",
-                        "--steps", "2", "--ranks", "2"], capture_output=True, text=True)
+                        "--steps", "2", "--ranks", "2", "--repeat", "2"], capture_output=True,
+                       text=True)
     assert r.returncode == 0, r.stderr
     rows = [line.split() for line in r.stdout.splitlines() if line.split()[:1] == ["2:8"]]
-    assert [row[1:3] for row in rows] == [["1", "rank"], ["2", "whole"], ["2", "split"]]
-    assert all(len(row) == 17 for row in rows), r.stdout
+    rows = [row for row in rows if len(row) == 17]                 # the rounds' rows
+    assert [row[1:3] for row in rows] == 2 * [["1", "rank"], ["2", "copies"], ["2", "whole"],
+                                              ["2", "split"]]
     assert all(float(row[-3]) <= 1e-9 for row in rows), r.stdout      # the diff column
-    assert "S factored 3 scalapack" in r.stdout.splitlines()[-1], r.stdout     # 2 steps + t = 0
+    assert all(float(row[-3]) == 0 for row in rows[1::4]), r.stdout   # the copies: the same run
+    assert "ceiling for 2 ranks" in r.stdout, r.stdout
+    assert r.stdout.count("S factored 3 scalapack") == 2, r.stdout     # 2 steps + t = 0, split
 
 
 @pytest.mark.serial

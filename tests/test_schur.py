@@ -136,18 +136,12 @@ def test_half_slots_hold_the_entries():
             np.arange(100), lambda rows, cols: A[np.ix_(rows, cols)])
 
 
-@pytest.mark.parametrize("lo, hi", [(0, 40), (3, 40), (17, 23), (40, 40), (0, 0)])
-def test_keep_rows_and_scatter(lo, hi):
-    """keep_rows leaves X[lo:hi] (overlapping moves included) and nothing else; scatter writes
-    what numpy's P[np.ix_(rows, cols)] = part writes (the oracle), and refuses a P it would
-    have to copy."""
-    from fdsusp.fem.solvers.schur import keep_rows, scatter
+def test_scatter():
+    """scatter writes what numpy's P[np.ix_(rows, cols)] = part writes (the oracle), and
+    refuses a P it would have to copy."""
+    from fdsusp.fem.solvers.schur import scatter
 
     rng = np.random.default_rng(5)
-    X = rng.standard_normal((40, 7))
-    want = X[lo:hi].copy()
-    got = keep_rows(X, lo, hi, block=4)
-    assert got.shape == want.shape and np.array_equal(got, want)
     P = rng.standard_normal((9, 13))
     Q = P.copy()
     rows, cols = np.array([0, 4, 5, 8]), np.array([1, 2, 7, 12, 3])
@@ -172,9 +166,12 @@ def test_half_slots_over_the_ranks(comm, by_rank):
     block rows are each held by one rank, the shares of the triangle equal to a block row,
     each rank's held entries are those of a fixed symmetric matrix as unknowns come and go,
     the ranks' terms summed give the lower triangle of the dense B A B^T, and each rank's
-    rows of B M B^T (summed by reduces of a few rows each) are those of the dense product.
+    block rows of the upper triangle of B M B^T (summed by a reduce each) are those of the
+    dense product, every row on one rank.
     ``by_rank``: each unknown has its rank (key mod P, ``klass``), and the block rows of a
     rank hold only its unknowns (their shares then follow the unknowns, not the area)."""
+    from fdsusp.fem.solvers.scalapack import ScalapackFactor
+
     rng = np.random.default_rng(6)
     A = rng.standard_normal((700, 700))
     A += A.T
@@ -228,11 +225,13 @@ def test_half_slots_over_the_ranks(comm, by_rank):
                 assert max(area) - min(area) <= 8 * 32**2 * len(s.M.rows)
                 assert all(t.M.bytes_for(len(s.M.rows)) == max(area) for t in shares)
         else:
-            lo, hi = 15 * comm.rank // comm.size * 3, 15 * (comm.rank + 1) // comm.size * 3
-            counts = comm.allgather(hi - lo)
-            assert sum(counts) == 45
-            rows = s.M.row_product(Bs, lo, hi, block=8, chunk=4)
-            assert np.abs(rows - ref[lo:hi]).max() <= 1e-13 * np.abs(ref).max()
+            spans = [ScalapackFactor.spans_of(45, comm, 4, r) for r in range(comm.size)]
+            assert sorted(i for own in spans for a, b in own for i in range(a, b)) \
+                == list(range(45))                  # every row on one rank
+            parts = s.M.upper_rows(Bs, spans, tile=7)
+            assert len(parts) == len(spans[comm.rank])
+            for (a, b), R in zip(spans[comm.rank], parts):
+                assert np.abs(R - ref[a:b, a:]).max() <= 1e-13 * np.abs(ref).max()
             assert comm.allreduce(s.M.nbytes) == HalfSlots(700, height=32).M.bytes_for(
                 len(s.M.rows))
             if not by_rank:
@@ -359,11 +358,11 @@ def test_scalapack_factor_solves_over_the_ranks(cond, comm):
     S = bordered_S(na, nb, cond)
     x_true = np.random.default_rng(1).standard_normal(na + nb)
     r = S @ x_true
-    f = ScalapackFactor(na, comm)
-    f.factor(S[f.lo:f.hi, :na].copy(), S[:na, na:], S[na:, na:])
+    f = ScalapackFactor(na, comm, block=16)
+    f.factor([S[a:b, a:na].copy() for a, b in f.spans], S[:na, na:], S[na:, na:])
     x = f.solve(r)
     assert f.kind == ("scalapack" if cond < 1e6 else "scalapack_double")
-    assert comm.allreduce(f.hi - f.lo) == na
+    assert comm.allreduce(sum(b - a for a, b in f.spans)) == na
     m = na + nb
     berr = np.abs(S @ x - r).max() / (np.abs(S).sum(axis=1).max() * np.abs(x).max())
     assert berr <= np.sqrt(m) * EPS

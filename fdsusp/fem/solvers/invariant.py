@@ -487,22 +487,24 @@ class InvariantSolver(SchurSolver):
                          self.comm if self.distributed else None,
                          (lambda keys: self.rank_of(self.pos[keys])) if self.shared else None)
 
-    def row_product(self, B: sp.csr_matrix, M: np.ndarray | Lower, lo: int, hi: int,
-                    rows: int = 128) -> np.ndarray:
-        """Rows lo:hi of B G B^T from Gu = K#[used, used] (each rank's block rows of it:
-        :meth:`fdsusp.fem.solvers.schur.Lower.row_product`): those of B K# B^T, of the
-        reference's -(c g^T + g c^T) and of the rank-|R| rest (B V s)(B V)^T (:meth:`product`;
-        one product each)."""
+    def upper_rows(self, B: sp.csr_matrix, M: np.ndarray | Lower,
+                   spans: list[list[tuple[int, int]]]) -> list[np.ndarray]:
+        """The block rows a:b of this rank (``spans[rank]``) of the upper triangle of B G B^T,
+        from Gu = K#[used, used] (each rank's block rows of it:
+        :meth:`fdsusp.fem.solvers.schur.Lower.upper_rows`): those of B K# B^T, of the
+        reference's -(c g^T + g c^T) and of the rank-|R| rest (B V s)(B V)^T
+        (:meth:`product`)."""
         if isinstance(M, Lower):
-            out = M.row_product(B, lo, hi)
+            out = M.upper_rows(B, spans)
         else:
-            out = SchurSolver.row_product(self, B, M, lo, hi, rows)
+            out = SchurSolver.upper_rows(self, B, M, spans)
         BV, c, g = self._low_rank(B)
-        # out^T (Fortran's order) += x y^T, in place: -g c^T, -c g^T and BV (BV s)^T
-        for x, y, alpha in ((g, c[lo:hi], -1.0), (c, g[lo:hi], -1.0),
-                            (BV, BV[lo:hi] * self.sign, 1.0)):
-            got = blas.dgemm(alpha, x, y, beta=1.0, c=out.T, trans_b=1, overwrite_c=1)
-            assert np.shares_memory(got, out)
+        for (a, b), R in zip(spans[self.comm.rank], out):
+            # R^T (Fortran's order) += x y^T, in place: -g c^T, -c g^T and BV (BV s)^T
+            for x, y, alpha in ((g, c[a:b], -1.0), (c, g[a:b], -1.0),
+                                (BV, BV[a:b] * self.sign, 1.0)):
+                got = blas.dgemm(alpha, x[a:], y, beta=1.0, c=R.T, trans_b=1, overwrite_c=1)
+                assert np.shares_memory(got, R)
         return out
 
     def _low_rank(self, B: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -564,10 +566,11 @@ class InvariantSolver(SchurSolver):
 
 
 class SplitInvariantSolver(InvariantSolver):
-    """:class:`InvariantSolver` with the columns of K#, Gu's block rows, the rows of S and its
-    factors shared over the ranks (module docstring, :class:`fdsusp.fem.solvers.schur.Lower`,
-    :mod:`fdsusp.fem.solvers.scalapack`): less memory a rank, the same results (the solver
-    "invariant-split"; on one rank it is "invariant")."""
+    """:class:`InvariantSolver` with the columns of K#, Gu's block rows, the block rows of S
+    and its factors shared over the ranks (module docstring,
+    :class:`fdsusp.fem.solvers.schur.Lower`, :mod:`fdsusp.fem.solvers.scalapack`): less
+    memory a rank, the same results (the solver "invariant-split"; on one rank it is
+    "invariant")."""
 
     name = "invariant-split"
     over_ranks = True

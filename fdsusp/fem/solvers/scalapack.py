@@ -9,9 +9,11 @@ S has the sign structure of :mod:`fdsusp.fem.solvers.schur_factor`,
 
 so the bulk of the work is the Cholesky factor of the scaled A^ = -d A d (d = |diag A|^-1/2),
 which ScaLAPACK's ``p?potrf`` computes in its 2-D block-cyclic layout over a grid of the
-ranks. Each rank hands over its own contiguous rows of A (:meth:`ScalapackFactor.rows`), which
-are, A being symmetric, its columns in ScaLAPACK's (Fortran) order; ``p?gemr2d`` moves them into
-that layout. C and Z come from the bodies' coupling alone
+ranks. Each rank hands over its own block rows of A's upper triangle, A[a:b, a:] for every
+P-th block of rows (:meth:`ScalapackFactor.spans_of`), which are, A being symmetric, the lower
+parts of its block columns in ScaLAPACK's (Fortran) order: on a grid of one row of ranks (2
+and 3 ranks) they are the factor's own layout, on others ``p?gemr2d`` moves them into it.
+C and Z come from the bodies' coupling alone
 and are small: every rank holds them, and the Schur complement of A,
 
     T = Z + W^T W,   W = L^-1 c,   c = d C,   A^ = L L^T
@@ -120,16 +122,16 @@ def _p(a: np.ndarray):
 
 
 class ScalapackFactor:
-    """S factored over the ranks of ``comm`` (module docstring). This rank computes the rows
-    ``lo:hi`` of A (:meth:`rows`) and hands them to :meth:`factor`.
+    """S factored over the ranks of ``comm`` (module docstring). This rank computes its block
+    rows of A's upper triangle (:attr:`spans`) and hands them to :meth:`factor`.
 
     Args:
         na: The rows of S that touch velocities (A's size).
         comm: The communicator.
         iterations: Refinement steps at most.
-        block: ScaLAPACK's block size.
-        grids: (the 2-D grid, the 1 x P one, a block of columns a rank) of ``comm`` to use
-            (kept: the caller frees them); None: made here, freed by :meth:`destroy`.
+        block: ScaLAPACK's block size (and that of the block rows).
+        grids: (the 2-D grid, the 1 x P one) of ``comm`` to use (kept: the caller frees
+            them); None: made here, freed by :meth:`destroy`.
     """
 
     kind = "scalapack"
@@ -137,9 +139,10 @@ class ScalapackFactor:
     def __init__(self, na: int, comm, iterations: int = 30, block: int = 64,
                  grids: tuple[Grid, Grid] | None = None):
         self.na, self.comm, self.iterations, self.block = na, comm, iterations, block
-        self.lo, self.hi = self.rows(na, comm)
+        #: this rank's block rows a:b of A
+        self.spans = self.spans_of(na, comm, block)
         self.own = grids is None
-        # the factor's grid, and 1 x P for the rows as handed over (as columns)
+        # the factor's grid, and 1 x P for the block rows as handed over (as columns)
         self.grid, self.column = grids or self.grids(comm)
         #: the refinement steps of each solve, as SchurFactor's
         self.steps: list[int] = []
@@ -152,48 +155,67 @@ class ScalapackFactor:
         return Grid(comm), Grid(comm, 1)
 
     @staticmethod
-    def rows(na: int, comm, rank: int | None = None) -> tuple[int, int]:
-        """The rows lo:hi of A on this rank (or ``rank``): equal blocks, the last rank's the
-        rest."""
-        block = -(-na // comm.size)
-        lo = min((comm.rank if rank is None else rank) * block, na)
-        return lo, min(lo + block, na)
+    def spans_of(na: int, comm, block: int = 64, rank: int | None = None) -> list[tuple[int, int]]:
+        """The block rows a:b of A held by this rank (or ``rank``): every P-th block of
+        ``block`` rows, from the rank's own (the block columns of the 1 x P grid)."""
+        r = comm.rank if rank is None else rank
+        return [(a, min(a + block, na)) for a in range(r * block, na, comm.size * block)]
 
-    def _gather(self, part: np.ndarray) -> np.ndarray:
-        """The rows of all ranks, in order, on every rank (part: this rank's rows :meth:`rows`,
-        float64), by one Allgatherv of the buffers."""
-        size = int(np.prod(part.shape[1:], dtype=int))
-        counts = [(hi - lo) * size for lo, hi in
-                  (self.rows(self.na, self.comm, r) for r in range(self.comm.size))]
-        out = np.empty((self.na, *part.shape[1:]))
-        self.comm.Allgatherv([np.ascontiguousarray(part, dtype=float), MPI.DOUBLE],
-                             [out, (counts, np.cumsum([0] + counts[:-1])), MPI.DOUBLE])
-        return out
+    def _sum(self, y: np.ndarray) -> np.ndarray:
+        """The sum over the ranks of y, in the ranks' order: the same bits on every rank."""
+        ys = np.empty((self.comm.size, len(y)))
+        self.comm.Allgather([np.ascontiguousarray(y, dtype=float), MPI.DOUBLE],
+                            [ys, MPI.DOUBLE])
+        return ys.sum(axis=0)
 
-    def factor(self, A_rows: np.ndarray, C: np.ndarray, Z: np.ndarray) -> None:
+    def _product(self, x: np.ndarray, f=None) -> np.ndarray:
+        """A x (or, with ``f`` = np.abs, |A| x), from this rank's block rows (the rank's part:
+        :meth:`_sum` sums them)."""
+        y = np.zeros(self.na)
+        for (a, b), R in zip(self.spans, self.parts):
+            R = R if f is None else f(R)
+            y[a:b] += R @ x[a:]
+            y[b:] += R[:, b - a:].T @ x[a:b]                 # the lower triangle, mirrored
+        return y
+
+    def _whole(self) -> np.ndarray:
+        """A on every rank (from the block rows: each entry from one rank, summed)."""
+        A = np.zeros((self.na, self.na))
+        for (a, b), R in zip(self.spans, self.parts):
+            A[a:b, a:] = R
+        self.comm.Allreduce(MPI.IN_PLACE, [A, MPI.DOUBLE], op=MPI.SUM)
+        low = np.tril_indices(self.na, -1)
+        A[low] = A.T[low]
+        return A
+
+    def factor(self, parts: list[np.ndarray], C: np.ndarray, Z: np.ndarray) -> None:
         """Factor S.
 
         Args:
-            A_rows: (hi - lo, na) this rank's rows of A (kept: the exact operator).
+            parts: A[a:b, a:] for each block row a:b of :attr:`spans` (kept: the exact
+                operator).
             C: (na, nb) every rank's copy.
             Z: (nb, nb) every rank's copy.
         """
-        na, lo, hi = self.na, self.lo, self.hi
+        na = self.na
         self.nb = C.shape[1]
-        self.A_rows, self.C, self.Z = A_rows, C, Z
-        diag = -self._gather(A_rows[np.arange(hi - lo), np.arange(lo, hi)])
-        ok = self.comm.allreduce(bool((diag > 0).all()), op=MPI.LAND)
+        self.parts, self.C, self.Z = parts, C, Z
+        diag = np.zeros(na)
+        for (a, b), R in zip(self.spans, parts):
+            diag[a:b] = -np.diagonal(R[:, :b - a])
+        diag = self._sum(diag)
+        ok = bool((diag > 0).all())
         if ok:
             self.d = 1.0 / np.sqrt(diag)
             ok = self._factor(np.float32) or self._factor(np.float64)
         if not ok:                                 # every rank then holds S and factors it
-            S = np.block([[self._gather(A_rows), C], [C.T, Z]])
+            S = np.block([[self._whole(), C], [C.T, Z]])
             self.serial = SchurFactor(S, self.nb)
             self.kind = "gathered"
             return
         m = na + self.nb
-        rows_a = np.abs(A_rows).sum(axis=1) + np.abs(C[lo:hi]).sum(axis=1)
-        size = max(self.comm.allreduce(rows_a.max(initial=0.0), op=MPI.MAX),
+        rows_a = self._sum(self._product(np.ones(na), np.abs)) + np.abs(C).sum(axis=1)
+        size = max(rows_a.max(initial=0.0),
                    (np.abs(C).sum(axis=0) + np.abs(Z).sum(axis=1)).max(initial=0.0))
         self.bound = np.sqrt(m) * EPS * size               # sqrt(m) eps |S|_inf
 
@@ -208,22 +230,31 @@ class ScalapackFactor:
     def _factor(self, dtype) -> bool:
         """A^'s Cholesky factor over the grid in ``dtype``, and T; whether A^ is definite
         there (the same answer on every rank)."""
-        na, lo, hi, g, d = self.na, self.lo, self.hi, self.grid, self.d
-        self.dtype, nb = dtype, self.block
-        # -d A d: this rank's rows in C order are, in Fortran order, its columns lo:hi (A is
-        # symmetric), a block of columns of the 1 x P grid: no transposed copy
-        src = self.A_rows.astype(dtype)
+        na, g, d, nb = self.na, self.grid, self.d, self.block
+        self.dtype = dtype
+        # -d A d: this rank's block rows in C order are, in Fortran order, the lower parts of
+        # its block columns of the 1 x P grid (A is symmetric): no transposed copy
         dp = d.astype(dtype)
-        src *= -dp[lo:hi, None]
-        src *= dp[None, :]
+        src = np.zeros((sum(b - a for a, b in self.spans), na), dtype=dtype)
+        at = 0
+        for (a, b), R in zip(self.spans, self.parts):
+            part = src[at:at + b - a, a:]
+            part[...] = R
+            part *= -dp[a:b, None]
+            part *= dp[None, a:]
+            at += b - a
         self.ri, ci = g.local(na, nb, "rows"), g.local(na, nb, "cols")
-        self.L = np.zeros((len(self.ri), len(ci)), dtype=dtype, order="F")
         self.desc = g.descriptor(na, na, nb, nb)
-        block = -(-na // self.comm.size)
-        src_desc = self.column.descriptor(na, na, na, block)
-        gemr2d = getattr(g.lib, f"p{'s' if dtype == np.float32 else 'd'}gemr2d_")
-        gemr2d(_ref(na), _ref(na), _p(src), _ref(1), _ref(1), src_desc,
-               _p(self.L), _ref(1), _ref(1), self.desc, ctypes.byref(self.column.ctxt))
+        mine = np.concatenate([np.arange(a, b) for a, b in self.spans] or [np.arange(0)])
+        if g.rows == 1 and np.array_equal(ci, mine):       # the factor's layout already
+            self.L = src.T
+        else:
+            self.L = np.zeros((len(self.ri), len(ci)), dtype=dtype, order="F")
+            src_desc = self.column.descriptor(na, na, na, nb)
+            gemr2d = getattr(g.lib, f"p{'s' if dtype == np.float32 else 'd'}gemr2d_")
+            gemr2d(_ref(na), _ref(na), _p(src.T if len(src) else np.zeros(1, dtype)),
+                   _ref(1), _ref(1), src_desc, _p(self.L), _ref(1), _ref(1), self.desc,
+                   ctypes.byref(self.column.ctxt))
         del src
         info = self._call("potrf", b"L", _ref(na), _p(self.L), _ref(1), _ref(1), self.desc)
         if not self.comm.allreduce(info == 0, op=MPI.LAND):
@@ -275,10 +306,10 @@ class ScalapackFactor:
         return x
 
     def _apply(self, x: np.ndarray) -> np.ndarray:
-        """S x (x on every rank; the result too), from this rank's rows of A."""
+        """S x (x on every rank; the result too), from this rank's block rows of A."""
         na = self.na
         out = np.empty(len(x))
-        out[:na] = self._gather(self.A_rows @ x[:na])
+        out[:na] = self._sum(self._product(x[:na]))
         if self.nb:
             out[:na] += self.C @ x[na:]
             out[na:] = self.C.T @ x[:na] + self.Z @ x[na:]

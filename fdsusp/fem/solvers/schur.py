@@ -75,16 +75,6 @@ def scatter(P: np.ndarray, rows: np.ndarray, cols: np.ndarray, part: np.ndarray)
     view[flat] = part
 
 
-def keep_rows(X: np.ndarray, lo: int, hi: int, block: int = 256) -> np.ndarray:
-    """X[lo:hi] in X's own memory, the rest of it given back (rows moved to the top, then X
-    shrunk in place: never a second copy of the rows)."""
-    for i in range(0, hi - lo, block):                  # upwards: read before overwritten
-        j = min(i + block, hi - lo)
-        X[i:j] = X[lo + i:lo + j]
-    X.resize((hi - lo, X.shape[1]), refcheck=False)     # no view of X is used after
-    return X
-
-
 class Slots:
     """A symmetric matrix M over a changing set of unknowns, each held in a slot (a row and
     column of M), so that unknowns come and go without moving the others.
@@ -294,33 +284,34 @@ class Lower:
                 X[i:i + block, j:j + block] += X[j:j + block, i:i + block].T
         return X
 
-    def row_product(self, B: sp.csr_matrix, lo: int, hi: int, block: int = 256,
-                    chunk: int = 256) -> np.ndarray:
-        """Rows lo:hi of B M B^T (B sparse with M's columns), M shared over the ranks: each
-        rank's sum of its block rows' terms X (:meth:`lower_product`), made symmetric, X +
-        X^T, and summed over the ranks into each rank's rows, ``chunk`` rows a message (a
-        reduce to their rank, in place in its X: MPI's buffers then hold a chunk, where a
-        reduce-scatter of X takes a copy of all of it), which are all X then keeps
-        (:func:`keep_rows`)."""
+    def upper_rows(self, B: sp.csr_matrix, spans: list[list[tuple[int, int]]],
+                   tile: int = 256) -> list[np.ndarray]:
+        """The block rows of the upper triangle of B M B^T held here (B sparse with M's
+        columns), M shared over the ranks: for each block row a:b of rank r (``spans[r]``),
+        (X + X^T)[a:b, a:] of each rank's sum X of its block rows' terms
+        (:meth:`lower_product`), summed over the ranks into rank r, a block row a message (a
+        reduce to its rank, in place: MPI's buffers then hold a block row, where a
+        reduce-scatter would take a copy of all of X). Returns this rank's, in the order of
+        ``spans[rank]``."""
         X = self._terms(B)
         m = len(X)
-        for i in range(0, m, block):                      # X + X^T in place
-            for j in range(0, i, block):
-                T = X[i:i + block, j:j + block] + X[j:j + block, i:i + block].T
-                X[i:i + block, j:j + block] = T
-                X[j:j + block, i:i + block] = T.T
-            D = X[i:i + block, i:i + block]
-            D += D.T.copy()
-        if self.comm is not None and self.P > 1:
-            for r, (a, b) in enumerate(self.comm.allgather((lo, hi))):
-                for i in range(a, b, chunk):              # into X's own rows, in place
-                    j = min(i + chunk, b)
-                    if r == self.rank:
-                        self.comm.Reduce(MPI.IN_PLACE, [X[i:j], MPI.DOUBLE], op=MPI.SUM,
-                                         root=r)
-                    else:
-                        self.comm.Reduce([X[i:j], MPI.DOUBLE], None, op=MPI.SUM, root=r)
-        return keep_rows(X, lo, hi)
+        rows = sorted((a, b, r) for r, own in enumerate(spans) for a, b in own)
+        mine: dict[tuple[int, int], np.ndarray] = {}
+        spare = np.empty(max((b - a) * (m - a) for a, b, _ in rows) if rows else 0)
+        for a, b, r in rows:
+            T = np.empty((b - a, m - a)) if r == self.rank else \
+                spare[:(b - a) * (m - a)].reshape(b - a, m - a)
+            for j in range(0, m - a, tile):                 # X[a:b, a:] + X[a:, a:b]^T
+                k = min(j + tile, m - a)
+                np.add(X[a:b, a + j:a + k], X[a + j:a + k, a:b].T, out=T[:, j:k])
+            if self.P > 1:
+                if r == self.rank:
+                    self.comm.Reduce(MPI.IN_PLACE, [T, MPI.DOUBLE], op=MPI.SUM, root=r)
+                else:
+                    self.comm.Reduce([T, MPI.DOUBLE], None, op=MPI.SUM, root=r)
+            if r == self.rank:
+                mine[a, b] = T
+        return [mine[a, b] for a, b in spans[self.rank]]
 
     def _terms(self, B: sp.csr_matrix) -> np.ndarray:
         """X = sum_k B_k L_k B_{<=k}^T over this rank's block rows (:meth:`lower_product`)."""
@@ -659,34 +650,36 @@ class SchurSolver(Solver):
 
     def _factor_over_ranks(self, na: int, Dm: sp.coo_matrix | None) -> None:
         """S factored over the ranks (:class:`fdsusp.fem.solvers.scalapack.ScalapackFactor`),
-        each rank forming its own rows of A = Dm[a, a] - Ba G Ba^T, and C, Z (from Dm)."""
+        each rank forming its own block rows of A = Dm[a, a] - Ba G Ba^T (of its upper
+        triangle), and C, Z (from Dm)."""
         if self.grids is None:                          # made once, freed by destroy()
             self.grids = ScalapackFactor.grids(self.comm)
         F = ScalapackFactor(na, self.comm, grids=self.grids)
-        lo, hi = F.lo, F.hi
-        Ba = self.Bc[:na]
-        A_rows = self.row_product(Ba, self.Gu.M, lo, hi)
-        np.negative(A_rows, out=A_rows)                 # in place: no second copy
+        spans = [F.spans_of(na, self.comm, F.block, r) for r in range(self.comm.size)]
+        parts = self.upper_rows(self.Bc[:na], self.Gu.M, spans)
+        for R in parts:
+            np.negative(R, out=R)                       # in place: no second copy
         nb = len(self.moving) - na
         C, Z = np.zeros((na, nb)), np.zeros((nb, nb))
-        if Dm is not None:
-            mine = (Dm.row >= lo) & (Dm.row < hi) & (Dm.col < na)
-            np.add.at(A_rows, (Dm.row[mine] - lo, Dm.col[mine]), Dm.data[mine])
+        if Dm is not None:                              # symmetric: its upper triangle in A
+            for (a, b), R in zip(F.spans, parts):
+                at = (Dm.row >= a) & (Dm.row < b) & (Dm.col >= a) & (Dm.col < na)
+                np.add.at(R, (Dm.row[at] - a, Dm.col[at] - a), Dm.data[at])
             top, right = Dm.row < na, Dm.col >= na
             np.add.at(C, (Dm.row[top & right], Dm.col[top & right] - na), Dm.data[top & right])
             low = ~top & right
             np.add.at(Z, (Dm.row[low] - na, Dm.col[low] - na), Dm.data[low])
-        F.factor(A_rows, C, Z)
+        F.factor(parts, C, Z)
         self.factor = F
 
-    def row_product(self, B: sp.csr_matrix, M: np.ndarray, lo: int, hi: int,
-                    rows: int = 128) -> np.ndarray:
-        """Rows lo:hi of B M B^T for a sparse B and a symmetric dense M."""
-        Br = B[lo:hi]
-        out = np.empty((hi - lo, B.shape[0]))
-        for i in range(0, hi - lo, rows):
-            BM = Br[i:i + rows] @ M
-            out[i:i + len(BM)] = (B @ np.ascontiguousarray(BM.T)).T
+    def upper_rows(self, B: sp.csr_matrix, M: np.ndarray,
+                   spans: list[list[tuple[int, int]]]) -> list[np.ndarray]:
+        """The block rows a:b of this rank (``spans[rank]``) of the upper triangle of
+        B M B^T, (B M B^T)[a:b, a:], for a sparse B and a symmetric dense M."""
+        out = []
+        for a, b in spans[self.comm.rank]:
+            BM = B[a:b] @ M
+            out.append(np.ascontiguousarray((B[a:] @ np.ascontiguousarray(BM.T)).T))
         return out
 
     def product(self, B: sp.csr_matrix, M: np.ndarray, rows: int = 128) -> np.ndarray:
