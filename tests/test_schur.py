@@ -373,6 +373,28 @@ def test_scalapack_factor_solves_over_the_ranks(cond, comm):
     f.destroy()
 
 
+def test_scalapack_factor_gathers_an_indefinite_A(comm):
+    """An S whose velocity block is not negative definite (one eigenvalue of A flipped), its
+    block rows over the ranks: the Cholesky fails in single and in double on every rank, S is
+    gathered whole (the block rows mirrored) and factored by LU on every rank, and the
+    hand-built system solved to round-off, the same x on every rank, bit for bit."""
+    from fdsusp.fem.solvers.scalapack import ScalapackFactor
+
+    S = bordered_S(80, 6, 1e3)
+    w, Q = np.linalg.eigh(S[:80, :80])
+    S[:80, :80] = (Q * np.where(np.arange(80) == 40, -w, w)) @ Q.T
+    S[:80, :80] = 0.5 * (S[:80, :80] + S[:80, :80].T)
+    x_true = np.linspace(-1.0, 2.0, 86)
+    f = ScalapackFactor(80, comm, block=8)
+    f.factor([S[a:b, a:80].copy() for a, b in f.spans], S[:80, 80:], S[80:, 80:])
+    x = f.solve(S @ x_true)
+    assert f.kind == "gathered" and f.serial is not None and f.serial.kind == "lu"
+    assert np.array_equal(f.serial.S, S)                # the whole S from the block rows
+    assert np.abs(x - x_true).max() < 1e-9
+    assert all(np.array_equal(x, y) for y in comm.allgather(x))
+    f.destroy()
+
+
 @pytest.mark.serial
 def test_moving_rows_schur_complement_signs():
     """The S the solvers form has the sign structure the factorisation assumes: on 6 disks
