@@ -26,8 +26,9 @@ def study():
 
 def test_report_keeps_the_rows_of_runs_elsewhere(tmp_path, capsys):
     """With no run in --root, ``report --keep`` writes the study's own table back bit for
-    bit (each case's rows kept from it), its differences as the committed ones, and leaves
-    the figures alone; without --keep it writes nothing."""
+    bit (each case's rows kept from it), its differences as the committed ones (made again
+    from the table; those of a seed alone, which need its run, kept from the differences
+    file), and leaves the figures alone; without --keep it writes nothing."""
     S = study()
     table_, diffs = ROOT / "docs" / "many_disk_study.csv", ROOT / "docs" / \
         "many_disk_study_differences.csv"
@@ -39,6 +40,9 @@ def test_report_keeps_the_rows_of_runs_elsewhere(tmp_path, capsys):
     assert S.main(args) == 1
     assert out.read_bytes() == table_.read_bytes()
     assert not (tmp_path / "study_differences.csv").exists()
+    lines = diffs.read_bytes().splitlines(keepends=True)     # only a seed alone's rows
+    (tmp_path / "study_differences.csv").write_bytes(
+        b"".join(lines[:1] + [x for x in lines[1:] if b"/seed" in x.split(b",")[1]]))
     assert S.main([*args, "--keep"]) == 0
     assert out.read_bytes() == table_.read_bytes()
     assert (tmp_path / "study_differences.csv").read_bytes() == diffs.read_bytes()
@@ -144,6 +148,27 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
             assert float(r[k]) == pytest.approx(float(g[k]), rel=1e-12, abs=1e-15, nan_ok=True)
     for png in ("study_rheology.png", "study_shift_factor.png"):
         assert (tmp_path / "figures" / png).read_bytes()[:4] == b"\x89PNG", png
+    # a case of one seed (the mesh check): its shift factor's half-width from its batches,
+    # the ratios of the batches' means (by hand: the last rows cut into equal batches)
+    monkeypatch.setattr(S, "CASES", {"tiny": S.case(4, 0.2, n=10, dt=0.02, seeds=[1])})
+    monkeypatch.setattr(S, "SEEDS", [1])
+    assert S.main(["report", *args, "--strain", "1.6"]) == 0
+    with open(out) as f:
+        one = list(csv.DictReader(f))
+    (shift,) = [r for r in one if r["quantity"] == "shift_factor"]
+    b = int(shift["batches"])
+    head, t = table(root / "tiny" / "seed1")
+    win = t[(t[:, head.index("strain")] >= 0.4 - 1e-9)
+            & (t[:, head.index("strain")] <= 1.6 + 1e-9)]
+    cut = {q: win[len(win) % b:, head.index(q)].reshape(b, -1).mean(axis=1)
+           for q in ("eta_r", "psi1_r")}
+    ratios = cut["psi1_r"] / cut["eta_r"]**2
+    t95 = {2: 12.7062047, 3: 4.30265273, 4: 3.18244631, 5: 2.77644511, 10: 2.26215716}[b]
+    assert shift["seeds"] == "1" and b == int(one[0]["batches"])
+    assert float(shift["mean"]) == pytest.approx(
+        win[:, head.index("psi1_r")].mean() / win[:, head.index("eta_r")].mean()**2, rel=1e-12)
+    assert float(shift["ci95"]) == pytest.approx(t95 * ratios.std(ddof=1) / np.sqrt(b),
+                                                 rel=1e-6)
     # a case named without --figures: the table, but not the study's figures from it alone
     shown = ROOT / "docs" / "figures" / "study_rheology.png"
     before = shown.read_bytes()

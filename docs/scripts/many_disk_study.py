@@ -310,10 +310,13 @@ def bond_rows(name: str, a, batches: int, seeds: list[int] | None = None) -> lis
              "seeds": " ".join(map(str, seeds))} for q, x in series.items()]
 
 
-def shift_rows(name: str, a, seeds: list[int] | None = None) -> list[dict]:
+def shift_rows(name: str, a, batches: int, seeds: list[int] | None = None) -> list[dict]:
     """The paper's shift factor Psi1r / eta_r^2 (its (48)) as an ensemble row: each seed's
     ratio of its window means, their mean and 95 % half-width across the seeds (none for
-    the Newtonian fluid)."""
+    the Newtonian fluid). A case of one seed (the mesh check): its ratio, and the half-width
+    across the ratios of its ``batches`` batches (cut as the batch means are)."""
+    import numpy as np
+
     from fdsusp.post.intervals import across
 
     c = CASES[name]
@@ -321,9 +324,16 @@ def shift_rows(name: str, a, seeds: list[int] | None = None) -> list[dict]:
         return []
     seeds = seeds or c["seeds"]
     wins = [_window(a.root / name / f"seed{s}", ["eta_r", "psi1_r"], a.strain) for s in seeds]
-    mean, ci = across([w["psi1_r"].mean() / w["eta_r"].mean()**2 for w in wins])
-    return [{"quantity": "shift_factor", "mean": mean, "ci95": ci, "ci95_batch": math.nan,
-             "batches": "", "seeds": " ".join(map(str, seeds))}]
+    ratios = [w["psi1_r"].mean() / w["eta_r"].mean()**2 for w in wins]
+    if len(ratios) > 1:
+        mean, ci = across(ratios)
+        return [{"quantity": "shift_factor", "mean": mean, "ci95": ci, "ci95_batch": math.nan,
+                 "batches": "", "seeds": " ".join(map(str, seeds))}]
+    w = {q: np.asarray(x)[len(x) % batches:].reshape(batches, -1).mean(axis=1)
+         for q, x in wins[0].items()}
+    ci = across(w["psi1_r"] / w["eta_r"]**2)[1]
+    return [{"quantity": "shift_factor", "mean": ratios[0], "ci95": ci, "ci95_batch": ci,
+             "batches": batches, "seeds": str(seeds[0])}]
 
 
 def seed_rows(root: Path, name: str, seed: int, batches: int, to: float) -> dict:
@@ -394,7 +404,7 @@ def report(names: list[str], a) -> int:
         batches = int(next(r for r in table if r["quantity"] == "eta_r")["batches"])
         rows += [{**meta, **r} for r in table
                  + direct_rows(name, a.root / name, batches, a.strain, seeds)
-                 + bond_rows(name, a, batches, seeds) + shift_rows(name, a, seeds)]
+                 + bond_rows(name, a, batches, seeds) + shift_rows(name, a, batches, seeds)]
     if not rows:
         print("no case done: no table written")
         return 1
@@ -411,6 +421,13 @@ def report(names: list[str], a) -> int:
             got.update(seed_rows(a.root, base, int(seed), batches[base], a.strain))
     diff = differences(got)
     path = a.csv.with_name(a.csv.stem + "_differences.csv")
+    if a.keep and path.is_file():          # a seed alone of a kept case: its rows kept too
+        with open(path) as f:
+            diff += [r for r in csv.DictReader(f) if "/seed" in r["against"]
+                     and r["against"].split("/seed")[0] in from_csv]
+        order = {pair: i for i, pair in enumerate(PAIRS)}
+        diff.sort(key=lambda r: (order.get((r["case"], r["against"]), len(PAIRS)),
+                                 COMPARED.index(r["quantity"])))
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=["case", "against", "quantity", "difference", "ci95",
                                           "significant"])
