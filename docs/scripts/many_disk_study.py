@@ -315,9 +315,7 @@ def shift_rows(name: str, a, batches: int, seeds: list[int] | None = None) -> li
     ratio of its window means, their mean and 95 % half-width across the seeds (none for
     the Newtonian fluid). A case of one seed (the mesh check): its ratio, and the half-width
     across the ratios of its ``batches`` batches (cut as the batch means are)."""
-    import numpy as np
-
-    from fdsusp.post.intervals import across
+    from fdsusp.post.intervals import _batches, across
 
     c = CASES[name]
     if c["we"] is None:
@@ -329,8 +327,7 @@ def shift_rows(name: str, a, batches: int, seeds: list[int] | None = None) -> li
         mean, ci = across(ratios)
         return [{"quantity": "shift_factor", "mean": mean, "ci95": ci, "ci95_batch": math.nan,
                  "batches": "", "seeds": " ".join(map(str, seeds))}]
-    w = {q: np.asarray(x)[len(x) % batches:].reshape(batches, -1).mean(axis=1)
-         for q, x in wins[0].items()}
+    w = {q: _batches(x, batches, q) for q, x in wins[0].items()}
     ci = across(w["psi1_r"] / w["eta_r"]**2)[1]
     return [{"quantity": "shift_factor", "mean": ratios[0], "ci95": ci, "ci95_batch": ci,
              "batches": batches, "seeds": str(seeds[0])}]
