@@ -25,29 +25,37 @@ def study():
 
 
 def test_report_keeps_the_rows_of_runs_elsewhere(tmp_path, capsys):
-    """With no run in --root, ``report --keep`` writes the study's own table back bit for
-    bit (each case's rows kept from it), its differences as the committed ones (made again
-    from the table; those of a seed alone, which need its run, kept from the differences
-    file), and leaves the figures alone; without --keep it writes nothing."""
+    """From the committed records, ``report --keep`` writes the study's own table back bit for
+    bit (the cases not recorded keep their rows), its differences as the committed ones (those
+    of a seed alone of a case not recorded kept from the differences file), and the figures of
+    the means; the figures of the configurations only once every phi = 0.3 case is recorded.
+    Without --keep and with no records it writes nothing."""
     S = study()
     table_, diffs = ROOT / "docs" / "many_disk_study.csv", ROOT / "docs" / \
         "many_disk_study_differences.csv"
-    out, root = tmp_path / "study.csv", tmp_path / "empty"
-    root.mkdir()
+    out, empty = tmp_path / "study.csv", tmp_path / "empty"
+    empty.mkdir()
     out.write_bytes(table_.read_bytes())
-    args = ["report", "--root", str(root), "--csv", str(out), "--figures",
-            str(tmp_path / "figures")]
-    assert S.main(args) == 1
+    args = ["report", "--csv", str(out), "--figures", str(tmp_path / "figures")]
+    assert S.main([*args, "--records", str(empty)]) == 1
     assert out.read_bytes() == table_.read_bytes()
     assert not (tmp_path / "study_differences.csv").exists()
     lines = diffs.read_bytes().splitlines(keepends=True)     # only a seed alone's rows
     (tmp_path / "study_differences.csv").write_bytes(
         b"".join(lines[:1] + [x for x in lines[1:] if b"/seed" in x.split(b",")[1]]))
+    capsys.readouterr()
     assert S.main([*args, "--keep"]) == 0
     assert out.read_bytes() == table_.read_bytes()
     assert (tmp_path / "study_differences.csv").read_bytes() == diffs.read_bytes()
-    assert not (tmp_path / "figures").exists()
-    assert "figures: left as they are" in capsys.readouterr().out
+    for png in ("study_rheology.png", "study_shift_factor.png"):
+        assert (tmp_path / "figures" / png).read_bytes()[:4] == b"\x89PNG", png
+    recorded = {p.stem for p in S.RECORDS.glob("*.json")}
+    phi03 = {c for c, v in S.CASES.items() if v["phi"] == 0.3 and v["disks"] == 24
+             and v["n"] == 50}
+    assert (tmp_path / "figures" / "study_pair_distribution.png").exists() == (phi03 <=
+                                                                                recorded)
+    if not phi03 <= recorded:
+        assert "left as they are" in capsys.readouterr().out
 
 
 @pytest.mark.serial
@@ -61,14 +69,15 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(S, "COMMON", TINY)
     monkeypatch.setattr(S, "FROM_STRAIN", 0.4)
     root, out = tmp_path / "study", tmp_path / "study.csv"
-    args = ["--root", str(root), "--csv", str(out), "--figures", str(tmp_path / "figures")]
+    args = ["--root", str(root), "--csv", str(out), "--figures", str(tmp_path / "figures"),
+            "--records", str(tmp_path / "records")]
     assert S.main(["run", *args, "--strain", "1.2"]) == 0
     for seed in (1, 2):
         head, t = table(root / "tiny" / f"seed{seed}")
         assert t[-1, head.index("strain")] == pytest.approx(1.2)
     capsys.readouterr()
     assert S.main(["status", *args, "--strain", "1.2"]) == 0
-    assert "done" in capsys.readouterr().out
+    assert "done" in (said := capsys.readouterr().out) and said.count("recorded") == 2
     before = (root / "tiny" / "seed1" / "timeseries.csv").read_bytes()
     assert S.main(["run", *args, "--strain", "1.2"]) == 0
     assert (root / "tiny" / "seed1" / "timeseries.csv").read_bytes() == before
@@ -98,12 +107,12 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     assert float(direct["mean"]) == pytest.approx(e["mean"], rel=1e-12, abs=1e-15)
     assert float(direct["ci95"]) == pytest.approx(e["ci"], rel=1e-12, abs=1e-15)
     # the bond fractions: each seed's nearest neighbours found by hand over the 3 x 3 images
-    # (j + (m shift + k L, m H)) at the window's strains every 0.5, counted in the ranges
+    # (j + (m shift + k L, m H)) at the window's strains every --sample, counted in the ranges
     fractions = {q: [] for q in S.BONDS}
     for seed in (1, 2):
         head, t = table(root / "tiny" / f"seed{seed}")
         col = {h: t[:, i] for i, h in enumerate(head)}
-        rows = [int(np.argmin(abs(col["strain"] - x))) for x in (0.4, 0.9, 1.4)]
+        rows = [int(np.argmin(abs(col["strain"] - x))) for x in np.arange(0.4, 1.6 + 1e-9, 0.1)]
         per = {q: [] for q in S.BONDS}
         for r in rows:
             c = [(col[f"x_{i}"][r], col[f"y_{i}"][r]) for i in range(4)]
@@ -121,15 +130,17 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
             fractions[q].append(np.array(per[q]))
     for q in S.BONDS:
         (row,) = [r for r in got if r["quantity"] == q]
-        e = ensemble(fractions[q], 3)                  # 3 configurations: 3 batches
+        e = ensemble(fractions[q], 4)                  # 13 configurations: 4 batches
         assert float(row["mean"]) == pytest.approx(e["mean"], rel=1e-12, abs=1e-15), q
         assert float(row["ci95"]) == pytest.approx(e["ci"], rel=1e-12, abs=1e-15), q
-    # the shift factor: each seed's ratio of its window means, across the seeds
+    # the shift factor: each seed's ratio of its window means (of the samples its 4 batches
+    # keep: the first len % 4 dropped), across the seeds
     ratios = []
     for seed in (1, 2):
         head, t = table(root / "tiny" / f"seed{seed}")
-        win = t[:, head.index("strain")] >= 0.4 - 1e-9
-        ratios.append(t[win, head.index("psi1_r")].mean() / t[win, head.index("eta_r")].mean()**2)
+        win = t[t[:, head.index("strain")] >= 0.4 - 1e-9]
+        win = win[len(win) % 4:]
+        ratios.append(win[:, head.index("psi1_r")].mean() / win[:, head.index("eta_r")].mean()**2)
     (shift,) = [r for r in got if r["quantity"] == "shift_factor"]
     assert float(shift["mean"]) == pytest.approx(np.mean(ratios), rel=1e-12)
     assert float(shift["ci95"]) == pytest.approx(12.7062047 * abs(ratios[0] - ratios[1]) / 2,
@@ -165,18 +176,28 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     ratios = cut["psi1_r"] / cut["eta_r"]**2
     t95 = {2: 12.7062047, 3: 4.30265273, 4: 3.18244631, 5: 2.77644511, 10: 2.26215716}[b]
     assert shift["seeds"] == "1" and b == int(one[0]["batches"])
-    assert float(shift["mean"]) == pytest.approx(
-        win[:, head.index("psi1_r")].mean() / win[:, head.index("eta_r")].mean()**2, rel=1e-12)
+    assert float(shift["mean"]) == pytest.approx(cut["psi1_r"].mean() / cut["eta_r"].mean()**2,
+                                                 rel=1e-12)
     assert float(shift["ci95"]) == pytest.approx(t95 * ratios.std(ddof=1) / np.sqrt(b),
                                                  rel=1e-6)
     # a case named without --figures: the table, but not the study's figures from it alone
     shown = ROOT / "docs" / "figures" / "study_rheology.png"
     before = shown.read_bytes()
     capsys.readouterr()
-    assert S.main(["report", "tiny", "--root", str(root), "--csv", str(tmp_path / "one.csv"),
-                   "--strain", "1.6"]) == 0
+    assert S.main(["report", "tiny", "--records", str(tmp_path / "records"), "--csv",
+                   str(tmp_path / "one.csv"), "--strain", "1.6"]) == 0
     assert "figures: not written" in capsys.readouterr().out
     assert (tmp_path / "one.csv").is_file() and shown.read_bytes() == before
+    # the records outlive the runs: without --root's runs the report is the same bit for
+    # bit, and a rerun runs nothing (the seeds recorded), nor makes the case's folder again
+    (tmp_path / "again").mkdir()
+    root.rename(tmp_path / "gone")
+    assert S.main(["report", "tiny", "--records", str(tmp_path / "records"), "--csv",
+                   str(tmp_path / "again" / "one.csv"), "--strain", "1.6"]) == 0
+    for f in ("one.csv", "one_differences.csv"):
+        assert (tmp_path / "again" / f).read_bytes() == (tmp_path / f).read_bytes(), f
+    assert S.main(["run", *args, "--strain", "1.6"]) == 0
+    assert not (root / "tiny").exists()
 
 
 def test_differences_and_their_significance():
@@ -221,7 +242,7 @@ def test_a_study_of_another_commit_refused(tmp_path, monkeypatch, capsys):
     root = tmp_path / "study"
     root.mkdir()
     (root / "commit.txt").write_text("0123abc\n")
-    assert S.main(["run", "--root", str(root)]) == 2
+    assert S.main(["run", "--root", str(root), "--records", str(tmp_path / "records")]) == 2
     err = capsys.readouterr().err
     assert "0123abc" in err and "--any-commit" in err and "--root" in err
     assert not (root / "tiny").exists()
@@ -277,10 +298,11 @@ def test_a_stopped_study_stops_its_case(tmp_path, monkeypatch):
         os.kill(os.getpid(), signal.SIGTERM)
 
     threading.Thread(target=stop_when_running, daemon=True).start()
-    assert S.main(["run", "--root", str(root), "--strain", "20"]) == 5
+    records = ["--records", str(tmp_path / "records")]      # never the repository's
+    assert S.main(["run", "--root", str(root), "--strain", "20", *records]) == 5
     head, t = table(root / "tiny" / "seed1")
     stopped = t[-1, head.index("strain")]
     assert 0 < stopped < 1 and (root / "tiny" / "seed1" / "checkpoint").exists()
-    assert S.main(["run", "--root", str(root), "--strain", "1"]) == 0
+    assert S.main(["run", "--root", str(root), "--strain", "1", *records]) == 0
     head, t = table(root / "tiny" / "seed1")
     assert t[-1, head.index("strain")] == pytest.approx(1.0)

@@ -3,20 +3,26 @@ for long times, with error bars, run and reported by one command.
 
 Every case is a ``demos/many_particles.py`` ensemble of seeds in its own folder under
 ``--root``; ``run`` runs the cases named (all by default) one after the other, each with
-``--jobs`` seeds at once. A rerun skips the seeds that are done and resumes the others from
-their checkpoints, so the study goes on across sessions by the same command; a larger
-``--strain`` takes the finished seeds further. ``status`` shows how far each seed is,
-``report`` writes the study's table (docs/many_disk_study.csv) from the finished cases.
+``--jobs`` seeds at once, and records each seed that reaches ``--strain``: what the report
+needs of it (its batch means and configurations) goes into the case's file in ``--records``
+(docs/many_disk_study/CASE.json, kept in the repository). A rerun skips the seeds recorded
+and resumes the others from their checkpoints, so the study goes on across sessions, and
+machines, by the same command; a larger ``--strain`` takes the finished seeds further.
+``status`` shows how far each seed is, ``record`` records the finished seeds of a root
+again, ``report`` writes the study's table (docs/many_disk_study.csv) and figures from the
+records alone.
 
     python docs/scripts/many_disk_study.py run [CASE ...] [--jobs 2] [--root results/study]
     python docs/scripts/many_disk_study.py status [--root results/study]
-    python docs/scripts/many_disk_study.py report [--root results/study] [--csv FILE]
+    python docs/scripts/many_disk_study.py record [CASE ...] [--root results/study]
+    python docs/scripts/many_disk_study.py report [CASE ...] [--csv FILE]
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
 import math
 import signal
 import subprocess
@@ -25,6 +31,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "demos" / "many_particles.py"
+#: The seeds' records (:func:`record`), kept in the repository.
+RECORDS = ROOT / "docs" / "many_disk_study"
 
 # Parameters: disks of radius 0.063 (about 3 cells at n = 50) everywhere; seeds 1-4 (more
 # where Psi1r's interval needs them).
@@ -172,15 +180,21 @@ def _wait(p: subprocess.Popen) -> int:
 
 
 def run(names: list[str], a) -> int:
-    """Run the cases named, one after the other; the worst exit code (5, a case stopped by
-    a signal, stops the study: SIGTERM or Ctrl-C stops it after the step under way)."""
+    """Run the cases named, one after the other, and record each seed that reaches --strain
+    (:func:`record`); the seeds recorded at --strain are not run again. The worst exit code
+    (5, a case stopped by a signal, stops the study: SIGTERM or Ctrl-C stops it after the step
+    under way)."""
     why = same_code(a)
     if why is not None:
         print(f"many_disk_study.py: error: {why}", file=sys.stderr)
         return 2
     worst = 0
     for name in names:
-        seeds = CASES[name]["seeds"]
+        kept = _records(name, a)
+        seeds = [s for s in CASES[name]["seeds"] if s not in kept]
+        if not seeds:
+            print(f"{name}: its seeds are recorded in {_record_file(name, a)}", flush=True)
+            continue
         out = a.root / name
         out.mkdir(parents=True, exist_ok=True)
         cmd = [sys.executable, str(DEMO), *options(CASES[name]), "--seeds",
@@ -190,6 +204,7 @@ def run(names: list[str], a) -> int:
         with open(a.root / f"{name}.log", "a") as log:
             code = _wait(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT))
         print(f"{name}: exit {code} (log {a.root / name}.log)", flush=True)
+        record([name], a)
         if code == 5:                                  # stopped by a signal: stop the study
             return code
         worst = max(worst, code)
@@ -197,46 +212,110 @@ def run(names: list[str], a) -> int:
 
 
 def status(names: list[str], a) -> int:
-    """Print how far each seed of each case is."""
+    """Print how far each seed of each case is: recorded, or its strain in --root."""
     for name in names:
-        out = a.root / name
-        seeds = CASES[name]["seeds"]
-        reached = [_last_strain(out / f"seed{s}") for s in seeds]
-        ready = (out / "ensemble.csv").is_file() and min(reached) >= a.strain - 1e-9
-        print(f"{name:<22} {'done' if ready else '    '}  " + "  ".join(
-            f"seed{s} {x:5.1f}/{a.strain:g}" for s, x in zip(seeds, reached)))
+        kept, seeds = _records(name, a), CASES[name]["seeds"]
+        reached = {s: _last_strain(a.root / name / f"seed{s}") for s in seeds}
+        done = all(s in kept for s in seeds)
+        print(f"{name:<22} {'done' if done else '    '}  " + "  ".join(
+            f"seed{s} " + ("recorded" if s in kept else f"{reached[s]:5.1f}/{a.strain:g}")
+            for s in seeds))
     return 0
 
 
-def _reported(name: str, a) -> list[int]:
-    """The seeds a case is reported on: all, once every seed reached --strain and its
-    ensemble.csv is written; else those at --strain if they are at least as many as
-    :data:`SEEDS` (a case whose seeds were added to); else none."""
-    out, seeds = a.root / name, CASES[name]["seeds"]
-    done = [s for s in seeds if _last_strain(out / f"seed{s}") >= a.strain - 1e-9]
-    if done == seeds and (out / "ensemble.csv").is_file():
-        return seeds
-    return done if len(done) >= min(len(SEEDS), len(seeds)) and done != seeds else []
+# ## The records
+#
+# What the report needs of a finished seed is kept in the repository, one file a case
+# (docs/many_disk_study/CASE.json), so that the study outlives the machine that ran it: the
+# batch means of the window's series and the configurations every --sample of it. The
+# report reads only these; the runs themselves (tens of MB a seed) stay in --root.
+
+#: The series a record keeps by their batch means (the repulsion's direct part of eta_r and
+#: Psi1r: sigma12_direct / (eta0 rate), N1_direct / (2 eta_p lam rate^2) at rate 1, eta0 = 1,
+#: eta_p = 0.5).
+SERIES = ("eta_r", "psi1_r", "N1", "eta_r_direct", "psi1_r_direct")
 
 
-def _ensemble_rows(name: str, seeds: list[int], a) -> list[dict]:
-    """The demo's ensemble rows of a case's seeds: its ensemble.csv if they are all the
-    case's seeds, else the demo's own measure and table of these seeds."""
-    if seeds == CASES[name]["seeds"]:
-        with open(a.root / name / "ensemble.csv") as f:
-            return list(csv.DictReader(f))
+def _record_file(name: str, a) -> Path:
+    return a.records / f"{name}.json"
+
+
+def _records(name: str, a) -> dict[int, dict]:
+    """{seed: record} of a case's seeds recorded over the window [FROM_STRAIN, --strain]."""
+    path = _record_file(name, a)
+    if not path.is_file():
+        return {}
+    seeds = json.loads(path.read_text())["seeds"]
+    return {int(s): r for s, r in seeds.items()
+            if (r["from_strain"], r["to_strain"]) == (FROM_STRAIN, a.strain)}
+
+
+def seed_record(name: str, folder: Path, a) -> dict:
+    """The record of one seed's run in ``folder`` over the window [FROM_STRAIN, --strain]:
+    the batch means of :data:`SERIES` (None for a series that is not finite: Psi1r of the
+    Newtonian fluid), and the demo's configurations every --sample of the window (centres,
+    shifts, chain fractions), with the cell and the radii."""
+    import numpy as np
+
     from fdsusp.parameters import Parameters
+    from fdsusp.post.intervals import _batches
+    from fdsusp.post.plots import read_series
 
-    demo = _demo()
-    _, opts = demo.arguments(options(CASES[name]) + [
-        "--seeds", *map(str, seeds), "--strain", f"{a.strain:g}",
-        "--from-strain", f"{FROM_STRAIN:g}"])
-    runs = {}
-    for s in seeds:
-        folder = a.root / name / f"seed{s}"
-        P = Parameters.from_file(folder / "parameters.json").replace(strain=a.strain)
-        runs[s] = demo.measure(folder, P, opts)
-    return demo.table(runs, opts.batches)
+    c, demo = CASES[name], _demo()
+    _, opts = demo.arguments(options(c) + ["--strain", f"{a.strain:g}",
+                                           "--from-strain", f"{FROM_STRAIN:g}"])
+    P = Parameters.from_file(folder / "parameters.json").replace(strain=a.strain)
+    m = demo.measure(folder, P, opts)
+    s = read_series(folder)
+    win = (s["strain"] >= FROM_STRAIN - 1e-9) & (s["strain"] <= a.strain + 1e-9)
+    series = {q: m["window"][q] for q in SERIES[:3]}
+    series["eta_r_direct"] = s["sigma12_direct"][win]
+    if c["we"] is not None:
+        series["psi1_r_direct"] = (s["sigma11_direct"][win] - s["sigma22_direct"][win]) / c["we"]
+    record_ = (folder.parents[1] / "commit.txt")
+    return {"commit": record_.read_text().strip() if record_.is_file() else None,
+            "from_strain": FROM_STRAIN, "to_strain": a.strain, "batches": opts.batches,
+            "batch_means": {q: _batches(x, opts.batches, q).tolist()
+                            if np.isfinite(x).all() else None for q, x in series.items()},
+            "L": P.numerics.L, "H": P.numerics.H,
+            "radii": [d[2] for d in P.particles.disks],
+            "sample_strains": m["series"]["chain_fraction"][0].tolist(),
+            "shifts": np.asarray(m["shifts"]).tolist(),
+            "frames": [np.asarray(f).tolist() for f in m["frames"]],
+            "chain_fraction": m["window"]["chain_fraction"].tolist()}
+
+
+def record(names: list[str], a) -> int:
+    """Record every seed in --root that reached --strain (:func:`seed_record`) in its case's
+    file of --records, beside the seeds recorded before (a seed recorded again replaces its
+    record)."""
+    for name in names:
+        done = [s for s in CASES[name]["seeds"]
+                if _last_strain(a.root / name / f"seed{s}") >= a.strain - 1e-9]
+        if not done:
+            continue
+        path = _record_file(name, a)
+        kept = json.loads(path.read_text()) if path.is_file() else {"case": name, "seeds": {}}
+        for s in done:
+            kept["seeds"][str(s)] = seed_record(name, a.root / name / f"seed{s}", a)
+        kept["seeds"] = dict(sorted(kept["seeds"].items(), key=lambda x: int(x[0])))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(f'{{"case": {json.dumps(name)}, "seeds": {{\n' + ",\n".join(
+            f"{json.dumps(k)}: {json.dumps(r, separators=(',', ':'))}"     # a line a seed
+            for k, r in kept["seeds"].items()) + "\n}}\n")
+        tmp.replace(path)                   # whole or not at all
+        print(f"{name}: seeds {' '.join(map(str, done))} recorded in {path}", flush=True)
+    return 0
+
+
+def _reported(name: str, a) -> dict[int, dict]:
+    """The records a case is reported on: all its seeds', once each is recorded; else those
+    recorded if they are at least as many as :data:`SEEDS` (a case whose seeds were added
+    to); else none."""
+    kept, seeds = _records(name, a), CASES[name]["seeds"]
+    done = {s: kept[s] for s in seeds if s in kept}
+    return done if len(done) == len(seeds) or len(done) >= min(len(SEEDS), len(seeds)) else {}
 
 
 def _demo():
@@ -249,36 +328,36 @@ def _demo():
     return module
 
 
-def _window(folder: Path, columns: list[str], to: float) -> dict:
-    """The columns of a run's time series over the strain window [FROM_STRAIN, to] (a seed
-    may have run further, before the study's strain was lowered)."""
-    from fdsusp.post.plots import read_series
+def _means(r: dict, q: str):
+    """A record's batch means of q (nan where the series was not finite)."""
+    import numpy as np
 
-    s = read_series(folder)
-    win = (s["strain"] >= FROM_STRAIN - 1e-9) & (s["strain"] <= to + 1e-9)
-    return {c: s[c][win] for c in columns}
+    x = r["batch_means"].get(q)
+    return np.full(r["batches"], np.nan) if x is None else np.array(x)
 
 
-def direct_rows(name: str, folder: Path, batches: int, to: float,
-                seeds: list[int] | None = None) -> list[dict]:
-    """The repulsion's direct part of eta_r and Psi1r (sigma12_direct / (eta0 rate),
-    N1_direct / (2 eta_p lam rate^2) at rate 1, eta0 = 1, eta_p = 0.5), as the demo's
+def case_rows(recs: dict[int, dict]) -> list[dict]:
+    """The demo's ensemble rows (its ensemble.csv) of the seeds recorded: eta_r, Psi1r, N1
+    from their batch means, the chain fraction from its samples."""
+    import numpy as np
+
+    runs = {s: {"window": {**{q: _means(r, q) for q in SERIES[:3]},
+                           "chain_fraction": np.array(r["chain_fraction"])}}
+            for s, r in recs.items()}
+    return _demo().table(runs, next(iter(recs.values()))["batches"])
+
+
+def direct_rows(name: str, recs: dict[int, dict]) -> list[dict]:
+    """The repulsion's direct part of eta_r and Psi1r (:data:`SERIES`), as the demo's
     ensemble rows: the mean of the seeds' window means and the two 95 % half-widths."""
     from fdsusp.post.intervals import ensemble
 
-    c, out = CASES[name], []
-    seeds = seeds or c["seeds"]
-    wins = [_window(folder / f"seed{s}", ["sigma11_direct", "sigma22_direct",
-                                                 "sigma12_direct"], to) for s in seeds]
-    series = {"eta_r_direct": [w["sigma12_direct"] for w in wins]}
-    if c["we"] is not None:
-        series["psi1_r_direct"] = [(w["sigma11_direct"] - w["sigma22_direct"]) / c["we"]
-                                   for w in wins]
-    for q, x in series.items():
-        e = ensemble(x, batches)
-        out.append({"quantity": q, "mean": e["mean"], "ci95": e["ci"] if len(x) > 1
+    out, batches = [], next(iter(recs.values()))["batches"]
+    for q in SERIES[3:] if CASES[name]["we"] is not None else SERIES[3:4]:
+        e = ensemble([_means(r, q) for r in recs.values()], batches)
+        out.append({"quantity": q, "mean": e["mean"], "ci95": e["ci"] if len(recs) > 1
                     else e["ci_batch"], "ci95_batch": e["ci_batch"], "batches": batches,
-                    "seeds": " ".join(map(str, seeds))})
+                    "seeds": " ".join(map(str, recs))})
     return out
 
 
@@ -287,64 +366,57 @@ def direct_rows(name: str, folder: Path, batches: int, to: float,
 BONDS = {"flow_bonds": ((0, 20), (160, 180)), "compression_bonds": ((110, 160),)}
 
 
-def bond_rows(name: str, a, batches: int, seeds: list[int] | None = None) -> list[dict]:
+def bond_rows(recs: dict[int, dict]) -> list[dict]:
     """The fractions of the nearest-neighbour bonds in the angle ranges of :data:`BONDS`, as
     the demo's ensemble rows: each seed's series of its configurations' fractions (every
-    strain 0.5 of the window, one bond a disk), the mean across the seeds and the two 95 %
-    half-widths (with as many batches as configurations, if fewer than ``batches``)."""
+    --sample of the window, one bond a disk), the mean across the seeds and the two 95 %
+    half-widths (with as many batches as configurations, if fewer than the records')."""
     import numpy as np
 
     from fdsusp.post.intervals import ensemble
     from fdsusp.post.microstructure import bond_angles
 
-    seeds, series = seeds or CASES[name]["seeds"], {q: [] for q in BONDS}
-    for seed in seeds:
-        frames, shifts, L, _ = _configurations(name, a, [seed])
-        theta = np.degrees([bond_angles(x, L, L, sh) for x, sh in zip(frames, shifts)])
+    series = {q: [] for q in BONDS}
+    for r in recs.values():
+        theta = np.degrees([bond_angles(np.array(x), r["L"], r["H"], sh)
+                            for x, sh in zip(r["frames"], r["shifts"])])
         for q, ranges in BONDS.items():
             inside = sum((theta >= lo) & (theta < hi) for lo, hi in ranges)
             series[q].append(inside.mean(axis=1))
-    b = min(batches, min(map(len, series["flow_bonds"])))   # a short window: fewer batches
+    b = min(next(iter(recs.values()))["batches"], min(map(len, series["flow_bonds"])))
     return [{"quantity": q, "mean": (e := ensemble(x, b))["mean"], "ci95": e["ci"],
              "ci95_batch": e["ci_batch"], "batches": b,
-             "seeds": " ".join(map(str, seeds))} for q, x in series.items()]
+             "seeds": " ".join(map(str, recs))} for q, x in series.items()]
 
 
-def shift_rows(name: str, a, batches: int, seeds: list[int] | None = None) -> list[dict]:
+def shift_rows(name: str, recs: dict[int, dict]) -> list[dict]:
     """The paper's shift factor Psi1r / eta_r^2 (its (48)) as an ensemble row: each seed's
     ratio of its window means, their mean and 95 % half-width across the seeds (none for
     the Newtonian fluid). A case of one seed (the mesh check): its ratio, and the half-width
-    across the ratios of its ``batches`` batches (cut as the batch means are)."""
-    from fdsusp.post.intervals import _batches, across
+    across the ratios of its batches' means."""
+    from fdsusp.post.intervals import across
 
-    c = CASES[name]
-    if c["we"] is None:
+    if CASES[name]["we"] is None:
         return []
-    seeds = seeds or c["seeds"]
-    wins = [_window(a.root / name / f"seed{s}", ["eta_r", "psi1_r"], a.strain) for s in seeds]
-    ratios = [w["psi1_r"].mean() / w["eta_r"].mean()**2 for w in wins]
+    ratios = [_means(r, "psi1_r").mean() / _means(r, "eta_r").mean()**2 for r in recs.values()]
     if len(ratios) > 1:
         mean, ci = across(ratios)
         return [{"quantity": "shift_factor", "mean": mean, "ci95": ci, "ci95_batch": math.nan,
-                 "batches": "", "seeds": " ".join(map(str, seeds))}]
-    w = {q: _batches(x, batches, q) for q, x in wins[0].items()}
-    ci = across(w["psi1_r"] / w["eta_r"]**2)[1]
+                 "batches": "", "seeds": " ".join(map(str, recs))}]
+    (seed, r), = recs.items()
+    ci = across(_means(r, "psi1_r") / _means(r, "eta_r")**2)[1]
     return [{"quantity": "shift_factor", "mean": ratios[0], "ci95": ci, "ci95_batch": ci,
-             "batches": batches, "seeds": str(seeds[0])}]
+             "batches": r["batches"], "seeds": str(seed)}]
 
 
-def seed_rows(root: Path, name: str, seed: int, batches: int, to: float) -> dict:
+def seed_rows(name: str, seed: int, r: dict) -> dict:
     """{(CASE/seedS, quantity): (mean, 95 % half-width from its batch means)} of one seed's
     eta_r, Psi1r and N1 over the window (N1 / (eta0 rate) at rate 1, eta0 = 1)."""
     from fdsusp.post.intervals import ensemble
 
-    c, out = CASES[name], {}
-    columns = ["eta_r", "N1"] + (["psi1_r"] if c["we"] is not None else [])
-    win = _window(root / name / f"seed{seed}", columns, to)
-    for q in columns:
-        e = ensemble([win[q]], batches)
-        out[(f"{name}/seed{seed}", q)] = (e["mean"], e["ci_batch"])
-    return out
+    columns = ["eta_r", "N1"] + (["psi1_r"] if CASES[name]["we"] is not None else [])
+    return {(f"{name}/seed{seed}", q): ((e := ensemble([_means(r, q)], r["batches"]))["mean"],
+                                        e["ci_batch"]) for q in columns}
 
 
 def differences(got: dict, pairs: list[tuple[str, str]] = PAIRS) -> list[dict]:
@@ -368,40 +440,39 @@ def differences(got: dict, pairs: list[tuple[str, str]] = PAIRS) -> list[dict]:
 
 
 def report(names: list[str], a) -> int:
-    """The study's table (``--csv``) from the cases' seeds done (:func:`_reported`): each case's
-    ensemble.csv rows (mean, 95 % half-widths across the seeds and from the batch means),
-    the repulsion's direct part (:func:`direct_rows`), the bond fractions (:func:`bond_rows`)
-    and the shift factor (:func:`shift_rows`), with the case's parameters and strain window;
-    the differences of :data:`PAIRS` beside it (``*_differences.csv``, :func:`differences`);
-    then the figures (:func:`figures`) into ``--figures``. With ``--keep``, a case not done in
-    ``--root`` keeps its rows of the existing ``--csv`` (a study whose runs are spread over
-    roots, or partly lost), and the figures, which read the runs, are left as they are."""
-    rows, kept, from_csv = [], {}, []
+    """The study's table (``--csv``) from the records of the cases' seeds (:func:`_reported`):
+    each case's ensemble rows (mean, 95 % half-widths across the seeds and from the batch
+    means, :func:`case_rows`), the repulsion's direct part (:func:`direct_rows`), the bond
+    fractions (:func:`bond_rows`) and the shift factor (:func:`shift_rows`), with the case's
+    parameters and strain window; the differences of :data:`PAIRS` beside it
+    (``*_differences.csv``, :func:`differences`); then the figures (:func:`figures`) into
+    ``--figures``. With ``--keep``, a case not recorded keeps its rows of the existing
+    ``--csv`` (runs lost before they were recorded), and the figures of the configurations
+    are left as they are while a phi = 0.3 case has no records."""
+    rows, kept, from_csv, recorded = [], {}, [], {}
     if a.keep and a.csv.is_file():
         with open(a.csv) as f:
             for r in csv.DictReader(f):
                 kept.setdefault(r["case"], []).append(r)
     for name in names:
-        seeds = _reported(name, a)
-        if not seeds and name in kept:
-            print(f"{name}: not done in {a.root}, its rows kept from {a.csv}")
+        recs = _reported(name, a)
+        if not recs and name in kept:
+            print(f"{name}: not recorded in {a.records}, its rows kept from {a.csv}")
             rows += kept[name]
             from_csv.append(name)
             continue
-        if not seeds:
+        if not recs:
             print(f"{name}: not done, left out")
             continue
-        if seeds != CASES[name]["seeds"]:
-            print(f"{name}: on its seeds done, {' '.join(map(str, seeds))}")
+        if list(recs) != CASES[name]["seeds"]:
+            print(f"{name}: on its seeds done, {' '.join(map(str, recs))}")
+        recorded[name] = recs
         c = CASES[name]
         meta = {"case": name, "disks": c["disks"], "phi": c["phi"], "law": c["law"],
                 "we": c["we"] if c["we"] is not None else math.nan, "n": c["n"],
                 "side": c["side"], "from_strain": FROM_STRAIN, "to_strain": a.strain}
-        table = _ensemble_rows(name, seeds, a)
-        batches = int(next(r for r in table if r["quantity"] == "eta_r")["batches"])
-        rows += [{**meta, **r} for r in table
-                 + direct_rows(name, a.root / name, batches, a.strain, seeds)
-                 + bond_rows(name, a, batches, seeds) + shift_rows(name, a, batches, seeds)]
+        rows += [{**meta, **r} for r in case_rows(recs) + direct_rows(name, recs)
+                 + bond_rows(recs) + shift_rows(name, recs)]
     if not rows:
         print("no case done: no table written")
         return 1
@@ -411,11 +482,10 @@ def report(names: list[str], a) -> int:
         w.writerows(rows)
     print(f"{len(rows)} rows -> {a.csv}")
     got = {(r["case"], r["quantity"]): (float(r["mean"]), float(r["ci95"])) for r in rows}
-    batches = {r["case"]: int(r["batches"]) for r in rows if r["quantity"] == "eta_r"}
     for name in {n for pair in PAIRS for n in pair if "/seed" in n}:   # a seed alone
         base, seed = name.split("/seed")
-        if base in batches and base not in from_csv:
-            got.update(seed_rows(a.root, base, int(seed), batches[base], a.strain))
+        if int(seed) in recorded.get(base, {}):
+            got.update(seed_rows(base, int(seed), recorded[base][int(seed)]))
     diff = differences(got)
     path = a.csv.with_name(a.csv.stem + "_differences.csv")
     if a.keep and path.is_file():          # a seed alone of a kept case: its rows kept too
@@ -434,15 +504,12 @@ def report(names: list[str], a) -> int:
     if a.figures is None:
         print("figures: not written (cases named: the study's figures show every case; "
               "--figures FOLDER draws them from these alone)")
-    elif from_csv:
-        print(f"figures: left as they are in {a.figures} (the runs of {', '.join(from_csv)} "
-              f"are not in {a.root})")
     else:
-        figures(rows, a)
+        figures(rows, recorded, a)
     return 0
 
 
-def figures(rows: list[dict], a) -> None:
+def figures(rows: list[dict], recorded: dict[str, dict[int, dict]], a) -> None:
     """study_rheology.png: eta_r and Psi1r with their 95 % intervals against We at phi 0.3
     and against phi at We 1, beside the one-disk regular array at the same phi (the steady
     sweep, docs/steady_n50.csv, interpolated linearly in phi) and the 2-D Einstein line
@@ -450,7 +517,8 @@ def figures(rows: list[dict], a) -> None:
     Psi1r / eta_r^2 against 1 / (1 + 2 phi), each We (a little apart) beside the one disk
     and the paper's SOF limit;
     study_pair_distribution.png and study_bond_angles.png: g(r, theta) and the
-    nearest-neighbour bond angles of each phi = 0.3 fluid."""
+    nearest-neighbour bond angles of each phi = 0.3 fluid, from its records (left as they
+    are while one of them has none)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -539,11 +607,15 @@ def figures(rows: list[dict], a) -> None:
     fig.tight_layout()
     fig.savefig(a.figures / "study_shift_factor.png")
     plt.close(fig)
-    seeds = {r["case"]: [int(x) for x in r["seeds"].split()] for r in rows}
-    _pair_panel(sorted((c for c in cases if CASES[c]["phi"] == 0.3 and CASES[c]["disks"] == 24
-                        and CASES[c]["n"] == 50),
-                       key=lambda c: (CASES[c]["law"] == "giesekus", CASES[c]["we"] or 0.0)),
-                a, plt, seeds)
+    names = sorted((c for c in cases if CASES[c]["phi"] == 0.3 and CASES[c]["disks"] == 24
+                    and CASES[c]["n"] == 50),
+                   key=lambda c: (CASES[c]["law"] == "giesekus", CASES[c]["we"] or 0.0))
+    if all(c in recorded for c in names):
+        _pair_panel(names, recorded, a, plt)
+    else:
+        print(f"figures: study_pair_distribution.png and study_bond_angles.png left as they are "
+              f"in {a.figures} ({', '.join(c for c in names if c not in recorded)} not "
+              "recorded)")
 
 
 def _regular_array() -> dict[float, dict[str, tuple]]:
@@ -563,34 +635,20 @@ def _regular_array() -> dict[float, dict[str, tuple]]:
             for we, d in points.items()}
 
 
-def _configurations(name: str, a, seeds: list[int] | None = None
-                    ) -> tuple[list, list, float, float]:
-    """(frames, shifts, L, mean radius) of a case's seeds (default all): the centres every
-    strain 0.5 of the window."""
+def _configurations(recs: dict[int, dict]) -> tuple[list, list, float, float, float]:
+    """(frames, shifts, L, H, mean radius) of a case's records: the centres every --sample
+    of the window."""
     import numpy as np
 
-    from fdsusp.parameters import Parameters
-    from fdsusp.post.plots import read_series
-
-    frames, shifts = [], []
-    for seed in seeds or CASES[name]["seeds"]:
-        folder = a.root / name / f"seed{seed}"
-        P = Parameters.from_file(folder / "parameters.json")
-        s = read_series(folder)
-        at = np.arange(FROM_STRAIN, min(s["strain"][-1], a.strain) + 1e-9, 0.5)
-        rows = np.unique(np.searchsorted(s["strain"], at - 1e-9))
-        rows = rows[rows < len(s["strain"])]
-        n = len(P.particles.disks)
-        frames += [np.c_[[s[f"x_{i}"][j] for i in range(n)],
-                         [s[f"y_{i}"][j] for i in range(n)]] for j in rows]
-        shifts += list(s["shift"][rows])
-    radius = float(np.mean([d[2] for d in P.particles.disks]))
-    return frames, shifts, P.numerics.L, radius
+    frames = [np.array(x) for r in recs.values() for x in r["frames"]]
+    shifts = [sh for r in recs.values() for sh in r["shifts"]]
+    r = next(iter(recs.values()))
+    return frames, shifts, r["L"], r["H"], float(np.mean(r["radii"]))
 
 
-def _pair_panel(names: list[str], a, plt, seeds: dict[str, list[int]]) -> None:
+def _pair_panel(names: list[str], recorded: dict[str, dict[int, dict]], a, plt) -> None:
     """study_pair_distribution.png: g(r, theta) in the sheared frame of each case's seeds,
-    from their configurations every strain 0.5 of the window, out to 4 radii a;
+    from their configurations every --sample of the window, out to 4 radii a;
     study_bond_angles.png: the distributions of their nearest-neighbour bond angles."""
     import numpy as np
 
@@ -601,13 +659,13 @@ def _pair_panel(names: list[str], a, plt, seeds: dict[str, list[int]]) -> None:
     fig = plt.figure(figsize=(2.6 * len(names) + 1.0, 3.2), dpi=120)
     angles = {}
     for k, name in enumerate(names):
-        frames, shifts, L, radius = _configurations(name, a, seeds[name])
-        angles[name] = np.concatenate([bond_angles(c, L, L, sh)
+        frames, shifts, L, H, radius = _configurations(recorded[name])
+        angles[name] = np.concatenate([bond_angles(c, L, H, sh)
                                        for c, sh in zip(frames, shifts)])
         # out to 4 radii (the contact at 2 and the next shell), in the sheared frame
         reach = min(L / 2, 4 * radius)
         r_edges, t_edges = np.linspace(0, reach, 21), np.linspace(0, 2 * np.pi, 37)
-        g = pair_distribution(frames, L, L, shifts, r_edges, t_edges)
+        g = pair_distribution(frames, L, H, shifts, r_edges, t_edges)
         ax = fig.add_subplot(1, len(names), k + 1, projection="polar")
         ax.grid(False)
         mesh = ax.pcolormesh(t_edges, r_edges / radius, g, cmap="viridis", shading="flat",
@@ -637,7 +695,7 @@ def _pair_panel(names: list[str], a, plt, seeds: dict[str, list[int]]) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=["run", "status", "report"])
+    ap.add_argument("what", choices=["run", "status", "record", "report"])
     ap.add_argument("cases", nargs="*", metavar="CASE",
                     help=f"cases (default all, in this order): {', '.join(CASES)}")
     ap.add_argument("--root", type=Path, default=Path("results/study"),
@@ -653,9 +711,11 @@ def main(argv=None) -> int:
     ap.add_argument("--figures", type=Path, default=None,
                     help="report: the figures' folder (default docs/figures, when no CASE is "
                     "named: the study's figures show every case)")
-    ap.add_argument("--keep", action="store_true", help="report: a case not done in --root "
-                    "keeps its rows of the existing --csv (the figures are then not written)")
-    a = ap.parse_args(argv)
+    ap.add_argument("--records", type=Path, default=RECORDS, help="the seeds' records, a "
+                    "file a case (default docs/many_disk_study)")
+    ap.add_argument("--keep", action="store_true", help="report: a case not recorded keeps "
+                    "its rows of the existing --csv")
+    a = ap.parse_intermixed_args(argv)
     unknown = [c for c in a.cases if c not in CASES]
     if unknown:
         ap.error(f"argument CASE: unknown {', '.join(unknown)} (choose from "
@@ -664,12 +724,13 @@ def main(argv=None) -> int:
         ap.error(f"argument --jobs: must be >= 1, not {a.jobs}")
     if not (math.isfinite(a.strain) and a.strain > FROM_STRAIN):
         ap.error(f"argument --strain: must be a number > {FROM_STRAIN:g}, not {a.strain:g}")
-    if a.what != "run" and not a.root.is_dir():
+    if a.what in ("status", "record") and not a.root.is_dir():
         ap.error(f"argument --root: no such folder: {a.root} (run the study first)")
     names = a.cases or list(CASES)
     if a.figures is None and not a.cases:
         a.figures = ROOT / "docs" / "figures"
-    return {"run": run, "status": status, "report": report}[a.what](names, a)
+    return {"run": run, "status": status, "record": record, "report": report}[a.what](
+        names, a)
 
 
 if __name__ == "__main__":
