@@ -60,7 +60,8 @@ def test_report_keeps_the_rows_of_runs_elsewhere(tmp_path, capsys):
 
 @pytest.mark.serial
 def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
-    """A study of one tiny case of two seeds: each seed reaches --strain, status says done,
+    """A study of one tiny case of two seeds: each seed reaches --strain and is recorded (seed
+    1 while seed 2 runs), status says done,
     a rerun leaves the series bitwise as they were (nothing run), --strain 1.6 takes the
     finished seeds on to 1.6 with their first rows unchanged, and the report's rows are the
     case's ensemble.csv rows with the window."""
@@ -71,10 +72,27 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     root, out = tmp_path / "study", tmp_path / "study.csv"
     args = ["--root", str(root), "--csv", str(out), "--figures", str(tmp_path / "figures"),
             "--records", str(tmp_path / "records")]
+    monkeypatch.setattr(S, "LOOK", 0.05)           # seed 1 recorded while seed 2 runs
+    calls, record = [], S.record
+    monkeypatch.setattr(S, "record", lambda names, a, seeds=None: (
+        calls.append((list(seeds), p.poll() is None)), record(names, a, seeds))[1])
+    popen = S.subprocess.Popen
+
+    def keep(*args, **kwargs):
+        global p
+        p = popen(*args, **kwargs)
+        return p
+
+    monkeypatch.setattr(S.subprocess, "Popen", keep)
     assert S.main(["run", *args, "--strain", "1.2"]) == 0
+    assert calls[0] == ([1], True) and [s for c, _ in calls for s in c] == [1, 2]
     for seed in (1, 2):
         head, t = table(root / "tiny" / f"seed{seed}")
         assert t[-1, head.index("strain")] == pytest.approx(1.2)
+    monkeypatch.undo()
+    monkeypatch.setattr(S, "CASES", {"tiny": S.case(4, 0.2, n=10, dt=0.02, seeds=[1, 2])})
+    monkeypatch.setattr(S, "COMMON", TINY)
+    monkeypatch.setattr(S, "FROM_STRAIN", 0.4)
     capsys.readouterr()
     assert S.main(["status", *args, "--strain", "1.2"]) == 0
     assert "done" in (said := capsys.readouterr().out) and said.count("recorded") == 2

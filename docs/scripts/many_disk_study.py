@@ -3,7 +3,7 @@ for long times, with error bars, run and reported by one command.
 
 Every case is a ``demos/many_particles.py`` ensemble of seeds in its own folder under
 ``--root``; ``run`` runs the cases named (all by default) one after the other, each with
-``--jobs`` seeds at once, and records each seed that reaches ``--strain``: what the report
+``--jobs`` seeds at once, and records each seed as it reaches ``--strain``: what the report
 needs of it (its batch means and configurations) goes into the case's file in ``--records``
 (docs/many_disk_study/CASE.json, kept in the repository). A rerun skips the seeds recorded
 and resumes the others from their checkpoints, so the study goes on across sessions, and
@@ -169,12 +169,21 @@ def same_code(a) -> str | None:
     return None
 
 
-def _wait(p: subprocess.Popen) -> int:
-    """p's exit code; a SIGTERM to this process meanwhile is passed on to p (which stops
-    after its step under way, as at Ctrl-C, which the terminal sends to both)."""
+#: Seconds between looks for the seeds finished while a case runs.
+LOOK = 60.0
+
+
+def _wait(p: subprocess.Popen, every=lambda: None) -> int:
+    """p's exit code, calling ``every()`` each :data:`LOOK` seconds meanwhile; a SIGTERM to this
+    process meanwhile is passed on to p (which stops after its step under way, as at Ctrl-C,
+    which the terminal sends to both)."""
     old = signal.signal(signal.SIGTERM, lambda signum, frame: p.send_signal(signum))
     try:
-        return p.wait()
+        while True:
+            try:
+                return p.wait(timeout=LOOK)
+            except subprocess.TimeoutExpired:
+                every()
     finally:
         signal.signal(signal.SIGTERM, old)
 
@@ -201,10 +210,24 @@ def run(names: list[str], a) -> int:
                *map(str, seeds), "--jobs", str(a.jobs), "--strain", f"{a.strain:g}",
                "--from-strain", f"{FROM_STRAIN:g}", "--no-progress", "--output", str(out)]
         print(f"{name}: {' '.join(cmd[1:])}", flush=True)
+        seen: set[int] = set()
+
+        def record_finished(name=name, seeds=seeds, seen=seen):
+            """Record the seeds at --strain since the last look (their last row is whole),
+            while the others run: a lost machine loses only the seeds under way."""
+            done = {s for s in seeds if _last_strain(a.root / name / f"seed{s}") >=
+                    a.strain - 1e-9}
+            if done & seen:
+                record([name], a, sorted(done & seen))
+            seeds[:] = [s for s in seeds if s not in done & seen]
+            seen |= done
+
         with open(a.root / f"{name}.log", "a") as log:
-            code = _wait(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT))
+            code = _wait(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT),
+                         record_finished)
         print(f"{name}: exit {code} (log {a.root / name}.log)", flush=True)
-        record([name], a)
+        if seeds:
+            record([name], a, seeds)
         if code == 5:                                  # stopped by a signal: stop the study
             return code
         worst = max(worst, code)
@@ -285,12 +308,12 @@ def seed_record(name: str, folder: Path, a) -> dict:
             "chain_fraction": m["window"]["chain_fraction"].tolist()}
 
 
-def record(names: list[str], a) -> int:
-    """Record every seed in --root that reached --strain (:func:`seed_record`) in its case's
-    file of --records, beside the seeds recorded before (a seed recorded again replaces its
-    record)."""
+def record(names: list[str], a, seeds: list[int] | None = None) -> int:
+    """Record every seed in --root that reached --strain (:func:`seed_record`), or those of
+    ``seeds`` that did, in its case's file of --records, beside the seeds recorded before (a
+    seed recorded again replaces its record)."""
     for name in names:
-        done = [s for s in CASES[name]["seeds"]
+        done = [s for s in (CASES[name]["seeds"] if seeds is None else seeds)
                 if _last_strain(a.root / name / f"seed{s}") >= a.strain - 1e-9]
         if not done:
             continue
