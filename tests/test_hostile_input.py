@@ -851,7 +851,7 @@ MORE = [
     *[(f"script:{name}", ["--help"], 0, ["usage:"]) for name in DOCS_SCRIPTS],
     # the docs scripts on missing, empty, foreign or too short inputs, folders for files
     ("script:many_disk_study", ["report", "--root", "{tmp}/missing"], 2,
-     ["--root", "{tmp}/missing"]),
+     ["--root", "record --root {tmp}/missing"]),
     ("script:many_disk_study", ["status", "--root", "{tmp}/missing"], 2, ["--root"]),
     ("script:many_disk_study", ["run", "nocase"], 2, ["CASE", "nocase"]),
     ("script:many_disk_study", ["run", "--jobs", "0"], 2, ["--jobs"]),

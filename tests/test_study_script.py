@@ -104,7 +104,7 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     assert after.startswith(before) and len(after) > len(before)
     head, t = table(root / "tiny" / "seed2")
     assert t[-1, head.index("strain")] == pytest.approx(1.6)
-    assert S.main(["report", *args, "--strain", "1.6"]) == 0
+    assert S.main(["report", *args[2:], "--strain", "1.6"]) == 0
     with open(root / "tiny" / "ensemble.csv") as f:
         want = list(csv.DictReader(f))
     with open(out) as f:
@@ -167,7 +167,7 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     # same rows as the demo's ensemble.csv of those seeds
     monkeypatch.setattr(S, "CASES", {"tiny": S.case(4, 0.2, n=10, dt=0.02, seeds=[1, 2, 3])})
     monkeypatch.setattr(S, "SEEDS", [1, 2])
-    assert S.main(["report", *args, "--strain", "1.6"]) == 0
+    assert S.main(["report", *args[2:], "--strain", "1.6"]) == 0
     with open(out) as f:
         partial = list(csv.DictReader(f))
     assert [r["quantity"] for r in partial] == [r["quantity"] for r in got]
@@ -181,7 +181,7 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
     # the ratios of the batches' means (by hand: the last rows cut into equal batches)
     monkeypatch.setattr(S, "CASES", {"tiny": S.case(4, 0.2, n=10, dt=0.02, seeds=[1])})
     monkeypatch.setattr(S, "SEEDS", [1])
-    assert S.main(["report", *args, "--strain", "1.6"]) == 0
+    assert S.main(["report", *args[2:], "--strain", "1.6"]) == 0
     with open(out) as f:
         one = list(csv.DictReader(f))
     (shift,) = [r for r in one if r["quantity"] == "shift_factor"]

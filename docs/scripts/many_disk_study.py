@@ -721,8 +721,8 @@ def main(argv=None) -> int:
     ap.add_argument("what", choices=["run", "status", "record", "report"])
     ap.add_argument("cases", nargs="*", metavar="CASE",
                     help=f"cases (default all, in this order): {', '.join(CASES)}")
-    ap.add_argument("--root", type=Path, default=Path("results/study"),
-                    help="folder of the cases (default results/study)")
+    ap.add_argument("--root", type=Path, default=None, help="run, status, record: folder of "
+                    "the cases' runs (default results/study; report reads the records alone)")
     ap.add_argument("--jobs", type=int, default=1, help="seeds of a case at once (default 1)")
     ap.add_argument("--any-commit", action="store_true", help="run: go on with a study made "
                     "by another commit of fdsusp (refused otherwise: its seeds would mix two "
@@ -747,6 +747,10 @@ def main(argv=None) -> int:
         ap.error(f"argument --jobs: must be >= 1, not {a.jobs}")
     if not (math.isfinite(a.strain) and a.strain > FROM_STRAIN):
         ap.error(f"argument --strain: must be a number > {FROM_STRAIN:g}, not {a.strain:g}")
+    if a.what == "report" and a.root is not None:
+        ap.error(f"argument --root: report reads the records alone (--records), not the runs "
+                 f"in {a.root}; record a root's finished seeds by: record --root {a.root}")
+    a.root = a.root or Path("results/study")
     if a.what in ("status", "record") and not a.root.is_dir():
         ap.error(f"argument --root: no such folder: {a.root} (run the study first)")
     names = a.cases or list(CASES)
