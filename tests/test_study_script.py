@@ -216,6 +216,23 @@ def test_run_rerun_extend_report(tmp_path, monkeypatch, capsys):
         assert (tmp_path / "again" / f).read_bytes() == (tmp_path / f).read_bytes(), f
     assert S.main(["run", *args, "--strain", "1.6"]) == 0
     assert not (root / "tiny").exists()
+    # with --keep, rows on more seeds than recorded (runs lost, being made again seed by
+    # seed) are kept as they are; rows on as many seeds are replaced by the records'
+    with open(tmp_path / "one.csv", newline="") as f:
+        lines = list(csv.reader(f))
+    assert {x[-1] for x in lines[1:]} == {"1"}
+    more, edited = tmp_path / "more.csv", tmp_path / "edited.csv"
+    for path, change in ((more, lambda x: x[:-1] + ["1 2"]), (edited, lambda x: x)):
+        rows = [lines[0]] + [change(list(x)) for x in lines[1:]]
+        if path == edited:
+            rows[1][lines[0].index("mean")] = "123.0"
+        with open(path, "w", newline="") as f:
+            csv.writer(f).writerows(rows)
+    for table_, want in ((more, more.read_bytes()), (edited, (tmp_path / "one.csv").read_bytes())):
+        assert table_.read_bytes() != (tmp_path / "one.csv").read_bytes()
+        assert S.main(["report", "tiny", "--keep", "--records", str(tmp_path / "records"),
+                       "--csv", str(table_), "--strain", "1.6"]) == 0
+        assert table_.read_bytes() == want, table_
 
 
 def test_differences_and_their_significance():

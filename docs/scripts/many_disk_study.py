@@ -469,8 +469,9 @@ def report(names: list[str], a) -> int:
     fractions (:func:`bond_rows`) and the shift factor (:func:`shift_rows`), with the case's
     parameters and strain window; the differences of :data:`PAIRS` beside it
     (``*_differences.csv``, :func:`differences`); then the figures (:func:`figures`) into
-    ``--figures``. With ``--keep``, a case not recorded keeps its rows of the existing
-    ``--csv`` (runs lost before they were recorded), and the figures of the configurations
+    ``--figures``. With ``--keep``, a case not recorded, or on fewer seeds than its rows of
+    the existing ``--csv`` hold, keeps those rows (runs lost before they were recorded, and
+    run again seed by seed), and the figures of the configurations
     are left as they are while a phi = 0.3 case has no records."""
     rows, kept, from_csv, recorded = [], {}, [], {}
     if a.keep and a.csv.is_file():
@@ -479,6 +480,10 @@ def report(names: list[str], a) -> int:
                 kept.setdefault(r["case"], []).append(r)
     for name in names:
         recs = _reported(name, a)
+        if recs and name in kept and len(recs) < len(kept[name][0]["seeds"].split()):
+            print(f"{name}: {len(recs)} seeds recorded, fewer than the "
+                  f"{len(kept[name][0]['seeds'].split())} of its rows in {a.csv}")
+            recs = {}                                   # a case is not reported on less
         if not recs and name in kept:
             print(f"{name}: not recorded in {a.records}, its rows kept from {a.csv}")
             rows += kept[name]
