@@ -24,12 +24,36 @@ def study():
     return module
 
 
+def same_table(got, want):
+    """The CSV ``got`` is ``want``: bit for bit, but for the 95 % half-widths on another
+    SciPy than the one that wrote ``want``, whose Student t quantile differs in its last bits
+    (``stats.t.ppf(0.975, 5)``: 4e-10 relatively between SciPy 1.10 and 1.15, Debian 12 and
+    13): those to 1e-9 relatively."""
+    import scipy
+
+    if got.read_bytes() == want.read_bytes():
+        return
+    with open(got, newline="") as f, open(want, newline="") as g:
+        a, b = list(csv.reader(f)), list(csv.reader(g))
+    assert scipy.__version__ != WROTE_WITH and len(a) == len(b) and a[0] == b[0], got
+    loose = [i for i, k in enumerate(a[0]) if k.startswith("ci95")]
+    for x, y in zip(a[1:], b[1:]):
+        assert [v for i, v in enumerate(x) if i not in loose] == \
+            [v for i, v in enumerate(y) if i not in loose], x
+        for i in loose:
+            assert float(x[i]) == pytest.approx(float(y[i]), rel=1e-9, nan_ok=True), (x, i)
+
+
+#: The SciPy of Debian 12, which writes the committed table.
+WROTE_WITH = "1.10.1"
+
+
 def test_report_keeps_the_rows_of_runs_elsewhere(tmp_path, capsys):
     """From the committed records, ``report --keep`` writes the study's own table back bit for
-    bit (the cases not recorded keep their rows), its differences as the committed ones (those
-    of a seed alone of a case not recorded kept from the differences file), and the figures of
-    the means; the figures of the configurations only once every phi = 0.3 case is recorded.
-    Without --keep and with no records it writes nothing."""
+    bit (:func:`same_table`; the cases not recorded keep their rows), its differences as the
+    committed ones (those of a seed alone of a case not recorded kept from the differences
+    file), and the figures of the means; the figures of the configurations only once every
+    phi = 0.3 case is recorded. Without --keep and with no records it writes nothing."""
     S = study()
     table_, diffs = ROOT / "docs" / "many_disk_study.csv", ROOT / "docs" / \
         "many_disk_study_differences.csv"
@@ -45,8 +69,8 @@ def test_report_keeps_the_rows_of_runs_elsewhere(tmp_path, capsys):
         b"".join(lines[:1] + [x for x in lines[1:] if b"/seed" in x.split(b",")[1]]))
     capsys.readouterr()
     assert S.main([*args, "--keep"]) == 0
-    assert out.read_bytes() == table_.read_bytes()
-    assert (tmp_path / "study_differences.csv").read_bytes() == diffs.read_bytes()
+    same_table(out, table_)
+    same_table(tmp_path / "study_differences.csv", diffs)
     for png in ("study_rheology.png", "study_shift_factor.png"):
         assert (tmp_path / "figures" / png).read_bytes()[:4] == b"\x89PNG", png
     recorded = {p.stem for p in S.RECORDS.glob("*.json")}
