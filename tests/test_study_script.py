@@ -365,3 +365,21 @@ def test_a_stopped_study_stops_its_case(tmp_path, monkeypatch):
     assert S.main(["run", "--root", str(root), "--strain", "1", *records]) == 0
     head, t = table(root / "tiny" / "seed1")
     assert t[-1, head.index("strain")] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("width", [3, 700, 5000])
+def test_the_last_strain_of_rows_of_any_width(tmp_path, width):
+    """The strain of a series' last row, as written, for rows narrower and wider than the
+    first read from the file's end (48 disks write 6 kB a row: their seeds, never seen at
+    the strain, were not recorded); 0 for a series with no row, or no file."""
+    S = study()
+    rng = np.random.default_rng(width)
+    head = ",".join(["time", "strain"] + [f"x{i}" for i in range(width)])
+    rows = [rng.random(width + 2) for _ in range(5)]
+    rows[-1][1] = 29.999999999999996
+    (tmp_path / "timeseries.csv").write_text(head + "\n" + "".join(
+        ",".join(repr(float(v)) for v in r) + "\n" for r in rows))
+    assert S._last_strain(tmp_path) == rows[-1][1]
+    (tmp_path / "timeseries.csv").write_text(head + "\n")
+    assert S._last_strain(tmp_path) == 0.0
+    assert S._last_strain(tmp_path / "none") == 0.0

@@ -127,13 +127,18 @@ def options(c: dict) -> list[str]:
 
 
 def _last_strain(folder: Path) -> float:
-    """The strain of the last row of a run's timeseries.csv (0 if there is none)."""
+    """The strain of the last row of a run's timeseries.csv (0 if there is none), read from
+    the file's end: as much of it as holds the whole row (48 disks' rows are 6 kB)."""
     try:
         with open(folder / "timeseries.csv", "rb") as f:
-            f.seek(0, 2)
-            f.seek(max(0, f.tell() - 4096))
-            last = f.read().decode().strip().splitlines()[-1]
-        return float(last.split(",")[1])
+            end, size = f.seek(0, 2), 4096
+            while True:
+                f.seek(max(0, end - size))
+                lines = f.read().strip().splitlines()
+                if len(lines) > 1 or size >= end:      # the last one whole
+                    break
+                size *= 2
+        return float(lines[-1].split(b",")[1])
     except (OSError, IndexError, ValueError):
         return 0.0
 
