@@ -81,8 +81,10 @@ CASES: dict[str, dict] = {
     "phi0.1_We1": case(8, 0.1),
     "phi0.1_newtonian": case(8, 0.1, None),
     # finite size: twice the area at the same phi, radius and h (71 cells of 0.0199), the
-    # step so that a body at a sliding side (|U| about 0.72) moves a quarter of a cell
-    "phi0.3_We1_side1.41": case(48, 0.3, side=math.sqrt(2), n=71, dt=1 / 150),
+    # step so that a body at a sliding side (|U| about 0.72) moves a quarter of a cell;
+    # Psi1r's half-width 9.8 % over 4 seeds: 9 for 5 % (4.7 %, as t_{S-1}/sqrt(S) falls)
+    "phi0.3_We1_side1.41": case(48, 0.3, side=math.sqrt(2), n=71, dt=1 / 150,
+                                seeds=list(range(1, 10))),
     # mesh: seed 1 at n = 100 (the step halved with h: a body moves the same part of a cell)
     "phi0.3_We1_n100": case(24, 0.3, n=100, dt=0.005, seeds=[1]),
 }
