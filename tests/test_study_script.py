@@ -379,7 +379,7 @@ def test_the_last_strain_of_rows_of_any_width(tmp_path, width):
     rows[-1][1] = 29.999999999999996
     (tmp_path / "timeseries.csv").write_text(head + "\n" + "".join(
         ",".join(repr(float(v)) for v in r) + "\n" for r in rows))
-    assert S._last_strain(tmp_path) == rows[-1][1]
+    assert S.strain_now(tmp_path) == rows[-1][1]
     (tmp_path / "timeseries.csv").write_text(head + "\n")
-    assert S._last_strain(tmp_path) == 0.0
-    assert S._last_strain(tmp_path / "none") == 0.0
+    assert S.strain_now(tmp_path) == 0.0
+    assert S.strain_now(tmp_path / "none") == 0.0

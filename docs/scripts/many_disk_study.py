@@ -29,6 +29,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from fdsusp.app.sweep import strain_now
+
 ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "demos" / "many_particles.py"
 #: The seeds' records (:func:`record`), kept in the repository.
@@ -128,23 +130,6 @@ def options(c: dict) -> list[str]:
     return out + COMMON
 
 
-def _last_strain(folder: Path) -> float:
-    """The strain of the last row of a run's timeseries.csv (0 if there is none), read from
-    the file's end: as much of it as holds the whole row (48 disks' rows are 6 kB)."""
-    try:
-        with open(folder / "timeseries.csv", "rb") as f:
-            end, size = f.seek(0, 2), 4096
-            while True:
-                f.seek(max(0, end - size))
-                lines = f.read().strip().splitlines()
-                if len(lines) > 1 or size >= end:      # the last one whole
-                    break
-                size *= 2
-        return float(lines[-1].split(b",")[1])
-    except (OSError, IndexError, ValueError):
-        return 0.0
-
-
 def commit() -> str | None:
     """The git commit of this checkout (with ``+changes`` if its tracked files differ from
     it), None outside a git checkout."""
@@ -222,7 +207,7 @@ def run(names: list[str], a) -> int:
         def record_finished(name=name, seeds=seeds, seen=seen):
             """Record the seeds at --strain since the last look (their last row is whole),
             while the others run: a lost machine loses only the seeds under way."""
-            done = {s for s in seeds if _last_strain(a.root / name / f"seed{s}") >=
+            done = {s for s in seeds if strain_now(a.root / name / f"seed{s}") >=
                     a.strain - 1e-9}
             if done & seen:
                 record([name], a, sorted(done & seen))
@@ -245,7 +230,7 @@ def status(names: list[str], a) -> int:
     """Print how far each seed of each case is: recorded, or its strain in --root."""
     for name in names:
         kept, seeds = _records(name, a), CASES[name]["seeds"]
-        reached = {s: _last_strain(a.root / name / f"seed{s}") for s in seeds}
+        reached = {s: strain_now(a.root / name / f"seed{s}") for s in seeds}
         done = all(s in kept for s in seeds)
         print(f"{name:<22} {'done' if done else '    '}  " + "  ".join(
             f"seed{s} " + ("recorded" if s in kept else f"{reached[s]:5.1f}/{a.strain:g}")
@@ -321,7 +306,7 @@ def record(names: list[str], a, seeds: list[int] | None = None) -> int:
     seed recorded again replaces its record)."""
     for name in names:
         done = [s for s in (CASES[name]["seeds"] if seeds is None else seeds)
-                if _last_strain(a.root / name / f"seed{s}") >= a.strain - 1e-9]
+                if strain_now(a.root / name / f"seed{s}") >= a.strain - 1e-9]
         if not done:
             continue
         path = _record_file(name, a)

@@ -55,7 +55,7 @@ from fdsusp.files import EXIT, take_lock, write_text
 from fdsusp.post.average import relative_changes, steady
 from fdsusp.run.preflight import check_study
 
-__all__ = ["Monitor", "hold", "load", "run_case", "sweep", "work"]
+__all__ = ["Monitor", "hold", "load", "run_case", "strain_now", "sweep", "work"]
 
 #: The queue's lock file in a case folder (holds the pid of the worker running the case).
 CLAIM = ".sweep.lock"
@@ -331,21 +331,26 @@ class Monitor:
             except OSError:
                 busy = ""
             if busy:
-                running.append(f"{c.name} {_strain_now(c.folder):.3g}")
+                running.append(f"{c.name} {strain_now(c.folder):.3g}")
         if self.bar is not None:
             self.bar.set_postfix_str(("running: " + ", ".join(running)) if running else "",
                                      refresh=False)
             self.bar.refresh()
 
 
-def _strain_now(folder: Path) -> float:
-    """The strain of the last row of a run's time series (0 if none)."""
+def strain_now(folder: Path) -> float:
+    """The strain of the last row of a run's timeseries.csv (0 if there is none), read from
+    the file's end: as much of it as holds the whole row (48 disks' rows are 6 kB)."""
     try:
         with open(folder / "timeseries.csv", "rb") as f:
-            f.seek(0, os.SEEK_END)
-            f.seek(max(0, f.tell() - 4096))
-            last = f.read().splitlines()[-1].decode()
-        return float(last.split(",")[1])
+            end, size = f.seek(0, os.SEEK_END), 4096
+            while True:
+                f.seek(max(0, end - size))
+                lines = f.read().strip().splitlines()
+                if len(lines) > 1 or size >= end:      # the last one whole
+                    break
+                size *= 2
+        return float(lines[-1].split(b",")[1])
     except (OSError, IndexError, ValueError):
         return 0.0
 
